@@ -1,0 +1,197 @@
+"""Table look-ups for the plant kernel: 1-D, 2-D and 3-D linear interpolation.
+
+The models of Ch.1 §6 read every characteristic from tables (torque maps vs speed and command,
+motor maps vs speed, command and voltage, storage maps vs SOC). The functions here are compiled
+with numba (``cache=True``) so that kernel code calls them directly; :class:`Table` wraps them
+for use from Python, with validation at construction.
+
+Out-of-range policy, stated per table and per call:
+
+``CLAMP`` (default)
+    a query outside an axis is moved to the nearest end of that axis. This is the default for
+    limit curves (maximum torque, torque limit) and for the reference model's maps because the
+    tables are measured over the operating range the procedure prescribes (Ch.2 §3-5-1,
+    §3-6-1, §3-7-1, §4-4-1, with values at 0 r/min allowed by Ch.1 §10-1/§10-2); beyond it the
+    nearest measured value is the only one the measurement supports, whereas extrapolating a
+    falling full-load curve or a fuel map can give negative torque or negative fuel.
+``EXTRAPOLATE``
+    linear extrapolation from the two end points of the axis.
+``ERROR``
+    a query outside the axes is an error.
+
+Whatever the policy, a look-up outside the axes is reported (``outside``), so that the number
+of operating points that fell outside each map can be counted for a run's report; a fuel map
+never returns a fill value such as zero outside its grid.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numba import njit
+
+from hdhils.errors import HdhilsError
+
+CLAMP, EXTRAPOLATE, ERROR = 0, 1, 2
+POLICIES = {"clamp": CLAMP, "extrapolate": EXTRAPOLATE, "error": ERROR}
+
+
+@njit(cache=True)
+def bracket(axis, q, policy):
+    """Interval of ``q`` on a strictly increasing ``axis``: (i0, i1, weight of i1, outside)."""
+    if q != q:
+        raise ValueError("table look-up with a NaN query")
+    n = axis.shape[0]
+    outside = q < axis[0] or q > axis[n - 1]
+    if outside and policy == ERROR:
+        raise ValueError("table look-up outside the axis (policy 'error')")
+    if n == 1:
+        return 0, 0, 0.0, outside
+    if q <= axis[0]:
+        i = 0
+    elif q >= axis[n - 1]:
+        i = n - 2
+    else:
+        i = np.searchsorted(axis, q, side="right") - 1
+    t = (q - axis[i]) / (axis[i + 1] - axis[i])
+    if policy == CLAMP:
+        t = min(max(t, 0.0), 1.0)
+    return i, i + 1, t, outside
+
+
+@njit(cache=True)
+def interp1(x, v, qx, policy):
+    """v(qx) on axis x; returns (value, outside)."""
+    i0, i1, t, out = bracket(x, qx, policy)
+    return v[i0] + t * (v[i1] - v[i0]), out
+
+
+@njit(cache=True)
+def interp2(x, y, v, qx, qy, policy):
+    """Bilinear v(qx, qy), ``v[i, j]`` at ``(x[i], y[j])``; returns (value, outside)."""
+    i0, i1, t, ox = bracket(x, qx, policy)
+    j0, j1, u, oy = bracket(y, qy, policy)
+    a = v[i0, j0] + u * (v[i0, j1] - v[i0, j0])
+    b = v[i1, j0] + u * (v[i1, j1] - v[i1, j0])
+    return a + t * (b - a), ox or oy
+
+
+@njit(cache=True)
+def interp3(x, y, z, v, qx, qy, qz, policy):
+    """Trilinear v(qx, qy, qz), ``v[i, j, k]`` at ``(x[i], y[j], z[k])``; returns (value, outside)."""
+    i0, i1, t, ox = bracket(x, qx, policy)
+    j0, j1, u, oy = bracket(y, qy, policy)
+    k0, k1, w, oz = bracket(z, qz, policy)
+    c00 = v[i0, j0, k0] + w * (v[i0, j0, k1] - v[i0, j0, k0])
+    c01 = v[i0, j1, k0] + w * (v[i0, j1, k1] - v[i0, j1, k0])
+    c10 = v[i1, j0, k0] + w * (v[i1, j0, k1] - v[i1, j0, k0])
+    c11 = v[i1, j1, k0] + w * (v[i1, j1, k1] - v[i1, j1, k0])
+    a = c00 + u * (c01 - c00)
+    b = c10 + u * (c11 - c10)
+    return a + t * (b - a), ox or oy or oz
+
+
+@njit(cache=True)
+def _many1(x, v, qx, policy, out):
+    n_out = 0
+    for k in range(qx.shape[0]):
+        out[k], o = interp1(x, v, qx[k], policy)
+        n_out += o
+    return n_out
+
+
+@njit(cache=True)
+def _many2(x, y, v, qx, qy, policy, out):
+    n_out = 0
+    for k in range(qx.shape[0]):
+        out[k], o = interp2(x, y, v, qx[k], qy[k], policy)
+        n_out += o
+    return n_out
+
+
+@njit(cache=True)
+def _many3(x, y, z, v, qx, qy, qz, policy, out):
+    n_out = 0
+    for k in range(qx.shape[0]):
+        out[k], o = interp3(x, y, z, v, qx[k], qy[k], qz[k], policy)
+        n_out += o
+    return n_out
+
+
+@dataclass(frozen=True)
+class Lookup:
+    """Values at the query points and how many points fell outside the table's axes."""
+
+    values: np.ndarray
+    n_outside: int
+
+
+@dataclass(frozen=True)
+class Table:
+    """A 1-D, 2-D or 3-D table with its axes and its out-of-range policy.
+
+    ``Table("eg_max_trq", (eg_rev,), eg_max_trq)(1200.0)``; ``.lookup(...)`` also counts the
+    points outside the axes. ``axis_names`` are used in messages only.
+    """
+
+    name: str
+    axes: tuple[np.ndarray, ...]
+    values: np.ndarray
+    policy: str = "clamp"
+    axis_names: tuple[str, ...] = field(default=())
+
+    def __post_init__(self):
+        axes = tuple(np.ascontiguousarray(a, dtype=float).reshape(-1) for a in self.axes)
+        values = np.ascontiguousarray(self.values, dtype=float)
+        names = self.axis_names or tuple(f"axis {k + 1}" for k in range(len(axes)))
+        if not 1 <= len(axes) <= 3:
+            raise HdhilsError(f"table {self.name}: 1 to 3 axes are supported, found {len(axes)}")
+        if self.policy not in POLICIES:
+            raise HdhilsError(f"table {self.name}: policy must be one of {', '.join(POLICIES)}, "
+                              f"found {self.policy!r}")
+        for name, a in zip(names, axes):
+            if a.size == 0 or not np.all(np.isfinite(a)) or np.any(np.diff(a) <= 0):
+                raise HdhilsError(f"table {self.name}: {name} must be finite, non-empty and strictly "
+                                  f"increasing, found {a.tolist()}")
+        want = tuple(a.size for a in axes)
+        if values.shape != want:
+            raise HdhilsError(f"table {self.name}: values have shape {values.shape}, axes need {want}")
+        if not np.all(np.isfinite(values)):
+            raise HdhilsError(f"table {self.name}: values must be finite")
+        object.__setattr__(self, "axes", axes)
+        object.__setattr__(self, "values", values)
+        object.__setattr__(self, "axis_names", names)
+
+    @classmethod
+    def from_parameters(cls, ps, name: str, policy: str = "clamp") -> "Table":
+        """The table ``name`` of a parameter set, over the axes its schema names."""
+        spec = ps.spec(name)
+        return cls(name, tuple(ps[a] for a in spec.axes), ps[name], policy, spec.axes)
+
+    def lookup(self, *queries) -> Lookup:
+        if len(queries) != len(self.axes):
+            raise HdhilsError(f"table {self.name}: needs {len(self.axes)} query values, found {len(queries)}")
+        qs = np.broadcast_arrays(*(np.asarray(q, dtype=float) for q in queries))
+        shape = qs[0].shape
+        flat = [np.ascontiguousarray(q).reshape(-1) for q in qs]
+        for name, axis, q in zip(self.axis_names, self.axes, flat):
+            if np.any(np.isnan(q)):
+                raise HdhilsError(f"table {self.name}: a query on {name} is NaN")
+            if self.policy == "error":
+                bad = (q < axis[0]) | (q > axis[-1])
+                if np.any(bad):
+                    raise HdhilsError(f"table {self.name}: query {q[bad][0]:g} on {name} is outside "
+                                      f"[{axis[0]:g}, {axis[-1]:g}] (policy 'error')")
+        out = np.empty(flat[0].shape)
+        policy = POLICIES[self.policy]
+        if len(self.axes) == 1:
+            n = _many1(self.axes[0], self.values, flat[0], policy, out)
+        elif len(self.axes) == 2:
+            n = _many2(*self.axes, self.values, *flat, policy, out)
+        else:
+            n = _many3(*self.axes, self.values, *flat, policy, out)
+        return Lookup(out.reshape(shape), int(n))
+
+    def __call__(self, *queries):
+        result = self.lookup(*queries).values
+        return float(result) if result.ndim == 0 else result
