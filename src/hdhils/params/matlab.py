@@ -406,7 +406,7 @@ class _Interpreter:
         self._fail(f"expected a value, found {found}")
 
     def _matrix(self) -> np.ndarray:
-        self._advance()  # '['
+        open_line = self._advance().line  # '['
         self.in_matrix.append(True)
         rows: list[tuple[int, list[np.ndarray]]] = []
         row: list[np.ndarray] = []
@@ -414,7 +414,7 @@ class _Interpreter:
         while True:
             t = self.tok
             if t.kind == "EOF":
-                self._fail("matrix not closed with ']'", row_line)
+                self._fail("matrix opened here is not closed with ']'", open_line)
             if self._is("]"):
                 self._advance()
                 break
