@@ -6,7 +6,7 @@ ROOT = Path(__file__).resolve().parents[1]
 FIXTURES = ROOT / "tests" / "fixtures"
 MATLAB_FIXTURES = FIXTURES / "matlab"
 SEED = ROOT.parent / "shared" / "seed" / "000_dcdc7c6af7d263db.txt"
-REFERENCE_DIR = ROOT / "src" / "hdhils" / "params" / "reference"
+REFERENCE_DIR = ROOT / "src" / "hdhils" / "params" / "data"
 
 
 @pytest.fixture

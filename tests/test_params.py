@@ -6,7 +6,7 @@ import shutil
 import numpy as np
 import pytest
 
-from conftest import MATLAB_FIXTURES
+from conftest import MATLAB_FIXTURES, REFERENCE_DIR
 from hdhils.errors import ValidationError
 from hdhils.params import SCHEMAS, dumps_m, dumps_toml, import_m, load, load_toml, reference
 from hdhils.params.schema import GROUPS
@@ -69,7 +69,7 @@ def test_errata_are_applied():
 
 
 def test_errata_file_lists_every_correction():
-    text = (MATLAB_FIXTURES.parents[2] / "src" / "hdhils" / "params" / "reference" / "ERRATA.md").read_text()
+    text = (REFERENCE_DIR / "ERRATA.md").read_text()
     ids = re.findall(r"^\| ([PS]\d+) \|", text, flags=re.M)
     assert ids == [f"P{k}" for k in range(1, 7)] + [f"S{k}" for k in range(1, 12)]
 

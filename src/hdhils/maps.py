@@ -35,38 +35,47 @@ from hdhils.errors import HdhilsError
 CLAMP, EXTRAPOLATE, ERROR = 0, 1, 2
 POLICIES = {"clamp": CLAMP, "extrapolate": EXTRAPOLATE, "error": ERROR}
 
+# The scalar look-ups are inlined into their callers at numba's IR level: LLVM does not inline
+# across numba function boundaries, and a call costs ~25 ns here against ~5 ns for the look-up
+# itself (benchmarks/lookups.py), which the 0.5 ms kernel cannot afford.
 
-@njit(cache=True)
+
+@njit(cache=True, inline="always")
 def bracket(axis, q, policy):
-    """Interval of ``q`` on a strictly increasing ``axis``: (i0, i1, weight of i1, outside)."""
+    """Interval of ``q`` on a strictly increasing ``axis``: (i0, i1, weight of i1, outside).
+
+    A hand-written bisection: the axes are short (≤ ~20 points) and this is the kernel's
+    innermost operation, called several times per 0.5 ms step.
+    """
     if q != q:
         raise ValueError("table look-up with a NaN query")
     n = axis.shape[0]
     outside = q < axis[0] or q > axis[n - 1]
     if outside and policy == ERROR:
         raise ValueError("table look-up outside the axis (policy 'error')")
-    if n == 1:
-        return 0, 0, 0.0, outside
-    if q <= axis[0]:
-        i = 0
-    elif q >= axis[n - 1]:
-        i = n - 2
-    else:
-        i = np.searchsorted(axis, q, side="right") - 1
-    t = (q - axis[i]) / (axis[i + 1] - axis[i])
+    lo, hi = 0, n - 1
+    while hi - lo > 1:
+        mid = (lo + hi) >> 1
+        if q >= axis[mid]:
+            lo = mid
+        else:
+            hi = mid
+    if hi == lo:  # a one-point axis: constant along it
+        return lo, hi, 0.0, outside
+    t = (q - axis[lo]) / (axis[hi] - axis[lo])
     if policy == CLAMP:
         t = min(max(t, 0.0), 1.0)
-    return i, i + 1, t, outside
+    return lo, hi, t, outside
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def interp1(x, v, qx, policy):
     """v(qx) on axis x; returns (value, outside)."""
     i0, i1, t, out = bracket(x, qx, policy)
     return v[i0] + t * (v[i1] - v[i0]), out
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def interp2(x, y, v, qx, qy, policy):
     """Bilinear v(qx, qy), ``v[i, j]`` at ``(x[i], y[j])``; returns (value, outside)."""
     i0, i1, t, ox = bracket(x, qx, policy)
@@ -76,7 +85,7 @@ def interp2(x, y, v, qx, qy, policy):
     return a + t * (b - a), ox or oy
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def interp3(x, y, z, v, qx, qy, qz, policy):
     """Trilinear v(qx, qy, qz), ``v[i, j, k]`` at ``(x[i], y[j], z[k])``; returns (value, outside)."""
     i0, i1, t, ox = bracket(x, qx, policy)

@@ -32,9 +32,9 @@ from hdhils.params.schema import ALIASES, GROUPS, MATLAB_FILES, MODELS, SCHEMAS,
 
 REFERENCE_SOURCES = {
     "parallel": "Kokujikan No. 281 (2007), Attached Sheet 1: SILS reference parameters for the parallel "
-                "HEV model, errata corrected (hdhils params/reference/ERRATA.md)",
+                "HEV model, errata corrected (hdhils params/data/ERRATA.md)",
     "series": "Kokujikan No. 281 (2007), Attached Sheet 2: SILS reference parameters for the series "
-              "HEV model, errata corrected (hdhils params/reference/ERRATA.md)",
+              "HEV model, errata corrected (hdhils params/data/ERRATA.md)",
 }
 
 
@@ -229,7 +229,7 @@ def reference(model: str) -> ParameterSet:
     """The embedded SILS reference set of Attached Sheet 1 (parallel) or 2 (series)."""
     if model not in MODELS:
         raise HdhilsError(f"unknown model {model!r}; expected one of {', '.join(MODELS)}")
-    with resources.as_file(resources.files("hdhils.params.reference") / f"{model}.toml") as p:
+    with resources.as_file(resources.files("hdhils.params.data") / f"{model}.toml") as p:
         return load_toml(p)
 
 

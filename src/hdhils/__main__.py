@@ -1,0 +1,5 @@
+import sys
+
+from hdhils.cli import main
+
+sys.exit(main())
