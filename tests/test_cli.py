@@ -115,3 +115,30 @@ def test_hermite_cli_writes_table_and_refuses_bad_data(tmp_path):
     r = hdhils("hermite", pts, "--x", "speed", "--y", "cmd", "--z", "torque", "--x-grid", "600,a",
                "--y-grid", "0,100", "-o", out2)
     assert_user_error(r, "--x-grid: expected comma-separated numbers, found '600,a'")
+
+
+_RAGGED_ROW = "    [0.0, 0.0, 3.0, 40.0, 78.0, 116.0, 153.0, 191.0, 228.0, 266.0, 304.0],\n"
+
+
+@pytest.mark.parametrize("old, new, words", [
+    (_RAGGED_ROW, _RAGGED_ROW.replace(" 304.0]", "]"), "ragged array"),  # first match: eg_tq_exbr_map
+    ("eg_max_trq = [0.1, 380.0", "eg_max_trq = [380.0", "does not match its axes"),
+    ("eg_tq = [0.0, 10.0, 20.0", "eg_tq = [0.0, 20.0, 10.0", "axis must be strictly increasing"),
+    ("ms = 6000.0", "ms = nan", "expected a finite number"),
+    ("rd = 0.4", "rd = -inf", "expected a finite number"),
+    ("nf = 4.9", "", "nf: missing required parameter"),
+    ("nf = 4.9", "nf = 4.9\nnf_x = 1.0", "nf_x: unknown parameter"),
+    ("ms = 6000.0", "ms = true", "ms: expected a number, found a boolean"),
+])
+def test_each_bad_input_exits_1_with_one_message_and_no_output(tmp_path, reference_toml_text, old, new, words):
+    text = reference_toml_text("parallel").replace(old, new, 1)
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text)
+    r = hdhils("params", "validate", bad)
+    assert_user_error(r, str(bad), words)
+    assert len(r.stderr.strip().splitlines()) == 1, r.stderr
+    out = tmp_path / "out"
+    out.mkdir()
+    r = hdhils("params", "export-m", bad, "-o", out)
+    assert_user_error(r, words)
+    assert list(out.iterdir()) == []
