@@ -81,3 +81,15 @@ def test_read_points_errors_name_line_and_column(tmp_path):
     path.write_text("speed,cmd,torque\n600,0,nan\n")
     with pytest.raises(HdhilsError, match=r"p.csv:2: column 'torque': expected a finite number"):
         read_points(path, "speed", "cmd", "torque")
+
+
+def test_clamp_holds_end_values_and_single_point_lines_are_constant():
+    x = [0.0, 1.0, 2.0, 0.0, 1.0, 5.0]
+    y = [0.0, 0.0, 0.0, 1.0, 1.0, 2.0]  # the line y = 2 has one point
+    z = [0.0, 1.0, 2.0, 1.0, 2.0, 7.0]
+    t = hermite_table(x, y, z, [0.0, 3.0], [0.0, 2.0, 3.0], outside="clamp", single_point_lines=True)
+    assert t.values[:, 0].tolist() == [0.0, 2.0]  # x = 3 beyond line y = 0 holds its end value 2
+    assert t.values[:, 1].tolist() == [7.0, 7.0]  # constant along x
+    assert t.values[:, 2].tolist() == [7.0, 7.0]  # y = 3 beyond the lines holds line y = 2
+    with pytest.raises(HermiteError, match="outside must be one of"):
+        hermite_table(x, y, z, [0.0], [0.0], outside="zero")

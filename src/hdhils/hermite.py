@@ -57,12 +57,23 @@ def _outside(grid: np.ndarray, lo: float, hi: float) -> np.ndarray:
     return grid[(grid < lo) | (grid > hi)]
 
 
-def hermite_table(x, y, z, x_grid, y_grid, *, extrapolate: bool = False,
-                  labels: tuple[str, str] = ("x", "y"), rows=None) -> HermiteTable:
+OUTSIDE = ("error", "extrapolate", "clamp")
+
+
+def hermite_table(x, y, z, x_grid, y_grid, *, extrapolate: bool = False, outside: str | None = None,
+                  single_point_lines: bool = False, labels: tuple[str, str] = ("x", "y"),
+                  rows=None) -> HermiteTable:
     """Table ``z(x_grid, y_grid)`` from points ``(x, y, z)`` on lines of constant ``y``.
 
-    ``rows`` (optional) gives each point's line in the input file, for messages.
+    ``outside`` says what grid values beyond a line's data (or beyond the lines) get:
+    ``"error"`` (the default), ``"extrapolate"`` (the PCHIP end pieces; ``extrapolate=True`` is
+    the same) or ``"clamp"`` (the end value of the data). ``single_point_lines`` accepts a line
+    of one point as constant along x (an idle point of a fuel map). ``rows`` gives each point's
+    line in the input file, for messages.
     """
+    outside = outside or ("extrapolate" if extrapolate else "error")
+    if outside not in OUTSIDE:
+        raise HermiteError(f"outside must be one of {', '.join(OUTSIDE)}, found {outside!r}")
     x, y, z = (np.asarray(a, dtype=float).reshape(-1) for a in (x, y, z))
     if not (x.size == y.size == z.size):
         raise HermiteError(f"x, y and z have different lengths ({x.size}, {y.size}, {z.size})")
@@ -76,7 +87,7 @@ def hermite_table(x, y, z, x_grid, y_grid, *, extrapolate: bool = False,
     if line_values.size < MIN_POINTS_PER_LINE:
         raise HermiteError(f"need at least {MIN_POINTS_PER_LINE} lines of constant {ly} to interpolate "
                            f"along {ly}, found {line_values.size}")
-    if not extrapolate:
+    if outside == "error":
         out = _outside(yg, line_values[0], line_values[-1])
         if out.size:
             raise HermiteError(f"{ly} grid value {out[0]:g} is outside the data [{line_values[0]:g}, "
@@ -84,6 +95,9 @@ def hermite_table(x, y, z, x_grid, y_grid, *, extrapolate: bool = False,
     along_x = np.empty((line_values.size, xg.size))
     for k, yv in enumerate(line_values):
         on_line = np.flatnonzero(y == yv)
+        if on_line.size == 1 and single_point_lines:
+            along_x[k] = z[on_line[0]]
+            continue
         if on_line.size < MIN_POINTS_PER_LINE:
             raise HermiteError(f"line {ly} = {yv:g} has {on_line.size} point(s), at least "
                                f"{MIN_POINTS_PER_LINE} are needed (row {rows[on_line[0]]})")
@@ -93,13 +107,15 @@ def hermite_table(x, y, z, x_grid, y_grid, *, extrapolate: bool = False,
         if dup.size:
             a, b = rows[order[dup[0]]], rows[order[dup[0] + 1]]
             raise HermiteError(f"line {ly} = {yv:g}: {lx} = {xs[dup[0]]:g} appears twice (rows {a} and {b})")
-        if not extrapolate:
+        if outside == "error":
             out = _outside(xg, xs[0], xs[-1])
             if out.size:
                 raise HermiteError(f"line {ly} = {yv:g}: {lx} grid value {out[0]:g} is outside its data "
                                    f"[{xs[0]:g}, {xs[-1]:g}]; use extrapolation to allow it")
-        along_x[k] = PchipInterpolator(xs, z[order], extrapolate=True)(xg)
-    values = PchipInterpolator(line_values, along_x, axis=0, extrapolate=True)(yg).T
+        at = np.clip(xg, xs[0], xs[-1]) if outside == "clamp" else xg
+        along_x[k] = PchipInterpolator(xs, z[order], extrapolate=True)(at)
+    at = np.clip(yg, line_values[0], line_values[-1]) if outside == "clamp" else yg
+    values = PchipInterpolator(line_values, along_x, axis=0, extrapolate=True)(at).T
     return HermiteTable(xg, yg, np.ascontiguousarray(values))
 
 

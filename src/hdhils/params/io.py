@@ -63,8 +63,8 @@ def _where(path: Path, lines: dict, table: str, key: str) -> str:
     return f"{path}:{line}" if line else str(path)
 
 
-def load_toml(path: Path | str) -> ParameterSet:
-    """Read and validate a TOML parameter file."""
+def read_toml(path: Path | str) -> tuple[str, str, bool, dict[str, RawValue], list[Problem]]:
+    """A TOML parameter file's model, source, fragment flag, raw values and structural problems."""
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")
@@ -83,12 +83,15 @@ def load_toml(path: Path | str) -> ParameterSet:
                                        f"expected one of {', '.join(map(repr, MODELS))}, found {found!r}")])
     model = meta["model"]
     source = meta.get("source", str(path))
+    fragment = meta.get("fragment", False)
     for key in meta:
-        if key not in ("model", "source"):
+        if key not in ("model", "source", "fragment"):
             problems.append(Problem(_where(path, lines, "meta", key), f"meta.{key}",
-                                    "unknown key (meta holds only 'model' and 'source')"))
+                                    "unknown key (meta holds only 'model', 'source' and 'fragment')"))
     if not isinstance(source, str):
         problems.append(Problem(_where(path, lines, "meta", "source"), "meta.source", "expected a string"))
+    if not isinstance(fragment, bool):
+        problems.append(Problem(_where(path, lines, "meta", "fragment"), "meta.fragment", "expected true or false"))
     specs = SCHEMAS[model]
     raw: dict[str, RawValue] = {}
     for table, content in doc.items():
@@ -110,6 +113,15 @@ def load_toml(path: Path | str) -> ParameterSet:
                 problems.append(Problem(where, f"{table}.{key}", f"belongs in [{specs[key].group}]"))
                 continue
             raw[key] = RawValue(value, where)
+    return model, source, bool(fragment), raw, problems
+
+
+def load_toml(path: Path | str) -> ParameterSet:
+    """Read and validate a complete TOML parameter file."""
+    model, source, fragment, raw, problems = read_toml(path)
+    if fragment:
+        raise HdhilsError(f"{path}: is a fragment (some parameters of a set); merge it into a vehicle with "
+                          "'hdhils params merge VEHICLE FRAGMENT -o OUT.toml'")
     try:
         ps = build(model, raw, source, str(path))
     except ValidationError as e:
@@ -117,6 +129,30 @@ def load_toml(path: Path | str) -> ParameterSet:
     if problems:
         raise ValidationError(problems)
     return ps
+
+
+def merge(base: ParameterSet, updates: dict[str, RawValue], source: str) -> tuple[ParameterSet, list[str]]:
+    """``base`` with some parameters replaced, validated as a whole.
+
+    A table of ``base`` that is not replaced but whose axes are is resampled onto the new axes
+    (clamped linear interpolation), and a note says so.
+    """
+    from hdhils.maps import Table
+
+    raw = {name: RawValue(value, f"{base.source}") for name, value in base.items()}
+    raw.update(updates)
+    notes = []
+    for name, spec in base.specs.items():
+        if spec.kind != "table" or name in updates or not any(a in updates for a in spec.axes):
+            continue
+        new_axes = [np.asarray(raw[a].value, dtype=float).reshape(-1) for a in spec.axes]
+        if all(n.shape == base[a].shape and np.array_equal(n, base[a]) for n, a in zip(new_axes, spec.axes)):
+            continue
+        grids = np.meshgrid(*new_axes, indexing="ij")
+        values = Table.from_parameters(base, name).lookup(*grids).values
+        raw[name] = RawValue(values, raw[name].where)
+        notes.append(f"{name} resampled onto the new {' x '.join(spec.axes)} (clamped linear interpolation)")
+    return build(base.model, raw, source, base.source), notes
 
 
 def _toml_number(spec_kind: str, x) -> str:
@@ -133,14 +169,22 @@ def _toml_array(arr: np.ndarray, indent: int) -> str:
     return "[\n" + ",\n".join(inner) + ",\n" + " " * indent + "]"
 
 
-def dumps_toml(ps: ParameterSet) -> str:
-    """The set as TOML, one table per component, each key commented with unit and meaning."""
-    out = [f"# hdhils parameter set ({ps.model} HEV model); units as in the Attached Sheets.\n",
-           tomli_w.dumps({"meta": {"model": ps.model, "source": ps.source}})]
-    for group, names in ps.groups().items():
+def dumps_toml_values(model: str, source: str, values: dict[str, object], fragment: bool = False) -> str:
+    """Values of a model as TOML, one table per component, each key commented with unit and meaning."""
+    specs = SCHEMAS[model]
+    meta = {"model": model, "source": source}
+    if fragment:
+        meta["fragment"] = True
+    kind = "fragment" if fragment else "set"
+    out = [f"# hdhils parameter {kind} ({model} HEV model); units as in the Attached Sheets.\n",
+           tomli_w.dumps({"meta": meta})]
+    for group in GROUPS:
+        names = [n for n in specs if specs[n].group == group and n in values]
+        if not names:
+            continue
         out.append(f"\n[{group}]\n")
         for name in names:
-            spec, value = ps.spec(name), ps[name]
+            spec, value = specs[name], values[name]
             note = f"  # [{spec.unit}] {spec.meaning}"
             if spec.axes:
                 note += f"; axes: {' x '.join(spec.axes)}"
@@ -149,6 +193,11 @@ def dumps_toml(ps: ParameterSet) -> str:
             else:
                 out.append(f"{name} = {_toml_number(spec.kind, value)}{note}\n")
     return "".join(out)
+
+
+def dumps_toml(ps: ParameterSet) -> str:
+    """The set as TOML (see :func:`dumps_toml_values`)."""
+    return dumps_toml_values(ps.model, ps.source, dict(ps.items()))
 
 
 def save_toml(ps: ParameterSet, path: Path | str) -> None:

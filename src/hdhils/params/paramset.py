@@ -118,7 +118,8 @@ class ParameterSet:
                 elif not np.array_equal(a, b):
                     idx = tuple(int(i) for i in np.argwhere(a != b)[0])
                     n = int(np.count_nonzero(a != b))
-                    lines.append(f"{name}: {n} value(s) differ, first at {list(idx)}: {a[idx]!r} != {b[idx]!r}")
+                    lines.append(f"{name}: {n} value(s) differ, first at {list(idx)}: {float(a[idx])!r} != "
+                                 f"{float(b[idx])!r}")
             elif a != b or type(a) is not type(b):
                 lines.append(f"{name}: {a!r} != {b!r}")
         return lines

@@ -1,0 +1,1 @@
+"""Reports: criteria tables with clause references, figures, manifests."""

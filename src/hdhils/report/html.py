@@ -1,0 +1,74 @@
+"""Self-contained HTML reports: a criteria table with clause references, notes, figures
+(PNG embedded), and a manifest of input hashes and the tool version beside it."""
+from __future__ import annotations
+
+import base64
+import hashlib
+import html
+import io
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from hdhils import __version__
+
+
+@dataclass
+class Report:
+    title: str
+    rows: list[tuple[str, str, str, bool]] = field(default_factory=list)  # criterion, clause, found, passed
+    notes: list[str] = field(default_factory=list)
+    tables: list[tuple[str, list[str], list[list[str]]]] = field(default_factory=list)
+    figures: list = field(default_factory=list)  # callables drawing on a matplotlib Figure
+    inputs: list[Path] = field(default_factory=list)
+    outputs: list[str] = field(default_factory=list)
+
+
+def sha256_of(path: Path) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def _figure_png(draw) -> str:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(8, 5), layout="constrained")
+    draw(fig)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=90)
+    return base64.b64encode(buf.getvalue()).decode()
+
+
+def render(report: Report) -> dict[str, str]:
+    """File name -> text: ``index.html`` and ``manifest.json``."""
+    e = html.escape
+    passed = all(r[3] for r in report.rows)
+    parts = [f"<!doctype html><html><head><meta charset='utf-8'><title>{e(report.title)}</title>",
+             "<style>body{font-family:sans-serif;max-width:960px;margin:2em auto}table{border-collapse:collapse}"
+             "td,th{border:1px solid #bbb;padding:3px 8px;font-size:90%}.pass{color:#060}.fail{color:#b00;"
+             "font-weight:bold}</style></head><body>",
+             f"<h1>{e(report.title)}</h1>",
+             f"<p>hdhils {e(__version__)} &mdash; overall: <span class='{'pass' if passed else 'fail'}'>"
+             f"{'PASS' if passed else 'FAIL'}</span></p>",
+             "<h2>Criteria</h2><table><tr><th>criterion</th><th>clause</th><th>found</th><th>result</th></tr>"]
+    for criterion, clause, found, ok in report.rows:
+        parts.append(f"<tr><td>{e(criterion)}</td><td>{e(clause)}</td><td>{e(found)}</td>"
+                     f"<td class='{'pass' if ok else 'fail'}'>{'pass' if ok else 'FAIL'}</td></tr>")
+    parts.append("</table>")
+    if report.notes:
+        parts.append("<h2>Notes</h2><ul>" + "".join(f"<li>{e(n)}</li>" for n in report.notes) + "</ul>")
+    for caption, header, body in report.tables:
+        parts.append(f"<h2>{e(caption)}</h2><table><tr>" + "".join(f"<th>{e(h)}</th>" for h in header) + "</tr>")
+        parts.extend("<tr>" + "".join(f"<td>{e(c)}</td>" for c in row) + "</tr>" for row in body)
+        parts.append("</table>")
+    if report.figures:
+        parts.append("<h2>Figures</h2>")
+        parts.extend(f"<p><img alt='figure {k + 1}' src='data:image/png;base64,{_figure_png(draw)}'></p>"
+                     for k, draw in enumerate(report.figures))
+    parts.append("<h2>Inputs</h2><ul>" + "".join(f"<li>{e(str(p))} <code>sha256 {sha256_of(p)}</code></li>"
+                                                 for p in report.inputs) + "</ul></body></html>\n")
+    manifest = {"tool": "hdhils", "version": __version__, "title": report.title, "pass": passed,
+                "inputs": {str(p): sha256_of(p) for p in report.inputs}, "outputs": report.outputs}
+    return {"index.html": "".join(parts), "manifest.json": json.dumps(manifest, indent=1) + "\n"}
