@@ -74,3 +74,40 @@ def test_rule_failure_exits_1_names_rule_and_writes_nothing(tmp_path):
 def test_model_disagreeing_with_merge_target(tmp_path):
     r = hdhils(*BATTERY, "--merge", "parallel", "--model", "series", "-o", tmp_path / "x.toml")
     assert_user_error(r, "--model series disagrees with --merge parallel")
+
+
+def _edited(tmp_path, name, edit):
+    folder = tmp_path / f"case{len(list(tmp_path.glob('case*')))}"
+    folder.mkdir()
+    path = folder / name
+    path.write_text(edit((EXAMPLES / name).read_text()))
+    return path
+
+
+def _shift_first_speed(text):
+    lines = text.splitlines()
+    cells = lines[1].split(",")
+    cells[4] = str(float(cells[3]) + 200.0)
+    lines[1] = ",".join(cells)
+    return "\n".join(lines) + "\n"
+
+
+def test_each_bad_input_exits_1_naming_rule_or_place_and_writes_nothing(tmp_path):
+    out = tmp_path / "out.toml"
+    cases = [
+        (["components", "motor", _edited(tmp_path, "motor.csv", lambda t: t.replace("torque_nm", "torque_kgm")),
+          "--max-speed-rpm", "9000"], "column 'torque_kgm': unit not accepted for torque"),
+        (["components", "motor", _edited(tmp_path, "motor.csv", lambda t: t.replace(",mode,", ",regime,")),
+          "--max-speed-rpm", "9000"], "missing column 'mode'"),
+        (["components", "motor", _edited(tmp_path, "motor.csv", _shift_first_speed), "--max-speed-rpm", "9000"],
+         "Ch.2 §4-4-1 (2): each speed within +-1 % or +-10 r/min"),
+        (["components", "battery", _edited(tmp_path, "battery.csv",
+                                           lambda t: "\n".join(t.splitlines()[:9]) + "\n"), *BATTERY[3:]],
+         "Ch.2 §5-1-4 (1): depth of discharge at 3 levels or more — 2 levels"),
+        (["components", "battery", _edited(tmp_path, "battery.csv", lambda t: t.replace("voltage_v", "voltage_mv")),
+          *BATTERY[3:]], "unit not accepted for voltage"),
+    ]
+    for args, words in cases:
+        r = hdhils(*args, "-o", out, "--report", tmp_path / "rep")
+        assert_user_error(r, words)
+        assert not out.exists() and not (tmp_path / "rep").exists()
