@@ -107,6 +107,22 @@ def cmd_hermite(args) -> int:
     return 0
 
 
+def cmd_signals(args) -> int:
+    from hdhils.sim.signals import signals
+
+    table = signals(args.model)
+    if args.json:
+        print(json.dumps([s.to_dict() for s in table], indent=1, ensure_ascii=False))
+        return 0
+    n_in = sum(s.direction == "input" for s in table)
+    print(f"{args.model} HEV model interface (Ch.1 §9, Table {2 if args.model == 'parallel' else 3}): "
+          f"{n_in} inputs, {len(table) - n_in} outputs")
+    for s in table:
+        print(f"  {s.block:<17} {s.direction:<6} {s.number:>2}  {s.name:<22} {s.unit or '-':<7} {s.designation}"
+              + (f" ({s.remarks})" if s.remarks else ""))
+    return 0
+
+
 def _grid(text: str | None, option: str):
     from hdhils.hermite import parse_grid
 
@@ -285,6 +301,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--connection-resistance-ohm", type=float, default=0.0)
     _add_component_outputs(p)
     p.set_defaults(func=cmd_components_battery)
+
+    p = sub.add_parser("signals", help="the models' input and output signals (Ch.1 §9, Tables 2 and 3)")
+    p.add_argument("model", choices=["parallel", "series"])
+    p.add_argument("--json", action="store_true", help="name, key, direction, unit, designation of each signal")
+    p.set_defaults(func=cmd_signals)
 
     p = sub.add_parser("hermite", help="the Hermite interpolation program (Ch.1 §2, Ch.2 §3-5-2 (4))")
     p.add_argument("points", help="CSV file with a header row")

@@ -6,6 +6,9 @@ paragraph it comes from.
 
 # Chapter 1
 GRAVITY_M_S2 = 9.80665  # Ch.1 §6-4 (1)
+TABLE1_SLOPE = (0.9995, 1.0005)  # Ch.1 §8 Table 1: slope of the result against the SILS reference
+TABLE1_INTERCEPT_FRACTION = 0.0005  # Ch.1 §8 Table 1: intercept +-0.05 % or less of the maximum value
+TABLE1_R2_MIN = 0.995  # Ch.1 §8 Table 1: determination coefficient 0.995 or more
 
 # Chapter 2 §3: engine
 ENGINE_MIN_TORQUE_POINTS = 80  # Ch.2 §3-5-2 (3): at least 80 conditions in total ...
