@@ -123,6 +123,21 @@ def cmd_signals(args) -> int:
     return 0
 
 
+def cmd_check(args) -> int:
+    from hdhils.procedures import operation_check as oc
+
+    time_s, channels = oc.read_results_csv(args.results)
+    check = oc.check_results(args.model, time_s, channels, include_initial_row=args.include_initial_row)
+    files = {}
+    if args.csv:
+        files[Path(args.csv)] = oc.results_csv(check)
+    if args.json:
+        files[Path(args.json)] = oc.json_text(check)
+    write_files_atomically(files)
+    print(oc.table_text(check), end="")
+    return 0 if check.passed else 3
+
+
 def _grid(text: str | None, option: str):
     from hdhils.hermite import parse_grid
 
@@ -301,6 +316,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--connection-resistance-ohm", type=float, default=0.0)
     _add_component_outputs(p)
     p.set_defaults(func=cmd_components_battery)
+
+    p = sub.add_parser("check", help="operation check against Attached Sheet 3 / 4 (Ch.1 §8, Table 1); "
+                                     "exit 3 if an item fails")
+    p.add_argument("model", choices=["parallel", "series"])
+    p.add_argument("--results", required=True, help="CSV of a model's results: 'TIME sec' (or time_s) and the "
+                                                    "sheet's column names, e.g. from the official Simulink model")
+    p.add_argument("--csv", help="write the checked channels at the sheet's 0.1 s times")
+    p.add_argument("--json", help="write slope, intercept, r2 and verdicts per item")
+    p.add_argument("--include-initial-row", action="store_true",
+                   help="keep the sheet's all-zero t = 0 row in the comparison")
+    p.set_defaults(func=cmd_check)
 
     p = sub.add_parser("signals", help="the models' input and output signals (Ch.1 §9, Tables 2 and 3)")
     p.add_argument("model", choices=["parallel", "series"])

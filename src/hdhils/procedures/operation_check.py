@@ -1,0 +1,140 @@
+"""Operation check of the HEV model for approval (Kokujikan No. 281, Ch.1 §8, Table 1).
+
+The model's results, run with the SILS reference parameters and the reference ECU, are held
+against the SILS reference calculation results (Attached Sheet 3 for the parallel model, 4 for
+the series model): for each verification item, the regression of the result on the reference
+must have a slope of 0.9995-1.0005, an intercept within +-0.05 % of the item's maximum value and
+a determination coefficient of 0.995 or more.
+
+Results are compared at the sheet's 0.1 s times. A results table on another time base is
+linearly interpolated onto them (it must cover them); the sheet's all-zero t = 0 row is left
+out unless asked for (see ``data/ERRATA.md``).
+"""
+from __future__ import annotations
+
+import csv
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from hdhils.errors import HdhilsError
+from hdhils.procedures.reference_results import TIME, reference_results
+from hdhils.procedures.stats import ItemCheck, table1_check
+
+# Table 1 verification items -> the reference sheet's column. The series check adds the
+# generator's speed and torque, which Attached Sheet 4 records as well.
+ITEMS = {
+    "parallel": {
+        "vehicle speed": "Speed Out", "motor speed": "Motor Rev", "motor torque": "Motor Tq",
+        "RESS voltage": "RESS Voltage", "RESS current": "RESS Current", "RESS SOC": "RESS SOC",
+        "engine speed": "Ne_rpm Out", "engine torque": "Eng Tq",
+    },
+    "series": {
+        "vehicle speed": "Vehicle Speed", "motor speed": "Motor Speed", "motor torque": "Motor Tq",
+        "RESS voltage": "RESS Voltage", "RESS current": "RESS Current", "RESS SOC": "RESS SOC",
+        "engine speed": "Eng_Ne", "engine torque": "EgDrive Tq",
+        "generator speed": "Gen speed", "generator torque": "Gen_Tq Nm",
+    },
+}
+
+
+@dataclass(frozen=True)
+class OperationCheck:
+    model: str
+    items: list[ItemCheck]
+    time_s: np.ndarray
+    results: dict[str, np.ndarray]  # the checked channels at the sheet's times, by sheet column
+
+    @property
+    def passed(self) -> bool:
+        return all(i.passed for i in self.items)
+
+    def to_json(self) -> dict:
+        return {"model": self.model, "clause": "Kokujikan No. 281, Ch.1 §8, Table 1", "pass": self.passed,
+                "items": [{"item": i.item, "slope": i.regression.slope, "intercept": i.regression.intercept,
+                           "intercept_limit": i.intercept_limit, "r2": i.regression.r2, "n": i.regression.n,
+                           "slope_ok": i.slope_ok, "intercept_ok": i.intercept_ok, "r2_ok": i.r2_ok,
+                           "pass": i.passed} for i in self.items]}
+
+
+def check_results(model: str, time_s, channels: dict[str, np.ndarray], *,
+                  include_initial_row: bool = False) -> OperationCheck:
+    """Table 1 on every verification item; ``channels`` are keyed by the sheet's column names."""
+    ref = reference_results(model, include_initial_row=include_initial_row)
+    time_s = np.asarray(time_s, dtype=float)
+    if time_s.ndim != 1 or time_s.size < 2 or np.any(np.diff(time_s) <= 0):
+        raise HdhilsError("results: the time column must increase strictly")
+    tol = 1e-9
+    if time_s[0] > ref.time_s[0] + tol or time_s[-1] < ref.time_s[-1] - tol:
+        raise HdhilsError(f"results: time {time_s[0]:g} .. {time_s[-1]:g} s does not cover the reference "
+                          f"{ref.time_s[0]:g} .. {ref.time_s[-1]:g} s")
+    missing = [col for col in ITEMS[model].values() if col not in channels]
+    if missing:
+        raise HdhilsError(f"results: missing column(s) {', '.join(missing)}; the check needs "
+                          f"{', '.join(ITEMS[model].values())}")
+    at_ref = {col: np.interp(ref.time_s, time_s, np.asarray(channels[col], dtype=float))
+              for col in ITEMS[model].values()}
+    items = [table1_check(item, ref[col], at_ref[col]) for item, col in ITEMS[model].items()]
+    return OperationCheck(model, items, ref.time_s, at_ref)
+
+
+def read_results_csv(path: Path | str) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """A results table with a ``TIME sec`` (or ``time_s``) column and the sheet's column names."""
+    path = Path(path)
+    try:
+        rows = list(csv.reader(path.open(newline="", encoding="utf-8-sig")))
+    except OSError as e:
+        raise HdhilsError(f"{path}: cannot read ({e.strerror})") from None
+    if not rows:
+        raise HdhilsError(f"{path}: the file is empty; expected a header row")
+    header = [h.strip() for h in rows[0]]
+    time_col = next((c for c in (TIME, "time_s") if c in header), None)
+    if time_col is None:
+        raise HdhilsError(f"{path}:1: no time column ('{TIME}' or 'time_s'); the columns are {', '.join(header)}")
+    data = []
+    for line_no, r in enumerate(rows[1:], 2):
+        if not any(c.strip() for c in r):
+            continue
+        if len(r) != len(header):
+            raise HdhilsError(f"{path}:{line_no}: {len(r)} values, the header has {len(header)}")
+        try:
+            values = [float(c) for c in r]
+        except ValueError:
+            raise HdhilsError(f"{path}:{line_no}: expected numbers only") from None
+        if not all(np.isfinite(values)):
+            raise HdhilsError(f"{path}:{line_no}: a value is not finite (NaN or Inf)")
+        data.append(values)
+    if not data:
+        raise HdhilsError(f"{path}: no data rows below the header")
+    arr = np.array(data)
+    cols = {h: arr[:, j] for j, h in enumerate(header)}
+    return cols.pop(time_col), cols
+
+
+def results_csv(check: OperationCheck) -> str:
+    """The checked channels at the sheet's times, under the sheet's column names."""
+    names = list(check.results)
+    lines = [",".join([TIME] + names)]
+    for k, t in enumerate(check.time_s):
+        lines.append(",".join([f"{t:.1f}"] + [f"{check.results[n][k]:.6g}" for n in names]))
+    return "\n".join(lines) + "\n"
+
+
+def table_text(check: OperationCheck) -> str:
+    head = f"{'item':<18}{'slope':>10}{'intercept':>12}{'limit':>10}{'r2':>9}  result"
+    lines = [f"Operation check, {check.model} model (Ch.1 §8, Table 1: slope 0.9995-1.0005, "
+             f"|intercept| <= 0.05 % of max, r2 >= 0.995)", head]
+    for i in check.items:
+        r = i.regression
+        flags = "" if i.passed else " (" + ", ".join(n for n, ok in (("slope", i.slope_ok), ("intercept",
+                                                     i.intercept_ok), ("r2", i.r2_ok)) if not ok) + ")"
+        lines.append(f"{i.item:<18}{r.slope:>10.5f}{r.intercept:>12.4f}{i.intercept_limit:>10.4f}{r.r2:>9.5f}  "
+                     f"{'pass' if i.passed else 'FAIL'}{flags}")
+    lines.append(f"overall: {'PASS' if check.passed else 'FAIL'}")
+    return "\n".join(lines) + "\n"
+
+
+def json_text(check: OperationCheck) -> str:
+    return json.dumps(check.to_json(), indent=1) + "\n"

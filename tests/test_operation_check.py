@@ -1,0 +1,76 @@
+"""The operation check (Ch.1 §8, Table 1) on results tables."""
+import json
+
+import numpy as np
+import pytest
+
+from hdhils.errors import HdhilsError
+from hdhils.procedures.operation_check import ITEMS, check_results, results_csv
+from hdhils.procedures.reference_results import reference_results
+from test_cli import assert_user_error, hdhils
+
+
+def _sheet_as_results(model, scale=None):
+    ref = reference_results(model)
+    cols = {n: ref[n].copy() for n in ref.names}
+    if scale:
+        for n, f in scale.items():
+            cols[n] = cols[n] * f
+    return ref.time_s, cols
+
+
+@pytest.mark.parametrize("model", ["parallel", "series"])
+def test_the_reference_itself_passes_exactly(model):
+    check = check_results(model, *_sheet_as_results(model))
+    assert check.passed and len(check.items) == len(ITEMS[model])
+    for item in check.items:
+        assert item.regression.slope == pytest.approx(1.0, abs=1e-12)
+        assert item.regression.r2 == pytest.approx(1.0, abs=1e-12)
+
+
+def test_a_result_one_per_mille_fast_fails_the_slope_only():
+    check = check_results("parallel", *_sheet_as_results("parallel", {"Speed Out": 1.001}))
+    speed = next(i for i in check.items if i.item == "vehicle speed")
+    assert not speed.slope_ok and speed.intercept_ok and speed.r2_ok and not check.passed
+    assert all(i.passed for i in check.items if i.item != "vehicle speed")
+
+
+def test_finer_time_base_is_interpolated_onto_the_sheet():
+    ref = reference_results("series")
+    fine_t = np.arange(0.0, ref.time_s[-1] + 1e-9, 0.0005)
+    cols = {n: np.interp(fine_t, ref.time_s, ref[n]) for n in ref.names}
+    assert check_results("series", fine_t, cols).passed
+
+
+def test_bad_results_tables():
+    t, cols = _sheet_as_results("parallel")
+    with pytest.raises(HdhilsError, match="missing column.*Motor Rev"):
+        check_results("parallel", t, {k: v for k, v in cols.items() if k != "Motor Rev"})
+    with pytest.raises(HdhilsError, match="does not cover the reference"):
+        check_results("parallel", t[:100], {k: v[:100] for k, v in cols.items()})
+
+
+def test_cli_writes_csv_and_json_and_exit_codes(tmp_path):
+    t, cols = _sheet_as_results("parallel")
+    path = tmp_path / "run.csv"
+    check = check_results("parallel", t, cols)
+    path.write_text(results_csv(check))
+    out_csv, out_json = tmp_path / "checked.csv", tmp_path / "check.json"
+    r = hdhils("check", "parallel", "--results", path, "--csv", out_csv, "--json", out_json)
+    assert r.returncode == 0, r.stderr
+    assert "overall: PASS" in r.stdout and "vehicle speed" in r.stdout
+    doc = json.loads(out_json.read_text())
+    assert doc["pass"] is True and len(doc["items"]) == 8
+    assert out_csv.read_text().splitlines()[0].startswith("TIME sec,Speed Out")
+    bad = tmp_path / "bad.csv"
+    bad.write_text(path.read_text().replace("\n0.5,", "\n0.5x,", 1))
+    assert_user_error(hdhils("check", "parallel", "--results", bad), "bad.csv:6: expected numbers only")
+    slow = tmp_path / "slow.csv"
+    lines = path.read_text().splitlines()
+    header = lines[0].split(",")
+    j = header.index("Speed Out")
+    rows = [lines[0]] + [",".join(c if k != j else str(float(c) * 0.99) for k, c in enumerate(ln.split(",")))
+                         for ln in lines[1:]]
+    slow.write_text("\n".join(rows) + "\n")
+    r = hdhils("check", "parallel", "--results", slow)
+    assert r.returncode == 3 and "overall: FAIL" in r.stdout and "FAIL (slope)" in r.stdout
