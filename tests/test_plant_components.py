@@ -1,0 +1,63 @@
+"""Component relations of Ch.1 §6 against numbers worked by hand and from the Attached Sheets."""
+import math
+
+import pytest
+
+from hdhils.constants import GRAVITY_M_S2 as G
+from hdhils.params import reference
+from hdhils.plant.battery import current_for_power_a, soc_step_pct, terminal_voltage_v
+from hdhils.plant.shaft import shaft_torque_nm
+from hdhils.plant.vehicle import gradient_rad, running_resistance_n, sheet_load_n
+from hdhils.procedures.reference_results import reference_results
+
+
+def test_running_resistance_by_hand():
+    # Attached Sheet 1 vehicle: mu_r = 0.006, m = 6000 kg, mu_a*A = 0.016 kg/(km/h)^2, 60 km/h, level:
+    # 0.006*6000*9.80665 = 353.0394 N; 0.016*3600*9.80665 = 564.8630 N; total 917.9024 N
+    r = running_resistance_n(60.0, 6000.0, 0.006, 0.016, 0.0, G)
+    assert r == pytest.approx(917.90244, rel=1e-9)
+    # the sheet's form (la + lc*V^2) * g: la = 36 kgf, lc = 0.016 kgf/(km/h)^2 -> the same force
+    ps = reference("parallel")
+    assert sheet_load_n(60.0, ps["la"], ps["lb"], ps["lc"], ps["ms"], 0.0, G) == pytest.approx(r, rel=1e-12)
+    # a 2 % slope adds m*g*sin(atan(0.02)) = 6000*9.80665*0.0199960 = 1176.56 N
+    theta = gradient_rad(2.0)
+    assert theta == pytest.approx(math.atan(0.02))
+    assert running_resistance_n(0.0, 6000.0, 0.0, 0.0, theta, G) == pytest.approx(1176.563, rel=1e-6)
+
+
+def test_battery_current_for_power_matches_attached_sheet_3():
+    # at 5.0 s: SOC 59.29 % -> Vo = 280 + 5*19.29/20 = 284.8225 V; R = 0.001 Ohm; the sheet's 132.00 A at
+    # 284.69 V is P = 37.579 kW; solving (Vo - R*I)*I = P gives the current back
+    vo, r = 280.0 + 5.0 * 19.29 / 20.0, 0.001
+    p = 132.0 * 284.69
+    i, limited = current_for_power_a(p, vo, r)
+    assert not limited
+    assert (vo - r * i) * i == pytest.approx(p, rel=1e-12)
+    assert i == pytest.approx(132.0, abs=0.05)  # the sheet prints voltage to 0.01 V
+    assert terminal_voltage_v(vo, r, i) == pytest.approx(284.69, abs=0.01)
+
+
+def test_battery_power_limit_and_charge_and_zero_resistance():
+    i, limited = current_for_power_a(1e9, 300.0, 0.1)
+    assert limited and i == pytest.approx(300.0 / 0.2)  # Vo / (2 R), at the maximum power Vo^2 / (4 R)
+    i, _ = current_for_power_a(-30000.0, 300.0, 0.01)  # charging: negative power, negative current
+    assert i < 0 and (300.0 - 0.01 * i) * i == pytest.approx(-30000.0, rel=1e-12)
+    assert current_for_power_a(3000.0, 300.0, 0.0) == (10.0, False)
+
+
+def test_soc_is_the_coulomb_count_of_attached_sheet_3():
+    ref = reference_results("parallel")
+    soc = ref["RESS SOC"][0]
+    i = ref["RESS Current"]
+    for k in range(1, len(i)):  # trapezoid of the 0.1 s samples, in 0.5 ms steps
+        current = (i[k - 1] + i[k]) / 2.0
+        for _ in range(200):
+            soc = soc_step_pct(soc, current, 0.0005, 6.0)
+    assert soc == pytest.approx(ref["RESS SOC"][-1], abs=0.02)  # the sheet prints SOC to 0.01 %
+    # by hand: 6 Ah discharged at 36 A for 60 s is 0.6 Ah = 10 % of SOC
+    assert soc_step_pct(60.0, 36.0, 60.0, 6.0) == pytest.approx(50.0)
+
+
+def test_shaft_torque_by_hand():
+    # drive shaft of Ch.1 §10-8: k = 5000 Nm/rad, c = 300 Nms/rad; twist 0.01 rad, slip 0.2 rad/s -> 110 Nm
+    assert shaft_torque_nm(0.01, 10.2, 10.0, 5000.0, 300.0) == pytest.approx(110.0)
