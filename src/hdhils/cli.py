@@ -138,6 +138,54 @@ def cmd_check(args) -> int:
     return 0 if check.passed else 3
 
 
+def cmd_category(args) -> int:
+    from hdhils.procedures.categories import category_spec
+
+    spec = category_spec(args.category, width_m=args.width_m, intercity_ratio_pct=args.intercity_ratio)
+    doc = spec.to_json()
+    if args.json:
+        print(json.dumps(doc, indent=1))
+        return 0
+    print(f"{spec.category}: {spec.vehicle_type}, {spec.gross_vehicle_weight} (Ch.3 Attached Sheet 1; Ch.1 §10-5)")
+    for key, value in doc.items():
+        print(f"  {key:<20} {value}")
+    return 0
+
+
+def cmd_fuel_calc(args) -> int:
+    from hdhils.params import load
+    from hdhils.procedures.fuel import fuel_from_operating_points
+    from hdhils.procedures.operation_check import read_results_csv
+
+    ps = load(args.vehicle)
+    time_s, cols = read_results_csv(args.run)
+
+    def column(label, option, wanted, candidates, required=True):
+        names = [wanted] if wanted else candidates
+        for name in names:
+            if name in cols:
+                return cols[name]
+        if required:
+            raise HdhilsError(f"{args.run}:1: no {label} column ({' or '.join(names)}); give {option}")
+        return None
+
+    result = fuel_from_operating_points(
+        ps, time_s, column("engine speed", "--speed-col", args.speed_col,
+                           ["Ne_rpm_Out", "Ne_out", "Ne out", "Eng_Ne", "Ne_rpm Out"]),
+        column("engine torque", "--torque-col", args.torque_col, ["Eng_Tq", "EgDriveTq", "Eng Tq", "EgDrive Tq"]),
+        column("vehicle speed", "--vehicle-speed-col", args.vehicle_speed_col,
+               ["Speed_Out", "Vehicle_Speed", "Speed Out", "Vehicle Speed", "speed_kmh"], required=False))
+    doc = {"fuel_l": result.fuel_l, "distance_km": result.distance_km, "km_per_l": result.km_per_l,
+           "duration_s": result.duration_s, "points": result.points, "points_outside_map": result.points_outside_map}
+    if args.json:
+        print(json.dumps(doc, indent=1))
+    else:
+        print(f"fuel efficiency calculation (Ch.1 §2, Ch.3 §3-5) on {args.run} with the fuel map of {ps.source}")
+        for key, value in doc.items():
+            print(f"  {key:<20} {value:.6g}" if isinstance(value, float) else f"  {key:<20} {value}")
+    return 0
+
+
 def _grid(text: str | None, option: str):
     from hdhils.hermite import parse_grid
 
@@ -327,6 +375,24 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--include-initial-row", action="store_true",
                    help="keep the sheet's all-zero t = 0 row in the comparison")
     p.set_defaults(func=cmd_check)
+
+    p = sub.add_parser("category", help="standard vehicle specification of a fuel-economy category "
+                                        "(Ch.3 Attached Sheet 1, Ch.1 §10-5)")
+    p.add_argument("category", help="T1..T11, TT1, TT2, BR1..BR5, B1..B7")
+    p.add_argument("--json", action="store_true")
+    p.add_argument("--width-m", type=float, help="overall width (Table 2 prints none for tractors)")
+    p.add_argument("--intercity-ratio", type=float, help="intercity running ratio [%%] instead of the table's")
+    p.set_defaults(func=cmd_category)
+
+    p = sub.add_parser("fuel-calc", help="the fuel efficiency calculation program on a run's engine operating "
+                                         "points (Ch.1 §2, Ch.3 §3-5)")
+    p.add_argument("run", help="CSV with a time column (time_s or 'TIME sec'), engine speed and torque")
+    p.add_argument("vehicle", help="parameter set whose fuel map to use ('parallel', 'series', or a file)")
+    p.add_argument("--speed-col", help="engine speed column [r/min] (default: Ne_rpm_Out, Ne_out, Eng_Ne ...)")
+    p.add_argument("--torque-col", help="engine torque column [Nm] (default: Eng_Tq, EgDriveTq ...)")
+    p.add_argument("--vehicle-speed-col", help="vehicle speed column [km/h] for the distance")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_fuel_calc)
 
     p = sub.add_parser("signals", help="the models' input and output signals (Ch.1 §9, Tables 2 and 3)")
     p.add_argument("model", choices=["parallel", "series"])
