@@ -287,3 +287,9 @@ def test_load_dispatches_by_name_and_suffix(tmp_path):
     (tmp_path / "x.csv").write_text("a")
     with pytest.raises(HdhilsError, match="expected a .toml or .m parameter file"):
         load(tmp_path / "x.csv")
+
+
+def test_load_refuses_a_set_of_the_other_model():
+    from hdhils.errors import HdhilsError
+    with pytest.raises(HdhilsError, match="is a parallel parameter set, not series"):
+        load("parallel", "series")

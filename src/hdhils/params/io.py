@@ -286,12 +286,17 @@ def load(spec: str | Path, model: str | None = None) -> ParameterSet:
     """A parameter set from an embedded name (``parallel``, ``series``), a TOML or a ``.m`` file."""
     text = str(spec)
     if text in MODELS:
-        return reference(text)
-    path = Path(text)
-    if not path.exists():
-        raise HdhilsError(f"{path}: no such file (or give 'parallel' or 'series' for an embedded set)")
-    if path.suffix.lower() == ".m":
-        return import_m(path, model)[0]
-    if path.suffix.lower() == ".toml":
-        return load_toml(path)
-    raise HdhilsError(f"{path}: expected a .toml or .m parameter file")
+        ps = reference(text)
+    else:
+        path = Path(text)
+        if not path.exists():
+            raise HdhilsError(f"{path}: no such file (or give 'parallel' or 'series' for an embedded set)")
+        if path.suffix.lower() == ".m":
+            ps = import_m(path, model)[0]
+        elif path.suffix.lower() == ".toml":
+            ps = load_toml(path)
+        else:
+            raise HdhilsError(f"{path}: expected a .toml or .m parameter file")
+    if model is not None and ps.model != model:
+        raise HdhilsError(f"{spec}: is a {ps.model} parameter set, not {model}")
+    return ps
