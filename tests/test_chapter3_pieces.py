@@ -27,7 +27,7 @@ def test_shipped_cycles_match_their_sources_statistics():
     ("time_s,speed_kmh\n0,0\n1,5\n1,6\n", ":4: time 1 s does not follow 1 s"),
     ("time_s,speed_kmh\n0,0\n1,-2\n", ":3: negative speed -2 km/h"),
     ("time_s,speed\n0,0\n", ":1: missing column 'speed_kmh'"),
-    ("time_s,speed_kmh\n0,0\n1,nan\n", ":3: a value is not finite"),
+    ("time_s,speed_kmh\n0,0\n1,nan\n", ":3: column 'speed_kmh': expected a finite number"),
 ])
 def test_bad_cycle_files(tmp_path, text, words):
     path = tmp_path / "c.csv"

@@ -3,9 +3,10 @@ import numpy as np
 import pytest
 
 from hdhils.components import process_battery, synthetic
-from hdhils.components.battery import least_squares_line, pack_values, table1_currents_a
+from hdhils.components.battery import pack_values, table1_currents_a
 from hdhils.components.common import RuleFailure
 from hdhils.params import reference
+from hdhils.procedures.stats import linear_regression
 
 
 def _write(tmp_path, text, name="battery.csv"):
@@ -33,9 +34,9 @@ def test_least_squares_matches_numpy_polyfit_on_noisy_data():
     rng = np.random.default_rng(3)
     x = rng.uniform(-60, 60, 12)
     y = 285.0 - 0.03 * x + rng.normal(0, 0.2, 12)
-    slope, intercept = least_squares_line(x, y)
+    line = linear_regression(x, y)  # the least squares of §5-1-5
     ref = np.polyfit(x, y, 1)
-    assert slope == pytest.approx(ref[0], rel=1e-12) and intercept == pytest.approx(ref[1], rel=1e-12)
+    assert line.slope == pytest.approx(ref[0], rel=1e-12) and line.intercept == pytest.approx(ref[1], rel=1e-12)
 
 
 def test_noise_free_data_recovers_resistance_and_open_voltage_to_1e_9(tmp_path):

@@ -4,7 +4,7 @@ import pytest
 
 from hdhils.components import process_motor, synthetic
 from hdhils.components.common import RuleFailure
-from hdhils.components.motor import shaft_output_kw
+from hdhils.components.common import shaft_output_kw
 from hdhils.errors import HdhilsError
 from hdhils.params import reference
 

@@ -76,7 +76,7 @@ def test_read_points_errors_name_line_and_column(tmp_path):
     path.write_text("speed,cmd,torque\n600,0,10\n700,x,12\n")
     with pytest.raises(HdhilsError, match=r"p.csv:3: column 'cmd': expected a number, found 'x'"):
         read_points(path, "speed", "cmd", "torque")
-    with pytest.raises(HdhilsError, match=r"p.csv:1: no column 'rpm'; the columns are speed, cmd, torque"):
+    with pytest.raises(HdhilsError, match=r"p.csv:1: missing column 'rpm'; the columns are speed, cmd, torque"):
         read_points(path, "rpm", "cmd", "torque")
     path.write_text("speed,cmd,torque\n600,0,nan\n")
     with pytest.raises(HdhilsError, match=r"p.csv:2: column 'torque': expected a finite number"):

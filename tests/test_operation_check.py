@@ -64,7 +64,7 @@ def test_cli_writes_csv_and_json_and_exit_codes(tmp_path):
     assert out_csv.read_text().splitlines()[0].startswith("TIME sec,Speed Out")
     bad = tmp_path / "bad.csv"
     bad.write_text(path.read_text().replace("\n0.5,", "\n0.5x,", 1))
-    assert_user_error(hdhils("check", "parallel", "--results", bad), "bad.csv:6: expected numbers only")
+    assert_user_error(hdhils("check", "parallel", "--results", bad), "bad.csv:6: column 'TIME sec': expected a number, found '0.5x'")
     slow = tmp_path / "slow.csv"
     lines = path.read_text().splitlines()
     header = lines[0].split(",")

@@ -39,7 +39,7 @@ def test_table1_criteria_at_their_bounds():
 
 @pytest.mark.parametrize("x, y, words", [
     ([1, 2, np.nan], [1, 2, 3], "non-finite"),
-    ([1, 1, 1], [1, 2, 3], "reference that varies"),
+    ([1, 1, 1], [1, 2, 3], "an x that varies"),
     ([1, 2], [1, 2, 3], "equal-length"),
 ])
 def test_bad_input(x, y, words):

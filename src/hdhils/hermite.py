@@ -16,13 +16,13 @@ are equal. Grid values outside a line's data are an error unless ``extrapolate``
 """
 from __future__ import annotations
 
-import csv
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 from scipy.interpolate import PchipInterpolator
 
+from hdhils.csvio import read_csv
 from hdhils.errors import HdhilsError
 
 MIN_POINTS_PER_LINE = 2  # a cubic Hermite piece needs its two end points
@@ -121,45 +121,9 @@ def hermite_table(x, y, z, x_grid, y_grid, *, extrapolate: bool = False, outside
 
 # --------------------------------------------------------------------------- files
 def read_points(path: Path | str, x_col: str, y_col: str, z_col: str):
-    """Columns ``x_col``, ``y_col``, ``z_col`` of a CSV file with a header row."""
-    path = Path(path)
-    try:
-        handle = path.open(newline="", encoding="utf-8-sig")
-    except OSError as e:
-        raise HdhilsError(f"{path}: cannot read ({e.strerror})") from None
-    with handle:
-        reader = csv.reader(handle)
-        header = next(reader, None)
-        if header is None:
-            raise HdhilsError(f"{path}: the file is empty; expected a header row")
-        header = [h.strip() for h in header]
-        index = {}
-        for col in (x_col, y_col, z_col):
-            if col not in header:
-                raise HdhilsError(f"{path}:1: no column {col!r}; the columns are {', '.join(header)}")
-            index[col] = header.index(col)
-        data, rows = [], []
-        for line_no, record in enumerate(reader, 2):
-            if not any(cell.strip() for cell in record):
-                continue
-            point = []
-            for col in (x_col, y_col, z_col):
-                i = index[col]
-                cell = record[i].strip() if i < len(record) else ""
-                try:
-                    v = float(cell)
-                except ValueError:
-                    raise HdhilsError(f"{path}:{line_no}: column {col!r}: expected a number, found {cell!r}") \
-                        from None
-                if not np.isfinite(v):
-                    raise HdhilsError(f"{path}:{line_no}: column {col!r}: expected a finite number, found {cell!r}")
-                point.append(v)
-            data.append(point)
-            rows.append(line_no)
-    if not data:
-        raise HdhilsError(f"{path}: no data rows below the header")
-    arr = np.array(data)
-    return arr[:, 0], arr[:, 1], arr[:, 2], np.array(rows)
+    """Columns ``x_col``, ``y_col``, ``z_col`` of a CSV file with a header row, and each row's line."""
+    t = read_csv(path, numeric=[x_col, y_col, z_col])
+    return t.columns[x_col], t.columns[y_col], t.columns[z_col], t.lines
 
 
 def table_csv(table: HermiteTable, x_label: str, y_label: str) -> str:

@@ -20,16 +20,7 @@ import numpy as np
 from hdhils import constants as C
 from hdhils.components.common import Check, ComponentResult, count_check, read_measurements
 from hdhils.errors import HdhilsError
-
-
-def least_squares_line(x, y) -> tuple[float, float]:
-    """Slope and intercept of the least-squares line y = slope*x + intercept (§5-1-5)."""
-    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
-    if x.size < 2 or np.ptp(x) == 0:
-        raise HdhilsError("a least-squares line needs at least two different x values")
-    xm, ym = x.mean(), y.mean()
-    slope = np.sum((x - xm) * (y - ym)) / np.sum((x - xm) ** 2)
-    return float(slope), float(ym - slope * xm)
+from hdhils.procedures.stats import linear_regression
 
 
 def standard_current_a(capacity_ah: float, hour_rate_h: float) -> float:
@@ -116,8 +107,8 @@ def process_battery(path: Path | str, *, capacity_ah: float, hour_rate_h: float,
             if np.unique(cur[sel]).size < 2:
                 short.append(f"{d:g} % {side}")
                 continue
-            slope, intercept = least_squares_line(cur[sel], volt[sel])
-            fits[(d, side)] = (abs(slope), intercept, cur[sel], volt[sel])
+            line = linear_regression(cur[sel], volt[sel])  # V = V0 - R*I (§5-1-5, Figs. 4-5)
+            fits[(d, side)] = (abs(line.slope), line.intercept, cur[sel], volt[sel])
     checks.append(Check("two or more valid currents per depth and side for the regression line",
                         "Ch.2 §5-1-5", not short, "all fitted" if not short else "too few: " + ", ".join(short)))
     result = ComponentResult("battery", model, {}, checks, notes, [Path(path)])

@@ -4,12 +4,12 @@ parameter set.
 """
 from __future__ import annotations
 
-import csv
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from hdhils.csvio import header_of, parse_csv, read_text
 from hdhils.errors import HdhilsError
 
 # Accepted units per quantity: column suffix -> factor to the unit the procedure works in.
@@ -113,57 +113,29 @@ def read_measurements(path: Path | str, required: dict[str, str], optional: dict
 
     ``required`` and ``optional`` map a column's base name to its quantity (``{"speed":
     "speed"}`` accepts ``speed_rpm``); values are converted to the procedure's unit. Text
-    columns are read as they are. Every problem names the file, the line and the column.
+    columns are read as they are (lower case). Every problem names the file, the line and the column.
     """
     path = Path(path)
-    try:
-        handle = path.open(newline="", encoding="utf-8-sig")
-    except OSError as e:
-        raise HdhilsError(f"{path}: cannot read ({e.strerror})") from None
-    optional = optional or {}
-    with handle:
-        reader = csv.reader(handle)
-        header = [h.strip() for h in next(reader, [])]
-        if not header:
-            raise HdhilsError(f"{path}: the file is empty; expected a header row")
-        spec: dict[str, tuple[int, float]] = {}
-        for base, quantity in {**required, **optional}.items():
-            hit = _find_column(path, header, base, quantity)
-            if hit is None:
-                if base in required:
-                    expected = " or ".join(f"{base}_{u}" for u in UNITS[quantity])
-                    raise HdhilsError(f"{path}:1: missing column {expected}; the columns are {', '.join(header)}")
-                continue
-            spec[base] = (header.index(hit[0]), hit[1])
-        for name in text_columns:
-            if name not in header:
-                raise HdhilsError(f"{path}:1: missing column {name!r}; the columns are {', '.join(header)}")
-        values: dict[str, list[float]] = {b: [] for b in spec}
-        raw: dict[str, list[str]] = {b: [] for b in spec}
-        texts: dict[str, list[str]] = {n: [] for n in text_columns}
-        lines = []
-        for line_no, record in enumerate(reader, 2):
-            if not any(c.strip() for c in record):
-                continue
-            for base, (i, factor) in spec.items():
-                cell = record[i].strip() if i < len(record) else ""
-                try:
-                    v = float(cell)
-                except ValueError:
-                    raise HdhilsError(f"{path}:{line_no}: column {header[i]!r}: expected a number, "
-                                      f"found {cell!r}") from None
-                if not np.isfinite(v):
-                    raise HdhilsError(f"{path}:{line_no}: column {header[i]!r}: expected a finite number, "
-                                      f"found {cell!r}")
-                values[base].append(v * factor)
-                raw[base].append(cell)
-            for name in text_columns:
-                i = header.index(name)
-                texts[name].append(record[i].strip().lower() if i < len(record) else "")
-            lines.append(line_no)
-    if not lines:
-        raise HdhilsError(f"{path}: no data rows below the header")
-    return Measurements(path, {b: np.array(v) for b, v in values.items()}, {**raw, **texts}, np.array(lines))
+    text = read_text(path)
+    header = header_of(text, str(path))
+    found: dict[str, tuple[str, float]] = {}
+    for base, quantity in {**required, **(optional or {})}.items():
+        hit = _find_column(path, header, base, quantity)
+        if hit is not None:
+            found[base] = hit
+        elif base in required:
+            expected = " or ".join(f"{base}_{u}" for u in UNITS[quantity])
+            raise HdhilsError(f"{path}:1: missing column {expected}; the columns are {', '.join(header)}")
+    table = parse_csv(text, str(path), numeric=[col for col, _ in found.values()], text_columns=text_columns)
+    columns = {base: table.columns[col] * factor for base, (col, factor) in found.items()}
+    cells = {base: table.cells[col] for base, (col, _) in found.items()}
+    cells.update({n: table.cells[n] for n in text_columns})
+    return Measurements(path, columns, cells, table.lines)
+
+
+def shaft_output_kw(torque_nm, speed_rpm):
+    """P = 2*pi*T*N / (60*1000) [kW] (Ch.2 §4-4-3; the same relation gives engine power)."""
+    return 2.0 * np.pi * np.asarray(torque_nm) * np.asarray(speed_rpm) / (60.0 * 1000.0)
 
 
 def decimals(cell: str) -> int:

@@ -27,15 +27,10 @@ from scipy.interpolate import PchipInterpolator
 
 from hdhils import constants as C
 from hdhils.components.common import Check, ComponentResult, count_check, decimals, read_measurements, \
-    within_speed_tolerance
+    shaft_output_kw, within_speed_tolerance
 from hdhils.components.fuel_volume import volume_correction_factor
 from hdhils.errors import HdhilsError
 from hdhils.hermite import hermite_table
-
-
-def engine_power_kw(torque_nm, speed_rpm):
-    """P = 2*pi*T*N / 60000 [kW]."""
-    return 2.0 * math.pi * np.asarray(torque_nm) * np.asarray(speed_rpm) / 60000.0
 
 
 def required_max_speed_rpm(full_load_speed_rpm, full_load_torque_nm, *, governor: bool,
@@ -58,7 +53,7 @@ def required_max_speed_rpm(full_load_speed_rpm, full_load_torque_nm, *, governor
         n_zero = float(zero[0]) if zero.size else math.inf
         need = min(unloaded_max_rpm, n_zero)
         return need, f"min(unloaded maximum {unloaded_max_rpm:g}, zero full-command torque at {n_zero:g}) r/min"
-    power = engine_power_kw(torque, fine)
+    power = shaft_output_kw(torque, fine)
     k = int(np.argmax(power))
     n_pmax = float(fine[k])
     drop = np.flatnonzero(power[k:] <= (1.0 - C.ENGINE_NO_GOVERNOR_POWER_DROP) * power[k])
@@ -247,7 +242,7 @@ def _fuel_points(path, ratio, efficiency, idle_rpm, governor, loaded_max_rpm, ne
     full_at = PchipInterpolator(fl_speed, fl_torque)
     fl_at_targets = full_at(np.clip(torque_targets, fl_speed[0], fl_speed[-1]))
     n_tmax = torque_targets[int(np.argmax(fl_at_targets))]
-    n_pmax = torque_targets[int(np.argmax(engine_power_kw(fl_at_targets, torque_targets)))]
+    n_pmax = torque_targets[int(np.argmax(shaft_output_kw(fl_at_targets, torque_targets)))]
     missing = [f"{label} {n:g}" for label, n in (("maximum-torque speed", n_tmax), ("maximum-power speed", n_pmax))
                if not np.any(np.abs(loaded - n) <= C.FUEL_SPEED_TOLERANCE_RPM)]
     checks.append(Check("the speeds include the maximum-torque and maximum-power speeds of the full-load curve",

@@ -16,14 +16,13 @@ to the target speeds, then across command values, by the Hermite program (Ch.1 ย
 """
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import numpy as np
 
 from hdhils import constants as C
 from hdhils.components.common import Check, ComponentResult, count_check, read_measurements, \
-    within_speed_tolerance
+    shaft_output_kw, within_speed_tolerance
 from hdhils.errors import HdhilsError
 from hdhils.hermite import hermite_table
 from hdhils.params.schema import SCHEMAS
@@ -37,11 +36,6 @@ NAMES = {
                   "p_drive": "gen_elepower_drive", "p_regen": "gen_elepower_reduction"},
 }
 MODES = ("drive", "regen")
-
-
-def shaft_output_kw(torque_nm, speed_rpm):
-    """P = 2*pi*T*N / (60*1000) [kW] (Ch.2 ยง4-4-3)."""
-    return 2.0 * math.pi * np.asarray(torque_nm) * np.asarray(speed_rpm) / (60.0 * 1000.0)
 
 
 def _read(paths):

@@ -12,13 +12,13 @@ steps (no gaps) and speeds must be finite and non-negative.
 """
 from __future__ import annotations
 
-import csv
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
+from hdhils.csvio import parse_csv, read_text
 from hdhils.errors import HdhilsError
 
 SHIPPED = {"je05": "je05.csv", "whvc": "whvc.csv", "hd-udds": "hd_udds.csv"}
@@ -49,45 +49,23 @@ class Cycle:
 
 
 def _parse(text: str, where: str, name: str, source: str) -> Cycle:
-    rows = list(csv.reader(text.splitlines()))
-    if not rows:
-        raise HdhilsError(f"{where}: the file is empty; expected a header row")
-    header = [h.strip() for h in rows[0]]
-    for col in ("time_s", "speed_kmh"):
-        if col not in header:
-            raise HdhilsError(f"{where}:1: missing column {col!r}; the columns are {', '.join(header)}")
-    it, iv = header.index("time_s"), header.index("speed_kmh")
-    ig = header.index("grade_pct") if "grade_pct" in header else None
-    t, v, g = [], [], []
-    for line_no, r in enumerate(rows[1:], 2):
-        if not any(c.strip() for c in r):
-            continue
-        try:
-            vals = (float(r[it]), float(r[iv]), float(r[ig]) if ig is not None else 0.0)
-        except (ValueError, IndexError):
-            raise HdhilsError(f"{where}:{line_no}: expected numbers in time_s, speed_kmh"
-                              f"{' and grade_pct' if ig is not None else ''}") from None
-        if not all(np.isfinite(vals)):
-            raise HdhilsError(f"{where}:{line_no}: a value is not finite (NaN or Inf)")
-        if vals[1] < 0:
-            raise HdhilsError(f"{where}:{line_no}: negative speed {vals[1]:g} km/h")
-        if t and vals[0] <= t[-1]:
-            raise HdhilsError(f"{where}:{line_no}: time {vals[0]:g} s does not follow {t[-1]:g} s (it must increase)")
-        t.append(vals[0])
-        v.append(vals[1])
-        g.append(vals[2])
-    if len(t) < 2:
+    table = parse_csv(text, where, numeric=["time_s", "speed_kmh"], optional=["grade_pct"])
+    time, speed = table.columns["time_s"], table.columns["speed_kmh"]
+    grade = table.columns.get("grade_pct", np.zeros(time.size))
+    if time.size < 2:
         raise HdhilsError(f"{where}: a cycle needs two or more rows")
-    time = np.array(t)
+    for k in np.flatnonzero(speed < 0)[:1]:
+        raise HdhilsError(f"{table.where(k)}: negative speed {speed[k]:g} km/h")
+    for k in np.flatnonzero(np.diff(time) <= 0)[:1]:
+        raise HdhilsError(f"{table.where(k + 1)}: time {time[k + 1]:g} s does not follow {time[k]:g} s "
+                          "(it must increase)")
     steps = np.diff(time)
-    odd = np.flatnonzero(np.abs(steps - steps[0]) > 1e-9 * max(1.0, steps[0]))
-    if odd.size:
-        k = int(odd[0])
-        raise HdhilsError(f"{where}:{k + 3}: a gap: time goes from {time[k]:g} s to {time[k + 1]:g} s, the step of "
-                          f"the file is {steps[0]:g} s")
+    for k in np.flatnonzero(np.abs(steps - steps[0]) > 1e-9 * max(1.0, steps[0]))[:1]:
+        raise HdhilsError(f"{table.where(k + 1)}: a gap: time goes from {time[k]:g} s to {time[k + 1]:g} s, the "
+                          f"step of the file is {steps[0]:g} s")
     if time[0] < 0:
-        raise HdhilsError(f"{where}:2: time starts at {time[0]:g} s; it must not be negative")
-    return Cycle(name, time, np.array(v), np.array(g), source)
+        raise HdhilsError(f"{table.where(0)}: time starts at {time[0]:g} s; it must not be negative")
+    return Cycle(name, time, speed, grade, source)
 
 
 def load_cycle(spec: str | Path) -> Cycle:
@@ -101,7 +79,7 @@ def load_cycle(spec: str | Path) -> Cycle:
     path = Path(text)
     if not path.is_file():
         raise HdhilsError(f"{path}: no such file (shipped cycles: {', '.join([*SHIPPED, 'urban'])})")
-    return _parse(path.read_text(encoding="utf-8-sig"), str(path), path.stem, str(path))
+    return _parse(read_text(path), str(path), path.stem, str(path))
 
 
 def urban_mode() -> Cycle:

@@ -12,13 +12,13 @@ out unless asked for (see ``data/ERRATA.md``).
 """
 from __future__ import annotations
 
-import csv
 import json
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from hdhils.csvio import read_csv
 from hdhils.errors import HdhilsError
 from hdhils.procedures.reference_results import TIME, reference_results
 from hdhils.procedures.stats import ItemCheck, table1_check
@@ -82,34 +82,12 @@ def check_results(model: str, time_s, channels: dict[str, np.ndarray], *,
 
 def read_results_csv(path: Path | str) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """A results table with a ``TIME sec`` (or ``time_s``) column and the sheet's column names."""
-    path = Path(path)
-    try:
-        rows = list(csv.reader(path.open(newline="", encoding="utf-8-sig")))
-    except OSError as e:
-        raise HdhilsError(f"{path}: cannot read ({e.strerror})") from None
-    if not rows:
-        raise HdhilsError(f"{path}: the file is empty; expected a header row")
-    header = [h.strip() for h in rows[0]]
-    time_col = next((c for c in (TIME, "time_s") if c in header), None)
+    table = read_csv(path)
+    time_col = next((c for c in (TIME, "time_s") if c in table.columns), None)
     if time_col is None:
-        raise HdhilsError(f"{path}:1: no time column ('{TIME}' or 'time_s'); the columns are {', '.join(header)}")
-    data = []
-    for line_no, r in enumerate(rows[1:], 2):
-        if not any(c.strip() for c in r):
-            continue
-        if len(r) != len(header):
-            raise HdhilsError(f"{path}:{line_no}: {len(r)} values, the header has {len(header)}")
-        try:
-            values = [float(c) for c in r]
-        except ValueError:
-            raise HdhilsError(f"{path}:{line_no}: expected numbers only") from None
-        if not all(np.isfinite(values)):
-            raise HdhilsError(f"{path}:{line_no}: a value is not finite (NaN or Inf)")
-        data.append(values)
-    if not data:
-        raise HdhilsError(f"{path}: no data rows below the header")
-    arr = np.array(data)
-    cols = {h: arr[:, j] for j, h in enumerate(header)}
+        raise HdhilsError(f"{path}:1: no time column ('{TIME}' or 'time_s'); the columns are "
+                          f"{', '.join(table.header)}")
+    cols = dict(table.columns)
     return cols.pop(time_col), cols
 
 

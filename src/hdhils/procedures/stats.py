@@ -30,8 +30,8 @@ def linear_regression(x, y) -> Regression:
         raise HdhilsError(f"regression needs two equal-length vectors, found {x.shape} and {y.shape}")
     if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
         raise HdhilsError("regression on non-finite values (NaN or Inf)")
-    if x.size < 3 or np.ptp(x) == 0:
-        raise HdhilsError("regression needs three or more points and a reference that varies")
+    if x.size < 2 or np.ptp(x) == 0:
+        raise HdhilsError("regression needs two or more points and an x that varies")
     xm, ym = x.mean(), y.mean()
     sxx = np.sum((x - xm) ** 2)
     sxy = np.sum((x - xm) * (y - ym))
@@ -41,7 +41,7 @@ def linear_regression(x, y) -> Regression:
     residual = y - (slope * x + intercept)
     ss_res = float(np.sum(residual ** 2))
     r2 = 1.0 - ss_res / syy if syy > 0 else (1.0 if ss_res == 0 else 0.0)
-    see = float(np.sqrt(ss_res / (x.size - 2))) if x.size > 2 else 0.0
+    see = float(np.sqrt(ss_res / (x.size - 2))) if x.size > 2 else float("nan")
     return Regression(float(slope), float(intercept), float(r2), see, int(x.size))
 
 

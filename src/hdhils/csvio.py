@@ -1,0 +1,77 @@
+"""Reading numeric CSV tables with a header row, with errors that name file, line and column."""
+from __future__ import annotations
+
+import csv
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from hdhils.errors import HdhilsError
+
+
+@dataclass(frozen=True)
+class CsvTable:
+    """Numeric columns by header name (``cells`` keeps the text as written), and each row's line."""
+
+    path: str
+    header: list[str]
+    columns: dict[str, np.ndarray]
+    cells: dict[str, list[str]]
+    lines: np.ndarray
+
+    def where(self, index: int) -> str:
+        return f"{self.path}:{self.lines[index]}"
+
+
+def header_of(text: str, where: str) -> list[str]:
+    first = next(csv.reader(text.splitlines()), [])
+    if not any(c.strip() for c in first):
+        raise HdhilsError(f"{where}: the file is empty; expected a header row")
+    return [h.strip() for h in first]
+
+
+def parse_csv(text: str, where: str, numeric=None, text_columns=(), optional=()) -> CsvTable:
+    """Parse CSV text; ``numeric`` names the columns read as finite numbers (all if None), and
+    ``optional`` numeric columns that are read when present."""
+    header = header_of(text, where)
+    rows = list(csv.reader(text.splitlines()))
+    numeric = [h for h in header if h not in text_columns] if numeric is None else list(numeric)
+    numeric += [h for h in optional if h in header and h not in numeric]
+    for name in [*numeric, *text_columns]:
+        if name not in header:
+            raise HdhilsError(f"{where}:1: missing column {name!r}; the columns are {', '.join(header)}")
+    values = {n: [] for n in numeric}
+    cells = {n: [] for n in [*numeric, *text_columns]}
+    lines = []
+    for line_no, record in enumerate(rows[1:], 2):
+        if not any(c.strip() for c in record):
+            continue
+        for name in cells:
+            i = header.index(name)
+            cell = record[i].strip() if i < len(record) else ""
+            cells[name].append(cell if name in values else cell.lower())
+            if name not in values:
+                continue
+            try:
+                v = float(cell)
+            except ValueError:
+                raise HdhilsError(f"{where}:{line_no}: column {name!r}: expected a number, found {cell!r}") from None
+            if not np.isfinite(v):
+                raise HdhilsError(f"{where}:{line_no}: column {name!r}: expected a finite number, found {cell!r}")
+            values[name].append(v)
+        lines.append(line_no)
+    if not lines:
+        raise HdhilsError(f"{where}: no data rows below the header")
+    return CsvTable(where, header, {n: np.array(v) for n, v in values.items()}, cells, np.array(lines))
+
+
+def read_text(path: Path | str) -> str:
+    try:
+        return Path(path).read_text(encoding="utf-8-sig")
+    except OSError as e:
+        raise HdhilsError(f"{path}: cannot read ({e.strerror})") from None
+
+
+def read_csv(path: Path | str, numeric=None, text_columns=(), optional=()) -> CsvTable:
+    return parse_csv(read_text(path), str(path), numeric, text_columns, optional)
