@@ -74,3 +74,11 @@ def test_cli_writes_csv_and_json_and_exit_codes(tmp_path):
     slow.write_text("\n".join(rows) + "\n")
     r = hdhils("check", "parallel", "--results", slow)
     assert r.returncode == 3 and "overall: FAIL" in r.stdout and "FAIL (slope)" in r.stdout
+
+
+def test_cli_replay_mode(tmp_path):
+    out = tmp_path / "replay.json"
+    r = hdhils("check", "parallel", "--mode", "replay", "--json", out)
+    assert r.returncode == 3 and "motor torque" in r.stdout  # the first plant does not pass yet
+    assert json.loads(out.read_text())["pass"] is False
+    assert_user_error(hdhils("check", "series", "--mode", "replay"), "the series plant is not written yet")

@@ -126,7 +126,16 @@ def cmd_signals(args) -> int:
 def cmd_check(args) -> int:
     from hdhils.procedures import operation_check as oc
 
-    time_s, channels = oc.read_results_csv(args.results)
+    if args.results is not None:
+        time_s, channels = oc.read_results_csv(args.results)
+    elif args.mode == "replay":
+        if args.model != "parallel":
+            raise HdhilsError("replay: the series plant is not written yet; give --results for a series check")
+        from hdhils.procedures.replay import run_parallel_replay
+
+        time_s, channels = run_parallel_replay()
+    else:
+        raise HdhilsError("give --mode replay or --results FILE")
     check = oc.check_results(args.model, time_s, channels, include_initial_row=args.include_initial_row)
     files = {}
     if args.csv:
@@ -368,8 +377,11 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("check", help="operation check against Attached Sheet 3 / 4 (Ch.1 §8, Table 1); "
                                      "exit 3 if an item fails")
     p.add_argument("model", choices=["parallel", "series"])
-    p.add_argument("--results", required=True, help="CSV of a model's results: 'TIME sec' (or time_s) and the "
-                                                    "sheet's column names, e.g. from the official Simulink model")
+    source = p.add_mutually_exclusive_group(required=True)
+    source.add_argument("--mode", choices=["replay"], help="replay: the hdhils plant driven by the torques and "
+                                                          "gears recorded in the sheet (parallel model)")
+    source.add_argument("--results", help="CSV of a model's results: 'TIME sec' (or time_s) and the sheet's "
+                                          "column names, e.g. from the official Simulink model")
     p.add_argument("--csv", help="write the checked channels at the sheet's 0.1 s times")
     p.add_argument("--json", help="write slope, intercept, r2 and verdicts per item")
     p.add_argument("--include-initial-row", action="store_true",

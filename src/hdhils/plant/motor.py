@@ -1,0 +1,50 @@
+"""Electric motor model: torque command and electric power from the maps (Kokujikan No. 281,
+Ch.1 §6-2).
+
+The maps give the motor torque and the electric power over speed x command (%) x voltage, one
+pair for power running and one for regeneration. :func:`command_for_torque_pct` finds the
+command that gives a torque at the present speed and voltage (the maps rise with the command),
+:func:`electric_power` the power at that command. Torques and powers are negative in
+regeneration, as in the Attached Sheets.
+"""
+from __future__ import annotations
+
+from numba import njit
+
+from hdhils.maps import CLAMP, interp2, interp3
+
+
+@njit(cache=True, inline="always")
+def command_for_torque_pct(speed_axis, command_axis, voltage_axis, torque_map, speed_rpm, voltage_v, torque_nm):
+    """The command [%] at which ``torque_map`` gives ``torque_nm`` (clamped to the command axis).
+
+    The torque along the command axis is read at the speed and voltage, then inverted piecewise
+    linearly; a torque beyond the map's range gives the end command.
+    """
+    n = command_axis.shape[0]
+    prev, _ = interp3(speed_axis, command_axis, voltage_axis, torque_map, speed_rpm, command_axis[0], voltage_v, CLAMP)
+    target = abs(torque_nm)
+    if target <= abs(prev):
+        return command_axis[0]
+    for j in range(1, n):
+        cur, _ = interp3(speed_axis, command_axis, voltage_axis, torque_map, speed_rpm, command_axis[j], voltage_v,
+                         CLAMP)
+        if abs(cur) >= target:
+            span = abs(cur) - abs(prev)
+            w = (target - abs(prev)) / span if span > 0.0 else 1.0
+            return command_axis[j - 1] + w * (command_axis[j] - command_axis[j - 1])
+        prev = cur
+    return command_axis[n - 1]
+
+
+@njit(cache=True, inline="always")
+def electric_power(speed_axis, command_axis, voltage_axis, power_map, speed_rpm, command_pct, voltage_v):
+    """Electric power from the map at speed, command and voltage (clamped); returns (value, outside)."""
+    return interp3(speed_axis, command_axis, voltage_axis, power_map, speed_rpm, command_pct, voltage_v, CLAMP)
+
+
+@njit(cache=True, inline="always")
+def torque_limit(speed_axis, voltage_axis, limit_map, speed_rpm, voltage_v):
+    """Maximum drive or regenerative torque magnitude at speed and voltage (clamped)."""
+    value, _ = interp2(speed_axis, voltage_axis, limit_map, speed_rpm, voltage_v, CLAMP)
+    return value

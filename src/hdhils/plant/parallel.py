@@ -1,0 +1,324 @@
+"""Parallel HEV model for approval: the power train and the electric storage, stepped at a fixed
+``stepsize`` (Kokujikan No. 281, Ch.1 §6; parameters of Attached Sheet 1).
+
+This first version of the plant is the part the operation check in *replay* needs: it is driven
+by the engine and motor output torques, the gear position, the clutch stroke and the mechanical
+brake force, and computes the speeds, the running resistance and the battery. The engine and
+motor command models (§6-1, §6-2 dynamics), the torsional shafts, the fluid coupling and the
+reference ECU come next (see the open issue); their inputs are already named here.
+
+Power train (§6-4 (2), (3)), three bodies joined by two friction couplings:
+
+* A, the engine: inertia ``j5``, drag ``cf5``;
+* B, the transmission input side: ``j4 + jt``, the speed-up gear ``reduce_j`` (turning at the
+  input speed x ``tm_gear_ratio``) and the motor ``motor_j`` (x ``tm_gear_ratio * mo_gear_ratio``);
+  the motor torque reaches it through the speed-up gear with ``reduce_efficiency``;
+* C, everything after the gearbox, at the wheel: ``j1`` (vehicle body and tyres), ``j2``, and the
+  gear's output inertia ``gear_j`` x ``nf^2``.
+
+The clutch joins A and B with a capacity ``CL_q_1 / 100 * cl_TQ_MAX``; the gear joins B and C with
+the ratio n x nf (n = 1 / ``gear_rate``), efficiency ``tm_efficiency * diff_efficiency`` (applied
+to the torque the gear carries, divided when the wheel drives the engine), and synchronises a new
+gear with the capacity ``Sync_yoryo``. Each coupling is locked or slips (friction torque at its
+capacity, against the slip); a slipping coupling locks when its slip changes sign. At rest the
+vehicle is held while the torque at the wheel does not exceed the static friction
+``SEISHI_masatu_tq`` plus the brake. Running resistance: the Attached Sheets' load formula
+(la + lb V + lc V^2) g plus m g sin(theta) (§6-4 (1); :mod:`hdhils.plant.vehicle`).
+
+Electric (§6-2, §6-3): the motor's command is found from its torque on the torque map at the
+present speed and voltage, the electric power read from the power map there, and the battery
+current is the one that gives that power at the terminals (P = (Vo - Ri I) I), with SOC by
+coulomb count. The voltage used for the maps is the previous step's terminal voltage.
+"""
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from hdhils.maps import CLAMP, interp1
+from hdhils.plant.battery import current_for_power_a, soc_step_pct, terminal_voltage_v
+from hdhils.plant.motor import command_for_torque_pct, electric_power
+from hdhils.plant.vehicle import gradient_rad, sheet_load_n
+
+RPM = 60.0 / (2.0 * math.pi)  # (r/min) / (rad/s)
+
+
+class ParallelParams(NamedTuple):
+    dt: float
+    g: float
+    mass_kg: float
+    rd: float
+    la: float
+    lb: float
+    lc: float
+    static_friction_nm: float
+    cf1: float
+    j_engine: float
+    cf5: float
+    j_input: float
+    j_wheel: float
+    nf: float
+    diff_eff: float
+    shift_axis: np.ndarray
+    gear_rate: np.ndarray
+    gear_j: np.ndarray
+    tm_eff: np.ndarray
+    motor_ratio: float
+    reduce_eff: float
+    clutch_max_nm: float
+    sync_nm: float
+    soc_axis: np.ndarray
+    ov_dis: np.ndarray
+    ov_ch: np.ndarray
+    r_dis: np.ndarray
+    r_ch: np.ndarray
+    capacity_ah: float
+    acc_v_axis: np.ndarray
+    acc_current_a: np.ndarray
+    m_speed: np.ndarray
+    m_ref: np.ndarray
+    m_vol: np.ndarray
+    m_tq_drive: np.ndarray
+    m_tq_regen: np.ndarray
+    m_p_drive_w: np.ndarray
+    m_p_regen_w: np.ndarray
+
+
+def compile_parallel(ps) -> ParallelParams:
+    """The kernel-ready record of a parallel parameter set (Attached Sheet 1 layout)."""
+    if ps.model != "parallel":
+        raise ValueError("compile_parallel needs a parallel parameter set")
+    a = lambda name: np.ascontiguousarray(ps[name], dtype=np.float64)  # noqa: E731
+    ratio_tm = ps["tm_gear_ratio"]
+    motor_ratio = ps["tm_gear_ratio"] * ps["mo_gear_ratio"] * ps["mo_gear_ratio_in"]
+    power_w = 1.0  # the parallel maps are in W (Attached Sheet 1)
+    return ParallelParams(
+        dt=ps["stepsize"], g=ps["g"], mass_kg=ps["ms"], rd=ps["rd"], la=ps["la"], lb=ps["lb"], lc=ps["lc"],
+        static_friction_nm=ps["SEISHI_masatu_tq"], cf1=ps["cf1"], j_engine=ps["j5"], cf5=ps["cf5"],
+        j_input=ps["j4"] + ps["jt"] + ps["reduce_j"] * ratio_tm ** 2 + ps["motor_j"] * motor_ratio ** 2,
+        j_wheel=ps["j1"] + ps["j2"], nf=ps["nf"], diff_eff=ps["diff_efficiency"],
+        shift_axis=a("shift_p"), gear_rate=a("gear_rate"), gear_j=a("gear_j"), tm_eff=a("tm_efficiency"),
+        motor_ratio=motor_ratio, reduce_eff=ps["reduce_efficiency"], clutch_max_nm=ps["cl_TQ_MAX"],
+        sync_nm=ps["Sync_yoryo"], soc_axis=a("SOC"), ov_dis=a("disch_open_voltage"), ov_ch=a("ch_open_voltage"),
+        r_dis=a("disch_inside_resi"), r_ch=a("ch_inside_resi"), capacity_ah=ps["batt_capacity"],
+        acc_v_axis=a("vol_accessory"), acc_current_a=a("curr_accessory1") + a("curr_accessory2"),
+        m_speed=a("motor_speed"), m_ref=a("motor_ref"), m_vol=a("motor_vol"), m_tq_drive=a("motor_tq_drive"),
+        m_tq_regen=a("motor_tq_reduction"), m_p_drive_w=a("motor_elepower_drive") * power_w,
+        m_p_regen_w=a("motor_elepower_reduction") * power_w)
+
+
+# ---- state: one float64 vector
+W_ENGINE, W_INPUT, W_WHEEL, SOC, V_TERMINAL, CLUTCH_LOCKED, GEAR_LOCKED, GEAR_PREV, DISTANCE_M, AH_OUT, \
+    N_STATE = range(11)
+STATE_COMPONENTS = ("engine speed", "transmission input speed", "vehicle (wheel) speed", "battery SOC",
+                    "battery voltage", "clutch", "gear", "gear", "vehicle distance", "battery coulomb count")
+# ---- inputs: held or ramped over a chunk
+IN_ENGINE_TQ, IN_MOTOR_TQ, IN_SHIFT, IN_CLUTCH_PCT, IN_BRAKE_N, IN_SLOPE_PCT, N_INPUT = range(7)
+# ---- logged outputs (Table 2 names where the table has them)
+OUTPUTS = ("Speed_Out", "Ne_rpm_Out", "Ni_rpm", "No_rpm", "Motor_Rev", "Motor_Tq", "Eng_Tq", "RESS_Current",
+           "RESS_Voltage", "RESS_SOC", "RESS_Power", "Motor_Power", "Distance", "KASOKUDO", "RL_N_Out", "shift_p",
+           "BR_TQ_N", "CL_q_1")
+N_OUTPUT = len(OUTPUTS)
+
+
+def initial_state(p: ParallelParams, soc_pct: float, shift_p: float) -> np.ndarray:
+    x = np.zeros(N_STATE)
+    x[SOC] = soc_pct
+    x[V_TERMINAL] = float(np.interp(soc_pct, p.soc_axis, p.ov_dis))
+    x[GEAR_PREV] = shift_p
+    x[GEAR_LOCKED] = 1.0
+    return x
+
+
+@njit(cache=True, inline="always")
+def _through_gear(torque, ratio, eff):
+    """Torque at the wheel side of a gear carrying ``torque`` on its input side."""
+    return ratio * torque * (eff if torque >= 0.0 else 1.0 / eff)
+
+
+@njit(cache=True)
+def _gear_index(axis, shift):
+    for k in range(axis.shape[0]):
+        if axis[k] == shift:
+            return k
+    return -1
+
+
+@njit(cache=True)
+def _step(p, x, u, out_row, write):
+    """One fixed step of the power train and the battery; ``out_row`` gets the outputs if ``write``.
+    Returns 0, or 1 + the index of the first state that became NaN or Inf (the step is then void)."""
+    dt = p.dt
+    t_e, t_m, shift, clutch_pct, brake_n, slope_pct = u[0], u[1], u[2], u[3], u[4], u[5]
+    k = _gear_index(p.shift_axis, shift)
+    if k < 0:
+        raise ValueError("shift position not on the shift_p axis")
+    if shift != x[GEAR_PREV]:
+        x[GEAR_LOCKED] = 0.0  # a new gear is synchronised first
+        x[GEAR_PREV] = shift
+    rate = p.gear_rate[k]
+    ratio = p.nf / rate if rate > 0.0 else 0.0  # input speed / wheel speed
+    eff = p.tm_eff[k] * p.diff_eff
+    w_a, w_b, w_c = x[W_ENGINE], x[W_INPUT], x[W_WHEEL]
+    j_a, j_b, j_c = p.j_engine, p.j_input, p.j_wheel + p.gear_j[k] * p.nf * p.nf
+
+    # external torques on each body
+    ta = t_e - p.cf5 * w_a
+    tb = t_m * p.motor_ratio * (p.reduce_eff if t_m >= 0.0 else 1.0 / p.reduce_eff)
+    v_kmh = w_c * p.rd * 3.6
+    theta = gradient_rad(slope_pct)
+    resist_n = sheet_load_n(v_kmh, p.la, p.lb, p.lc, p.mass_kg, theta, p.g)
+    t_resist = resist_n * p.rd + p.cf1 * w_c
+    t_brake = brake_n * p.rd
+    cap_cl = clutch_pct / 100.0 * p.clutch_max_nm
+    gear_open = ratio == 0.0
+
+    clutch_locked = x[CLUTCH_LOCKED] > 0.5 and cap_cl > 0.0
+    gear_locked = x[GEAR_LOCKED] > 0.5 and not gear_open
+    # torques the friction couplings carry while slipping (against the slip)
+    t_cl = cap_cl * (1.0 if w_a > w_b else -1.0 if w_a < w_b else 0.0)
+    slip_g = w_b - ratio * w_c
+    t_g = 0.0 if gear_open else p.sync_nm * (1.0 if slip_g > 0.0 else -1.0 if slip_g < 0.0 else 0.0)
+
+    for _ in range(2):  # a locked clutch that cannot hold is re-solved slipping
+        drive = (ta if clutch_locked else t_cl) + tb  # torque into the input side from A and the motor
+        j_in = j_b + (j_a if clutch_locked else 0.0)
+        if gear_locked:
+            e = eff
+            wheel_drive = _through_gear(drive, ratio, e)
+            acc_c = (wheel_drive - t_resist - t_brake) / (j_c + ratio * ratio * e * j_in)
+            if drive - j_in * ratio * acc_c < 0.0:  # the wheel drives the input side: losses act the other way
+                e = 1.0 / eff
+                wheel_drive = _through_gear(drive, ratio, e)
+                acc_c = (wheel_drive - t_resist - t_brake) / (j_c + ratio * ratio * e * j_in)
+            acc_b = ratio * acc_c
+        else:
+            wheel_drive = _through_gear(t_g, ratio, eff)
+            acc_b = (drive - t_g) / j_in
+            acc_c = (wheel_drive - t_resist - t_brake) / j_c
+        acc_a = acc_b if clutch_locked else (ta - t_cl) / j_a
+        if clutch_locked and abs(ta - j_a * acc_a) > cap_cl:
+            clutch_locked = False
+            continue
+        break
+
+    # at rest the vehicle is held while the torque at the wheel is within static friction + brake
+    if w_c <= 0.0 and wheel_drive <= p.static_friction_nm + t_brake:
+        acc_c = 0.0
+        if gear_locked:
+            acc_b = 0.0
+            if clutch_locked:
+                acc_a = 0.0
+
+    w_a_new = max(w_a + acc_a * dt, 0.0)
+    w_b_new = w_b + acc_b * dt
+    w_c_new = max(w_c + acc_c * dt, 0.0)
+    if gear_locked:
+        w_b_new = ratio * w_c_new
+    if clutch_locked:
+        w_a_new = w_b_new
+    # slipping couplings lock when their slip changes sign
+    if not clutch_locked and cap_cl > 0.0 and (w_a - w_b) * (w_a_new - w_b_new) <= 0.0:
+        w_common = (j_a * w_a_new + j_b * w_b_new) / (j_a + j_b)
+        w_a_new = w_common
+        if not gear_locked:
+            w_b_new = w_common
+        else:
+            w_a_new = w_b_new
+        clutch_locked = True
+    if not gear_locked and not gear_open and (w_b - ratio * w_c) * (w_b_new - ratio * w_c_new) <= 0.0:
+        w_b_new = ratio * w_c_new
+        if clutch_locked:
+            w_a_new = w_b_new
+        gear_locked = True
+    if not (math.isfinite(w_a_new) and math.isfinite(w_b_new) and math.isfinite(w_c_new)):
+        return 1 + (W_ENGINE if not math.isfinite(w_a_new) else W_INPUT if not math.isfinite(w_b_new) else W_WHEEL)
+    x[W_ENGINE], x[W_INPUT], x[W_WHEEL] = w_a_new, w_b_new, w_c_new
+    x[CLUTCH_LOCKED] = 1.0 if clutch_locked else 0.0
+    x[GEAR_LOCKED] = 1.0 if gear_locked else 0.0
+    x[DISTANCE_M] += w_c_new * p.rd * dt
+
+    # motor and battery
+    motor_rpm = w_b_new * p.motor_ratio * RPM
+    volt = x[V_TERMINAL]
+    if t_m >= 0.0:
+        cmd = command_for_torque_pct(p.m_speed, p.m_ref, p.m_vol, p.m_tq_drive, motor_rpm, volt, t_m)
+        p_motor, _ = electric_power(p.m_speed, p.m_ref, p.m_vol, p.m_p_drive_w, motor_rpm, cmd, volt)
+    else:
+        cmd = command_for_torque_pct(p.m_speed, p.m_ref, p.m_vol, p.m_tq_regen, motor_rpm, volt, t_m)
+        p_motor, _ = electric_power(p.m_speed, p.m_ref, p.m_vol, p.m_p_regen_w, motor_rpm, cmd, volt)
+    i_acc, _ = interp1(p.acc_v_axis, p.acc_current_a, volt, CLAMP)
+    p_batt = p_motor + i_acc * volt
+    soc = x[SOC]
+    if p_batt >= 0.0:
+        vo, _ = interp1(p.soc_axis, p.ov_dis, soc, CLAMP)
+        ri, _ = interp1(p.soc_axis, p.r_dis, soc, CLAMP)
+    else:
+        vo, _ = interp1(p.soc_axis, p.ov_ch, soc, CLAMP)
+        ri, _ = interp1(p.soc_axis, p.r_ch, soc, CLAMP)
+    current, _ = current_for_power_a(p_batt, vo, ri)
+    volt = terminal_voltage_v(vo, ri, current)
+    x[V_TERMINAL] = volt
+    x[SOC] = soc_step_pct(soc, current, dt, p.capacity_ah)
+    x[AH_OUT] += current * dt / 3600.0
+
+    if write:
+        out_row[0] = w_c_new * p.rd * 3.6
+        out_row[1] = w_a_new * RPM
+        out_row[2] = w_b_new * RPM
+        out_row[3] = w_c_new * p.nf * RPM
+        out_row[4] = motor_rpm
+        out_row[5] = t_m
+        out_row[6] = t_e
+        out_row[7] = current
+        out_row[8] = volt
+        out_row[9] = x[SOC]
+        out_row[10] = volt * current
+        out_row[11] = p_motor
+        out_row[12] = x[DISTANCE_M] / 1000.0
+        out_row[13] = acc_c * p.rd
+        out_row[14] = resist_n
+        out_row[15] = shift
+        out_row[16] = brake_n
+        out_row[17] = clutch_pct
+    for j in range(N_STATE):
+        if not math.isfinite(x[j]):
+            return j + 1
+    return 0
+
+
+@njit(cache=True)
+def advance(p, x, u0, u1, n_steps, log_every, log, log_pos):
+    """Advance ``n_steps`` fixed steps with the inputs ramped linearly from ``u0`` to ``u1``;
+    every ``log_every`` steps one row of outputs goes to ``log[log_pos]``.
+
+    Returns (next log row, status, steps done): status 0, or 1 + the index of the state that
+    became NaN or Inf, in which case the run stops after that step.
+    """
+    u = np.empty(N_INPUT)
+    row = np.empty(N_OUTPUT)
+    for s in range(n_steps):
+        w = (s + 1) / n_steps
+        for j in range(N_INPUT):
+            u[j] = u0[j] + w * (u1[j] - u0[j])
+        u[IN_SHIFT] = u0[IN_SHIFT] if s + 1 < n_steps else u1[IN_SHIFT]  # a gear position does not ramp
+        write = (s + 1) % log_every == 0
+        status = _step(p, x, u, row, write)
+        if status:
+            return log_pos, status, s + 1
+        if write:
+            log[log_pos, :] = row
+            log_pos += 1
+    return log_pos, 0, n_steps
+
+
+def check_status(status: int, time_s: float) -> None:
+    """Turn a non-zero :func:`advance` status into an error naming the time and the component."""
+    if status:
+        from hdhils.errors import HdhilsError
+
+        raise HdhilsError(f"simulation stopped at t = {time_s:.4f} s: the {STATE_COMPONENTS[status - 1]} state "
+                          f"became NaN or Inf")

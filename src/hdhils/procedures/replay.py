@@ -1,0 +1,87 @@
+"""Replay mode of the operation check: the plant driven by the commands recorded in the SILS
+reference results, so that the plant's fidelity is seen apart from the ECU (Ch.1 §8).
+
+Attached Sheet 3 records the engine and motor torques and the gear position every 0.1 s; the
+replay ramps them linearly over each 0.1 s (200 steps of 0.5 ms). The sheet does not record the
+clutch stroke or the brake force; they are reconstructed by these rules:
+
+* clutch: engaged (100 %) where the sheet's engine speed is within 30 r/min of the transmission
+  input speed (motor speed / 2.88) or above it, open (0 %) elsewhere — during the engine start
+  (6.1-7.6 s) and after the vehicle stops (43.3 s on);
+* brake: where the sheet decelerates while the motor does not drive, the brake force is what
+  the plant's own equation of motion needs besides the recorded torques and the running
+  resistance to follow the recorded deceleration (never negative); at rest it holds the vehicle.
+  Vehicle speed in those intervals is therefore not an independent check of the plant.
+
+The initial state is the sheet's first row after the initialisation row (0.1 s): at rest,
+SOC 60 %, gear 2.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from hdhils.params import reference
+from hdhils.plant import parallel as P
+from hdhils.procedures.reference_results import reference_results
+
+CLUTCH_SLIP_RPM = 30.0
+SHEET_COLUMNS = {"Speed Out": "Speed_Out", "Motor Rev": "Motor_Rev", "Motor Tq": "Motor_Tq",
+                 "Ne_rpm Out": "Ne_rpm_Out", "RESS Current": "RESS_Current", "RESS SOC": "RESS_SOC",
+                 "RESS Voltage": "RESS_Voltage", "Eng Tq": "Eng_Tq", "shift_p": "shift_p"}
+
+
+def parallel_replay_inputs(p: P.ParallelParams, ref) -> np.ndarray:
+    """Inputs at each row of the sheet (rows x N_INPUT), clutch and brake reconstructed."""
+    n = ref.time_s.size
+    u = np.zeros((n, P.N_INPUT))
+    u[:, P.IN_ENGINE_TQ] = ref["Eng Tq"]
+    u[:, P.IN_MOTOR_TQ] = ref["Motor Tq"]
+    u[:, P.IN_SHIFT] = ref["shift_p"]
+    ni = ref["Motor Rev"] / (p.motor_ratio)
+    engaged = (ref["Ne_rpm Out"] > 0) & (ref["Ne_rpm Out"] >= ni - CLUTCH_SLIP_RPM)
+    u[:, P.IN_CLUTCH_PCT] = np.where(engaged, 100.0, 0.0)
+    v = ref["Speed Out"] / 3.6
+    for k in range(n - 1):
+        a = (v[k + 1] - v[k]) / (ref.time_s[k + 1] - ref.time_s[k])
+        if a >= 0.0 or ref["Motor Tq"][k] > 0.0:
+            continue
+        idx = int(np.flatnonzero(p.shift_axis == ref["shift_p"][k])[0])
+        rate = p.gear_rate[idx]
+        ratio = p.nf / rate if rate > 0 else 0.0
+        eff = p.tm_eff[idx] * p.diff_eff
+        tm = ref["Motor Tq"][k]
+        drive = (ref["Eng Tq"][k] if engaged[k] else 0.0) + tm * p.motor_ratio * (
+            p.reduce_eff if tm >= 0 else 1.0 / p.reduce_eff)
+        e = eff if drive >= 0 else 1.0 / eff
+        j_in = p.j_input + (p.j_engine if engaged[k] else 0.0)
+        j_c = p.j_wheel + p.gear_j[idx] * p.nf ** 2
+        v_kmh = ref["Speed Out"][k]
+        resist = (p.la + p.lb * v_kmh + p.lc * v_kmh ** 2) * p.g * p.rd + p.cf1 * v[k] / p.rd
+        wheel_drive = ratio * drive * e
+        t_brake = wheel_drive - resist - (j_c + ratio * ratio * e * j_in) * a / p.rd
+        u[k, P.IN_BRAKE_N] = max(t_brake, 0.0) / p.rd
+    stopped = ref["Speed Out"] <= 0.0
+    u[stopped & (ref.time_s > 10.0), P.IN_BRAKE_N] = 5000.0  # holding at the end
+    return u
+
+
+def run_parallel_replay(ps=None):
+    """Replay Attached Sheet 3 on the plant: (time, channels under the sheet's column names)."""
+    ps = ps or reference("parallel")
+    ref = reference_results("parallel")
+    p = P.compile_parallel(ps)
+    u = parallel_replay_inputs(p, ref)
+    x = P.initial_state(p, ref["RESS SOC"][0], ref["shift_p"][0])
+    x[P.V_TERMINAL] = ref["RESS Voltage"][0]
+    n = ref.time_s.size
+    log = np.zeros((n, P.N_OUTPUT))
+    log[0, P.OUTPUTS.index("RESS_SOC")] = x[P.SOC]
+    log[0, P.OUTPUTS.index("RESS_Voltage")] = x[P.V_TERMINAL]
+    log[0, P.OUTPUTS.index("shift_p")] = ref["shift_p"][0]
+    steps = int(round((ref.time_s[1] - ref.time_s[0]) / p.dt))
+    pos = 1
+    for k in range(n - 1):
+        pos, status, done = P.advance(p, x, u[k], u[k + 1], steps, steps, log, pos)
+        P.check_status(status, ref.time_s[k] + done * p.dt)
+    channels = {sheet: log[:, P.OUTPUTS.index(name)] for sheet, name in SHEET_COLUMNS.items()}
+    return ref.time_s, channels

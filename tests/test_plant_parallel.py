@@ -1,0 +1,99 @@
+"""The parallel plant kernel: hand-worked dynamics, invariants over the replay of Attached
+Sheet 3, the NaN stop, and the replay figures of the operation check as a regression guard."""
+import numpy as np
+import pytest
+
+from hdhils.errors import HdhilsError
+from hdhils.maps import Table
+from hdhils.params import reference
+from hdhils.plant import parallel as P
+from hdhils.procedures.operation_check import check_results
+from hdhils.procedures.replay import run_parallel_replay
+
+PS = reference("parallel")
+
+
+def _run(p, x, u, seconds, log_every=200):
+    n = int(round(seconds / p.dt))
+    log = np.zeros((n // log_every + 1, P.N_OUTPUT))
+    pos, status, _ = P.advance(p, x, u, u, n, log_every, log, 0)
+    assert status == 0
+    return log[:pos]
+
+
+def _inputs(engine_nm=0.0, motor_nm=0.0, shift=2.0, clutch_pct=0.0, brake_n=0.0, slope_pct=0.0):
+    u = np.zeros(P.N_INPUT)
+    u[[P.IN_ENGINE_TQ, P.IN_MOTOR_TQ, P.IN_SHIFT, P.IN_CLUTCH_PCT, P.IN_BRAKE_N, P.IN_SLOPE_PCT]] = \
+        engine_nm, motor_nm, shift, clutch_pct, brake_n, slope_pct
+    return u
+
+
+def test_constant_motor_torque_without_resistance_by_hand():
+    p = P.compile_parallel(PS)._replace(la=0.0, lb=0.0, lc=0.0, static_friction_nm=0.0)
+    x = P.initial_state(p, 60.0, 2.0)
+    log = _run(p, x, _inputs(motor_nm=50.0), 1.0)
+    # 2nd gear: ratio n2 * nf = 4.0 * 4.9 = 19.6, efficiency 0.95 * 0.95; motor torque at the input
+    # 50 * 2.88 * 0.9 = 129.6 Nm; inertia at the wheel j1 + j2 + gear_j(2) nf^2 + 19.6^2 * eff * J_input
+    j_input = 0.15 + 0.02 + 0.04 * 1.6 ** 2 + 0.00007 * 2.88 ** 2
+    eff = 0.95 * 0.95
+    j_wheel = 984.0 + 0.4 + 0.27 * 4.9 ** 2 + 19.6 ** 2 * eff * j_input
+    alpha = 19.6 * eff * 129.6 / j_wheel  # rad/s^2 at the wheel, constant: Euler is exact
+    speed_kmh = alpha * 1.0 * 0.4 * 3.6
+    assert log[-1, P.OUTPUTS.index("Speed_Out")] == pytest.approx(speed_kmh, rel=1e-9)
+    ni = log[-1, P.OUTPUTS.index("Ni_rpm")]
+    assert log[-1, P.OUTPUTS.index("Motor_Rev")] == pytest.approx(2.88 * ni, rel=1e-12)
+    assert ni == pytest.approx(19.6 * alpha * 60 / (2 * np.pi), rel=1e-9)
+
+
+def test_vehicle_at_rest_is_held_by_static_friction():
+    p = P.compile_parallel(PS)
+    x = P.initial_state(p, 60.0, 2.0)
+    # 1.0 Nm of motor torque gives 1 * 2.88 * 0.9 * 19.6 * 0.9025 = 45.8 Nm at the wheel, below the
+    # static friction SEISHI_masatu_tq = 155.3 Nm
+    log = _run(p, x, _inputs(motor_nm=1.0), 0.5)
+    assert np.all(log[:, P.OUTPUTS.index("Speed_Out")] == 0.0)
+
+
+def test_soc_is_the_coulomb_count_of_the_battery_current():
+    p = P.compile_parallel(PS)
+    x = P.initial_state(p, 60.0, 2.0)
+    log = _run(p, x, _inputs(motor_nm=80.0), 3.0, log_every=1)
+    charge_ah = np.sum(log[:, P.OUTPUTS.index("RESS_Current")]) * p.dt / 3600.0  # Ch.1 §6-3, rectangle rule
+    assert x[P.AH_OUT] == pytest.approx(charge_ah, rel=1e-12)
+    assert x[P.SOC] == pytest.approx(60.0 - charge_ah / 6.0 * 100.0, abs=1e-10)
+    assert charge_ah > 0.05  # the motor drew current
+
+
+def test_replay_invariants():
+    t, ch = run_parallel_replay()
+    # terminal voltage = Vo(SOC) - R*I at every row (the SOC moves by < 1e-4 % within a step)
+    vo = np.where(ch["RESS Current"] >= 0, Table.from_parameters(PS, "disch_open_voltage")(ch["RESS SOC"]),
+                  Table.from_parameters(PS, "ch_open_voltage")(ch["RESS SOC"]))
+    assert np.abs(vo - 0.001 * ch["RESS Current"] - ch["RESS Voltage"]).max() < 1e-3
+    # with the clutch engaged and a gear in, the engine turns with the input shaft: motor = 2.88 x engine
+    moving = (ch["Ne_rpm Out"] > 800) & (np.abs(ch["Motor Rev"] - 2.88 * ch["Ne_rpm Out"]) < 1.0)
+    assert moving.sum() > 200
+
+
+def test_replay_figures_do_not_regress():
+    """Achieved by the rigid plant of this version (docs/parallel_model_notes.md): the recorded torques
+    pass trivially; the other items fail Table 1 by the margins below, which a change may only shrink."""
+    t, ch = run_parallel_replay()
+    items = {i.item: i for i in check_results("parallel", t, ch).items}
+    assert items["motor torque"].passed and items["engine torque"].passed
+    worst_slope = {"vehicle speed": 0.035, "motor speed": 0.041, "RESS voltage": 0.077, "RESS current": 0.072,
+                   "RESS SOC": 0.078, "engine speed": 0.070}
+    for item, bound in worst_slope.items():
+        assert abs(items[item].regression.slope - 1.0) <= bound, item
+    assert items["vehicle speed"].regression.r2 >= 0.997
+
+
+def test_nan_stops_the_run_with_time_and_component():
+    p = P.compile_parallel(PS)
+    x = P.initial_state(p, 60.0, 2.0)
+    u = _inputs(motor_nm=np.nan)  # a NaN motor torque: the transmission input speed becomes NaN
+    log = np.zeros((2, P.N_OUTPUT))
+    pos, status, done = P.advance(p, x, u, u, 10, 5, log, 0)
+    assert status == 1 + P.W_INPUT and done == 1 and pos == 0
+    with pytest.raises(HdhilsError, match=r"simulation stopped at t = 12.0005 s: the transmission input speed state became NaN or Inf"):
+        P.check_status(status, 12.0 + done * p.dt)
