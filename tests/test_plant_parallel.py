@@ -33,16 +33,19 @@ def test_constant_motor_torque_without_resistance_by_hand():
     x = P.initial_state(p, 60.0, 2.0)
     log = _run(p, x, _inputs(motor_nm=50.0), 1.0)
     # 2nd gear: ratio n2 * nf = 4.0 * 4.9 = 19.6, efficiency 0.95 * 0.95; motor torque at the input
-    # 50 * 2.88 * 0.9 = 129.6 Nm; inertia at the wheel j1 + j2 + gear_j(2) nf^2 + 19.6^2 * eff * J_input
-    j_input = 0.15 + 0.02 + 0.04 * 1.6 ** 2 + 0.00007 * 2.88 ** 2
+    # 50 * 2.88 * 0.9 = 129.6 Nm. Inertia of the differential side, the input side reflected through the
+    # gear: j2 + gear_j(2) nf^2 + 19.6^2 * eff * (j4 + jt + (reduce_j + motor_j) * 2.88^2); the drive shaft
+    # passes torque to the wheel (j1) without storing momentum, so the angular momentum at the wheel side
+    # grows at exactly 19.6 * eff * 129.6 Nm: J_d * w_d + j1 * w_w = 19.6 * eff * 129.6 * t
     eff = 0.95 * 0.95
-    j_wheel = 984.0 + 0.4 + 0.27 * 4.9 ** 2 + 19.6 ** 2 * eff * j_input
-    alpha = 19.6 * eff * 129.6 / j_wheel  # rad/s^2 at the wheel, constant: Euler is exact
-    speed_kmh = alpha * 1.0 * 0.4 * 3.6
-    assert log[-1, P.OUTPUTS.index("Speed_Out")] == pytest.approx(speed_kmh, rel=1e-9)
+    j_d = 0.4 + 0.27 * 4.9 ** 2 + 19.6 ** 2 * eff * (0.15 + 0.02 + (0.04 + 0.00007) * 2.88 ** 2)
+    rpm = 60.0 / (2.0 * np.pi)
+    w_w = log[-1, P.OUTPUTS.index("Speed_Out")] / 3.6 / 0.4
+    w_d = log[-1, P.OUTPUTS.index("No_rpm")] / 4.9 / rpm
+    assert j_d * w_d + 984.0 * w_w == pytest.approx(19.6 * eff * 129.6 * 1.0, rel=1e-9)
     ni = log[-1, P.OUTPUTS.index("Ni_rpm")]
     assert log[-1, P.OUTPUTS.index("Motor_Rev")] == pytest.approx(2.88 * ni, rel=1e-12)
-    assert ni == pytest.approx(19.6 * alpha * 60 / (2 * np.pi), rel=1e-9)
+    assert ni == pytest.approx(19.6 * w_d * rpm, rel=1e-12)
 
 
 def test_vehicle_at_rest_is_held_by_static_friction():
@@ -81,11 +84,12 @@ def test_replay_figures_do_not_regress():
     t, ch = run_parallel_replay()
     items = {i.item: i for i in check_results("parallel", t, ch).items}
     assert items["motor torque"].passed and items["engine torque"].passed
-    worst_slope = {"vehicle speed": 0.035, "motor speed": 0.041, "RESS voltage": 0.077, "RESS current": 0.072,
-                   "RESS SOC": 0.078, "engine speed": 0.070}
+    worst_slope = {"vehicle speed": 0.028, "motor speed": 0.004, "RESS voltage": 0.027, "RESS current": 0.030,
+                   "RESS SOC": 0.028, "engine speed": 0.061}
     for item, bound in worst_slope.items():
         assert abs(items[item].regression.slope - 1.0) <= bound, item
-    assert items["vehicle speed"].regression.r2 >= 0.997
+    assert items["vehicle speed"].regression.r2 >= 0.997 and items["RESS SOC"].regression.r2 >= 0.999
+    assert items["motor speed"].regression.r2 >= 0.887
 
 
 def test_nan_stops_the_run_with_time_and_component():

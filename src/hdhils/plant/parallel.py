@@ -7,23 +7,28 @@ brake force, and computes the speeds, the running resistance and the battery. Th
 motor command models (§6-1, §6-2 dynamics), the torsional shafts, the fluid coupling and the
 reference ECU come next (see the open issue); their inputs are already named here.
 
-Power train (§6-4 (2), (3)), three bodies joined by two friction couplings:
+Power train (§6-4 (2), (3)), four bodies:
 
 * A, the engine: inertia ``j5``, drag ``cf5``;
-* B, the transmission input side: ``j4 + jt``, the speed-up gear ``reduce_j`` (turning at the
-  input speed x ``tm_gear_ratio``) and the motor ``motor_j`` (x ``tm_gear_ratio * mo_gear_ratio``);
-  the motor torque reaches it through the speed-up gear with ``reduce_efficiency``;
-* C, everything after the gearbox, at the wheel: ``j1`` (vehicle body and tyres), ``j2``, and the
-  gear's output inertia ``gear_j`` x ``nf^2``.
+* B, the transmission input side: ``j4 + jt`` and, turning with the motor (x ``tm_gear_ratio *
+  mo_gear_ratio``), the motor ``motor_j`` and the speed-up gear ``reduce_j``; the motor torque
+  reaches B through the speed-up gear with ``reduce_efficiency``. (``reduce_j`` at the motor's
+  speed is the reading Attached Sheet 3 supports: on the motor alone in 2nd gear the sheet
+  accelerates as this inertia predicts, 4 % slower than with ``reduce_j`` at the input speed x
+  ``tm_gear_ratio``; docs/parallel_model_notes.md);
+* D, the gearbox output and differential, at wheel speed: ``j2`` and ``gear_j`` x ``nf^2``;
+* W, the wheels and vehicle body: ``j1``.
 
-The clutch joins A and B with a capacity ``CL_q_1 / 100 * cl_TQ_MAX``; the gear joins B and C with
-the ratio n x nf (n = 1 / ``gear_rate``), efficiency ``tm_efficiency * diff_efficiency`` (applied
-to the torque the gear carries, divided when the wheel drives the engine), and synchronises a new
-gear with the capacity ``Sync_yoryo``. Each coupling is locked or slips (friction torque at its
-capacity, against the slip); a slipping coupling locks when its slip changes sign. At rest the
-vehicle is held while the torque at the wheel does not exceed the static friction
+The clutch joins A and B with a capacity ``CL_q_1 / 100 * cl_TQ_MAX``; the gear joins B and D
+with the ratio n x nf (n = 1 / ``gear_rate``), efficiency ``tm_efficiency * diff_efficiency``
+(applied to the torque the gear carries, divided when the wheel drives the engine), and
+synchronises a new gear with the capacity ``Sync_yoryo``. Each friction coupling is locked or
+slips (friction torque at its capacity, against the slip); a slipping coupling locks when its slip
+changes sign. The drive shaft joins D and W as a spring-damper (``k1``, ``c1``, Ch.1 §10-8). At
+rest the wheel is held while the shaft torque does not exceed the static friction
 ``SEISHI_masatu_tq`` plus the brake. Running resistance: the Attached Sheets' load formula
-(la + lb V + lc V^2) g plus m g sin(theta) (§6-4 (1); :mod:`hdhils.plant.vehicle`).
+(la + lb V + lc V^2) g plus m g sin(theta) (§6-4 (1); :mod:`hdhils.plant.vehicle`). The
+propeller shaft and the clutch torsion spring (``k2``, ``k4``) are not in this version.
 
 Electric (§6-2, §6-3): the motor's command is found from its torque on the torque map at the
 present speed and voltage, the electric power read from the power map there, and the battery
@@ -41,6 +46,7 @@ from numba import njit
 from hdhils.maps import CLAMP, interp1
 from hdhils.plant.battery import current_for_power_a, soc_step_pct, terminal_voltage_v
 from hdhils.plant.motor import command_for_torque_pct, electric_power
+from hdhils.plant.shaft import shaft_torque_nm
 from hdhils.plant.vehicle import gradient_rad, sheet_load_n
 
 RPM = 60.0 / (2.0 * math.pi)  # (r/min) / (rad/s)
@@ -60,6 +66,9 @@ class ParallelParams(NamedTuple):
     cf5: float
     j_input: float
     j_wheel: float
+    j_diff: float
+    k_drive_shaft: float
+    c_drive_shaft: float
     nf: float
     diff_eff: float
     shift_axis: np.ndarray
@@ -98,8 +107,9 @@ def compile_parallel(ps) -> ParallelParams:
     return ParallelParams(
         dt=ps["stepsize"], g=ps["g"], mass_kg=ps["ms"], rd=ps["rd"], la=ps["la"], lb=ps["lb"], lc=ps["lc"],
         static_friction_nm=ps["SEISHI_masatu_tq"], cf1=ps["cf1"], j_engine=ps["j5"], cf5=ps["cf5"],
-        j_input=ps["j4"] + ps["jt"] + ps["reduce_j"] * ratio_tm ** 2 + ps["motor_j"] * motor_ratio ** 2,
-        j_wheel=ps["j1"] + ps["j2"], nf=ps["nf"], diff_eff=ps["diff_efficiency"],
+        j_input=ps["j4"] + ps["jt"] + ps["reduce_j"] * motor_ratio ** 2 + ps["motor_j"] * motor_ratio ** 2,
+        j_wheel=ps["j1"], j_diff=ps["j2"], k_drive_shaft=ps["k1"], c_drive_shaft=ps["c1"], nf=ps["nf"],
+        diff_eff=ps["diff_efficiency"],
         shift_axis=a("shift_p"), gear_rate=a("gear_rate"), gear_j=a("gear_j"), tm_eff=a("tm_efficiency"),
         motor_ratio=motor_ratio, reduce_eff=ps["reduce_efficiency"], clutch_max_nm=ps["cl_TQ_MAX"],
         sync_nm=ps["Sync_yoryo"], soc_axis=a("SOC"), ov_dis=a("disch_open_voltage"), ov_ch=a("ch_open_voltage"),
@@ -112,9 +122,10 @@ def compile_parallel(ps) -> ParallelParams:
 
 # ---- state: one float64 vector
 W_ENGINE, W_INPUT, W_WHEEL, SOC, V_TERMINAL, CLUTCH_LOCKED, GEAR_LOCKED, GEAR_PREV, DISTANCE_M, AH_OUT, \
-    N_STATE = range(11)
+    W_DIFF, TWIST_DRIVE_SHAFT, N_STATE = range(13)
 STATE_COMPONENTS = ("engine speed", "transmission input speed", "vehicle (wheel) speed", "battery SOC",
-                    "battery voltage", "clutch", "gear", "gear", "vehicle distance", "battery coulomb count")
+                    "battery voltage", "clutch", "gear", "gear", "vehicle distance", "battery coulomb count",
+                    "differential speed", "drive shaft twist")
 # ---- inputs: held or ramped over a chunk
 IN_ENGINE_TQ, IN_MOTOR_TQ, IN_SHIFT, IN_CLUTCH_PCT, IN_BRAKE_N, IN_SLOPE_PCT, N_INPUT = range(7)
 # ---- logged outputs (Table 2 names where the table has them)
@@ -162,16 +173,17 @@ def _step(p, x, u, out_row, write):
     rate = p.gear_rate[k]
     ratio = p.nf / rate if rate > 0.0 else 0.0  # input speed / wheel speed
     eff = p.tm_eff[k] * p.diff_eff
-    w_a, w_b, w_c = x[W_ENGINE], x[W_INPUT], x[W_WHEEL]
-    j_a, j_b, j_c = p.j_engine, p.j_input, p.j_wheel + p.gear_j[k] * p.nf * p.nf
+    w_a, w_b, w_d, w_w = x[W_ENGINE], x[W_INPUT], x[W_DIFF], x[W_WHEEL]
+    j_a, j_b, j_d, j_w = p.j_engine, p.j_input, p.j_diff + p.gear_j[k] * p.nf * p.nf, p.j_wheel
 
-    # external torques on each body
+    # external torques on each body; the drive shaft (Ch.1 §10-8) joins the differential D and the wheel W
     ta = t_e - p.cf5 * w_a
     tb = t_m * p.motor_ratio * (p.reduce_eff if t_m >= 0.0 else 1.0 / p.reduce_eff)
-    v_kmh = w_c * p.rd * 3.6
+    t_shaft = shaft_torque_nm(x[TWIST_DRIVE_SHAFT], w_d, w_w, p.k_drive_shaft, p.c_drive_shaft)
+    v_kmh = w_w * p.rd * 3.6
     theta = gradient_rad(slope_pct)
     resist_n = sheet_load_n(v_kmh, p.la, p.lb, p.lc, p.mass_kg, theta, p.g)
-    t_resist = resist_n * p.rd + p.cf1 * w_c
+    t_resist = resist_n * p.rd + p.cf1 * w_w
     t_brake = brake_n * p.rd
     cap_cl = clutch_pct / 100.0 * p.clutch_max_nm
     gear_open = ratio == 0.0
@@ -180,7 +192,7 @@ def _step(p, x, u, out_row, write):
     gear_locked = x[GEAR_LOCKED] > 0.5 and not gear_open
     # torques the friction couplings carry while slipping (against the slip)
     t_cl = cap_cl * (1.0 if w_a > w_b else -1.0 if w_a < w_b else 0.0)
-    slip_g = w_b - ratio * w_c
+    slip_g = w_b - ratio * w_d
     t_g = 0.0 if gear_open else p.sync_nm * (1.0 if slip_g > 0.0 else -1.0 if slip_g < 0.0 else 0.0)
 
     for _ in range(2):  # a locked clutch that cannot hold is re-solved slipping
@@ -188,58 +200,54 @@ def _step(p, x, u, out_row, write):
         j_in = j_b + (j_a if clutch_locked else 0.0)
         if gear_locked:
             e = eff
-            wheel_drive = _through_gear(drive, ratio, e)
-            acc_c = (wheel_drive - t_resist - t_brake) / (j_c + ratio * ratio * e * j_in)
-            if drive - j_in * ratio * acc_c < 0.0:  # the wheel drives the input side: losses act the other way
+            acc_d = (_through_gear(drive, ratio, e) - t_shaft) / (j_d + ratio * ratio * e * j_in)
+            if drive - j_in * ratio * acc_d < 0.0:  # the wheel drives the input side: losses act the other way
                 e = 1.0 / eff
-                wheel_drive = _through_gear(drive, ratio, e)
-                acc_c = (wheel_drive - t_resist - t_brake) / (j_c + ratio * ratio * e * j_in)
-            acc_b = ratio * acc_c
+                acc_d = (_through_gear(drive, ratio, e) - t_shaft) / (j_d + ratio * ratio * e * j_in)
+            acc_b = ratio * acc_d
         else:
-            wheel_drive = _through_gear(t_g, ratio, eff)
             acc_b = (drive - t_g) / j_in
-            acc_c = (wheel_drive - t_resist - t_brake) / j_c
+            acc_d = (_through_gear(t_g, ratio, eff) - t_shaft) / j_d
         acc_a = acc_b if clutch_locked else (ta - t_cl) / j_a
         if clutch_locked and abs(ta - j_a * acc_a) > cap_cl:
             clutch_locked = False
             continue
         break
 
-    # at rest the vehicle is held while the torque at the wheel is within static friction + brake
-    if w_c <= 0.0 and wheel_drive <= p.static_friction_nm + t_brake:
-        acc_c = 0.0
-        if gear_locked:
-            acc_b = 0.0
-            if clutch_locked:
-                acc_a = 0.0
+    # the wheel: the shaft drives it against the running resistance and the brake; at rest it is held
+    # while the shaft torque is within the static friction plus the brake
+    acc_w = (t_shaft - t_resist - t_brake) / j_w
+    if w_w <= 0.0 and t_shaft <= p.static_friction_nm + t_brake:
+        acc_w = 0.0
 
     w_a_new = max(w_a + acc_a * dt, 0.0)
     w_b_new = w_b + acc_b * dt
-    w_c_new = max(w_c + acc_c * dt, 0.0)
+    w_d_new = w_d + acc_d * dt
+    w_w_new = max(w_w + acc_w * dt, 0.0)
     if gear_locked:
-        w_b_new = ratio * w_c_new
+        w_b_new = ratio * w_d_new
     if clutch_locked:
         w_a_new = w_b_new
     # slipping couplings lock when their slip changes sign
     if not clutch_locked and cap_cl > 0.0 and (w_a - w_b) * (w_a_new - w_b_new) <= 0.0:
-        w_common = (j_a * w_a_new + j_b * w_b_new) / (j_a + j_b)
-        w_a_new = w_common
-        if not gear_locked:
-            w_b_new = w_common
-        else:
+        if gear_locked:
             w_a_new = w_b_new
+        else:
+            w_a_new = w_b_new = (j_a * w_a_new + j_b * w_b_new) / (j_a + j_b)
         clutch_locked = True
-    if not gear_locked and not gear_open and (w_b - ratio * w_c) * (w_b_new - ratio * w_c_new) <= 0.0:
-        w_b_new = ratio * w_c_new
+    if not gear_locked and not gear_open and (w_b - ratio * w_d) * (w_b_new - ratio * w_d_new) <= 0.0:
+        w_b_new = ratio * w_d_new
         if clutch_locked:
             w_a_new = w_b_new
         gear_locked = True
-    if not (math.isfinite(w_a_new) and math.isfinite(w_b_new) and math.isfinite(w_c_new)):
-        return 1 + (W_ENGINE if not math.isfinite(w_a_new) else W_INPUT if not math.isfinite(w_b_new) else W_WHEEL)
-    x[W_ENGINE], x[W_INPUT], x[W_WHEEL] = w_a_new, w_b_new, w_c_new
+    for j, w_new in ((W_ENGINE, w_a_new), (W_INPUT, w_b_new), (W_DIFF, w_d_new), (W_WHEEL, w_w_new)):
+        if not math.isfinite(w_new):
+            return 1 + j
+    x[TWIST_DRIVE_SHAFT] += (w_d_new - w_w_new) * dt
+    x[W_ENGINE], x[W_INPUT], x[W_DIFF], x[W_WHEEL] = w_a_new, w_b_new, w_d_new, w_w_new
     x[CLUTCH_LOCKED] = 1.0 if clutch_locked else 0.0
     x[GEAR_LOCKED] = 1.0 if gear_locked else 0.0
-    x[DISTANCE_M] += w_c_new * p.rd * dt
+    x[DISTANCE_M] += w_w_new * p.rd * dt
 
     # motor and battery
     motor_rpm = w_b_new * p.motor_ratio * RPM
@@ -266,10 +274,10 @@ def _step(p, x, u, out_row, write):
     x[AH_OUT] += current * dt / 3600.0
 
     if write:
-        out_row[0] = w_c_new * p.rd * 3.6
+        out_row[0] = w_w_new * p.rd * 3.6
         out_row[1] = w_a_new * RPM
         out_row[2] = w_b_new * RPM
-        out_row[3] = w_c_new * p.nf * RPM
+        out_row[3] = w_d_new * p.nf * RPM
         out_row[4] = motor_rpm
         out_row[5] = t_m
         out_row[6] = t_e
@@ -279,7 +287,7 @@ def _step(p, x, u, out_row, write):
         out_row[10] = volt * current
         out_row[11] = p_motor
         out_row[12] = x[DISTANCE_M] / 1000.0
-        out_row[13] = acc_c * p.rd
+        out_row[13] = acc_w * p.rd
         out_row[14] = resist_n
         out_row[15] = shift
         out_row[16] = brake_n

@@ -6,8 +6,8 @@ replay ramps them linearly over each 0.1 s (200 steps of 0.5 ms). The sheet does
 clutch stroke or the brake force; they are reconstructed by these rules:
 
 * clutch: engaged (100 %) where the sheet's engine speed is within 30 r/min of the transmission
-  input speed (motor speed / 2.88) or above it, open (0 %) elsewhere — during the engine start
-  (6.1-7.6 s) and after the vehicle stops (43.3 s on);
+  input speed (motor speed / 2.88), open (0 %) elsewhere — during the engine start (6.1-7.6 s),
+  during the shifts and after the vehicle stops (43.3 s on, the engine idling);
 * brake: where the sheet decelerates while the motor does not drive, the brake force is what
   the plant's own equation of motion needs besides the recorded torques and the running
   resistance to follow the recorded deceleration (never negative); at rest it holds the vehicle.
@@ -38,7 +38,7 @@ def parallel_replay_inputs(p: P.ParallelParams, ref) -> np.ndarray:
     u[:, P.IN_MOTOR_TQ] = ref["Motor Tq"]
     u[:, P.IN_SHIFT] = ref["shift_p"]
     ni = ref["Motor Rev"] / (p.motor_ratio)
-    engaged = (ref["Ne_rpm Out"] > 0) & (ref["Ne_rpm Out"] >= ni - CLUTCH_SLIP_RPM)
+    engaged = (ref["Ne_rpm Out"] > 0) & (np.abs(ref["Ne_rpm Out"] - ni) <= CLUTCH_SLIP_RPM)
     u[:, P.IN_CLUTCH_PCT] = np.where(engaged, 100.0, 0.0)
     v = ref["Speed Out"] / 3.6
     for k in range(n - 1):
