@@ -146,3 +146,13 @@ def test_lookups_are_callable_from_jitted_code():
 def test_error_policy_inside_jitted_code_raises():
     with pytest.raises(ValueError, match="outside the axis"):
         interp1(np.array([0.0, 1.0]), np.array([0.0, 1.0]), 2.0, ERROR)
+
+
+def test_numba_cache_folder_is_keyed_by_the_package_sources():
+    import os
+
+    from hdhils import _numba_cache
+    if os.environ.get("NUMBA_CACHE_DIR", "").endswith(_numba_cache.source_hash()):
+        assert len(_numba_cache.source_hash()) == 16
+    else:  # the user set NUMBA_CACHE_DIR, which is respected
+        assert os.environ.get("NUMBA_CACHE_DIR")
