@@ -61,3 +61,28 @@ def test_soc_is_the_coulomb_count_of_attached_sheet_3():
 def test_shaft_torque_by_hand():
     # drive shaft of Ch.1 §10-8: k = 5000 Nm/rad, c = 300 Nms/rad; twist 0.01 rad, slip 0.2 rad/s -> 110 Nm
     assert shaft_torque_nm(0.01, 10.2, 10.0, 5000.0, 300.0) == pytest.approx(110.0)
+
+
+def test_motor_fast_operating_point_matches_the_readable_pair():
+    import numpy as np
+    from numba import njit
+
+    from hdhils.plant.motor import command_for_torque_pct, electric_power, operating_point
+
+    @njit
+    def both(s, c, v, tq, pw, speed, volt, torque):
+        cmd = command_for_torque_pct(s, c, v, tq, speed, volt, torque)
+        p, _ = electric_power(s, c, v, pw, speed, cmd, volt)
+        fast_cmd, fast_p, _ = operating_point(s, c, v, tq, pw, speed, volt, torque)
+        return cmd, p, fast_cmd, fast_p
+
+    ps = reference("parallel")
+    args = [np.ascontiguousarray(ps[n]) for n in ("motor_speed", "motor_ref", "motor_vol")]
+    rng = np.random.default_rng(4)
+    for tq_name, p_name, sign in (("motor_tq_drive", "motor_elepower_drive", 1), ("motor_tq_reduction",
+                                                                                  "motor_elepower_reduction", -1)):
+        tq, pw = np.ascontiguousarray(ps[tq_name]), np.ascontiguousarray(ps[p_name])
+        for _ in range(300):
+            speed, volt, torque = rng.uniform(-500, 9500), rng.uniform(200, 360), sign * rng.uniform(0, 130)
+            cmd, p, fast_cmd, fast_p = both(*args, tq, pw, speed, volt, torque)
+            assert fast_cmd == pytest.approx(cmd, abs=1e-9) and fast_p == pytest.approx(p, abs=1e-6)

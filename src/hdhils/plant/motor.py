@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from numba import njit
 
-from hdhils.maps import CLAMP, interp2, interp3
+from hdhils.maps import CLAMP, bracket, interp2, interp3
 
 
 @njit(cache=True, inline="always")
@@ -48,3 +48,47 @@ def torque_limit(speed_axis, voltage_axis, limit_map, speed_rpm, voltage_v):
     """Maximum drive or regenerative torque magnitude at speed and voltage (clamped)."""
     value, _ = interp2(speed_axis, voltage_axis, limit_map, speed_rpm, voltage_v, CLAMP)
     return value
+
+
+@njit(cache=True, inline="always")
+def operating_point(speed_axis, command_axis, voltage_axis, torque_map, power_map, speed_rpm, voltage_v, torque_nm):
+    """Command [%] for ``torque_nm`` and the electric power there, in one pass.
+
+    The fast path of :func:`command_for_torque_pct` followed by :func:`electric_power`: the speed
+    and voltage intervals are found once and every command column is read from them (tested to
+    give the same numbers). Returns (command, power, outside).
+    """
+    i0, i1, t, o_s = bracket(speed_axis, speed_rpm, CLAMP)
+    k0, k1, w, o_v = bracket(voltage_axis, voltage_v, CLAMP)
+    n = command_axis.shape[0]
+    target = abs(torque_nm)
+    j_hi = n - 1
+    frac = 1.0
+    prev = _bilinear(torque_map, i0, i1, t, 0, k0, k1, w)
+    if target <= abs(prev):
+        j_hi, frac = 0, 0.0
+    else:
+        for j in range(1, n):
+            cur = _bilinear(torque_map, i0, i1, t, j, k0, k1, w)
+            if abs(cur) >= target:
+                span = abs(cur) - abs(prev)
+                j_hi, frac = j, ((target - abs(prev)) / span if span > 0.0 else 1.0)
+                break
+            prev = cur
+    if j_hi == 0:
+        command = command_axis[0]
+        power = _bilinear(power_map, i0, i1, t, 0, k0, k1, w)
+    else:
+        command = command_axis[j_hi - 1] + frac * (command_axis[j_hi] - command_axis[j_hi - 1])
+        a = _bilinear(power_map, i0, i1, t, j_hi - 1, k0, k1, w)
+        b = _bilinear(power_map, i0, i1, t, j_hi, k0, k1, w)
+        power = a + frac * (b - a)
+    return command, power, o_s or o_v
+
+
+@njit(cache=True, inline="always")
+def _bilinear(table, i0, i1, t, j, k0, k1, w):
+    """table[i, j, k] interpolated at (i0..i1, t) and (k0..k1, w) for a fixed command column j."""
+    a = table[i0, j, k0] + w * (table[i0, j, k1] - table[i0, j, k0])
+    b = table[i1, j, k0] + w * (table[i1, j, k1] - table[i1, j, k0])
+    return a + t * (b - a)

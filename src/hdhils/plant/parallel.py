@@ -45,7 +45,7 @@ from numba import njit
 
 from hdhils.maps import CLAMP, interp1
 from hdhils.plant.battery import current_for_power_a, soc_step_pct, terminal_voltage_v
-from hdhils.plant.motor import command_for_torque_pct, electric_power
+from hdhils.plant.motor import operating_point
 from hdhils.plant.shaft import shaft_torque_nm
 from hdhils.plant.vehicle import gradient_rad, sheet_load_n
 
@@ -150,7 +150,7 @@ def _through_gear(torque, ratio, eff):
     return ratio * torque * (eff if torque >= 0.0 else 1.0 / eff)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _gear_index(axis, shift):
     for k in range(axis.shape[0]):
         if axis[k] == shift:
@@ -158,7 +158,7 @@ def _gear_index(axis, shift):
     return -1
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")  # a call would copy the parameter record's ~20 arrays every step
 def _step(p, x, u, out_row, write):
     """One fixed step of the power train and the battery; ``out_row`` gets the outputs if ``write``.
     Returns 0, or 1 + the index of the first state that became NaN or Inf (the step is then void)."""
@@ -253,11 +253,11 @@ def _step(p, x, u, out_row, write):
     motor_rpm = w_b_new * p.motor_ratio * RPM
     volt = x[V_TERMINAL]
     if t_m >= 0.0:
-        cmd = command_for_torque_pct(p.m_speed, p.m_ref, p.m_vol, p.m_tq_drive, motor_rpm, volt, t_m)
-        p_motor, _ = electric_power(p.m_speed, p.m_ref, p.m_vol, p.m_p_drive_w, motor_rpm, cmd, volt)
+        cmd, p_motor, _ = operating_point(p.m_speed, p.m_ref, p.m_vol, p.m_tq_drive, p.m_p_drive_w, motor_rpm,
+                                          volt, t_m)
     else:
-        cmd = command_for_torque_pct(p.m_speed, p.m_ref, p.m_vol, p.m_tq_regen, motor_rpm, volt, t_m)
-        p_motor, _ = electric_power(p.m_speed, p.m_ref, p.m_vol, p.m_p_regen_w, motor_rpm, cmd, volt)
+        cmd, p_motor, _ = operating_point(p.m_speed, p.m_ref, p.m_vol, p.m_tq_regen, p.m_p_regen_w, motor_rpm,
+                                          volt, t_m)
     i_acc, _ = interp1(p.acc_v_axis, p.acc_current_a, volt, CLAMP)
     p_batt = p_motor + i_acc * volt
     soc = x[SOC]
