@@ -128,14 +128,18 @@ def cmd_check(args) -> int:
 
     if args.results is not None:
         time_s, channels = oc.read_results_csv(args.results)
+    elif args.model != "parallel":
+        raise HdhilsError(f"{args.mode}: the series plant is not written yet; give --results for a series check")
     elif args.mode == "replay":
-        if args.model != "parallel":
-            raise HdhilsError("replay: the series plant is not written yet; give --results for a series check")
         from hdhils.procedures.replay import run_parallel_replay
 
         time_s, channels = run_parallel_replay()
+    elif args.mode == "sils":
+        from hdhils.procedures.sils import run_parallel_sils
+
+        time_s, channels = run_parallel_sils()
     else:
-        raise HdhilsError("give --mode replay or --results FILE")
+        raise HdhilsError("give --mode sils, --mode replay or --results FILE")
     check = oc.check_results(args.model, time_s, channels, include_initial_row=args.include_initial_row)
     files = {}
     if args.csv:
@@ -192,6 +196,30 @@ def cmd_fuel_calc(args) -> int:
         print(f"fuel efficiency calculation (Ch.1 §2, Ch.3 §3-5) on {args.run} with the fuel map of {ps.source}")
         for key, value in doc.items():
             print(f"  {key:<20} {value:.6g}" if isinstance(value, float) else f"  {key:<20} {value}")
+    return 0
+
+
+def cmd_simulate(args) -> int:
+    from hdhils.cycles import load_cycle
+    from hdhils.params import load
+    from hdhils.sim.parallel_sils import simulate
+
+    if args.model != "parallel":
+        raise HdhilsError("simulate: the series model is not written yet")
+    ps = load(args.vehicle or "parallel", "parallel")
+    cycle = load_cycle(args.cycle)
+    run = simulate(ps, cycle.time_s, cycle.speed_kmh, soc_pct=args.soc, log_rate_hz=args.log_rate)
+    out = Path(args.output)
+    if out.suffix.lower() != ".csv":
+        raise HdhilsError(f"{out}: only .csv output is written for now")
+    names = list(run.channels)
+    lines = [",".join(["time_s"] + names)]
+    for k, t in enumerate(run.time_s):
+        lines.append(",".join([f"{t:.4f}"] + [f"{run.channels[n][k]:.6g}" for n in names]))
+    write_files_atomically({out: "\n".join(lines) + "\n"})
+    distance = run.channels["Distance"][-1]
+    print(f"{cycle.name}: {run.time_s[-1] - run.time_s[0]:.1f} s, {distance:.3f} km, fuel {run.fuel_l:.4f} L, "
+          f"battery {run.delta_ah:+.4f} Ah; wrote {out} ({len(run.time_s)} rows at {args.log_rate:g} Hz)")
     return 0
 
 
@@ -378,8 +406,9 @@ def build_parser() -> argparse.ArgumentParser:
                                      "exit 3 if an item fails")
     p.add_argument("model", choices=["parallel", "series"])
     source = p.add_mutually_exclusive_group(required=True)
-    source.add_argument("--mode", choices=["replay"], help="replay: the hdhils plant driven by the torques and "
-                                                          "gears recorded in the sheet (parallel model)")
+    source.add_argument("--mode", choices=["sils", "replay"],
+                        help="sils: the hdhils model with its reference ECU and driver; replay: the plant driven by "
+                             "the torques and gears recorded in the sheet (parallel model)")
     source.add_argument("--results", help="CSV of a model's results: 'TIME sec' (or time_s) and the sheet's "
                                           "column names, e.g. from the official Simulink model")
     p.add_argument("--csv", help="write the checked channels at the sheet's 0.1 s times")
@@ -387,6 +416,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--include-initial-row", action="store_true",
                    help="keep the sheet's all-zero t = 0 row in the comparison")
     p.set_defaults(func=cmd_check)
+
+    p = sub.add_parser("simulate", help="run a model over a speed trace with the reference ECU and the driver "
+                                        "model (Ch.1 §5-§7)")
+    p.add_argument("model", choices=["parallel", "series"])
+    p.add_argument("--cycle", required=True, help="je05, whvc, hd-udds, urban, or a CSV with time_s, speed_kmh")
+    p.add_argument("--vehicle", help="parameter set (default: the embedded reference set)")
+    p.add_argument("--soc", type=float, help="initial SOC [%%] (default: initial_batt_capacity)")
+    p.add_argument("--log-rate", type=float, default=10.0, help="logging rate [Hz], a whole number of steps")
+    p.add_argument("-o", "--output", required=True, help="CSV file of the logged channels")
+    p.set_defaults(func=cmd_simulate)
 
     p = sub.add_parser("category", help="standard vehicle specification of a fuel-economy category "
                                         "(Ch.3 Attached Sheet 1, Ch.1 §10-5)")

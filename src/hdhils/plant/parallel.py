@@ -160,10 +160,16 @@ def _gear_index(axis, shift):
 
 @njit(cache=True, inline="always")  # a call would copy the parameter record's ~20 arrays every step
 def _step(p, x, u, out_row, write):
-    """One fixed step of the power train and the battery; ``out_row`` gets the outputs if ``write``.
-    Returns 0, or 1 + the index of the first state that became NaN or Inf (the step is then void)."""
+    """One fixed step driven by the engine and motor output torques in ``u`` (replay)."""
+    return powertrain_step(p, x, u[0], u[1], u[2], u[3], u[4], u[5], out_row, write)
+
+
+@njit(cache=True, inline="always")
+def powertrain_step(p, x, t_e, t_m, shift, clutch_pct, brake_n, slope_pct, out_row, write):
+    """One fixed step of the power train and the battery for given engine and motor output torques;
+    ``out_row`` gets the outputs if ``write``. Returns 0, or 1 + the index of the first state that
+    became NaN or Inf (the step is then void)."""
     dt = p.dt
-    t_e, t_m, shift, clutch_pct, brake_n, slope_pct = u[0], u[1], u[2], u[3], u[4], u[5]
     k = _gear_index(p.shift_axis, shift)
     if k < 0:
         raise ValueError("shift position not on the shift_p axis")
@@ -227,7 +233,11 @@ def _step(p, x, u, out_row, write):
     if gear_locked:
         w_b_new = ratio * w_d_new
     if clutch_locked:
-        w_a_new = w_b_new
+        if w_b_new < 0.0:  # the engine cannot turn backwards: the clutch slips instead
+            clutch_locked = False
+            w_a_new = 0.0
+        else:
+            w_a_new = w_b_new
     # slipping couplings lock when their slip changes sign
     if not clutch_locked and cap_cl > 0.0 and (w_a - w_b) * (w_a_new - w_b_new) <= 0.0:
         if gear_locked:
@@ -295,6 +305,8 @@ def _step(p, x, u, out_row, write):
     for j in range(N_STATE):
         if not math.isfinite(x[j]):
             return j + 1
+    if x[SOC] < 0.0 or x[SOC] > 100.0:
+        return 1 + N_STATE  # the battery left its range: a run beyond 0-100 % SOC means nothing
     return 0
 
 
@@ -325,8 +337,11 @@ def advance(p, x, u0, u1, n_steps, log_every, log, log_pos):
 
 def check_status(status: int, time_s: float) -> None:
     """Turn a non-zero :func:`advance` status into an error naming the time and the component."""
-    if status:
-        from hdhils.errors import HdhilsError
+    if not status:
+        return
+    from hdhils.errors import HdhilsError
 
-        raise HdhilsError(f"simulation stopped at t = {time_s:.4f} s: the {STATE_COMPONENTS[status - 1]} state "
-                          f"became NaN or Inf")
+    if status == 1 + N_STATE:
+        raise HdhilsError(f"simulation stopped at t = {time_s:.4f} s: the battery SOC left 0-100 %")
+    raise HdhilsError(f"simulation stopped at t = {time_s:.4f} s: the {STATE_COMPONENTS[status - 1]} state "
+                      f"became NaN or Inf")

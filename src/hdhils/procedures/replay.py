@@ -23,11 +23,9 @@ import numpy as np
 from hdhils.params import reference
 from hdhils.plant import parallel as P
 from hdhils.procedures.reference_results import reference_results
+from hdhils.procedures.sils import SHEET_COLUMNS
 
 CLUTCH_SLIP_RPM = 30.0
-SHEET_COLUMNS = {"Speed Out": "Speed_Out", "Motor Rev": "Motor_Rev", "Motor Tq": "Motor_Tq",
-                 "Ne_rpm Out": "Ne_rpm_Out", "RESS Current": "RESS_Current", "RESS SOC": "RESS_SOC",
-                 "RESS Voltage": "RESS_Voltage", "Eng Tq": "Eng_Tq", "shift_p": "shift_p"}
 
 
 def parallel_replay_inputs(p: P.ParallelParams, ref) -> np.ndarray:

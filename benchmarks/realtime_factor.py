@@ -1,0 +1,33 @@
+"""Real-time factor of the parallel model in closed loop (plant + reference ECU + driver) on JE05.
+
+    python benchmarks/realtime_factor.py
+
+Runs the 1829 s of JE05 at the 0.5 ms step of the reference set, logging at 10 Hz, and prints
+JSON {"steps", "wall_s", "realtime_factor", "compile_s"}: compile_s is the time of a first
+short run (compiling, or loading the compiled cache), excluded from the factor. The target of
+the parallel-model issue is >= 3000x on one core of this machine.
+"""
+import json
+import time
+
+from hdhils.cycles import load_cycle
+from hdhils.params import reference
+from hdhils.sim.parallel_sils import simulate
+
+
+def main():
+    ps = reference("parallel")
+    cycle = load_cycle("je05")
+    t0 = time.perf_counter()
+    simulate(ps, cycle.time_s[:3], cycle.speed_kmh[:3])
+    compile_s = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    run = simulate(ps, cycle.time_s, cycle.speed_kmh)
+    wall = time.perf_counter() - t0
+    steps = int(round(cycle.duration_s / ps["stepsize"]))
+    print(json.dumps({"steps": steps, "wall_s": round(wall, 3), "realtime_factor": round(cycle.duration_s / wall, 1),
+                      "compile_s": round(compile_s, 3), "distance_km": round(float(run.channels["Distance"][-1]), 3)}))
+
+
+if __name__ == "__main__":
+    main()

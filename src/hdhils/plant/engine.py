@@ -1,0 +1,77 @@
+"""Engine model (Kokujikan No. 281, Ch.1 §6-1, §10-9).
+
+The generated torque is read from the torque map over speed and command (throttle %, the ACC
+switch's throttle mode), limited by the maximum-torque curve, with the accessory friction added
+(``accessory_loss``); fuel cut or ignition off reads the map at 0 % (the friction torque). The
+torque passes the response delay block of §10-9: a dead time (0.01 s) and a first-order lag
+(time constant 0.01 s). While the starter is on, the starter torque rises at ``ST_TQ`` per 1.5 s
+up to ``ST_TQ`` (the rate Attached Sheet 3 shows: 13.31 Nm per 0.1 s). Fuel flow is read from
+the fuel map at the engine's speed and torque and integrated.
+
+State (a float64 vector, :data:`N_ENGINE_STATE` + the dead-time buffer): lagged torque, starter
+torque, fuel used [L], buffer position, buffer.
+"""
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from hdhils.maps import CLAMP, interp1, interp2
+
+STARTER_RISE_S = 1.5  # Attached Sheet 3: the starter torque rises to ST_TQ in 1.5 s
+
+
+class EngineParams(NamedTuple):
+    rev_acc: np.ndarray
+    cmd_axis: np.ndarray
+    torque_map: np.ndarray
+    rev: np.ndarray
+    max_torque: np.ndarray
+    accessory: np.ndarray
+    fuel_rev: np.ndarray
+    fuel_tq: np.ndarray
+    fuel_map_l_h: np.ndarray
+    delay_steps: int
+    lag_s: float
+    starter_nm: float
+
+
+E_LAG, E_STARTER, E_FUEL_L, E_POS, N_ENGINE_STATE = range(5)
+
+
+def compile_engine(ps) -> EngineParams:
+    a = lambda name: np.ascontiguousarray(ps[name], dtype=np.float64)  # noqa: E731
+    delay_s = float(ps["eg_m_SIM"][0])  # §10-9: 0.01 s (the schedule of the sheets is constant)
+    return EngineParams(a("eg_rev_acc"), a("eg_tq"), a("eg_tq_map"), a("eg_rev"), a("eg_max_trq"),
+                        a("accessory_loss"), a("eg_fuel_rev"), a("eg_fuel_tq"), a("fuel_consumption"),
+                        max(1, int(round(delay_s / ps["stepsize"]))), float(ps["eg_j_SIM"][0]), float(ps["ST_TQ"]))
+
+
+def engine_state(e: EngineParams) -> np.ndarray:
+    return np.zeros(N_ENGINE_STATE + e.delay_steps)
+
+
+@njit(cache=True, inline="always")
+def engine_step(e, s, speed_rpm, throttle_pct, firing, starter_on, dt):
+    """Torque at the crankshaft for one step; ``firing`` False means fuel cut or ignition off."""
+    cmd = throttle_pct if firing else 0.0
+    raw, _ = interp2(e.rev_acc, e.cmd_axis, e.torque_map, speed_rpm, cmd, CLAMP)
+    limit, _ = interp1(e.rev, e.max_torque, speed_rpm, CLAMP)
+    raw = min(raw, limit)
+    acc, _ = interp1(e.rev, e.accessory, speed_rpm, CLAMP)
+    raw += acc
+    k = N_ENGINE_STATE + int(s[E_POS])
+    delayed = s[k]
+    s[k] = raw
+    s[E_POS] = (s[E_POS] + 1.0) % e.delay_steps
+    s[E_LAG] += (delayed - s[E_LAG]) * dt / max(e.lag_s, dt)
+    if starter_on:
+        s[E_STARTER] = min(s[E_STARTER] + e.starter_nm / STARTER_RISE_S * dt, e.starter_nm)
+    else:
+        s[E_STARTER] = 0.0
+    if firing:
+        flow, _ = interp2(e.fuel_rev, e.fuel_tq, e.fuel_map_l_h, speed_rpm, s[E_LAG], CLAMP)
+        s[E_FUEL_L] += max(flow, 0.0) * dt / 3600.0
+    return s[E_LAG] + s[E_STARTER]

@@ -1,0 +1,127 @@
+"""The parallel HEV model run in closed loop: driver model (Ch.1 §5), reference ECU (Ch.1 §7),
+engine and motor models (§6-1, §6-2) and the power train and battery of
+:mod:`hdhils.plant.parallel`, all stepped at ``stepsize`` inside one compiled loop.
+
+:func:`simulate` follows a speed trace (a cycle, or the speed of Attached Sheet 3 for the SILS
+operation check) and returns the logged channels.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from hdhils.control.driver import driver_force_n, driver_params
+from hdhils.control.ecu_parallel import C_GEAR, choose_gear, ecu_params, ecu_state, ecu_step
+from hdhils.errors import HdhilsError
+from hdhils.maps import CLAMP, interp2, interp3
+from hdhils.plant import parallel as P
+from hdhils.plant.engine import E_FUEL_L, compile_engine, engine_state, engine_step
+from hdhils.plant.motor import torque_limit
+
+EXTRA = ("Fuel_Consumption", "driver_force_N", "throttle_pct", "v_ref_kmh", "Motor_Tq_ref")
+CHANNELS = P.OUTPUTS + EXTRA
+
+
+class MotorLimits(NamedTuple):
+    speed_axis: np.ndarray
+    voltage_axis: np.ndarray
+    drive_nm: np.ndarray
+    regen_nm: np.ndarray
+    tau_s: float
+
+
+def compile_motor_limits(ps) -> MotorLimits:
+    a = lambda name: np.ascontiguousarray(ps[name], dtype=np.float64)  # noqa: E731
+    return MotorLimits(a("motor_speed_max"), a("motor_vol"), a("motor_max_mtr_tq_lim"), a("motor_max_reg_tq"),
+                       float(ps["tcm1"]))
+
+
+@njit(cache=True)
+def run_closed_loop(p, e, m, q, d, x, es, cs, integral, ref_t, ref_v, t0, n_steps, log_every, log, pos):
+    """Advance the closed loop ``n_steps`` from time ``t0``; returns (next log row, status, steps)."""
+    row = np.zeros(log.shape[1])
+    motor_tq = 0.0
+    for s in range(n_steps):
+        t = t0 + (s + 1) * p.dt
+        v_kmh = x[P.W_WHEEL] * p.rd * 3.6
+        force, v_ref = driver_force_n(d, integral, t, x[P.W_WHEEL] * p.rd, ref_t, ref_v, p.dt)
+        gear = choose_gear(q, cs, v_kmh)
+        k = P._gear_index(p.shift_axis, gear)
+        rate = p.gear_rate[k]
+        ratio = p.nf / rate if rate > 0.0 else 0.0
+        eff = p.tm_eff[k] * p.diff_eff
+        ne = x[P.W_ENGINE] * P.RPM
+        ni = x[P.W_INPUT] * P.RPM
+        motor_rpm = ni * p.motor_ratio
+        volt = x[P.V_TERMINAL]
+        map_drive, _ = interp3(p.m_speed, p.m_ref, p.m_vol, p.m_tq_drive, motor_rpm, 100.0, volt, CLAMP)
+        map_regen, _ = interp3(p.m_speed, p.m_ref, p.m_vol, p.m_tq_regen, motor_rpm, 100.0, volt, CLAMP)
+        max_drive = min(torque_limit(m.speed_axis, m.voltage_axis, m.drive_nm, motor_rpm, volt), abs(map_drive))
+        max_regen = min(torque_limit(m.speed_axis, m.voltage_axis, m.regen_nm, motor_rpm, volt), abs(map_regen))
+        engine_now = es[0]
+        engine_full, _ = interp2(e.rev_acc, e.cmd_axis, e.torque_map, ne, 100.0, CLAMP)
+        throttle, firing, starter, motor_cmd, clutch_pct, brake = ecu_step(
+            q, cs, force, v_kmh, v_ref, ne, ni, engine_now, engine_full, max_drive, max_regen, p.rd, ratio, eff,
+            p.motor_ratio, p.reduce_eff, x[P.SOC], p.dt)
+        t_e = engine_step(e, es, ne, throttle, firing, starter, p.dt)
+        motor_tq += (motor_cmd - motor_tq) * p.dt / max(m.tau_s, p.dt)  # §6-2: time constant tcm1
+        write = (s + 1) % log_every == 0
+        status = P.powertrain_step(p, x, t_e, motor_tq, gear, clutch_pct, brake, 0.0, row, write)
+        if status:
+            return pos, status, s + 1
+        if write:
+            n = P.N_OUTPUT
+            row[n] = es[E_FUEL_L]
+            row[n + 1] = force
+            row[n + 2] = throttle
+            row[n + 3] = v_ref
+            row[n + 4] = motor_cmd
+            log[pos, :] = row
+            pos += 1
+    return pos, 0, n_steps
+
+
+@dataclass(frozen=True)
+class Run:
+    """Logged channels (:data:`CHANNELS`) at ``time_s``; ``fuel_l`` and ``delta_ah`` over the run."""
+
+    time_s: np.ndarray
+    channels: dict[str, np.ndarray]
+    fuel_l: float
+    delta_ah: float
+
+
+def simulate(ps, ref_time_s, ref_speed_kmh, *, soc_pct: float | None = None, log_rate_hz: float = 10.0,
+             chunk_s: float = 10.0) -> Run:
+    """Follow the speed trace with the reference ECU and the driver model."""
+    p = P.compile_parallel(ps)
+    steps_per_log = int(round(1.0 / (log_rate_hz * p.dt)))
+    if steps_per_log < 1 or abs(steps_per_log * p.dt * log_rate_hz - 1.0) > 1e-9:
+        raise HdhilsError(f"log rate {log_rate_hz:g} Hz is not a whole number of {p.dt:g} s steps")
+    ref_t = np.ascontiguousarray(ref_time_s, dtype=float)
+    ref_v = np.ascontiguousarray(ref_speed_kmh, dtype=float)
+    e, m, q, d = compile_engine(ps), compile_motor_limits(ps), ecu_params(ps), driver_params(ps)
+    soc = ps["initial_batt_capacity"] if soc_pct is None else soc_pct
+    x = P.initial_state(p, soc, 2.0)
+    es, cs, integral = engine_state(e), ecu_state(2.0), np.zeros(1)
+    duration = ref_t[-1] - ref_t[0]
+    n_total = int(round(duration / p.dt))
+    n_total -= n_total % steps_per_log
+    log = np.zeros((n_total // steps_per_log + 1, len(CHANNELS)))
+    log[0, P.OUTPUTS.index("RESS_SOC")] = soc
+    log[0, P.OUTPUTS.index("RESS_Voltage")] = x[P.V_TERMINAL]
+    log[0, P.OUTPUTS.index("shift_p")] = cs[C_GEAR]
+    pos, done = 1, 0
+    chunk = max(steps_per_log, int(round(chunk_s / p.dt)) // steps_per_log * steps_per_log)
+    while done < n_total:
+        n = min(chunk, n_total - done)
+        pos, status, did = run_closed_loop(p, e, m, q, d, x, es, cs, integral, ref_t, ref_v,
+                                           ref_t[0] + done * p.dt, n, steps_per_log, log, pos)
+        P.check_status(status, ref_t[0] + (done + did) * p.dt)
+        done += n
+    time_s = ref_t[0] + np.arange(pos) * steps_per_log * p.dt
+    channels = {name: log[:pos, j] for j, name in enumerate(CHANNELS)}
+    return Run(time_s, channels, float(es[E_FUEL_L]), float(x[P.AH_OUT]))

@@ -1,0 +1,87 @@
+"""The closed loop of the parallel model: engine model, driver, reference ECU rules, simulate."""
+import numpy as np
+import pytest
+from numba import njit
+
+from hdhils.control.driver import driver_force_n, driver_params
+from hdhils.control.ecu_parallel import C_GEAR, C_SHIFT_TIMER, choose_gear, ecu_params, ecu_state
+from hdhils.params import reference
+from hdhils.plant.engine import E_FUEL_L, compile_engine, engine_state, engine_step
+from hdhils.plant.vehicle import sheet_load_n
+from hdhils.procedures.operation_check import check_results
+from hdhils.procedures.sils import run_parallel_sils
+from test_cli import assert_user_error, hdhils
+
+PS = reference("parallel")
+
+
+@njit
+def _engine_run(e, s, n, speed, throttle, firing, starter, dt):
+    out = np.empty(n)
+    for k in range(n):
+        out[k] = engine_step(e, s, speed, throttle, firing, starter, dt)
+    return out
+
+
+def test_engine_delay_block_and_lag_by_hand():
+    e = compile_engine(PS)
+    assert e.delay_steps == 20 and e.lag_s == 0.01  # Ch.1 §10-9: 0.01 s dead time, 0.01 s time constant
+    s = engine_state(e)
+    torque = _engine_run(e, s, 400, 1400.0, 50.0, True, False, 0.0005)
+    target = 208.0 - 1.0  # eg_tq_map(1400 r/min, 50 %) + accessory_loss(1400) = 208 - 1
+    assert np.all(torque[:20] == 0.0)  # nothing before the dead time has passed
+    # after the dead time a first-order lag: 1 - (1 - dt/tau)^k of the target after k more steps
+    k = 20
+    assert torque[20 + k - 1] == pytest.approx(target * (1 - (1 - 0.05) ** k), rel=1e-12)
+    assert torque[-1] == pytest.approx(target, rel=1e-6)
+    assert s[E_FUEL_L] > 0.0
+
+
+def test_starter_torque_ramp_is_st_tq_over_1_5_s():
+    e = compile_engine(PS)
+    s = engine_state(e)
+    torque = _engine_run(e, s, 200, 0.0, 0.0, False, True, 0.0005)  # 0.1 s, engine at rest, not firing
+    assert torque[-1] == pytest.approx(200.0 / 1.5 * 0.1, rel=1e-9)  # 13.33 Nm: Attached Sheet 3 shows 13.31
+
+
+def test_gear_by_vehicle_speed_thresholds():
+    q = ecu_params(PS)
+    c = ecu_state(2.0)
+    assert [choose_gear(q, c, v) for v in (0.0, 19.9, 20.0, 35.0, 49.9, 50.0, 80.0, 39.0)] == \
+        [2.0, 2.0, 3.0, 4.0, 5.0, 6.0, 6.0, 4.0]
+    assert c[C_GEAR] == 4.0 and c[C_SHIFT_TIMER] == pytest.approx(PS["ch_time_tm_MT"])
+
+
+def test_driver_feed_forward_at_constant_speed_is_the_running_resistance():
+    d = driver_params(PS)
+    integral = np.zeros(1)
+    t = np.array([0.0, 100.0])
+    v = np.array([60.0, 60.0])
+    force, v_ref = driver_force_n(d, integral, 50.0, 60.0 / 3.6, t, v, 0.0005)
+    assert v_ref == pytest.approx(60.0)
+    assert force == pytest.approx(sheet_load_n(60.0, PS["la"], PS["lb"], PS["lc"], PS["ms"], 0.0, PS["g"]))
+
+
+def test_sils_check_figures_do_not_regress():
+    """Achieved with the reference ECU rules of this version (docs/parallel_model_notes.md)."""
+    t, ch = run_parallel_sils()
+    items = {i.item: i for i in check_results("parallel", t, ch).items}
+    assert abs(items["vehicle speed"].regression.slope - 1.0) <= 0.004
+    assert items["vehicle speed"].regression.r2 >= 0.996
+    assert items["RESS SOC"].regression.r2 >= 0.976 and items["engine torque"].regression.r2 >= 0.92
+
+
+def test_simulate_cli_on_a_short_cycle(tmp_path):
+    cycle = tmp_path / "ramp.csv"
+    speeds = [0] * 3 + list(range(0, 40, 4)) + [40] * 10 + list(range(40, -1, -5)) + [0] * 3
+    cycle.write_text("time_s,speed_kmh\n" + "\n".join(f"{k},{v}" for k, v in enumerate(speeds)) + "\n")
+    out = tmp_path / "run.csv"
+    r = hdhils("simulate", "parallel", "--cycle", cycle, "-o", out)
+    assert r.returncode == 0, r.stderr
+    data = np.genfromtxt(out, delimiter=",", names=True)
+    assert len(data) == (len(speeds) - 1) * 10 + 1  # 10 Hz
+    assert np.abs(data["Speed_Out"] - data["v_ref_kmh"]).max() < 4.0
+    assert data["Fuel_Consumption"][-1] > 0 and np.all(np.isfinite(data["RESS_SOC"]))
+    assert_user_error(hdhils("simulate", "parallel", "--cycle", cycle, "--log-rate", "3", "-o", out),
+                      "log rate 3 Hz is not a whole number")
+    assert_user_error(hdhils("simulate", "series", "--cycle", cycle, "-o", out), "series model is not written yet")
