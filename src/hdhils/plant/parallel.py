@@ -145,9 +145,15 @@ def initial_state(p: ParallelParams, soc_pct: float, shift_p: float) -> np.ndarr
 
 
 @njit(cache=True, inline="always")
-def _through_gear(torque, ratio, eff):
+def through_gear(torque, ratio, eff):
     """Torque at the wheel side of a gear carrying ``torque`` on its input side."""
     return ratio * torque * (eff if torque >= 0.0 else 1.0 / eff)
+
+
+@njit(cache=True, inline="always")
+def motor_at_input(t_m, motor_ratio, reduce_eff):
+    """Motor torque as the transmission input sees it, through the speed-up gear and its losses."""
+    return t_m * motor_ratio * (reduce_eff if t_m >= 0.0 else 1.0 / reduce_eff)
 
 
 @njit(cache=True, inline="always")
@@ -184,7 +190,7 @@ def powertrain_step(p, x, t_e, t_m, shift, clutch_pct, brake_n, slope_pct, out_r
 
     # external torques on each body; the drive shaft (Ch.1 §10-8) joins the differential D and the wheel W
     ta = t_e - p.cf5 * w_a
-    tb = t_m * p.motor_ratio * (p.reduce_eff if t_m >= 0.0 else 1.0 / p.reduce_eff)
+    tb = motor_at_input(t_m, p.motor_ratio, p.reduce_eff)
     t_shaft = shaft_torque_nm(x[TWIST_DRIVE_SHAFT], w_d, w_w, p.k_drive_shaft, p.c_drive_shaft)
     v_kmh = w_w * p.rd * 3.6
     theta = gradient_rad(slope_pct)
@@ -206,14 +212,14 @@ def powertrain_step(p, x, t_e, t_m, shift, clutch_pct, brake_n, slope_pct, out_r
         j_in = j_b + (j_a if clutch_locked else 0.0)
         if gear_locked:
             e = eff
-            acc_d = (_through_gear(drive, ratio, e) - t_shaft) / (j_d + ratio * ratio * e * j_in)
+            acc_d = (through_gear(drive, ratio, e) - t_shaft) / (j_d + ratio * ratio * e * j_in)
             if drive - j_in * ratio * acc_d < 0.0:  # the wheel drives the input side: losses act the other way
                 e = 1.0 / eff
-                acc_d = (_through_gear(drive, ratio, e) - t_shaft) / (j_d + ratio * ratio * e * j_in)
+                acc_d = (through_gear(drive, ratio, e) - t_shaft) / (j_d + ratio * ratio * e * j_in)
             acc_b = ratio * acc_d
         else:
             acc_b = (drive - t_g) / j_in
-            acc_d = (_through_gear(t_g, ratio, eff) - t_shaft) / j_d
+            acc_d = (through_gear(t_g, ratio, eff) - t_shaft) / j_d
         acc_a = acc_b if clutch_locked else (ta - t_cl) / j_a
         if clutch_locked and abs(ta - j_a * acc_a) > cap_cl:
             clutch_locked = False

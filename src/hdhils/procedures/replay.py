@@ -47,15 +47,14 @@ def parallel_replay_inputs(p: P.ParallelParams, ref) -> np.ndarray:
         rate = p.gear_rate[idx]
         ratio = p.nf / rate if rate > 0 else 0.0
         eff = p.tm_eff[idx] * p.diff_eff
-        tm = ref["Motor Tq"][k]
-        drive = (ref["Eng Tq"][k] if engaged[k] else 0.0) + tm * p.motor_ratio * (
-            p.reduce_eff if tm >= 0 else 1.0 / p.reduce_eff)
+        drive = (ref["Eng Tq"][k] if engaged[k] else 0.0) + P.motor_at_input(ref["Motor Tq"][k], p.motor_ratio,
+                                                                              p.reduce_eff)
         e = eff if drive >= 0 else 1.0 / eff
         j_in = p.j_input + (p.j_engine if engaged[k] else 0.0)
         j_c = p.j_wheel + p.gear_j[idx] * p.nf ** 2
         v_kmh = ref["Speed Out"][k]
         resist = (p.la + p.lb * v_kmh + p.lc * v_kmh ** 2) * p.g * p.rd + p.cf1 * v[k] / p.rd
-        wheel_drive = ratio * drive * e
+        wheel_drive = P.through_gear(drive, ratio, eff)
         t_brake = wheel_drive - resist - (j_c + ratio * ratio * e * j_in) * a / p.rd
         u[k, P.IN_BRAKE_N] = max(t_brake, 0.0) / p.rd
     stopped = ref["Speed Out"] <= 0.0
