@@ -57,7 +57,7 @@ def test_driver_feed_forward_at_constant_speed_is_the_running_resistance():
     integral = np.zeros(1)
     t = np.array([0.0, 100.0])
     v = np.array([60.0, 60.0])
-    force, v_ref = driver_force_n(d, integral, 50.0, 60.0 / 3.6, t, v, 0.0005)
+    force, v_ref = driver_force_n(d, integral, 50.0, 60.0 / 3.6, t[0], t[1] - t[0], v, 0.0005)
     assert v_ref == pytest.approx(60.0)
     assert force == pytest.approx(sheet_load_n(60.0, PS["la"], PS["lb"], PS["lc"], PS["ms"], 0.0, PS["g"]))
 
@@ -85,3 +85,12 @@ def test_simulate_cli_on_a_short_cycle(tmp_path):
     assert_user_error(hdhils("simulate", "parallel", "--cycle", cycle, "--log-rate", "3", "-o", out),
                       "log rate 3 Hz is not a whole number")
     assert_user_error(hdhils("simulate", "series", "--cycle", cycle, "-o", out), "series model is not written yet")
+
+
+def test_uniform_interpolation_equals_numpy_interp():
+    from hdhils.control.driver import interp_uniform
+    rng = np.random.default_rng(8)
+    v = rng.uniform(0, 90, 50)
+    t = 3.0 + 0.5 * np.arange(50)
+    for q in rng.uniform(0.0, 35.0, 200):
+        assert interp_uniform(3.0, 0.5, v, q) == pytest.approx(np.interp(q, t, v), abs=1e-12)

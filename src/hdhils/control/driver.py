@@ -8,7 +8,6 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
-import numpy as np
 from numba import njit
 
 from hdhils.plant.vehicle import sheet_load_n
@@ -35,11 +34,28 @@ def driver_params(ps, *, response_s: float = 0.5, preview_s: float = 0.3) -> Dri
 
 
 @njit(cache=True, inline="always")
-def driver_force_n(d, integral, t, v_m_s, ref_t, ref_v_kmh, dt):
-    """Demanded tyre force at time ``t``; ``integral`` (a 1-element array) is the PI state."""
+def interp_uniform(t0, step, values, t):
+    """Linear interpolation in a trace sampled every ``step`` from ``t0``, held at its ends
+    (the same as ``numpy.interp`` on that time base, without its search)."""
+    u = (t - t0) / step
+    n = values.shape[0]
+    if u <= 0.0:
+        return values[0]
+    if u >= n - 1:
+        return values[n - 1]
+    i = int(u)
+    return values[i] + (u - i) * (values[i + 1] - values[i])
+
+
+@njit(cache=True, inline="always")
+def driver_force_n(d, integral, t, v_m_s, ref_t0, ref_step, ref_v_kmh, dt):
+    """Demanded tyre force at time ``t``; ``integral`` (a 1-element array) is the PI state. The
+    reference speed is sampled every ``ref_step`` seconds from ``ref_t0`` (cycles are, see
+    :mod:`hdhils.cycles`)."""
     t_p = t + d.preview_s
-    v_ref = np.interp(t_p, ref_t, ref_v_kmh) / 3.6
-    a_ref = (np.interp(t_p + 0.5, ref_t, ref_v_kmh) - np.interp(t_p - 0.5, ref_t, ref_v_kmh)) / 3.6
+    v_ref = interp_uniform(ref_t0, ref_step, ref_v_kmh, t_p) / 3.6
+    a_ref = (interp_uniform(ref_t0, ref_step, ref_v_kmh, t_p + 0.5)
+             - interp_uniform(ref_t0, ref_step, ref_v_kmh, t_p - 0.5)) / 3.6
     error = v_ref - v_m_s
     integral[0] += error * dt
     force = d.mass_eq_kg * a_ref + sheet_load_n(v_ref * 3.6, d.la, d.lb, d.lc, d.mass_kg, 0.0, d.g) * (

@@ -59,7 +59,7 @@ def ecu_params(ps) -> EcuParams:
 
 
 # ECU state
-C_ENGINE_ON, C_CRANKING, C_GEAR, C_SHIFT_TIMER, C_ENGAGED, N_ECU_STATE = range(6)
+C_ENGINE_ON, C_CRANKING, C_GEAR, C_SHIFT_TIMER, C_ENGAGED, C_SHIFT_DONE, N_ECU_STATE = range(7)
 
 
 def ecu_state(first_gear: float = 2.0) -> np.ndarray:
@@ -92,16 +92,16 @@ def ecu_step(q, c, force_n, v_kmh, v_ref_kmh, ne_rpm, ni_rpm, engine_nm, engine_
         c[C_SHIFT_TIMER] -= dt
         c[C_ENGAGED] = 0.0
         if c[C_SHIFT_TIMER] <= 0.0:
-            c[C_SHIFT_TIMER] = -1.0  # the shift is over: re-engage (the slipping clutch synchronises)
+            c[C_SHIFT_DONE] = 1.0  # the shift is over: re-engage (the slipping clutch synchronises)
     elif at_rest or not engine_on or c[C_CRANKING] > 0.5 or (ni_rpm < q.idle_rpm and (
             force_n <= 0.0 or motor_can_drive)):
         c[C_ENGAGED] = 0.0  # below the idle speed the engine is declutched unless it must launch the vehicle
-        c[C_SHIFT_TIMER] = 0.0
-    elif c[C_ENGAGED] < 0.5 and (ne_rpm >= ni_rpm - q.sync_rpm or force_n <= 0.0 or c[C_SHIFT_TIMER] < 0.0):
+        c[C_SHIFT_DONE] = 0.0
+    elif c[C_ENGAGED] < 0.5 and (ne_rpm >= ni_rpm - q.sync_rpm or force_n <= 0.0 or c[C_SHIFT_DONE] > 0.5):
         c[C_ENGAGED] = 1.0  # after the start once the engine has caught up; after a shift at once
     engaged = c[C_ENGAGED] > 0.5
     if engaged:
-        c[C_SHIFT_TIMER] = 0.0
+        c[C_SHIFT_DONE] = 0.0
     clutch_pct = 100.0 if engaged else 0.0
     engine_at_input = engine_nm if engaged else 0.0
     throttle, firing, brake = 0.0, engine_on, 0.0

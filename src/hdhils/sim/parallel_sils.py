@@ -18,7 +18,7 @@ from hdhils.control.ecu_parallel import C_GEAR, choose_gear, ecu_params, ecu_sta
 from hdhils.errors import HdhilsError
 from hdhils.maps import CLAMP, interp2, interp3
 from hdhils.plant import parallel as P
-from hdhils.plant.engine import E_FUEL_L, compile_engine, engine_state, engine_step
+from hdhils.plant.engine import E_FUEL_L, E_LAG, compile_engine, engine_state, engine_step
 from hdhils.plant.motor import torque_limit
 
 EXTRA = ("Fuel_Consumption", "driver_force_N", "throttle_pct", "v_ref_kmh", "Motor_Tq_ref")
@@ -40,14 +40,14 @@ def compile_motor_limits(ps) -> MotorLimits:
 
 
 @njit(cache=True)
-def run_closed_loop(p, e, m, q, d, x, es, cs, integral, ref_t, ref_v, t0, n_steps, log_every, log, pos):
+def run_closed_loop(p, e, m, q, d, x, es, cs, integral, ref_t0, ref_step, ref_v, t0, n_steps, log_every, log, pos):
     """Advance the closed loop ``n_steps`` from time ``t0``; returns (next log row, status, steps)."""
     row = np.zeros(log.shape[1])
     motor_tq = 0.0
     for s in range(n_steps):
         t = t0 + (s + 1) * p.dt
         v_kmh = x[P.W_WHEEL] * p.rd * 3.6
-        force, v_ref = driver_force_n(d, integral, t, x[P.W_WHEEL] * p.rd, ref_t, ref_v, p.dt)
+        force, v_ref = driver_force_n(d, integral, t, x[P.W_WHEEL] * p.rd, ref_t0, ref_step, ref_v, p.dt)
         gear = choose_gear(q, cs, v_kmh)
         k = P._gear_index(p.shift_axis, gear)
         rate = p.gear_rate[k]
@@ -61,7 +61,7 @@ def run_closed_loop(p, e, m, q, d, x, es, cs, integral, ref_t, ref_v, t0, n_step
         map_regen, _ = interp3(p.m_speed, p.m_ref, p.m_vol, p.m_tq_regen, motor_rpm, 100.0, volt, CLAMP)
         max_drive = min(torque_limit(m.speed_axis, m.voltage_axis, m.drive_nm, motor_rpm, volt), abs(map_drive))
         max_regen = min(torque_limit(m.speed_axis, m.voltage_axis, m.regen_nm, motor_rpm, volt), abs(map_regen))
-        engine_now = es[0]
+        engine_now = es[E_LAG]
         engine_full, _ = interp2(e.rev_acc, e.cmd_axis, e.torque_map, ne, 100.0, CLAMP)
         throttle, firing, starter, motor_cmd, clutch_pct, brake = ecu_step(
             q, cs, force, v_kmh, v_ref, ne, ni, engine_now, engine_full, max_drive, max_regen, p.rd, ratio, eff,
@@ -103,6 +103,9 @@ def simulate(ps, ref_time_s, ref_speed_kmh, *, soc_pct: float | None = None, log
         raise HdhilsError(f"log rate {log_rate_hz:g} Hz is not a whole number of {p.dt:g} s steps")
     ref_t = np.ascontiguousarray(ref_time_s, dtype=float)
     ref_v = np.ascontiguousarray(ref_speed_kmh, dtype=float)
+    steps = np.diff(ref_t)
+    if ref_t.size < 2 or np.any(np.abs(steps - steps[0]) > 1e-9 * max(1.0, steps[0])) or steps[0] <= 0:
+        raise HdhilsError("the reference speed must be sampled at equal time steps (load it with hdhils.cycles)")
     e, m, q, d = compile_engine(ps), compile_motor_limits(ps), ecu_params(ps), driver_params(ps)
     soc = ps["initial_batt_capacity"] if soc_pct is None else soc_pct
     x = P.initial_state(p, soc, 2.0)
@@ -118,7 +121,7 @@ def simulate(ps, ref_time_s, ref_speed_kmh, *, soc_pct: float | None = None, log
     chunk = max(steps_per_log, int(round(chunk_s / p.dt)) // steps_per_log * steps_per_log)
     while done < n_total:
         n = min(chunk, n_total - done)
-        pos, status, did = run_closed_loop(p, e, m, q, d, x, es, cs, integral, ref_t, ref_v,
+        pos, status, did = run_closed_loop(p, e, m, q, d, x, es, cs, integral, ref_t[0], steps[0], ref_v,
                                            ref_t[0] + done * p.dt, n, steps_per_log, log, pos)
         P.check_status(status, ref_t[0] + (done + did) * p.dt)
         done += n
