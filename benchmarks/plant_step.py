@@ -2,11 +2,12 @@
 
     python benchmarks/plant_step.py
 
-Runs 1829 s (the length of JE05) of a drive on the motor and engine in 4th gear, chunked in
-0.1 s like the replay, and prints JSON {"steps", "wall_s", "realtime_factor", "ns_per_step",
+Runs 1829 s (the length of JE05) of a drive on the engine in 4th gear with the motor assisting
+and regenerating by turns (40 Nm / -40 Nm every 10 s, so that the SOC stays in range), chunked
+in 0.1 s like the replay, and prints JSON {"steps", "wall_s", "realtime_factor", "ns_per_step",
 "compile_s"}; compile (or cache load) time is excluded from the factor and reported. The target
 of the open issue, >= 3000x with ECU and driver, needs about 160 ns per step.
-Measured here (2 cores, 2026-12-13): about 400 ns per step, 1230x real time.
+Measured here (2 cores, 2026-12-13): about 440 ns per step, 1140x real time.
 """
 import json
 import time
@@ -30,11 +31,11 @@ def main(seconds=1829.0):
     n_chunks = int(round(seconds / 0.1))
     pos = 0
     t0 = time.perf_counter()
-    for _ in range(n_chunks):
+    for k in range(n_chunks):
         u[P.IN_BRAKE_N] = 0.0 if x[P.W_WHEEL] * p.rd < 20.0 else 6000.0  # keep the speed in a realistic range
-        pos, status, _ = P.advance(p, x, u, u, chunk, chunk, log, pos)
-        if status:
-            raise SystemExit(f"state became NaN at chunk {pos}")
+        u[P.IN_MOTOR_TQ] = 40.0 if (k // 100) % 2 == 0 else -40.0
+        pos, status, done = P.advance(p, x, u, u, chunk, chunk, log, pos)
+        P.check_status(status, (k * chunk + done) * p.dt)
     wall = time.perf_counter() - t0
     steps = n_chunks * chunk
     print(json.dumps({"steps": steps, "wall_s": round(wall, 3), "realtime_factor": round(seconds / wall, 1),
