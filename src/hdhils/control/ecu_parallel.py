@@ -11,8 +11,8 @@ Sheet 3 and checked against it numerically (docs/parallel_model_notes.md):
 * traction: the motor adds what the driver demands beyond the engine, up to 85 Nm (the cap the
   sheet shows) and the motor's limits; when engine (at 50 %) and motor together fall short, the
   throttle rises towards 100 % (not seen in the sheet, needed on real cycles);
-* braking: fuel cut, the engine stays engaged (its friction brakes) while the input speed is
-  above the idle speed, the motor regenerates up to its limit, the mechanical brake takes the
+* braking: the engine stays engaged with fuel cut (its friction brakes) while the input speed
+  is above the idle speed, and idles once declutched, the motor regenerates up to its limit, the mechanical brake takes the
   rest;
 * state of charge: assist only above 20 % and regeneration only below 90 % (not from the
   sheet; ``SOC_WINDOW_PCT``); below 20 % the engine starts at once and launches the vehicle
@@ -122,7 +122,8 @@ def ecu_step(q, c, force_n, v_kmh, v_ref_kmh, ne_rpm, ni_rpm, engine_nm, engine_
         motor_nm = (need_input - engine_at_input) / (motor_ratio * reduce_eff)
         motor_nm = min(max(motor_nm, 0.0), assist_max)
     else:
-        firing = False  # fuel cut while braking
+        if engaged:
+            firing = False  # fuel cut while the wheels drive the engine; declutched it keeps idling
         need_input = wheel_nm * eff / ratio if ratio > 0.0 else 0.0  # the wheel drives the input side
         motor_nm = (need_input - engine_at_input) * reduce_eff / motor_ratio
         motor_nm = max(min(motor_nm, 0.0), -motor_max_regen_nm)
