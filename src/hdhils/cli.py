@@ -202,6 +202,7 @@ def cmd_fuel_calc(args) -> int:
 def cmd_simulate(args) -> int:
     from hdhils.cycles import load_cycle
     from hdhils.params import load
+    from hdhils.csvio import columns_csv
     from hdhils.sim.parallel_sils import simulate
 
     if args.model != "parallel":
@@ -212,11 +213,7 @@ def cmd_simulate(args) -> int:
     out = Path(args.output)
     if out.suffix.lower() != ".csv":
         raise HdhilsError(f"{out}: only .csv output is written for now")
-    names = list(run.channels)
-    lines = [",".join(["time_s"] + names)]
-    for k, t in enumerate(run.time_s):
-        lines.append(",".join([f"{t:.4f}"] + [f"{run.channels[n][k]:.6g}" for n in names]))
-    write_files_atomically({out: "\n".join(lines) + "\n"})
+    write_files_atomically({out: columns_csv("time_s", run.time_s, run.channels)})
     distance = run.channels["Distance"][-1]
     print(f"{cycle.name}: {run.time_s[-1] - run.time_s[0]:.1f} s, {distance:.3f} km, fuel {run.fuel_l:.4f} L, "
           f"battery {run.delta_ah:+.4f} Ah; wrote {out} ({len(run.time_s)} rows at {args.log_rate:g} Hz)")

@@ -75,3 +75,12 @@ def read_text(path: Path | str) -> str:
 
 def read_csv(path: Path | str, numeric=None, text_columns=(), optional=()) -> CsvTable:
     return parse_csv(read_text(path), str(path), numeric, text_columns, optional)
+
+
+def columns_csv(time_name: str, time_s, columns: dict, time_format: str = ".4f") -> str:
+    """A time column and named columns as CSV text (values to 6 significant digits)."""
+    names = list(columns)
+    lines = [",".join([time_name] + names)]
+    for k, t in enumerate(time_s):
+        lines.append(",".join([format(t, time_format)] + [f"{columns[n][k]:.6g}" for n in names]))
+    return "\n".join(lines) + "\n"

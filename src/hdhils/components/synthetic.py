@@ -8,8 +8,6 @@ of :mod:`hdhils.components.engine`, :mod:`~hdhils.components.motor` and
 """
 from __future__ import annotations
 
-import numpy as np
-
 from hdhils.components.battery import table1_currents_a
 from hdhils.components.fuel_volume import volume_correction_factor
 from hdhils.maps import Table

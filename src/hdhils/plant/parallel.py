@@ -101,9 +101,7 @@ def compile_parallel(ps) -> ParallelParams:
     if ps.model != "parallel":
         raise ValueError("compile_parallel needs a parallel parameter set")
     a = lambda name: np.ascontiguousarray(ps[name], dtype=np.float64)  # noqa: E731
-    ratio_tm = ps["tm_gear_ratio"]
     motor_ratio = ps["tm_gear_ratio"] * ps["mo_gear_ratio"] * ps["mo_gear_ratio_in"]
-    power_w = 1.0  # the parallel maps are in W (Attached Sheet 1)
     return ParallelParams(
         dt=ps["stepsize"], g=ps["g"], mass_kg=ps["ms"], rd=ps["rd"], la=ps["la"], lb=ps["lb"], lc=ps["lc"],
         static_friction_nm=ps["SEISHI_masatu_tq"], cf1=ps["cf1"], j_engine=ps["j5"], cf5=ps["cf5"],
@@ -116,8 +114,8 @@ def compile_parallel(ps) -> ParallelParams:
         r_dis=a("disch_inside_resi"), r_ch=a("ch_inside_resi"), capacity_ah=ps["batt_capacity"],
         acc_v_axis=a("vol_accessory"), acc_current_a=a("curr_accessory1") + a("curr_accessory2"),
         m_speed=a("motor_speed"), m_ref=a("motor_ref"), m_vol=a("motor_vol"), m_tq_drive=a("motor_tq_drive"),
-        m_tq_regen=a("motor_tq_reduction"), m_p_drive_w=a("motor_elepower_drive") * power_w,
-        m_p_regen_w=a("motor_elepower_reduction") * power_w)
+        m_tq_regen=a("motor_tq_reduction"), m_p_drive_w=a("motor_elepower_drive"),  # W in Attached Sheet 1
+        m_p_regen_w=a("motor_elepower_reduction"))
 
 
 # ---- state: one float64 vector
@@ -142,6 +140,13 @@ def initial_state(p: ParallelParams, soc_pct: float, shift_p: float) -> np.ndarr
     x[GEAR_PREV] = shift_p
     x[GEAR_LOCKED] = 1.0
     return x
+
+
+def initial_outputs(row: np.ndarray, x: np.ndarray, shift_p: float) -> None:
+    """The outputs known before the first step (at rest): SOC, terminal voltage, gear."""
+    row[OUTPUTS.index("RESS_SOC")] = x[SOC]
+    row[OUTPUTS.index("RESS_Voltage")] = x[V_TERMINAL]
+    row[OUTPUTS.index("shift_p")] = shift_p
 
 
 @njit(cache=True, inline="always")

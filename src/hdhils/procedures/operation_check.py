@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hdhils.csvio import read_csv
+from hdhils.csvio import columns_csv, read_csv
 from hdhils.errors import HdhilsError
 from hdhils.procedures.reference_results import TIME, reference_results
 from hdhils.procedures.stats import ItemCheck, table1_check
@@ -93,11 +93,7 @@ def read_results_csv(path: Path | str) -> tuple[np.ndarray, dict[str, np.ndarray
 
 def results_csv(check: OperationCheck) -> str:
     """The checked channels at the sheet's times, under the sheet's column names."""
-    names = list(check.results)
-    lines = [",".join([TIME] + names)]
-    for k, t in enumerate(check.time_s):
-        lines.append(",".join([f"{t:.1f}"] + [f"{check.results[n][k]:.6g}" for n in names]))
-    return "\n".join(lines) + "\n"
+    return columns_csv(TIME, check.time_s, check.results, ".1f")
 
 
 def table_text(check: OperationCheck) -> str:

@@ -72,9 +72,7 @@ def run_parallel_replay(ps=None):
     x[P.V_TERMINAL] = ref["RESS Voltage"][0]
     n = ref.time_s.size
     log = np.zeros((n, P.N_OUTPUT))
-    log[0, P.OUTPUTS.index("RESS_SOC")] = x[P.SOC]
-    log[0, P.OUTPUTS.index("RESS_Voltage")] = x[P.V_TERMINAL]
-    log[0, P.OUTPUTS.index("shift_p")] = ref["shift_p"][0]
+    P.initial_outputs(log[0], x, ref["shift_p"][0])
     steps = int(round((ref.time_s[1] - ref.time_s[0]) / p.dt))
     pos = 1
     for k in range(n - 1):

@@ -114,9 +114,7 @@ def simulate(ps, ref_time_s, ref_speed_kmh, *, soc_pct: float | None = None, log
     n_total = int(round(duration / p.dt))
     n_total -= n_total % steps_per_log
     log = np.zeros((n_total // steps_per_log + 1, len(CHANNELS)))
-    log[0, P.OUTPUTS.index("RESS_SOC")] = soc
-    log[0, P.OUTPUTS.index("RESS_Voltage")] = x[P.V_TERMINAL]
-    log[0, P.OUTPUTS.index("shift_p")] = cs[C_GEAR]
+    P.initial_outputs(log[0], x, cs[C_GEAR])
     pos, done = 1, 0
     chunk = max(steps_per_log, int(round(chunk_s / p.dt)) // steps_per_log * steps_per_log)
     while done < n_total:
