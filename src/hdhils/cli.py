@@ -220,6 +220,66 @@ def cmd_simulate(args) -> int:
     return 0
 
 
+DEFAULT_CATEGORY = {"parallel": "T5"}  # the embedded set's 6000 kg is nearest T5's test mass, 5735.5 kg
+
+
+def _progress_printer():
+    """A one-line progress display on a terminal (stderr), silent when stderr is not one."""
+    if not sys.stderr.isatty():
+        return None, lambda: None
+
+    def show(mode, run, fraction):
+        print(f"\r  {mode}: SOC search run {run + 1}, {fraction * 100:5.1f} %   ", end="", file=sys.stderr, flush=True)
+
+    return show, lambda: print("\r" + " " * 60 + "\r", end="", file=sys.stderr, flush=True)
+
+
+def cmd_fuel_economy(args) -> int:
+    from importlib import resources
+
+    from hdhils.params import load
+    from hdhils.params.io import MODELS
+    from hdhils.procedures.categories import category_spec
+    from hdhils.procedures.fuel_economy import fuel_economy
+    from hdhils.report.fuel_economy import build_report, table_text
+    from hdhils.report.html import render
+
+    ps = load(args.vehicle)
+    if ps.model != "parallel":
+        raise HdhilsError(f"{args.vehicle}: fuel-economy runs the parallel model only for now (the series model is "
+                          "not written yet)")
+    category = args.category or DEFAULT_CATEGORY.get(args.vehicle)
+    if category is None:
+        raise HdhilsError(f"{args.vehicle}: give the vehicle's fuel-economy category with --category (T1..T11, "
+                          "TT1, TT2, BR1..BR5, B1..B7; Ch.3 Attached Sheet 1)")
+    if args.shift_schedule:
+        raise HdhilsError("--shift-schedule: gear positions from a file are not written yet (the reference ECU "
+                          "shifts, Ch.1 §11 (2))")
+    spec = category_spec(category, intercity_ratio_pct=args.intercity_ratio)
+    show, clear = _progress_printer()
+    try:
+        result = fuel_economy(ps, spec, args.transmission, intercity_file=args.intercity,
+                              nominal_v=args.nominal_voltage, density_kg_l=args.density,
+                              lower_heating_value_j_kg=args.lhv * 1e6, progress=show)
+    finally:
+        clear()
+    files = {}
+    if args.json:
+        files[Path(args.json)] = json.dumps(result.to_json(), indent=1) + "\n"
+    if args.report:
+        vehicle_file = resources.files("hdhils.params.data") / f"{args.vehicle}.toml" if args.vehicle in MODELS \
+            else Path(args.vehicle)
+        inputs = [Path(str(vehicle_file))] + ([Path(args.intercity)] if args.intercity else [])
+        report = build_report(result, ps, inputs)
+        report.outputs = [str(p) for p in files]
+        for name, text in render(report).items():
+            files[Path(args.report) / name] = text
+        Path(args.report).mkdir(parents=True, exist_ok=True)
+    write_files_atomically(files)
+    print(table_text(result), end="")
+    return 0 if result.passed else 3
+
+
 def _grid(text: str | None, option: str):
     from hdhils.hermite import parse_grid
 
@@ -423,6 +483,24 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--log-rate", type=float, default=10.0, help="logging rate [Hz], a whole number of steps")
     p.add_argument("-o", "--output", required=True, help="CSV file of the logged channels")
     p.set_defaults(func=cmd_simulate)
+
+    p = sub.add_parser("fuel-economy", help="fuel consumption rate by simulated running of city, intercity and urban "
+                                            "modes (Ch.3 §3); exit 3 if a criterion fails")
+    p.add_argument("vehicle", nargs="?", default="parallel",
+                   help="'parallel' (embedded, category T5), 'series', or a parameter file (default: parallel)")
+    p.add_argument("--category", help="fuel-economy category T1..T11, TT1, TT2, BR1..BR5, B1..B7 (Ch.3 Attached Sheet 1)")
+    p.add_argument("--transmission", choices=["MT", "AT", "AMT"], default="AMT",
+                   help="AMT: the ECU shifts (Ch.1 §11 (2)); default AMT")
+    p.add_argument("--intercity", help="intercity mode CSV (time_s, speed_kmh[, grade_pct]); default: a stand-in, "
+                                       "marked provisional")
+    p.add_argument("--shift-schedule", help="gear positions vs time (not written yet)")
+    p.add_argument("--intercity-ratio", type=float, help="intercity running ratio [%%] instead of the category's")
+    p.add_argument("--nominal-voltage", type=float, help="V_nominal of §3-4 [V] (default: open voltage at 50 %% SOC)")
+    p.add_argument("--density", type=float, default=0.835, help="fuel density [kg/L] (default 0.835, diesel)")
+    p.add_argument("--lhv", type=float, default=43.0, help="fuel lower heating value [MJ/kg] (default 43.0, diesel)")
+    p.add_argument("--json", metavar="OUT.json", help="write the results as JSON")
+    p.add_argument("--report", metavar="DIR", help="write an HTML report with plots and a manifest")
+    p.set_defaults(func=cmd_fuel_economy)
 
     p = sub.add_parser("category", help="standard vehicle specification of a fuel-economy category "
                                         "(Ch.3 Attached Sheet 1, Ch.1 §10-5)")

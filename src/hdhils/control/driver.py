@@ -25,7 +25,7 @@ class DriverParams(NamedTuple):
     g: float
 
 
-def driver_params(ps, *, response_s: float = 0.5, preview_s: float = 0.3) -> DriverParams:
+def driver_params(ps, *, response_s: float = 1.0, preview_s: float = 0.3) -> DriverParams:
     """Gains for a closed-loop speed response of about ``response_s`` (proportional) and twice that
     (integral), on the mass of the vehicle and its rotating parts."""
     m_eq = max(ps["ms"], ps["j1"] / ps["rd"] ** 2)

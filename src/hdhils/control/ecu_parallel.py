@@ -11,12 +11,36 @@ Sheet 3 and checked against it numerically (docs/parallel_model_notes.md):
 * traction: the motor adds what the driver demands beyond the engine, up to 85 Nm (the cap the
   sheet shows) and the motor's limits; when engine (at 50 %) and motor together fall short, the
   throttle rises towards 100 % (not seen in the sheet, needed on real cycles);
+* load following (not seen in the sheet, whose demand never falls below the engine's torque at
+  50 % with the clutch closed; needed on real cycles): while the clutch is closed and the demand
+  at the transmission input lies between the engine's friction torque and its torque at 50 %,
+  the throttle is set to give just that torque (:func:`throttle_for_torque_pct`) — without it a
+  50 %-or-fuel-cut engine drives the vehicle into a limit cycle around a slowly varying trace;
+* closing the clutch, two readings (``matched_shifts``): Attached Sheet 3 closes it as soon as
+  the engine is not slower than the input shaft and lets it slip the engine down (its engine
+  torque stays near 200 Nm through the upshifts) — the reading of the SILS operation check; on
+  real cycles that throws the engine's energy into the vehicle at every upshift (at 20 km/h,
+  2nd to 3rd, +3 km/h), so runs of cycles close it only once the engine is within ``sync_rpm``
+  of the input shaft (the default). Declutched, the engine runs at 50 % while it is slower than
+  the input shaft under traction, and is otherwise held by the revolution control at the input
+  shaft's speed (not below idle);
+* a gear is held at least ``GEAR_DWELL_S`` after a change unless the vehicle stops, so that the
+  speed's ripple at a threshold does not hunt between two gears (the sheet's shifts are 2.2 s
+  or more apart);
 * braking: the engine stays engaged with fuel cut (its friction brakes) while the input speed
   is above the idle speed, and idles once declutched, the motor regenerates up to its limit, the mechanical brake takes the
   rest;
 * state of charge: assist only above 20 % and regeneration only below 90 % (not from the
   sheet; ``SOC_WINDOW_PCT``); below 20 % the engine starts at once and launches the vehicle
-  through the slipping clutch;
+  through the slipping clutch; below ``CHARGE_BELOW_PCT`` (40 %, under the 45-60 % of the
+  sheet) the engine, clutch closed under traction, also drives the motor as a generator with
+  ``CHARGE_NM_PER_PCT`` per % below it, up to ``CHARGE_MAX_NM`` — so that a run can keep its
+  charge (Ch.3 §3-4) on a cycle with little braking, such as the intercity mode;
+* active damping (not from the sheet; the "anti-jerk" function of production ECUs): the motor
+  adds a torque against the drive shaft's twist rate (the differential's speed, from ``No_rpm``,
+  minus the wheel's), ``ANTI_JERK_NMS`` at the wheel. The drive shaft of §10-8 (5000 Nm/rad,
+  300 Nms/rad) against the vehicle is a mode of 0.6 Hz damped 11 % in 2nd gear; a driver
+  following a real cycle excites it into speed swings of several km/h (docs/parallel_model_notes.md);
 * at rest: clutch open, the engine idling (a proportional idle-speed control to the lowest
   non-zero speed of ``eg_rev``, 570 r/min in Attached Sheet 1), the brake holding the vehicle.
 """
@@ -27,11 +51,17 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from hdhils.maps import CLAMP, interp2
+from hdhils.plant.engine import throttle_for_torque_pct
+
 
 # Not from Attached Sheet 3 (45 s never leave 45-60 %): on long cycles the motor assists only above
 # 20 % SOC (below it the open voltage of Attached Sheet 1 falls steeply to 100 V at 0 %) and
 # regenerates only below 90 %, so that a run stays inside the battery's range.
 SOC_WINDOW_PCT = (20.0, 90.0)
+GEAR_DWELL_S = 2.0  # not from the sheet: the least time in a gear between two changes
+CHARGE_BELOW_PCT, CHARGE_NM_PER_PCT, CHARGE_MAX_NM = 40.0, 5.0, 60.0  # not from the sheet: charging in traction
+ANTI_JERK_NMS = 1200.0  # not from the sheet: damping the motor adds to the drive shaft [Nm s/rad at the wheel]
 
 
 class EcuParams(NamedTuple):
@@ -46,20 +76,25 @@ class EcuParams(NamedTuple):
     stop_kmh: float
     hold_brake_n: float
     idle_rpm: float
-    isc_gain_pct_per_rpm: float
-    isc_max_pct: float
     soc_min_pct: float
     soc_max_pct: float
+    gear_dwell_s: float
+    anti_jerk_nms: float
+    charge_below_pct: float
+    charge_nm_per_pct: float
+    charge_max_nm: float
+    matched_shifts: bool
 
 
-def ecu_params(ps) -> EcuParams:
+def ecu_params(ps, *, matched_shifts: bool = True) -> EcuParams:
     return EcuParams(np.array([20.0, 30.0, 40.0, 50.0]), np.array([2.0, 3.0, 4.0, 5.0, 6.0]), 15.0, 50.0, 85.0,
-                     float(ps["ch_time_tm_MT"]), 30.0, 500.0, 0.5, 3000.0, float(ps["eg_rev"][1]), 0.2, 30.0,
-                     SOC_WINDOW_PCT[0], SOC_WINDOW_PCT[1])
+                     float(ps["ch_time_tm_MT"]), 30.0, 500.0, 0.5, 3000.0, float(ps["eg_rev"][1]),
+                     SOC_WINDOW_PCT[0], SOC_WINDOW_PCT[1], GEAR_DWELL_S,
+                     ANTI_JERK_NMS, CHARGE_BELOW_PCT, CHARGE_NM_PER_PCT, CHARGE_MAX_NM, matched_shifts)
 
 
 # ECU state
-C_ENGINE_ON, C_CRANKING, C_GEAR, C_SHIFT_TIMER, C_ENGAGED, C_SHIFT_DONE, N_ECU_STATE = range(7)
+C_ENGINE_ON, C_CRANKING, C_GEAR, C_SHIFT_TIMER, C_ENGAGED, C_GEAR_HELD, N_ECU_STATE = range(7)
 
 
 def ecu_state(first_gear: float = 2.0) -> np.ndarray:
@@ -69,12 +104,17 @@ def ecu_state(first_gear: float = 2.0) -> np.ndarray:
 
 
 @njit(cache=True, inline="always")
-def ecu_step(q, c, force_n, v_kmh, v_ref_kmh, ne_rpm, ni_rpm, engine_nm, engine_full_nm, motor_max_drive_nm,
+def ecu_step(q, e, c, force_n, v_kmh, v_ref_kmh, ne_rpm, ni_rpm, twist_rate_rad_s, engine_nm, motor_max_drive_nm,
              motor_max_regen_nm, rd, ratio_of_gear, eff_of_gear, motor_ratio, reduce_eff, soc_pct, dt):
-    """Commands for one step: (throttle %, firing, starter, motor torque Nm, clutch %, brake N).
+    """Commands for one step: (throttle %, firing, starter, revolution control, its speed r/min,
+    motor torque Nm, clutch %, brake N).
+
+    ``e`` is the engine's record (:func:`hdhils.plant.engine.compile_engine`): the ECU knows the
+    engine's torque map.
 
     ``ratio_of_gear`` and ``eff_of_gear`` are the present gear's ratio (input / wheel speed) and
-    efficiency, after :func:`choose_gear`.
+    efficiency, after :func:`choose_gear`; ``twist_rate_rad_s`` is the differential's speed less
+    the wheel's.
     """
     at_rest = v_kmh <= q.stop_kmh and force_n <= 0.0
     wheel_nm = force_n * rd
@@ -87,64 +127,97 @@ def ecu_step(q, c, force_n, v_kmh, v_ref_kmh, ne_rpm, ni_rpm, engine_nm, engine_
     if c[C_CRANKING] > 0.5 and ne_rpm >= q.crank_done_rpm:
         c[C_CRANKING] = 0.0
     engine_on = c[C_ENGINE_ON] > 0.5
+    # demand at the transmission input; braking harder than the engine's friction needs its drag
+    if force_n > 0.0:
+        need_input = wheel_nm / (ratio * eff) if ratio > 0.0 else 0.0
+    else:
+        need_input = wheel_nm * eff / ratio if ratio > 0.0 else 0.0  # the wheel drives the input side
+    friction, _ = interp2(e.rev_acc, e.cmd_axis, e.torque_map, ne_rpm, 0.0, CLAMP)
+    hard_braking = force_n <= 0.0 and need_input <= friction
     # clutch
     if c[C_SHIFT_TIMER] > 0.0:
         c[C_SHIFT_TIMER] -= dt
         c[C_ENGAGED] = 0.0
-        if c[C_SHIFT_TIMER] <= 0.0:
-            c[C_SHIFT_DONE] = 1.0  # the shift is over: re-engage (the slipping clutch synchronises)
     elif at_rest or not engine_on or c[C_CRANKING] > 0.5 or (ni_rpm < q.idle_rpm and (
             force_n <= 0.0 or motor_can_drive)):
         c[C_ENGAGED] = 0.0  # below the idle speed the engine is declutched unless it must launch the vehicle
-        c[C_SHIFT_DONE] = 0.0
-    elif c[C_ENGAGED] < 0.5 and (ne_rpm >= ni_rpm - q.sync_rpm or force_n <= 0.0 or c[C_SHIFT_DONE] > 0.5):
-        c[C_ENGAGED] = 1.0  # after the start once the engine has caught up; after a shift at once
+    elif c[C_ENGAGED] < 0.5:
+        # once the engine has caught up (after the start, a shift) or with matched_shifts once the
+        # speeds match; braking hard at once (Attached Sheet 3)
+        caught_up = ne_rpm >= ni_rpm - q.sync_rpm
+        if q.matched_shifts:
+            caught_up = caught_up and ne_rpm <= ni_rpm + q.sync_rpm
+        if caught_up or hard_braking:
+            c[C_ENGAGED] = 1.0
     engaged = c[C_ENGAGED] > 0.5
-    if engaged:
-        c[C_SHIFT_DONE] = 0.0
     clutch_pct = 100.0 if engaged else 0.0
     engine_at_input = engine_nm if engaged else 0.0
     throttle, firing, brake = 0.0, engine_on, 0.0
     motor_nm = 0.0
-    if engine_on and not engaged and c[C_CRANKING] < 0.5:  # idle-speed control while declutched
-        throttle = min(max(q.isc_gain_pct_per_rpm * (q.idle_rpm - ne_rpm), 0.0), q.isc_max_pct)
+    # declutched, the engine model's revolution control (§6-1) holds the idle speed, or brings the
+    # engine to the input speed for the clutch to close after a downshift
+    rev_control = engine_on and not engaged and c[C_CRANKING] < 0.5
+    rev_ref_rpm = q.idle_rpm if at_rest else max(ni_rpm, q.idle_rpm)
     if at_rest:
         brake = q.hold_brake_n if v_ref_kmh <= q.stop_kmh else 0.0
     elif force_n > 0.0:
-        need_input = wheel_nm / (ratio * eff) if ratio > 0.0 else 0.0
         assist_max = min(q.assist_max_nm, motor_max_drive_nm) if motor_can_drive else 0.0
-        if engine_on and c[C_CRANKING] < 0.5:
+        charge_nm = 0.0
+        if engine_on and c[C_CRANKING] < 0.5 and (engaged or ne_rpm < ni_rpm):
             # 50 % as in Attached Sheet 3; more, up to 100 %, when engine and motor fall short of the demand
             throttle = q.throttle_pct
-            shortfall = need_input - engine_at_input - assist_max * motor_ratio * reduce_eff
-            if engaged and shortfall > 0.0 and engine_full_nm > engine_at_input:
-                throttle += (100.0 - q.throttle_pct) * min(shortfall / (engine_full_nm - engine_at_input), 1.0)
+            rev_control = False
+            if engaged:
+                charge_nm = min(q.charge_nm_per_pct * max(q.charge_below_pct - soc_pct, 0.0), q.charge_max_nm,
+                                motor_max_regen_nm)
+                need_engine = need_input + charge_nm * motor_ratio / reduce_eff
+                at_set, _ = interp2(e.rev_acc, e.cmd_axis, e.torque_map, ne_rpm, q.throttle_pct, CLAMP)
+                full, _ = interp2(e.rev_acc, e.cmd_axis, e.torque_map, ne_rpm, 100.0, CLAMP)
+                shortfall = need_input - engine_at_input - assist_max * motor_ratio * reduce_eff
+                if need_engine < at_set:
+                    throttle = throttle_for_torque_pct(e, ne_rpm, need_engine)  # load following
+                elif shortfall > 0.0 and full > engine_at_input:
+                    throttle += (100.0 - q.throttle_pct) * min(shortfall / (full - engine_at_input), 1.0)
         motor_nm = (need_input - engine_at_input) / (motor_ratio * reduce_eff)
-        motor_nm = min(max(motor_nm, 0.0), assist_max)
+        motor_nm = min(max(motor_nm, -charge_nm), assist_max)
     else:
-        if engaged:
+        if engaged and not hard_braking:
+            throttle = throttle_for_torque_pct(e, ne_rpm, need_input)  # load following: a gentle slowing
+            rev_control = False
+        elif engaged:
             firing = False  # fuel cut while the wheels drive the engine; declutched it keeps idling
-        need_input = wheel_nm * eff / ratio if ratio > 0.0 else 0.0  # the wheel drives the input side
         motor_nm = (need_input - engine_at_input) * reduce_eff / motor_ratio
         motor_nm = max(min(motor_nm, 0.0), -motor_max_regen_nm)
         if soc_pct >= q.soc_max_pct:
             motor_nm = 0.0
         by_powertrain = ratio * (engine_at_input + motor_nm * motor_ratio / reduce_eff) / eff if ratio > 0.0 else 0.0
         brake = max(by_powertrain - wheel_nm, 0.0) / rd
+    if ratio > 0.0 and not at_rest:  # active damping of the drive shaft
+        motor_nm -= q.anti_jerk_nms * twist_rate_rad_s / (ratio * motor_ratio)
+        motor_nm = min(max(motor_nm, -motor_max_regen_nm), motor_max_drive_nm)
     starter = c[C_CRANKING] > 0.5
-    return throttle, firing, starter, motor_nm, clutch_pct, brake
+    return throttle, firing, starter, rev_control, rev_ref_rpm, motor_nm, clutch_pct, brake
 
 
 @njit(cache=True, inline="always")
-def choose_gear(q, c, v_kmh):
+def choose_gear(q, c, v_kmh, dt):
     """The gear for the vehicle speed (thresholds up and down are the same); a change opens the
-    clutch for the shift time."""
+    clutch for the shift time and holds the new gear ``gear_dwell_s`` (a stop ends the hold)."""
     n = 0
     for s in q.shift_speeds_kmh:
         if v_kmh >= s:
             n += 1
     target = q.gears[n]
-    if target != c[C_GEAR]:
+    c[C_GEAR_HELD] = 0.0 if v_kmh <= q.stop_kmh else max(c[C_GEAR_HELD] - dt, 0.0)
+    if target != c[C_GEAR] and c[C_GEAR_HELD] <= 0.0:
         c[C_GEAR] = target
         c[C_SHIFT_TIMER] = q.shift_open_s
+        c[C_GEAR_HELD] = q.gear_dwell_s
     return c[C_GEAR]
+
+
+def rolling_start(q: EcuParams, c: np.ndarray, speed_kmh: float) -> None:
+    """ECU state for a run that starts rolling at ``speed_kmh``: its gear, engine on, clutch closed."""
+    choose_gear(q, c, speed_kmh, 0.0)
+    c[C_SHIFT_TIMER] = c[C_GEAR_HELD] = 0.0
+    c[C_ENGINE_ON] = c[C_ENGAGED] = 1.0

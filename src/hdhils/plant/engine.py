@@ -8,8 +8,14 @@ torque passes the response delay block of §10-9: a dead time (0.01 s) and a fir
 up to ``ST_TQ`` (the rate Attached Sheet 3 shows: 13.31 Nm per 0.1 s). Fuel flow is read from
 the fuel map at the engine's speed and torque and integrated.
 
+Revolution control (§6-1, Table 2 ``Rev_control_demand``): while it is demanded, a PID on the
+speed error to the demanded speed (gains ``adj_EngASR_PID_P/I/D`` in % of throttle per r/min,
+per r/min·s and per r/min/s) sets the throttle in place of the command, with the integral held
+while the throttle is saturated. Revolution limit: above ``Rev_limit`` the fuel is cut.
+
 State (a float64 vector, :data:`N_ENGINE_STATE` + the dead-time buffer): lagged torque, starter
-torque, fuel used [L], buffer position, buffer.
+torque, fuel used [L], buffer position, revolution-control integral and last error, throttle
+applied [%], buffer.
 """
 from __future__ import annotations
 
@@ -36,9 +42,13 @@ class EngineParams(NamedTuple):
     delay_steps: int
     lag_s: float
     starter_nm: float
+    rev_limit_rpm: float
+    asr_p: float
+    asr_i: float
+    asr_d: float
 
 
-E_LAG, E_STARTER, E_FUEL_L, E_POS, N_ENGINE_STATE = range(5)
+E_LAG, E_STARTER, E_FUEL_L, E_POS, E_ASR_INT, E_ASR_ERR, E_THROTTLE, N_ENGINE_STATE = range(8)
 
 
 def compile_engine(ps) -> EngineParams:
@@ -46,7 +56,9 @@ def compile_engine(ps) -> EngineParams:
     delay_s = float(ps["eg_m_SIM"][0])  # §10-9: 0.01 s (the schedule of the sheets is constant)
     return EngineParams(a("eg_rev_acc"), a("eg_tq"), a("eg_tq_map"), a("eg_rev"), a("eg_max_trq"),
                         a("accessory_loss"), a("eg_fuel_rev"), a("eg_fuel_tq"), a("fuel_consumption"),
-                        max(1, int(round(delay_s / ps["stepsize"]))), float(ps["eg_j_SIM"][0]), float(ps["ST_TQ"]))
+                        max(1, int(round(delay_s / ps["stepsize"]))), float(ps["eg_j_SIM"][0]), float(ps["ST_TQ"]),
+                        float(ps["Rev_limit"]), float(ps["adj_EngASR_PID_P"]), float(ps["adj_EngASR_PID_I"]),
+                        float(ps["adj_EngASR_PID_D"]))
 
 
 def engine_state(e: EngineParams) -> np.ndarray:
@@ -54,9 +66,50 @@ def engine_state(e: EngineParams) -> np.ndarray:
 
 
 @njit(cache=True, inline="always")
-def engine_step(e, s, speed_rpm, throttle_pct, firing, starter_on, dt):
-    """Torque at the crankshaft for one step; ``firing`` False means fuel cut or ignition off."""
-    cmd = throttle_pct if firing else 0.0
+def throttle_for_torque_pct(e, speed_rpm, torque_nm):
+    """The throttle [%] at which the torque map gives ``torque_nm`` at ``speed_rpm`` (the map rises
+    with the throttle; a torque beyond its range gives the end of the throttle axis).
+
+    For a fixed speed the bilinear map is piecewise linear along the throttle axis, so the
+    inverse is exact between the axis points.
+    """
+    n = e.cmd_axis.shape[0]
+    prev, _ = interp2(e.rev_acc, e.cmd_axis, e.torque_map, speed_rpm, e.cmd_axis[0], CLAMP)
+    if torque_nm <= prev:
+        return e.cmd_axis[0]
+    for j in range(1, n):
+        cur, _ = interp2(e.rev_acc, e.cmd_axis, e.torque_map, speed_rpm, e.cmd_axis[j], CLAMP)
+        if cur >= torque_nm:
+            w = (torque_nm - prev) / (cur - prev) if cur > prev else 1.0
+            return e.cmd_axis[j - 1] + w * (e.cmd_axis[j] - e.cmd_axis[j - 1])
+        prev = cur
+    return e.cmd_axis[n - 1]
+
+
+@njit(cache=True, inline="always")
+def revolution_control_pct(e, s, speed_rpm, ref_rpm, dt):
+    """Throttle [%] of the revolution control (PID on ``ref_rpm - speed_rpm``, 0-100 %)."""
+    error = ref_rpm - speed_rpm
+    derivative = (error - s[E_ASR_ERR]) / dt
+    s[E_ASR_ERR] = error
+    u = e.asr_p * error + e.asr_i * (s[E_ASR_INT] + error * dt) + e.asr_d * derivative
+    if 0.0 < u < 100.0:
+        s[E_ASR_INT] += error * dt  # anti-windup: integrate only while unsaturated
+    return min(max(u, 0.0), 100.0)
+
+
+@njit(cache=True, inline="always")
+def engine_step(e, s, speed_rpm, throttle_pct, firing, starter_on, rev_control, rev_ref_rpm, dt):
+    """Torque at the crankshaft for one step; ``firing`` False means fuel cut or ignition off.
+    With ``rev_control`` the throttle comes from the revolution control to ``rev_ref_rpm``."""
+    if rev_control:
+        throttle_pct = revolution_control_pct(e, s, speed_rpm, rev_ref_rpm, dt)
+    else:
+        s[E_ASR_INT] = 0.0
+        s[E_ASR_ERR] = 0.0
+    fueled = firing and speed_rpm <= e.rev_limit_rpm
+    cmd = throttle_pct if fueled else 0.0
+    s[E_THROTTLE] = cmd
     raw, _ = interp2(e.rev_acc, e.cmd_axis, e.torque_map, speed_rpm, cmd, CLAMP)
     limit, _ = interp1(e.rev, e.max_torque, speed_rpm, CLAMP)
     raw = min(raw, limit)
@@ -71,7 +124,7 @@ def engine_step(e, s, speed_rpm, throttle_pct, firing, starter_on, dt):
         s[E_STARTER] = min(s[E_STARTER] + e.starter_nm / STARTER_RISE_S * dt, e.starter_nm)
     else:
         s[E_STARTER] = 0.0
-    if firing:
+    if fueled:
         flow, _ = interp2(e.fuel_rev, e.fuel_tq, e.fuel_map_l_h, speed_rpm, s[E_LAG], CLAMP)
         s[E_FUEL_L] += max(flow, 0.0) * dt / 3600.0
     return s[E_LAG] + s[E_STARTER]

@@ -133,20 +133,34 @@ OUTPUTS = ("Speed_Out", "Ne_rpm_Out", "Ni_rpm", "No_rpm", "Motor_Rev", "Motor_Tq
 N_OUTPUT = len(OUTPUTS)
 
 
-def initial_state(p: ParallelParams, soc_pct: float, shift_p: float) -> np.ndarray:
+def initial_state(p: ParallelParams, soc_pct: float, shift_p: float, speed_kmh: float = 0.0,
+                  grade_pct: float = 0.0) -> np.ndarray:
+    """At rest, or (``speed_kmh`` > 0) rolling in ``shift_p`` with the clutch closed, the engine at the
+    input shaft's speed and the drive shaft twisted by the running resistance at that speed."""
     x = np.zeros(N_STATE)
     x[SOC] = soc_pct
     x[V_TERMINAL] = float(np.interp(soc_pct, p.soc_axis, p.ov_dis))
     x[GEAR_PREV] = shift_p
     x[GEAR_LOCKED] = 1.0
+    if speed_kmh > 0.0:
+        k = int(np.flatnonzero(p.shift_axis == shift_p)[0])
+        w_wheel = speed_kmh / 3.6 / p.rd
+        x[W_WHEEL] = x[W_DIFF] = w_wheel
+        x[W_INPUT] = x[W_ENGINE] = w_wheel * p.nf / p.gear_rate[k]
+        x[CLUTCH_LOCKED] = 1.0
+        resist_nm = sheet_load_n(speed_kmh, p.la, p.lb, p.lc, p.mass_kg, gradient_rad(grade_pct), p.g) * p.rd \
+            + p.cf1 * w_wheel
+        x[TWIST_DRIVE_SHAFT] = resist_nm / p.k_drive_shaft
     return x
 
 
-def initial_outputs(row: np.ndarray, x: np.ndarray, shift_p: float) -> None:
-    """The outputs known before the first step (at rest): SOC, terminal voltage, gear."""
-    row[OUTPUTS.index("RESS_SOC")] = x[SOC]
-    row[OUTPUTS.index("RESS_Voltage")] = x[V_TERMINAL]
-    row[OUTPUTS.index("shift_p")] = shift_p
+def initial_outputs(row: np.ndarray, p: ParallelParams, x: np.ndarray, shift_p: float) -> None:
+    """The outputs known before the first step: speeds, SOC, terminal voltage, gear."""
+    for name, value in (("Speed_Out", x[W_WHEEL] * p.rd * 3.6), ("Ne_rpm_Out", x[W_ENGINE] * RPM),
+                        ("Ni_rpm", x[W_INPUT] * RPM), ("No_rpm", x[W_DIFF] * p.nf * RPM),
+                        ("Motor_Rev", x[W_INPUT] * p.motor_ratio * RPM), ("RESS_SOC", x[SOC]),
+                        ("RESS_Voltage", x[V_TERMINAL]), ("shift_p", shift_p)):
+        row[OUTPUTS.index(name)] = value
 
 
 @njit(cache=True, inline="always")

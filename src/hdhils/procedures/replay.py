@@ -72,7 +72,7 @@ def run_parallel_replay(ps=None):
     x[P.V_TERMINAL] = ref["RESS Voltage"][0]
     n = ref.time_s.size
     log = np.zeros((n, P.N_OUTPUT))
-    P.initial_outputs(log[0], x, ref["shift_p"][0])
+    P.initial_outputs(log[0], p, x, ref["shift_p"][0])
     steps = int(round((ref.time_s[1] - ref.time_s[0]) / p.dt))
     pos = 1
     for k in range(n - 1):

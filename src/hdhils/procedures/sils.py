@@ -3,7 +3,8 @@ reference parameters, run by the reference ECU model and the driver model.
 
 The driver needs the reference speed of the run that produced Attached Sheet 3, which the
 document does not give; the sheet's own vehicle speed stands in for it (so the check shows how
-well ECU, driver and plant together reproduce the sheet). Initial SOC: the sheet's 60 %.
+well ECU, driver and plant together reproduce the sheet). Initial SOC: the sheet's 60 %. The
+clutch closes after a shift as the sheet shows (``matched_shifts=False``).
 """
 from __future__ import annotations
 
@@ -20,5 +21,5 @@ def run_parallel_sils(ps=None):
     """Run the closed loop on the sheet's speed: (time, channels under the sheet's column names)."""
     ps = ps or reference("parallel")
     ref = reference_results("parallel")
-    run = simulate(ps, ref.time_s, ref["Speed Out"], soc_pct=float(ref["RESS SOC"][0]))
+    run = simulate(ps, ref.time_s, ref["Speed Out"], soc_pct=float(ref["RESS SOC"][0]), matched_shifts=False)
     return run.time_s, {sheet: run.channels[name] for sheet, name in SHEET_COLUMNS.items()}

@@ -1,0 +1,290 @@
+"""Fuel consumption rate of a heavy-duty HEV by HILS/SILS simulated running (Kokujikan No. 281,
+Ch.3 §3; vehicle specification Ch.1 §10-4 to §10-10 and Ch.3 Attached Sheet 1).
+
+The steps, each a function here:
+
+1. :func:`running_modes` — city mode JE05, urban mode its seconds 644-1410, intercity mode from a
+   file or the stand-in (§3-3);
+2. :func:`apply_category` — the category's test mass, rolling and air resistance and the
+   standard constants into the vehicle's parameter set (§3-2, Ch.1 §10-4 to §10-10);
+3. :func:`run_mode` — simulated running with the driver model, the initial SOC searched by a
+   root-finder until |dE/C| < 0.003 (§3-4), the speed-trace tolerance checked (§3-3, Table 1),
+   and the fuel from the fuel efficiency calculation-assisting program over the engine operating
+   points logged every 0.1 s (Ch.1 §2, §3-5);
+4. :func:`fuel_economy` — km/L per mode, the AT factors and the combined figure (§3-5).
+
+Decisions where the document is silent (docs/fuel_economy.md has them all):
+
+* Intercity stand-in: the official intercity table is not public here; the stand-in is 80 km/h
+  on a level road for 900 s (20.0 km), started rolling at 80 km/h. Every result that depends on
+  it is marked provisional.
+* Gear positions (Ch.1 §11): the embedded vehicles' gears are chosen by the reference ECU (an
+  AMT in §11 (2)); the TRIAS 5-8-2006 program for MT/AT is not public here.
+* Speed-trace exclusions (§3-3): a deviation that touches the first 2.0 s after the reference
+  leaves standstill (a start), or 1.0 s either side of a gear change of the run, is left out of
+  the cumulative total (it still counts for the 1.0 s limit of one deviation); a deviation below
+  the band at full throttle with the motor at its limit is exempt (the vehicle cannot go faster).
+* V_nominal (§3-4): not a parameter of Attached Sheets 1-2; the open voltage at 50 % SOC of the
+  discharge map (282.5 V for the embedded sets) unless given.
+* The search interval of the initial SOC is the reference ECU's SOC window (20-90 %): outside it
+  the ECU neither assists nor regenerates, so a balance found there would say nothing.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import brentq
+
+from hdhils.control.ecu_parallel import SOC_WINDOW_PCT
+from hdhils.cycles import load_cycle
+from hdhils.cycles.cycle import Cycle, urban_mode
+from hdhils.errors import HdhilsError
+from hdhils.params.io import merge
+from hdhils.params.paramset import RawValue
+from hdhils.procedures.categories import CategorySpec
+from hdhils.procedures.fuel import (DIESEL_DENSITY_KG_L, DIESEL_LOWER_HEATING_VALUE_J_KG,
+                                    ELECTRICITY_BALANCE_LIMIT, at_corrected, combined_km_per_l,
+                                    electricity_balance_ratio, fuel_from_operating_points)
+from hdhils.procedures.speed_trace import TraceCheck, check_speed_trace
+
+INTERCITY_STANDIN_KMH, INTERCITY_STANDIN_S = 80.0, 900.0
+ROTATING_MASS_SHARE = 0.07  # Ch.1 §10-6 (2): driven gear to tyres, 7 % of the kerb mass
+DIRECT_EFFICIENCY, OTHER_EFFICIENCY, FINAL_EFFICIENCY = 0.98, 0.95, 0.95  # Ch.1 §10-4
+TORSION = {"k1": 5000.0, "c1": 300.0, "k2": 60000.0, "c2": 40.0, "k4": 2000.0, "c4": 20.0}  # Ch.1 §10-8
+ENGINE_DELAY_S = 0.01  # Ch.1 §10-9: delay time and time constant
+MT_GEAR_CHANGE_S = 1.0  # Ch.1 §10-10
+START_EXCLUDED_S, SHIFT_EXCLUDED_S = 2.0, 1.0
+TRANSMISSIONS = ("MT", "AT", "AMT")
+
+
+@dataclass(frozen=True)
+class Mode:
+    name: str  # "city", "intercity" or "urban"
+    cycle: Cycle
+    provisional: bool
+
+
+def intercity_standin() -> Cycle:
+    """80 km/h on a level road for 900 s (20.0 km): the stand-in for the intercity table."""
+    t = np.arange(0.0, INTERCITY_STANDIN_S + 1.0)
+    return Cycle("intercity (stand-in)", t, np.full(t.size, INTERCITY_STANDIN_KMH), np.zeros(t.size),
+                 f"hdhils stand-in: {INTERCITY_STANDIN_KMH:g} km/h, level, {INTERCITY_STANDIN_S:g} s")
+
+
+def running_modes(intercity_file=None) -> list[Mode]:
+    """City (JE05), intercity (``intercity_file`` or the stand-in) and urban (JE05 644-1410 s)."""
+    city = load_cycle("je05")
+    intercity = intercity_standin() if intercity_file is None else load_cycle(intercity_file)
+    return [Mode("city", city, False), Mode("intercity", intercity, intercity_file is None),
+            Mode("urban", urban_mode(), False)]
+
+
+def apply_category(ps, spec: CategorySpec, transmission: str):
+    """The vehicle set with the category's standard specification (Ch.3 §3-2); returns (set, notes).
+
+    ms = W; la = mu_r W, lb = 0, lc = mu_a A (Ch.1 §10-5, kgf with V in km/h); j1 = (W + 0.07 kerb)
+    rd^2 less the driven side's j2 + gear_j nf^2 of the direct (or highest) gear (§10-6 (2));
+    transmission 0.98 in the direct gear, 0.95 in the others, final 0.95 (§10-4); torsion of
+    §10-8; engine delay 0.01 s / 0.01 s (§10-9); gear change 1 s for an MT (§10-10).
+    """
+    if transmission not in TRANSMISSIONS:
+        raise HdhilsError(f"transmission must be one of {', '.join(TRANSMISSIONS)}, found {transmission!r}")
+    rate = np.asarray(ps["gear_rate"], dtype=float)
+    driven = int(np.argmin(np.abs(rate - 1.0))) if np.any(rate == 1.0) else int(np.argmax(rate))
+    j_driven = ps["j2"] + ps["gear_j"][driven] * ps["nf"] ** 2
+    j1 = (spec.test_mass_kg + ROTATING_MASS_SHARE * spec.kerb_mass_kg) * ps["rd"] ** 2 - j_driven
+    efficiency = np.where(rate == 1.0, DIRECT_EFFICIENCY, OTHER_EFFICIENCY)
+    values = {"ms": spec.test_mass_kg, "la": spec.mu_r * spec.test_mass_kg, "lb": 0.0, "lc": spec.mu_a_A, "j1": j1,
+              "tm_efficiency": efficiency, "diff_efficiency": FINAL_EFFICIENCY, **TORSION,
+              "eg_m_SIM": np.full(np.shape(ps["eg_m_SIM"]), ENGINE_DELAY_S),
+              "eg_j_SIM": np.full(np.shape(ps["eg_j_SIM"]), ENGINE_DELAY_S)}
+    if transmission == "MT":
+        values["ch_time_tm_MT"] = MT_GEAR_CHANGE_S
+    where = f"category {spec.category} (Ch.3 Attached Sheet 1; Ch.1 §10-4 to §10-10)"
+    notes = [f"{name}: {_short(ps[name])} -> {_short(value)}" for name, value in values.items()
+             if not np.array_equal(np.asarray(ps[name], dtype=float), np.asarray(value, dtype=float))]
+    updated, merge_notes = merge(ps, {k: RawValue(v, where) for k, v in values.items()}, f"{ps.source}; {where}")
+    return updated, notes + merge_notes
+
+
+def _short(value) -> str:
+    a = np.asarray(value, dtype=float)
+    return f"{float(a):.6g}" if a.ndim == 0 else "[" + ", ".join(f"{v:.6g}" for v in a.ravel()) + "]"
+
+
+@dataclass(frozen=True)
+class Iteration:
+    initial_soc_pct: float
+    delta_ah: float
+    dE_over_C: float
+
+
+@dataclass
+class ModeResult:
+    mode: str
+    provisional: bool
+    distance_km: float
+    fuel_l: float
+    km_per_l: float  # AT-corrected where it applies
+    initial_soc_pct: float
+    delta_ah: float
+    dE_over_C: float
+    iterations: list[Iteration]
+    trace: TraceCheck
+    balanced: bool
+    run: object = field(repr=False)
+    points_outside_map: int = 0
+    balance_failure: str = ""  # why no initial SOC balances, if none does
+
+    @property
+    def valid(self) -> bool:
+        return self.balanced and self.trace.passed
+
+    def to_json(self) -> dict:
+        return {"distance_km": self.distance_km, "fuel_l": self.fuel_l, "km_per_l": self.km_per_l,
+                "initial_soc_pct": self.initial_soc_pct, "delta_ah": self.delta_ah, "dE_over_C": self.dE_over_C,
+                "electricity_balance_ok": self.balanced,
+                "speed_violations": [d.to_json() for d in self.trace.deviations],
+                "speed_cumulative_s": self.trace.cumulative_s, "speed_longest_s": self.trace.longest_s,
+                "soc_iterations": [vars(i) for i in self.iterations], "points_outside_fuel_map": self.points_outside_map,
+                "provisional": self.provisional, "valid": self.valid,
+                **({"electricity_balance_failure": self.balance_failure} if self.balance_failure else {})}
+
+
+def nominal_voltage_v(ps) -> float:
+    """Open voltage at 50 % SOC of the discharge map (the default V_nominal, see the module)."""
+    return float(np.interp(50.0, ps["SOC"], ps["disch_open_voltage"]))
+
+
+def trace_masks(run, ref: Cycle):
+    """(excluded, exempt) sample masks of the run for :func:`check_speed_trace` (see the module)."""
+    t = run.time_s
+    ch = run.channels
+    excluded = np.zeros(t.size, bool)
+    starts = ref.time_s[1:][(ref.speed_kmh[:-1] <= 0.0) & (ref.speed_kmh[1:] > 0.0)] - 1.0
+    for s in starts:
+        excluded |= (t >= s) & (t <= s + START_EXCLUDED_S)
+    for s in t[1:][np.diff(ch["shift_p"]) != 0]:
+        excluded |= np.abs(t - s) <= SHIFT_EXCLUDED_S
+    exempt = (ch["throttle_pct"] >= 100.0 - 1e-9) & (ch["Motor_Tq_ref"] > 0.0) & \
+        (np.abs(ch["Motor_Tq"] - ch["Motor_Tq_ref"]) <= 1e-6 * np.maximum(1.0, np.abs(ch["Motor_Tq_ref"])))
+    return excluded, exempt
+
+
+def run_mode(ps, mode: Mode, transmission: str, *, simulate, nominal_v: float, density_kg_l: float,
+             lower_heating_value_j_kg: float, progress=None) -> ModeResult:
+    """One running mode with the initial SOC searched for the electricity balance (§3-4)."""
+    cycle = mode.cycle
+    iterations: list[Iteration] = []
+    runs = {}
+
+    def balance(soc: float) -> float:
+        run = simulate(ps, cycle.time_s, cycle.speed_kmh, grade_pct=cycle.grade_pct, soc_pct=soc,
+                       progress=None if progress is None else (lambda f: progress(mode.name, len(iterations), f)))
+        fuel = fuel_from_operating_points(ps, run.time_s, run.channels["Ne_rpm_Out"], run.channels["Eng_Tq"],
+                                          run.channels["Speed_Out"])
+        ratio = electricity_balance_ratio(run.delta_ah, nominal_v, fuel.fuel_l, density_kg_l, lower_heating_value_j_kg)
+        iterations.append(Iteration(soc, run.delta_ah, ratio))
+        runs[soc] = (run, fuel)
+        if abs(ratio) < ELECTRICITY_BALANCE_LIMIT:
+            raise _Balanced(soc)
+        return ratio
+
+    lo, hi = SOC_WINDOW_PCT
+    start = float(ps["initial_batt_capacity"])
+    balanced = True
+    try:
+        # dE/C rises with the initial SOC (a fuller battery is used more and charged less): step from
+        # the set's initial SOC towards the side the balance points to, bracket, then Brent's method
+        f_start = balance(start)
+        edge = lo if f_start > 0 else hi
+        middle = start + (edge - start) * 0.5
+        f_middle = balance(middle)
+        a, b = (start, middle) if f_start * f_middle < 0 else (middle, edge)
+        if f_start * f_middle > 0 and f_middle * balance(edge) > 0:
+            balanced = False
+        else:
+            brentq(balance, min(a, b), max(a, b), xtol=1e-4, maxiter=40)
+            balanced = False
+    except _Balanced:
+        pass
+    soc = iterations[-1].initial_soc_pct if balanced else \
+        min(iterations, key=lambda i: abs(i.dE_over_C)).initial_soc_pct
+    run, fuel = runs[soc]
+    last = next(i for i in reversed(iterations) if i.initial_soc_pct == soc)
+    if not balanced:
+        notes_soc = f"no initial SOC within {lo:g}-{hi:g} % gives |dE/C| < {ELECTRICITY_BALANCE_LIMIT:g}"
+    else:
+        notes_soc = ""
+    excluded, exempt = trace_masks(run, cycle)
+    trace = check_speed_trace(run.time_s, run.channels["Speed_Out"], cycle.time_s, cycle.speed_kmh,
+                              excluded=excluded, exempt=exempt)
+    km_per_l = at_corrected(fuel.km_per_l, mode.name, transmission)
+    return ModeResult(mode.name, mode.provisional, fuel.distance_km, fuel.fuel_l, km_per_l, soc, last.delta_ah,
+                      last.dE_over_C, iterations, trace, balanced, run, fuel.points_outside_map, notes_soc)
+
+
+class _Balanced(Exception):
+    def __init__(self, soc: float):
+        super().__init__(soc)
+        self.soc = soc
+
+
+@dataclass
+class FuelEconomyResult:
+    vehicle: str
+    model: str
+    category: CategorySpec
+    transmission: str
+    modes: dict[str, ModeResult]
+    combined_km_per_l: float
+    notes: list[str]
+    nominal_voltage_v: float
+    density_kg_l: float
+    lower_heating_value_j_kg: float
+
+    @property
+    def provisional(self) -> bool:
+        return any(m.provisional for m in self.modes.values() if m.mode in ("city", "intercity"))
+
+    @property
+    def passed(self) -> bool:
+        return all(m.valid for m in self.modes.values()) and math.isfinite(self.combined_km_per_l)
+
+    def to_json(self) -> dict:
+        return {"vehicle": self.vehicle, "model": self.model, "category": self.category.category,
+                "transmission": self.transmission, "modes": {k: m.to_json() for k, m in self.modes.items()},
+                "combined_km_per_l": self.combined_km_per_l, "intercity_ratio_pct": self.category.intercity_ratio_pct,
+                "provisional": self.provisional, "pass": self.passed,
+                "vehicle_specification": self.category.to_json(),
+                "electricity_balance": {"nominal_voltage_v": self.nominal_voltage_v, "density_kg_l": self.density_kg_l,
+                                        "lower_heating_value_j_kg": self.lower_heating_value_j_kg,
+                                        "limit": ELECTRICITY_BALANCE_LIMIT},
+                "notes": self.notes}
+
+
+def fuel_economy(ps, spec: CategorySpec, transmission: str, *, intercity_file=None, nominal_v: float | None = None,
+                 density_kg_l: float = DIESEL_DENSITY_KG_L,
+                 lower_heating_value_j_kg: float = DIESEL_LOWER_HEATING_VALUE_J_KG, progress=None) -> FuelEconomyResult:
+    """The whole procedure of Ch.3 §3 for one vehicle."""
+    if ps.model != "parallel":
+        raise HdhilsError(f"{ps.source}: fuel economy runs the parallel model only (the series model is not "
+                          "written yet)")
+    if transmission in ("MT", "AT"):
+        raise HdhilsError(f"transmission {transmission}: its gear positions come from the TRIAS 5-8-2006 program "
+                          "(Ch.1 §11 (1)), which is not public; the full-load shift strategy is not written yet — "
+                          "use --transmission AMT (the ECU shifts)")
+    from hdhils.sim.parallel_sils import simulate
+
+    vehicle, notes = apply_category(ps, spec, transmission)
+    nominal = nominal_voltage_v(vehicle) if nominal_v is None else float(nominal_v)
+    modes = {}
+    for mode in running_modes(intercity_file):
+        modes[mode.name] = run_mode(vehicle, mode, transmission, simulate=simulate, nominal_v=nominal,
+                                    density_kg_l=density_kg_l, lower_heating_value_j_kg=lower_heating_value_j_kg,
+                                    progress=progress)
+    combined = combined_km_per_l(modes["city"].km_per_l, modes["intercity"].km_per_l, spec.intercity_ratio_pct)
+    return FuelEconomyResult(ps.source, ps.model, spec, transmission, modes, combined, notes, nominal, density_kg_l,
+                             lower_heating_value_j_kg)

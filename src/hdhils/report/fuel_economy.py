@@ -1,0 +1,109 @@
+"""Terminal table and HTML report of the fuel consumption rate procedure (Ch.3 §3)."""
+from __future__ import annotations
+
+import numpy as np
+
+from hdhils.procedures.fuel import ELECTRICITY_BALANCE_LIMIT
+from hdhils.procedures.speed_trace import CUMULATIVE_DEVIATION_MAX_S, ONE_DEVIATION_MAX_S
+from hdhils.report.html import Report
+
+
+def criteria(result) -> list[tuple[str, str, str, bool]]:
+    """(criterion, clause, found, passed) for every mode."""
+    rows = []
+    for name, m in result.modes.items():
+        rows += [(f"{name}: one deviation <= {ONE_DEVIATION_MAX_S:g} s", "Ch.3 §3-3 Table 1 item 1",
+                  f"{m.trace.longest_s:.1f} s", m.trace.longest_s <= ONE_DEVIATION_MAX_S + 1e-9),
+                 (f"{name}: cumulative deviation <= {CUMULATIVE_DEVIATION_MAX_S:g} s", "Ch.3 §3-3 Table 1 item 2",
+                  f"{m.trace.cumulative_s:.1f} s", m.trace.cumulative_s <= CUMULATIVE_DEVIATION_MAX_S + 1e-9),
+                 (f"{name}: |dE/C| < {ELECTRICITY_BALANCE_LIMIT:g}", "Ch.3 §3-4",
+                  f"{m.dE_over_C:+.5f} at initial SOC {m.initial_soc_pct:.2f} %", m.balanced)]
+    return rows
+
+
+def table_text(result) -> str:
+    mark = lambda m: " (provisional)" if m.provisional else ""  # noqa: E731
+    lines = [f"Fuel consumption rate (Ch.3 §3): {result.vehicle}",
+             f"  category {result.category.category} ({result.category.vehicle_type}), test mass "
+             f"{result.category.test_mass_kg:g} kg, transmission {result.transmission}, intercity ratio "
+             f"{result.category.intercity_ratio_pct:g} %",
+             f"{'mode':<11}{'km':>8}{'fuel L':>9}{'km/L':>8}{'SOC0 %':>8}{'dAh':>9}{'dE/C':>10}{'dev':>5}"
+             f"{'cum s':>7}  valid"]
+    for name, m in result.modes.items():
+        lines.append(f"{name:<11}{m.distance_km:8.3f}{m.fuel_l:9.4f}{m.km_per_l:8.3f}{m.initial_soc_pct:8.2f}"
+                     f"{m.delta_ah:+9.4f}{m.dE_over_C:+10.5f}{len(m.trace.deviations):5d}{m.trace.cumulative_s:7.1f}"
+                     f"  {'yes' if m.valid else 'NO'}{mark(m)}")
+    lines.append(f"combined (city + intercity, a = {result.category.intercity_ratio_pct:g} %): "
+                 f"{result.combined_km_per_l:.3f} km/L{' (provisional)' if result.provisional else ''}")
+    for name, m in result.modes.items():
+        for d in m.trace.deviations:
+            lines.append(f"  {name} speed deviation at {d.start_s:.1f} s for {d.duration_s:.1f} s, {d.side} the band "
+                         f"by {d.worst_kmh:.2f} km/h{' (start or gear change: not in the total)' if d.excluded else ''}")
+        if m.balance_failure:
+            lines.append(f"  {name}: {m.balance_failure}")
+    if result.provisional:
+        lines.append("provisional: the intercity mode is the stand-in (80 km/h, level, 900 s); give --intercity FILE")
+    lines.append(f"overall: {'PASS' if result.passed else 'FAIL'}")
+    return "\n".join(lines) + "\n"
+
+
+def build_report(result, vehicle_ps, inputs) -> Report:
+    report = Report(f"Fuel consumption rate (Kokujikan No. 281, Ch.3 §3): {result.vehicle}",
+                    rows=criteria(result), inputs=list(inputs))
+    report.notes += [f"category {result.category.category}: {result.category.vehicle_type}, "
+                     f"{result.category.gross_vehicle_weight}; parameters set from it: " + "; ".join(result.notes),
+                     f"V_nominal {result.nominal_voltage_v:g} V, rho {result.density_kg_l:g} kg/L, "
+                     f"Hu {result.lower_heating_value_j_kg:g} J/kg (Ch.3 §3-4)",
+                     "fuel: the fuel efficiency calculation-assisting program (Ch.1 §2) over the engine operating "
+                     "points logged every 0.1 s (Ch.3 §3-3: 0.2 s or less)"]
+    if result.provisional:
+        report.notes.append("PROVISIONAL: the intercity mode is the stand-in (80 km/h, level road, 900 s), not the "
+                            "official table; the intercity and combined figures depend on it")
+    report.tables.append(("Results per running mode (Ch.3 §3-5)",
+                          ["mode", "distance km", "fuel L", "km/L", "initial SOC %", "dAh", "dE/C", "valid"],
+                          [[n, f"{m.distance_km:.3f}", f"{m.fuel_l:.4f}", f"{m.km_per_l:.3f}",
+                            f"{m.initial_soc_pct:.3f}", f"{m.delta_ah:+.4f}", f"{m.dE_over_C:+.5f}",
+                            ("yes" if m.valid else "NO") + (" (provisional)" if m.provisional else "")]
+                           for n, m in result.modes.items()]
+                          + [["combined", "", "", f"{result.combined_km_per_l:.3f}", "", "", "", ""]]))
+    report.tables.append(("Initial SOC search (Ch.3 §3-4)", ["mode", "run", "initial SOC %", "dAh", "dE/C"],
+                          [[n, str(k + 1), f"{i.initial_soc_pct:.4f}", f"{i.delta_ah:+.4f}", f"{i.dE_over_C:+.5f}"]
+                           for n, m in result.modes.items() for k, i in enumerate(m.iterations)]))
+    deviations = [[n, f"{d.start_s:.1f}", f"{d.duration_s:.1f}", d.side, f"{d.worst_kmh:.2f}",
+                   "yes" if d.excluded else "no"] for n, m in result.modes.items() for d in m.trace.deviations]
+    report.tables.append(("Speed deviations (Ch.3 §3-3)", ["mode", "start s", "duration s", "side", "worst km/h",
+                                                           "start/gear change"], deviations or [["none"] + [""] * 5]))
+    for name, m in result.modes.items():
+        report.figures.append(lambda fig, name=name, m=m: _speed_and_soc(fig, name, m))
+    report.figures.append(lambda fig: _operating_points(fig, result.modes["city"], vehicle_ps))
+    return report
+
+
+def _speed_and_soc(fig, name, m):
+    t, ch = m.run.time_s, m.run.channels
+    ax1, ax2 = fig.subplots(2, 1, sharex=True, height_ratios=[3, 1])
+    ax1.fill_between(t, m.trace.lower_kmh, m.trace.upper_kmh, color="#cde", label="tolerance band (±2 km/h, ±1 s)")
+    ax1.plot(t, ch["v_ref_kmh"], color="#246", lw=0.6, label="reference")
+    ax1.plot(t, ch["Speed_Out"], color="#c40", lw=0.6, label="simulated")
+    for d in m.trace.deviations:
+        ax1.axvspan(d.start_s, d.start_s + d.duration_s, color="red", alpha=0.3)
+    ax1.set_ylabel("speed [km/h]")
+    ax1.set_title(f"{name} mode: speed trace (Ch.3 §3-3, Fig. 1)")
+    ax1.legend(loc="upper right", fontsize=8)
+    ax2.plot(t, ch["RESS_SOC"], color="#070", lw=0.8)
+    ax2.set_ylabel("SOC [%]")
+    ax2.set_xlabel("time [s]")
+
+
+def _operating_points(fig, m, ps):
+    ax = fig.subplots()
+    n, tq = np.asarray(ps["eg_fuel_rev"]), np.asarray(ps["eg_fuel_tq"])
+    grid = ax.contourf(n, tq, np.asarray(ps["fuel_consumption"]).T, levels=12, cmap="Greys", alpha=0.6)
+    fig.colorbar(grid, ax=ax, label="fuel [L/h]")
+    ax.plot(ps["eg_rev"], ps["eg_max_trq"], color="black", lw=1, label="maximum torque")
+    ch = m.run.channels
+    ax.plot(ch["Ne_rpm_Out"], ch["Eng_Tq"], ".", ms=1, color="#c40", label="operating points, city mode")
+    ax.set_xlabel("engine speed [r/min]")
+    ax.set_ylabel("engine torque [Nm]")
+    ax.set_title("Engine operating points over the fuel map (Ch.3 §3-5)")
+    ax.legend(loc="upper right", fontsize=8)

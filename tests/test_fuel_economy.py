@@ -1,0 +1,108 @@
+"""The fuel consumption rate procedure (Ch.3 §3): category applied to the vehicle, the initial SOC
+search of §3-4 (on a stand-in simulator with a known balance), and the whole command."""
+import json
+
+import numpy as np
+import pytest
+
+from hdhils.cycles.cycle import Cycle
+from hdhils.params import reference
+from hdhils.procedures.categories import category_spec
+from hdhils.procedures.fuel import electricity_balance_ratio
+from hdhils.procedures.fuel_economy import (Mode, apply_category, intercity_standin, nominal_voltage_v,
+                                            run_mode)
+from hdhils.sim.parallel_sils import CHANNELS, Run
+from test_cli import assert_user_error, hdhils
+
+PS = reference("parallel")
+
+
+def test_category_t5_into_the_embedded_vehicle_by_hand():
+    ps, notes = apply_category(PS, category_spec("T5"), "AMT")
+    w = 3543 + 4275 / 2 + 55  # Ch.1 §10-5, truck: kerb + load / 2 + 55 kg
+    assert ps["ms"] == pytest.approx(w) == pytest.approx(5735.5)
+    assert ps["la"] == pytest.approx(0.00513 * w + 17.6)  # mu_r W in kgf
+    assert ps["lb"] == 0.0
+    assert ps["lc"] == pytest.approx(0.00299 * 2.235 * 2.454 - 0.000832)  # 0.0155672 kgf/(km/h)^2
+    # §10-6 (2): driven side = 7 % of the kerb mass; j1 gets it less j2 + gear_j(direct) nf^2
+    assert ps["j1"] == pytest.approx((w + 0.07 * 3543) * 0.4 ** 2 - (0.4 + 0.11 * 4.9 ** 2))
+    assert list(ps["tm_efficiency"]) == [0.95] * 6 + [0.98] + [0.95] * 2  # 0.98 in the direct gear (§10-4)
+    assert ps["ch_time_tm_MT"] == PS["ch_time_tm_MT"]  # the ECU shifts an AMT
+    assert any(n.startswith("ms: 6000 -> 5735.5") for n in notes)
+    mt, _ = apply_category(PS, category_spec("T5"), "MT")
+    assert mt["ch_time_tm_MT"] == 1.0  # §10-10
+
+
+def test_nominal_voltage_is_the_open_voltage_at_half_charge():
+    assert nominal_voltage_v(PS) == pytest.approx((280.0 + 285.0) / 2)  # SOC axis 40, 60 %
+
+
+def _fake_simulate(delta_ah_of_soc):
+    """A run of 100 s at 1400 r/min, 50 Nm (3 L/h on the embedded fuel map) on the reference speed."""
+    def simulate(ps, t, v, grade_pct=None, soc_pct=None, progress=None):
+        time = np.arange(0.0, t[-1] + 0.05, 0.1)
+        ch = {name: np.zeros(time.size) for name in CHANNELS}
+        ch["Ne_rpm_Out"][:] = 1400.0
+        ch["Eng_Tq"][:] = 50.0
+        ch["Speed_Out"][:] = ch["v_ref_kmh"][:] = np.interp(time, t, v)
+        ch["shift_p"][:] = 6.0
+        return Run(time, ch, 0.0, delta_ah_of_soc(soc_pct))
+    return simulate
+
+
+def test_soc_search_finds_the_balance_with_a_root_finder():
+    t = np.arange(0.0, 101.0)
+    mode = Mode("city", Cycle("c", t, np.full(t.size, 50.0), np.zeros(t.size), "test"), False)
+    fuel_l = 3.0 * 100.0 / 3600.0
+    kw = dict(nominal_v=282.5, density_kg_l=0.835, lower_heating_value_j_kg=43e6)
+    r = run_mode(PS, mode, "AMT", simulate=_fake_simulate(lambda soc: 0.004 * (soc - 37.3)), **kw)
+    assert r.balanced and abs(r.dE_over_C) < 0.003 and r.trace.passed and r.valid
+    assert r.fuel_l == pytest.approx(fuel_l, rel=1e-3) and r.km_per_l == pytest.approx(100 / 72 / fuel_l, rel=1e-3)
+    assert r.dE_over_C == pytest.approx(electricity_balance_ratio(r.delta_ah, 282.5, r.fuel_l))
+    assert [i.initial_soc_pct for i in r.iterations][:2] == [60.0, 40.0] and len(r.iterations) <= 6
+    always_out = run_mode(PS, mode, "AMT", simulate=_fake_simulate(lambda soc: 0.5), **kw)
+    assert not always_out.balanced and not always_out.valid and "no initial SOC within 20-90 %" in \
+        always_out.balance_failure
+
+
+def test_intercity_standin_is_20_km_at_80_kmh():
+    c = intercity_standin()
+    assert c.distance_km == pytest.approx(20.0) and set(c.speed_kmh) == {80.0}
+
+
+def test_fuel_economy_of_the_embedded_parallel_vehicle(tmp_path):
+    """The main job, end to end: every criterion holds (figures of this version in the docstring
+    of hdhils.procedures.fuel_economy and docs/fuel_economy.md)."""
+    out, report = tmp_path / "fe.json", tmp_path / "report"
+    r = hdhils("fuel-economy", "--json", out, "--report", report)
+    assert r.returncode == 0, r.stdout + r.stderr
+    doc = json.loads(out.read_text())
+    assert doc["category"] == "T5" and doc["pass"] and doc["provisional"]
+    for name, m in doc["modes"].items():
+        assert m["valid"] and abs(m["dE_over_C"]) < 0.003, name
+        assert m["speed_cumulative_s"] <= 2.0 and m["speed_longest_s"] <= 1.0
+        assert 20.0 <= m["initial_soc_pct"] <= 90.0
+    assert doc["modes"]["city"]["distance_km"] == pytest.approx(13.89, abs=0.02)
+    assert doc["modes"]["intercity"]["distance_km"] == pytest.approx(20.0, abs=0.01)
+    # km/L of this version (6.90 city, 7.57 intercity): a regression of 2 % or more fails
+    assert doc["modes"]["city"]["km_per_l"] >= 6.76 and doc["modes"]["intercity"]["km_per_l"] >= 7.42
+    e_u, e_h = doc["modes"]["city"]["km_per_l"], doc["modes"]["intercity"]["km_per_l"]
+    assert doc["combined_km_per_l"] == pytest.approx(1 / (0.9 / e_u + 0.1 / e_h))
+    assert "provisional" in r.stdout and "overall: PASS" in r.stdout
+    html = (report / "index.html").read_text()
+    assert "Ch.3 §3-4" in html and html.count("data:image/png") == 4
+    assert json.loads((report / "manifest.json").read_text())["pass"] is True
+
+
+def test_fuel_economy_bad_input(tmp_path):
+    report = tmp_path / "report"
+    assert_user_error(hdhils("fuel-economy", "--category", "T99", "--report", report), "unknown category 'T99'")
+    assert_user_error(hdhils("fuel-economy", "series", "--report", report), "series model is not written yet")
+    bad = tmp_path / "intercity.csv"
+    bad.write_text("time_s,speed_kmh\n0,80\n1,-3\n")
+    assert_user_error(hdhils("fuel-economy", "--intercity", bad, "--report", report), "negative speed")
+    from importlib import resources
+    user_file = resources.files("hdhils.params.data") / "parallel.toml"
+    assert_user_error(hdhils("fuel-economy", user_file, "--report", report), "give the vehicle's fuel-economy category")
+    assert_user_error(hdhils("fuel-economy", "--transmission", "MT", "--report", report), "TRIAS 5-8-2006")
+    assert not report.exists()
