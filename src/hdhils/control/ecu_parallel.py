@@ -41,7 +41,7 @@ Sheet 3 and checked against it numerically (docs/parallel_model_notes.md):
   minus the wheel's), ``ANTI_JERK_NMS`` at the wheel. The drive shaft of §10-8 (5000 Nm/rad,
   300 Nms/rad) against the vehicle is a mode of 0.6 Hz damped 11 % in 2nd gear; a driver
   following a real cycle excites it into speed swings of several km/h (docs/parallel_model_notes.md);
-* at rest: clutch open, the engine idling (a proportional idle-speed control to the lowest
+* at rest: clutch open, the engine idling (the engine model's revolution control to the lowest
   non-zero speed of ``eg_rev``, 570 r/min in Attached Sheet 1), the brake holding the vehicle.
 """
 from __future__ import annotations
@@ -132,8 +132,10 @@ def ecu_step(q, e, c, force_n, v_kmh, v_ref_kmh, ne_rpm, ni_rpm, twist_rate_rad_
         need_input = wheel_nm / (ratio * eff) if ratio > 0.0 else 0.0
     else:
         need_input = wheel_nm * eff / ratio if ratio > 0.0 else 0.0  # the wheel drives the input side
-    friction, _ = interp2(e.rev_acc, e.cmd_axis, e.torque_map, ne_rpm, 0.0, CLAMP)
-    hard_braking = force_n <= 0.0 and need_input <= friction
+    hard_braking = False
+    if force_n <= 0.0:
+        friction, _ = interp2(e.rev_acc, e.cmd_axis, e.torque_map, ne_rpm, 0.0, CLAMP)
+        hard_braking = need_input <= friction
     # clutch
     if c[C_SHIFT_TIMER] > 0.0:
         c[C_SHIFT_TIMER] -= dt
@@ -172,12 +174,13 @@ def ecu_step(q, e, c, force_n, v_kmh, v_ref_kmh, ne_rpm, ni_rpm, twist_rate_rad_
                                 motor_max_regen_nm)
                 need_engine = need_input + charge_nm * motor_ratio / reduce_eff
                 at_set, _ = interp2(e.rev_acc, e.cmd_axis, e.torque_map, ne_rpm, q.throttle_pct, CLAMP)
-                full, _ = interp2(e.rev_acc, e.cmd_axis, e.torque_map, ne_rpm, 100.0, CLAMP)
                 shortfall = need_input - engine_at_input - assist_max * motor_ratio * reduce_eff
                 if need_engine < at_set:
                     throttle = throttle_for_torque_pct(e, ne_rpm, need_engine)  # load following
-                elif shortfall > 0.0 and full > engine_at_input:
-                    throttle += (100.0 - q.throttle_pct) * min(shortfall / (full - engine_at_input), 1.0)
+                elif shortfall > 0.0:
+                    full, _ = interp2(e.rev_acc, e.cmd_axis, e.torque_map, ne_rpm, 100.0, CLAMP)
+                    if full > engine_at_input:
+                        throttle += (100.0 - q.throttle_pct) * min(shortfall / (full - engine_at_input), 1.0)
         motor_nm = (need_input - engine_at_input) / (motor_ratio * reduce_eff)
         motor_nm = min(max(motor_nm, -charge_nm), assist_max)
     else:

@@ -23,7 +23,9 @@ Decisions where the document is silent (docs/fuel_economy.md has them all):
 * Speed-trace exclusions (§3-3): a deviation that touches the first 2.0 s after the reference
   leaves standstill (a start), or 1.0 s either side of a gear change of the run, is left out of
   the cumulative total (it still counts for the 1.0 s limit of one deviation); a deviation below
-  the band at full throttle with the motor at its limit is exempt (the vehicle cannot go faster).
+  the band at full throttle is exempt (the vehicle cannot go faster): the reference ECU opens the
+  throttle beyond 50 % only with the motor commanded to its assist limit, so the mask asks for
+  100 % throttle and the motor's torque settled on a positive command.
 * V_nominal (§3-4): not a parameter of Attached Sheets 1-2; the open voltage at 50 % SOC of the
   discharge map (282.5 V for the embedded sets) unless given.
 * The search interval of the initial SOC is the reference ECU's SOC window (20-90 %): outside it
