@@ -1,22 +1,27 @@
-"""Real-time factor of the parallel model in closed loop (plant + reference ECU + driver) on JE05.
+"""Real-time factor of a model in closed loop (plant + reference ECU + driver) on JE05.
 
-    python benchmarks/realtime_factor.py
+    python benchmarks/realtime_factor.py [--model parallel|series]
 
 Runs the 1829 s of JE05 at the 0.5 ms step of the reference set, logging at 10 Hz, and prints
 JSON {"steps", "wall_s", "realtime_factor", "compile_s"}: compile_s is the time of a first
 short run (compiling, or loading the compiled cache), excluded from the factor. The target of
-the parallel-model issue is >= 3000x on one core of this machine.
+the model issues is >= 3000x on one core of this machine.
 """
+import argparse
 import json
 import time
 
 from hdhils.cycles import load_cycle
 from hdhils.params import reference
-from hdhils.sim.parallel_sils import simulate
+from hdhils.sim import parallel_sils, series_sils
 
 
 def main():
-    ps = reference("parallel")
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--model", choices=["parallel", "series"], default="parallel")
+    model = parser.parse_args().model
+    simulate = (parallel_sils if model == "parallel" else series_sils).simulate
+    ps = reference(model)
     cycle = load_cycle("je05")
     t0 = time.perf_counter()
     simulate(ps, cycle.time_s[:3], cycle.speed_kmh[:3])
@@ -25,7 +30,7 @@ def main():
     run = simulate(ps, cycle.time_s, cycle.speed_kmh)
     wall = time.perf_counter() - t0
     steps = int(round(cycle.duration_s / ps["stepsize"]))
-    print(json.dumps({"steps": steps, "wall_s": round(wall, 3), "realtime_factor": round(cycle.duration_s / wall, 1),
+    print(json.dumps({"model": model, "steps": steps, "wall_s": round(wall, 3), "realtime_factor": round(cycle.duration_s / wall, 1),
                       "compile_s": round(compile_s, 3), "distance_km": round(float(run.channels["Distance"][-1]), 3)}))
 
 

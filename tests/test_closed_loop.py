@@ -97,7 +97,6 @@ def test_simulate_cli_on_a_short_cycle(tmp_path):
     assert data["Fuel_Consumption"][-1] > 0 and np.all(np.isfinite(data["RESS_SOC"]))
     assert_user_error(hdhils("simulate", "parallel", "--cycle", cycle, "--log-rate", "3", "-o", out),
                       "log rate 3 Hz is not a whole number")
-    assert_user_error(hdhils("simulate", "series", "--cycle", cycle, "-o", out), "series model is not written yet")
 
 
 def test_uniform_interpolation_equals_numpy_interp():

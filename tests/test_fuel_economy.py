@@ -97,7 +97,7 @@ def test_fuel_economy_of_the_embedded_parallel_vehicle(tmp_path):
 def test_fuel_economy_bad_input(tmp_path):
     report = tmp_path / "report"
     assert_user_error(hdhils("fuel-economy", "--category", "T99", "--report", report), "unknown category 'T99'")
-    assert_user_error(hdhils("fuel-economy", "series", "--report", report), "series model is not written yet")
+    assert_user_error(hdhils("fuel-economy", "series", "--report", report), "Chapter 3 procedure is not written yet")
     bad = tmp_path / "intercity.csv"
     bad.write_text("time_s,speed_kmh\n0,80\n1,-3\n")
     assert_user_error(hdhils("fuel-economy", "--intercity", bad, "--report", report), "negative speed")

@@ -81,4 +81,3 @@ def test_cli_replay_mode(tmp_path):
     r = hdhils("check", "parallel", "--mode", "replay", "--json", out)
     assert r.returncode == 3 and "motor torque" in r.stdout  # the first plant does not pass yet
     assert json.loads(out.read_text())["pass"] is False
-    assert_user_error(hdhils("check", "series", "--mode", "replay"), "the series plant is not written yet")

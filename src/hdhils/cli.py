@@ -128,18 +128,14 @@ def cmd_check(args) -> int:
 
     if args.results is not None:
         time_s, channels = oc.read_results_csv(args.results)
-    elif args.model != "parallel":
-        raise HdhilsError(f"{args.mode}: the series plant is not written yet; give --results for a series check")
     elif args.mode == "replay":
-        from hdhils.procedures.replay import run_parallel_replay
+        from hdhils.procedures import replay
 
-        time_s, channels = run_parallel_replay()
-    elif args.mode == "sils":
-        from hdhils.procedures.sils import run_parallel_sils
-
-        time_s, channels = run_parallel_sils()
+        time_s, channels = (replay.run_parallel_replay if args.model == "parallel" else replay.run_series_replay)()
     else:
-        raise HdhilsError("give --mode sils, --mode replay or --results FILE")
+        from hdhils.procedures import sils
+
+        time_s, channels = (sils.run_parallel_sils if args.model == "parallel" else sils.run_series_sils)()
     check = oc.check_results(args.model, time_s, channels, include_initial_row=args.include_initial_row)
     files = {}
     if args.csv:
@@ -203,11 +199,10 @@ def cmd_simulate(args) -> int:
     from hdhils.cycles import load_cycle
     from hdhils.params import load
     from hdhils.csvio import columns_csv
-    from hdhils.sim.parallel_sils import simulate
+    from hdhils.sim import parallel_sils, series_sils
 
-    if args.model != "parallel":
-        raise HdhilsError("simulate: the series model is not written yet")
-    ps = load(args.vehicle or "parallel", "parallel")
+    simulate = parallel_sils.simulate if args.model == "parallel" else series_sils.simulate
+    ps = load(args.vehicle or args.model, args.model)
     cycle = load_cycle(args.cycle)
     run = simulate(ps, cycle.time_s, cycle.speed_kmh, soc_pct=args.soc, log_rate_hz=args.log_rate)
     out = Path(args.output)
@@ -246,8 +241,8 @@ def cmd_fuel_economy(args) -> int:
 
     ps = load(args.vehicle)
     if ps.model != "parallel":
-        raise HdhilsError(f"{args.vehicle}: fuel-economy runs the parallel model only for now (the series model is "
-                          "not written yet)")
+        raise HdhilsError(f"{args.vehicle}: fuel-economy runs the parallel model only for now (the series model "
+                          "runs with 'hdhils simulate series'; its Chapter 3 procedure is not written yet)")
     category = args.category or DEFAULT_CATEGORY.get(args.vehicle)
     if category is None:
         raise HdhilsError(f"{args.vehicle}: give the vehicle's fuel-economy category with --category (T1..T11, "
@@ -465,7 +460,7 @@ def build_parser() -> argparse.ArgumentParser:
     source = p.add_mutually_exclusive_group(required=True)
     source.add_argument("--mode", choices=["sils", "replay"],
                         help="sils: the hdhils model with its reference ECU and driver; replay: the plant driven by "
-                             "the torques and gears recorded in the sheet (parallel model)")
+                             "the torques (and gears) recorded in the sheet")
     source.add_argument("--results", help="CSV of a model's results: 'TIME sec' (or time_s) and the sheet's "
                                           "column names, e.g. from the official Simulink model")
     p.add_argument("--csv", help="write the checked channels at the sheet's 0.1 s times")

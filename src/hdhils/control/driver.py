@@ -1,7 +1,10 @@
 """Driver model (Kokujikan No. 281, Ch.1 §5): follows the reference vehicle speed by a PID-type
 control. Here it demands a force at the tyres: a feed-forward of the reference acceleration and
 running resistance plus a proportional-integral correction of the speed error; positive is
-traction (accelerator), negative is braking. The reference ECU turns the demand into engine,
+traction (accelerator), negative is braking. The integral's force is held within
+``INTEGRAL_LIMIT_G`` x the equivalent mass x g, so that a vehicle that cannot follow the trace
+for a while (the series reference vehicle above its motor's 13000 r/min, 61 km/h) does not wind
+it up and then overrun the trace when it slows. The reference ECU turns the demand into engine,
 motor and brake commands.
 """
 from __future__ import annotations
@@ -11,6 +14,8 @@ from typing import NamedTuple
 from numba import njit
 
 from hdhils.plant.vehicle import sheet_load_n
+
+INTEGRAL_LIMIT_G = 0.1
 
 
 class DriverParams(NamedTuple):
@@ -25,10 +30,12 @@ class DriverParams(NamedTuple):
     g: float
 
 
-def driver_params(ps, *, response_s: float = 1.0, preview_s: float = 0.3) -> DriverParams:
+def driver_params(ps, *, response_s: float = 1.0, preview_s: float = 0.3,
+                  mass_eq_kg: float | None = None) -> DriverParams:
     """Gains for a closed-loop speed response of about ``response_s`` (proportional) and twice that
-    (integral), on the mass of the vehicle and its rotating parts."""
-    m_eq = max(ps["ms"], ps["j1"] / ps["rd"] ** 2)
+    (integral), on the mass of the vehicle and its rotating parts (``mass_eq_kg``; by default the
+    larger of ``ms`` and ``j1 / rd^2``)."""
+    m_eq = max(ps["ms"], ps["j1"] / ps["rd"] ** 2) if mass_eq_kg is None else mass_eq_kg
     kp = m_eq / response_s
     return DriverParams(m_eq, kp, kp / (2.0 * response_s), preview_s, ps["ms"], ps["la"], ps["lb"], ps["lc"], ps["g"])
 
@@ -57,7 +64,8 @@ def driver_force_n(d, integral, t, v_m_s, ref_t0, ref_step, ref_v_kmh, dt):
     a_ref = (interp_uniform(ref_t0, ref_step, ref_v_kmh, t_p + 0.5)
              - interp_uniform(ref_t0, ref_step, ref_v_kmh, t_p - 0.5)) / 3.6
     error = v_ref - v_m_s
-    integral[0] += error * dt
+    limit = INTEGRAL_LIMIT_G * d.mass_eq_kg * d.g / d.ki_n_per_m
+    integral[0] = min(max(integral[0] + error * dt, -limit), limit)
     force = d.mass_eq_kg * a_ref + sheet_load_n(v_ref * 3.6, d.la, d.lb, d.lc, d.mass_kg, 0.0, d.g) * (
         1.0 if v_ref > 0.0 else 0.0) + d.kp_n_per_m_s * error + d.ki_n_per_m * integral[0]
     return force, v_ref * 3.6

@@ -9,9 +9,27 @@ regeneration, as in the Attached Sheets.
 """
 from __future__ import annotations
 
+from typing import NamedTuple
+
+import numpy as np
 from numba import njit
 
 from hdhils.maps import CLAMP, bracket, interp2, interp3
+
+
+class MotorLimits(NamedTuple):
+    speed_axis: np.ndarray
+    voltage_axis: np.ndarray
+    drive_nm: np.ndarray
+    regen_nm: np.ndarray
+    tau_s: float
+
+
+def compile_motor_limits(ps) -> MotorLimits:
+    """Maximum drive and regenerative torque maps and the time constant ``tcm1`` (§6-2)."""
+    a = lambda name: np.ascontiguousarray(ps[name], dtype=np.float64)  # noqa: E731
+    return MotorLimits(a("motor_speed_max"), a("motor_vol"), a("motor_max_mtr_tq_lim"), a("motor_max_reg_tq"),
+                       float(ps["tcm1"]))
 
 
 @njit(cache=True, inline="always")
@@ -92,3 +110,18 @@ def _bilinear(table, i0, i1, t, j, k0, k1, w):
     a = table[i0, j, k0] + w * (table[i0, j, k1] - table[i0, j, k0])
     b = table[i1, j, k0] + w * (table[i1, j, k1] - table[i1, j, k0])
     return a + t * (b - a)
+
+
+@njit(cache=True, inline="always")
+def max_drive_nm(p, m, motor_rpm, voltage_v):
+    """Maximum drive torque at speed and voltage: the lesser of the limit map (``m``,
+    :class:`MotorLimits`) and the torque map at 100 % (``p``, a driveline record with the motor maps)."""
+    at_full, _ = interp3(p.m_speed, p.m_ref, p.m_vol, p.m_tq_drive, motor_rpm, 100.0, voltage_v, CLAMP)
+    return min(torque_limit(m.speed_axis, m.voltage_axis, m.drive_nm, motor_rpm, voltage_v), abs(at_full))
+
+
+@njit(cache=True, inline="always")
+def max_regen_nm(p, m, motor_rpm, voltage_v):
+    """Maximum regenerative torque magnitude, as :func:`max_drive_nm`."""
+    at_full, _ = interp3(p.m_speed, p.m_ref, p.m_vol, p.m_tq_regen, motor_rpm, 100.0, voltage_v, CLAMP)
+    return min(torque_limit(m.speed_axis, m.voltage_axis, m.regen_nm, motor_rpm, voltage_v), abs(at_full))

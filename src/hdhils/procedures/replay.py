@@ -28,7 +28,7 @@ from hdhils.procedures.sils import SHEET_COLUMNS
 CLUTCH_SLIP_RPM = 30.0
 
 
-def parallel_replay_inputs(p: P.ParallelParams, ref) -> np.ndarray:
+def parallel_replay_inputs(p: P.DrivelineParams, ref) -> np.ndarray:
     """Inputs at each row of the sheet (rows x N_INPUT), clutch and brake reconstructed."""
     n = ref.time_s.size
     u = np.zeros((n, P.N_INPUT))
@@ -80,3 +80,62 @@ def run_parallel_replay(ps=None):
         P.check_status(status, ref.time_s[k] + done * p.dt)
     channels = {sheet: log[:, P.OUTPUTS.index(name)] for sheet, name in SHEET_COLUMNS.items()}
     return ref.time_s, channels
+
+
+def series_replay_inputs(sp, ref) -> np.ndarray:
+    """Inputs at each row of Attached Sheet 4 (rows x N_INPUT): the recorded engine, generator and
+    motor torques; the brake reconstructed by the rule of the parallel replay (the force the
+    plant's equation of motion needs besides the recorded motor torque and the running resistance
+    to follow a recorded deceleration, never negative; holding at rest at the end)."""
+    from hdhils.plant import series as S
+
+    p = sp.drive
+    n = ref.time_s.size
+    u = np.zeros((n, S.N_INPUT))
+    u[:, S.IN_ENGINE_TQ] = ref["EgDrive Tq"]
+    u[:, S.IN_GEN_TQ] = ref["Gen_Tq Nm"]
+    u[:, S.IN_MOTOR_TQ] = ref["Motor Tq"]
+    ratio = p.nf / p.gear_rate[0]
+    eff = p.tm_eff[0] * p.diff_eff
+    v = ref["Vehicle Speed"] / 3.6
+    for k in range(n - 1):
+        a = (v[k + 1] - v[k]) / (ref.time_s[k + 1] - ref.time_s[k])
+        t_m = ref["Motor Tq"][k] * sp.motor_num
+        if a >= 0.0 or t_m > 0.0:
+            continue
+        e = eff if t_m >= 0 else 1.0 / eff
+        j_total = p.j_wheel + p.j_diff + p.gear_j[0] * p.nf ** 2 + ratio * ratio * e * p.j_input
+        v_kmh = ref["Vehicle Speed"][k]
+        resist = (p.la + p.lb * v_kmh + p.lc * v_kmh ** 2) * p.g * p.rd + p.cf1 * v[k] / p.rd
+        t_brake = P.through_gear(t_m, ratio, eff) - resist - j_total * a / p.rd
+        u[k, S.IN_BRAKE_N] = max(t_brake, 0.0) / p.rd
+    stopped = ref["Vehicle Speed"] <= 0.0
+    u[stopped & (ref.time_s > 10.0), S.IN_BRAKE_N] = 5000.0  # holding at the end
+    return u
+
+
+SERIES_SHEET_COLUMNS = {"Vehicle Speed": "Vehicle_Speed", "Motor Speed": "Motor_Speed", "Motor Tq": "Motor_Tq",
+                        "RESS Current": "RESS_Current", "RESS SOC": "RESS_SOC", "RESS Voltage": "RESS_Voltage",
+                        "Eng_Ne": "Eng_Ne", "EgDrive Tq": "EgDriveTq", "Gen speed": "Gen_speed",
+                        "Gen_Tq Nm": "Gen_Tq"}
+
+
+def run_series_replay(ps=None):
+    """Replay Attached Sheet 4 on the series plant: (time, channels under the sheet's column names)."""
+    from hdhils.plant import series as S
+
+    ps = ps or reference("series")
+    ref = reference_results("series")
+    sp = S.compile_series(ps)
+    u = series_replay_inputs(sp, ref)
+    x = S.series_initial_state(sp, ref["RESS SOC"][0])
+    x[S.V_TERMINAL] = ref["RESS Voltage"][0]
+    n = ref.time_s.size
+    log = np.zeros((n, S.N_OUTPUT))
+    S.initial_outputs(log[0], sp, x)
+    steps = int(round((ref.time_s[1] - ref.time_s[0]) / sp.drive.dt))
+    pos = 1
+    for k in range(n - 1):
+        pos, status, done = S.advance(sp, x, u[k], u[k + 1], steps, steps, log, pos)
+        S.check_status(status, ref.time_s[k] + done * sp.drive.dt)
+    return ref.time_s, {sheet: log[:, S.OUTPUTS.index(name)] for sheet, name in SERIES_SHEET_COLUMNS.items()}

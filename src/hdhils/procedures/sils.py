@@ -1,5 +1,6 @@
 """SILS mode of the operation check (Ch.1 §8): the HEV model for approval with the embedded
-reference parameters, run by the reference ECU model and the driver model.
+reference parameters, run by the reference ECU model and the driver model (parallel: Attached
+Sheet 3; series: Attached Sheet 4, the same way).
 
 The driver needs the reference speed of the run that produced Attached Sheet 3, which the
 document does not give; the sheet's own vehicle speed stands in for it (so the check shows how
@@ -10,7 +11,7 @@ from __future__ import annotations
 
 from hdhils.params import reference
 from hdhils.procedures.reference_results import reference_results
-from hdhils.sim.parallel_sils import simulate
+from hdhils.sim import parallel_sils, series_sils
 
 SHEET_COLUMNS = {"Speed Out": "Speed_Out", "Motor Rev": "Motor_Rev", "Motor Tq": "Motor_Tq",
                  "Ne_rpm Out": "Ne_rpm_Out", "RESS Current": "RESS_Current", "RESS SOC": "RESS_SOC",
@@ -21,5 +22,16 @@ def run_parallel_sils(ps=None):
     """Run the closed loop on the sheet's speed: (time, channels under the sheet's column names)."""
     ps = ps or reference("parallel")
     ref = reference_results("parallel")
-    run = simulate(ps, ref.time_s, ref["Speed Out"], soc_pct=float(ref["RESS SOC"][0]), matched_shifts=False)
+    run = parallel_sils.simulate(ps, ref.time_s, ref["Speed Out"], soc_pct=float(ref["RESS SOC"][0]), matched_shifts=False)
     return run.time_s, {sheet: run.channels[name] for sheet, name in SHEET_COLUMNS.items()}
+
+
+def run_series_sils(ps=None):
+    """Run the series closed loop on Attached Sheet 4's speed from its 60 % SOC: (time, channels
+    under the sheet's column names)."""
+    from hdhils.procedures.replay import SERIES_SHEET_COLUMNS
+
+    ps = ps or reference("series")
+    ref = reference_results("series")
+    run = series_sils.simulate(ps, ref.time_s, ref["Vehicle Speed"], soc_pct=float(ref["RESS SOC"][0]))
+    return run.time_s, {sheet: run.channels[name] for sheet, name in SERIES_SHEET_COLUMNS.items()}

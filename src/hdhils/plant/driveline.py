@@ -1,0 +1,284 @@
+"""Power train and electric storage shared by the parallel and series HEV models for approval
+(Kokujikan No. 281, Ch.1 §6-3, §6-4), stepped at a fixed ``stepsize``.
+
+Four bodies:
+
+* A, the engine: inertia ``j_engine``, drag ``cf5``. In the parallel model the clutch joins it
+  to B; in the series model the clutch stays open and A is the engine-generator (the generator's
+  reaction arrives as part of the torque on A);
+* B, the transmission input side, turning with the motor (x ``motor_ratio``);
+* D, the transmission output and differential, at wheel speed;
+* W, the wheels and vehicle body: ``j_wheel``.
+
+The clutch joins A and B with a capacity ``clutch_pct / 100 * clutch_max_nm``; the gear joins B
+and D with the ratio n x nf (n = 1 / ``gear_rate``), efficiency ``tm_eff * diff_eff`` (applied to
+the torque the gear carries, divided when the wheel drives the input side), and synchronises a
+new gear with the capacity ``sync_nm``. Each friction coupling is locked or slips (friction
+torque at its capacity, against the slip); a slipping coupling locks when its slip changes sign.
+The drive shaft joins D and W as a spring-damper (``k1``, ``c1``, Ch.1 §10-8). At rest the wheel
+is held while the shaft torque does not exceed the static friction ``SEISHI_masatu_tq`` plus the
+brake. Running resistance: the Attached Sheets' load formula (la + lb V + lc V^2) g plus
+m g sin(theta) (§6-4 (1); :mod:`hdhils.plant.vehicle`).
+
+Storage (§6-3): the battery current is the one that gives the electric load at the terminals
+(P = (Vo - Ri I) I, accessories included), SOC by coulomb count (:mod:`hdhils.plant.battery`).
+"""
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from hdhils.maps import CLAMP, interp1
+from hdhils.plant.battery import current_for_power_a, soc_step_pct, terminal_voltage_v
+from hdhils.plant.shaft import shaft_torque_nm
+from hdhils.plant.vehicle import gradient_rad, sheet_load_n
+
+RPM = 60.0 / (2.0 * math.pi)  # (r/min) / (rad/s)
+
+
+class DrivelineParams(NamedTuple):
+    dt: float
+    g: float
+    mass_kg: float
+    rd: float
+    la: float
+    lb: float
+    lc: float
+    static_friction_nm: float
+    cf1: float
+    j_engine: float
+    cf5: float
+    j_input: float
+    j_wheel: float
+    j_diff: float
+    k_drive_shaft: float
+    c_drive_shaft: float
+    nf: float
+    diff_eff: float
+    shift_axis: np.ndarray
+    gear_rate: np.ndarray
+    gear_j: np.ndarray
+    tm_eff: np.ndarray
+    motor_ratio: float
+    reduce_eff: float
+    clutch_max_nm: float
+    sync_nm: float
+    soc_axis: np.ndarray
+    ov_dis: np.ndarray
+    ov_ch: np.ndarray
+    r_dis: np.ndarray
+    r_ch: np.ndarray
+    capacity_ah: float
+    acc_v_axis: np.ndarray
+    acc_current_a: np.ndarray
+    m_speed: np.ndarray
+    m_ref: np.ndarray
+    m_vol: np.ndarray
+    m_tq_drive: np.ndarray
+    m_tq_regen: np.ndarray
+    m_p_drive_w: np.ndarray
+    m_p_regen_w: np.ndarray
+
+
+def storage_and_motor_fields(ps, power_unit_w: float) -> dict:
+    """The battery, accessory and motor-map fields of :class:`DrivelineParams` (same names in
+    Attached Sheets 1 and 2; the motor's electric power maps in W, or kW x ``power_unit_w``)."""
+    a = lambda name: np.ascontiguousarray(ps[name], dtype=np.float64)  # noqa: E731
+    return dict(soc_axis=a("SOC"), ov_dis=a("disch_open_voltage"), ov_ch=a("ch_open_voltage"),
+                r_dis=a("disch_inside_resi"), r_ch=a("ch_inside_resi"), capacity_ah=ps["batt_capacity"],
+                acc_v_axis=a("vol_accessory"), acc_current_a=a("curr_accessory1") + a("curr_accessory2"),
+                m_speed=a("motor_speed"), m_ref=a("motor_ref"), m_vol=a("motor_vol"), m_tq_drive=a("motor_tq_drive"),
+                m_tq_regen=a("motor_tq_reduction"), m_p_drive_w=a("motor_elepower_drive") * power_unit_w,
+                m_p_regen_w=a("motor_elepower_reduction") * power_unit_w)
+
+
+# ---- state: one float64 vector
+# (the last two hold the step's wheel acceleration and running resistance for the outputs: a
+# tuple returned from an inlined function costs the kernel ~15 % of its speed)
+W_ENGINE, W_INPUT, W_WHEEL, SOC, V_TERMINAL, CLUTCH_LOCKED, GEAR_LOCKED, GEAR_PREV, DISTANCE_M, AH_OUT, \
+    W_DIFF, TWIST_DRIVE_SHAFT, ACC_WHEEL, RESIST_N, N_STATE = range(15)
+STATE_COMPONENTS = ("engine speed", "transmission input speed", "vehicle (wheel) speed", "battery SOC",
+                    "battery voltage", "clutch", "gear", "gear", "vehicle distance", "battery coulomb count",
+                    "differential speed", "drive shaft twist", "vehicle acceleration", "running resistance")
+
+
+def initial_state(p: DrivelineParams, soc_pct: float, shift_p: float) -> np.ndarray:
+    """At rest in ``shift_p``, SOC ``soc_pct``, terminal voltage the open voltage."""
+    x = np.zeros(N_STATE)
+    x[SOC] = soc_pct
+    x[V_TERMINAL] = float(np.interp(soc_pct, p.soc_axis, p.ov_dis))
+    x[GEAR_PREV] = shift_p
+    x[GEAR_LOCKED] = 1.0
+    return x
+
+
+def roll(p: DrivelineParams, x: np.ndarray, k: int, speed_kmh: float, grade_pct: float) -> None:
+    """Set ``x`` rolling at ``speed_kmh`` in gear index ``k``: wheel, differential and input at
+    their speeds, the drive shaft twisted by the running resistance there."""
+    w_wheel = speed_kmh / 3.6 / p.rd
+    x[W_WHEEL] = x[W_DIFF] = w_wheel
+    x[W_INPUT] = w_wheel * p.nf / p.gear_rate[k]
+    resist_nm = sheet_load_n(speed_kmh, p.la, p.lb, p.lc, p.mass_kg, gradient_rad(grade_pct), p.g) * p.rd \
+        + p.cf1 * w_wheel
+    x[TWIST_DRIVE_SHAFT] = resist_nm / p.k_drive_shaft
+
+
+@njit(cache=True, inline="always")
+def through_gear(torque, ratio, eff):
+    """Torque at the wheel side of a gear carrying ``torque`` on its input side."""
+    return ratio * torque * (eff if torque >= 0.0 else 1.0 / eff)
+
+
+@njit(cache=True, inline="always")
+def motor_at_input(t_m, motor_ratio, reduce_eff):
+    """Motor torque as the transmission input sees it, through the speed-up gear and its losses."""
+    return t_m * motor_ratio * (reduce_eff if t_m >= 0.0 else 1.0 / reduce_eff)
+
+
+@njit(cache=True, inline="always")
+def gear_index(axis, shift):
+    for k in range(axis.shape[0]):
+        if axis[k] == shift:
+            return k
+    return -1
+
+
+@njit(cache=True, inline="always")
+def mechanics_step(p, x, t_e, t_m, k, clutch_pct, brake_n, slope_pct):
+    """One step of the four bodies for the torque ``t_e`` on A and the motor torque ``t_m`` in gear
+    index ``k``; the wheel acceleration [rad/s2] and the running resistance [N] go to
+    ``x[ACC_WHEEL]``, ``x[RESIST_N]``. Returns 0, or 1 + the index of the first speed that became
+    NaN or Inf (the step is then void)."""
+    dt = p.dt
+    rate = p.gear_rate[k]
+    ratio = p.nf / rate if rate > 0.0 else 0.0  # input speed / wheel speed
+    eff = p.tm_eff[k] * p.diff_eff
+    w_a, w_b, w_d, w_w = x[W_ENGINE], x[W_INPUT], x[W_DIFF], x[W_WHEEL]
+    j_a, j_b, j_d, j_w = p.j_engine, p.j_input, p.j_diff + p.gear_j[k] * p.nf * p.nf, p.j_wheel
+
+    # external torques on each body; the drive shaft (Ch.1 §10-8) joins the differential D and the wheel W
+    ta = t_e - p.cf5 * w_a
+    tb = motor_at_input(t_m, p.motor_ratio, p.reduce_eff)
+    t_shaft = shaft_torque_nm(x[TWIST_DRIVE_SHAFT], w_d, w_w, p.k_drive_shaft, p.c_drive_shaft)
+    v_kmh = w_w * p.rd * 3.6
+    resist_n = sheet_load_n(v_kmh, p.la, p.lb, p.lc, p.mass_kg, gradient_rad(slope_pct), p.g)
+    t_resist = resist_n * p.rd + p.cf1 * w_w
+    t_brake = brake_n * p.rd
+    cap_cl = clutch_pct / 100.0 * p.clutch_max_nm
+    gear_open = ratio == 0.0
+
+    clutch_locked = x[CLUTCH_LOCKED] > 0.5 and cap_cl > 0.0
+    gear_locked = x[GEAR_LOCKED] > 0.5 and not gear_open
+    # torques the friction couplings carry while slipping (against the slip)
+    t_cl = cap_cl * (1.0 if w_a > w_b else -1.0 if w_a < w_b else 0.0)
+    slip_g = w_b - ratio * w_d
+    t_g = 0.0 if gear_open else p.sync_nm * (1.0 if slip_g > 0.0 else -1.0 if slip_g < 0.0 else 0.0)
+
+    for _ in range(2):  # a locked clutch that cannot hold is re-solved slipping
+        drive = (ta if clutch_locked else t_cl) + tb  # torque into the input side from A and the motor
+        j_in = j_b + (j_a if clutch_locked else 0.0)
+        if gear_locked:
+            e = eff
+            acc_d = (through_gear(drive, ratio, e) - t_shaft) / (j_d + ratio * ratio * e * j_in)
+            if drive - j_in * ratio * acc_d < 0.0:  # the wheel drives the input side: losses act the other way
+                e = 1.0 / eff
+                acc_d = (through_gear(drive, ratio, e) - t_shaft) / (j_d + ratio * ratio * e * j_in)
+            acc_b = ratio * acc_d
+        else:
+            acc_b = (drive - t_g) / j_in
+            acc_d = (through_gear(t_g, ratio, eff) - t_shaft) / j_d
+        acc_a = acc_b if clutch_locked else (ta - t_cl) / j_a
+        if clutch_locked and abs(ta - j_a * acc_a) > cap_cl:
+            clutch_locked = False
+            continue
+        break
+
+    # the wheel: the shaft drives it against the running resistance and the brake; at rest it is held
+    # while the shaft torque is within the static friction plus the brake
+    acc_w = (t_shaft - t_resist - t_brake) / j_w
+    if w_w <= 0.0 and t_shaft <= p.static_friction_nm + t_brake:
+        acc_w = 0.0
+
+    w_a_new = max(w_a + acc_a * dt, 0.0)
+    w_b_new = w_b + acc_b * dt
+    w_d_new = w_d + acc_d * dt
+    w_w_new = max(w_w + acc_w * dt, 0.0)
+    if gear_locked:
+        w_b_new = ratio * w_d_new
+    if clutch_locked:
+        if w_b_new < 0.0:  # the engine cannot turn backwards: the clutch slips instead
+            clutch_locked = False
+            w_a_new = 0.0
+        else:
+            w_a_new = w_b_new
+    # slipping couplings lock when their slip changes sign
+    if not clutch_locked and cap_cl > 0.0 and (w_a - w_b) * (w_a_new - w_b_new) <= 0.0:
+        if gear_locked:
+            w_a_new = w_b_new
+        else:
+            w_a_new = w_b_new = (j_a * w_a_new + j_b * w_b_new) / (j_a + j_b)
+        clutch_locked = True
+    if not gear_locked and not gear_open and (w_b - ratio * w_d) * (w_b_new - ratio * w_d_new) <= 0.0:
+        w_b_new = ratio * w_d_new
+        if clutch_locked:
+            w_a_new = w_b_new
+        gear_locked = True
+    for j, w_new in ((W_ENGINE, w_a_new), (W_INPUT, w_b_new), (W_DIFF, w_d_new), (W_WHEEL, w_w_new)):
+        if not math.isfinite(w_new):
+            return 1 + j
+    x[TWIST_DRIVE_SHAFT] += (w_d_new - w_w_new) * dt
+    x[W_ENGINE], x[W_INPUT], x[W_DIFF], x[W_WHEEL] = w_a_new, w_b_new, w_d_new, w_w_new
+    x[CLUTCH_LOCKED] = 1.0 if clutch_locked else 0.0
+    x[GEAR_LOCKED] = 1.0 if gear_locked else 0.0
+    x[DISTANCE_M] += w_w_new * p.rd * dt
+    x[ACC_WHEEL] = acc_w
+    x[RESIST_N] = resist_n
+    return 0
+
+
+@njit(cache=True, inline="always")
+def storage_step(p, x, load_w):
+    """One step of the battery for the electric load ``load_w`` [W, discharge > 0] plus the
+    accessories at the present voltage (Ch.1 §6-3); returns the current [A]."""
+    volt = x[V_TERMINAL]
+    i_acc, _ = interp1(p.acc_v_axis, p.acc_current_a, volt, CLAMP)
+    p_batt = load_w + i_acc * volt
+    soc = x[SOC]
+    if p_batt >= 0.0:
+        vo, _ = interp1(p.soc_axis, p.ov_dis, soc, CLAMP)
+        ri, _ = interp1(p.soc_axis, p.r_dis, soc, CLAMP)
+    else:
+        vo, _ = interp1(p.soc_axis, p.ov_ch, soc, CLAMP)
+        ri, _ = interp1(p.soc_axis, p.r_ch, soc, CLAMP)
+    current, _ = current_for_power_a(p_batt, vo, ri)
+    x[V_TERMINAL] = terminal_voltage_v(vo, ri, current)
+    x[SOC] = soc_step_pct(soc, current, p.dt, p.capacity_ah)
+    x[AH_OUT] += current * p.dt / 3600.0
+    return current
+
+
+@njit(cache=True, inline="always")
+def state_status(x, n):
+    """0, or 1 + the index of the first of ``x[:n]`` that is NaN or Inf, or ``n + 1`` when the SOC
+    left 0-100 % (a run beyond it means nothing)."""
+    for j in range(n):
+        if not math.isfinite(x[j]):
+            return j + 1
+    if x[SOC] < 0.0 or x[SOC] > 100.0:
+        return 1 + n
+    return 0
+
+
+def status_error(status: int, time_s: float, components: tuple[str, ...]):
+    """The error for a non-zero step status (see :func:`state_status`), or None for 0."""
+    from hdhils.errors import HdhilsError
+
+    if not status:
+        return None
+    if status == 1 + len(components):
+        return HdhilsError(f"simulation stopped at t = {time_s:.4f} s: the battery SOC left 0-100 %")
+    return HdhilsError(f"simulation stopped at t = {time_s:.4f} s: the {components[status - 1]} state "
+                       f"became NaN or Inf")

@@ -1,0 +1,164 @@
+"""Series HEV model for approval: engine-generator, traction motor, electric storage and vehicle,
+stepped at a fixed ``stepsize`` (Kokujikan No. 281, Ch.1 §6; parameters of Attached Sheet 2).
+
+The power train is the four-body driveline of :mod:`hdhils.plant.driveline` (shared with the
+parallel model) with these series-model parts:
+
+* A, the engine-generator, not joined to the wheels (the clutch stays open): inertia ``j5``,
+  drag ``cf5``, driven by the engine torque (:mod:`hdhils.plant.engine`) and the generator's
+  reaction through ``gen_gear_ratio`` with ``gen_gear_efficiency`` (losses in the direction of
+  the power flow). ``generator_j`` is not added (``generator_inertia=False``): Attached Sheet 4's
+  cranking (17.5-18.1 s) accelerates the engine as j5 = 1.275 kgm2 alone predicts (fitted:
+  1.276), not as j5 + generator_j x 2.23^2 = 1.722 kgm2;
+* B, the traction motor(s): ``motor_j`` (the sheet's formula already multiplies it by
+  ``motor_num``) and ``j4``, each motor giving the motor torque;
+* the gear between B and D: ``reduction_gear_ratio`` with ``reduce_efficiency``, then the final
+  gear ``nf`` with ``diff_efficiency`` (motor speed / wheel speed = 6.2 x 6.1 = 37.82, as Sheet 4
+  shows);
+* D, the differential: ``j2`` and, at the propeller shaft's speed (x ``nf``), ``j3``;
+* W, the wheels and vehicle body: ``j1`` + ``tire_j`` (the same reading of ``j1`` as in the
+  parallel model, where Sheet 1 defines it as (ms + 150) rd^2). Attached Sheet 4 accelerates
+  as an equivalent mass of about 6400 kg would, where Sheet 2 gives 4144 kg this way (16145 kg if
+  ``ms`` were added): docs/series_model_notes.md has the numbers.
+
+Electric (§6-2, §6-3): motor power from its maps (kW in Sheet 2) at the torque's command, the
+generator's from :mod:`hdhils.plant.generator`, the accessories, into the battery.
+"""
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from hdhils.plant.driveline import (ACC_WHEEL, AH_OUT, RESIST_N, DISTANCE_M, N_STATE, RPM, SOC, STATE_COMPONENTS, V_TERMINAL, W_DIFF,  # noqa: F401
+                                    W_ENGINE, W_INPUT, W_WHEEL, DrivelineParams, initial_state, mechanics_step,
+                                    state_status, status_error, storage_and_motor_fields, storage_step, through_gear)
+from hdhils.plant.generator import GeneratorParams, compile_generator, generator_map
+from hdhils.plant.motor import operating_point
+
+KW = 1000.0
+SERIES_STATE_COMPONENTS = tuple(c.replace("transmission input speed", "motor speed")
+                                .replace("engine speed", "engine-generator speed") for c in STATE_COMPONENTS)
+
+
+class SeriesParams(NamedTuple):
+    drive: DrivelineParams
+    gen: GeneratorParams
+    motor_num: float
+
+
+def compile_series(ps, *, generator_inertia: bool = False) -> SeriesParams:
+    """The kernel-ready record of a series parameter set (Attached Sheet 2 layout)."""
+    if ps.model != "series":
+        raise ValueError("compile_series needs a series parameter set")
+    j_engine = ps["j5"] + (ps["generator_j"] * ps["gen_gear_ratio"] ** 2 if generator_inertia else 0.0)
+    one = np.ones(1)
+    drive = DrivelineParams(
+        dt=ps["stepsize"], g=ps["g"], mass_kg=ps["ms"], rd=ps["rd"], la=ps["la"], lb=ps["lb"], lc=ps["lc"],
+        static_friction_nm=ps["SEISHI_masatu_tq"], cf1=ps["cf1"], j_engine=j_engine, cf5=ps["cf5"],
+        j_input=ps["motor_j"] + ps["j4"], j_wheel=ps["j1"] + ps["tire_j"], j_diff=ps["j2"],
+        k_drive_shaft=ps["k1"], c_drive_shaft=ps["c1"], nf=ps["nf"], diff_eff=ps["diff_efficiency"],
+        shift_axis=one, gear_rate=one / ps["reduction_gear_ratio"], gear_j=one * ps["j3"],
+        tm_eff=one * ps["reduce_efficiency"], motor_ratio=1.0, reduce_eff=1.0, clutch_max_nm=0.0, sync_nm=0.0,
+        **storage_and_motor_fields(ps, KW))
+    return SeriesParams(drive, compile_generator(ps), float(ps["motor_num"]))
+
+
+# ---- inputs of the replay: held or ramped over a chunk
+IN_ENGINE_TQ, IN_GEN_TQ, IN_MOTOR_TQ, IN_BRAKE_N, IN_SLOPE_PCT, N_INPUT = range(6)
+# ---- logged outputs (Table 3 names)
+OUTPUTS = ("Vehicle_Speed", "Motor_Speed", "Motor_Tq", "Motor_Current", "Motor_Power", "Road_Load", "Distance",
+           "Kasokudo", "RESS_SOC", "RESS_Voltage", "RESS_Power", "RESS_Current", "Eng_Ne", "EgDriveTq", "Gen_speed",
+           "Gen_Tq", "Gen_Power", "Gen_Current", "BR_TQ_In")
+N_OUTPUT = len(OUTPUTS)
+
+
+def series_initial_state(sp: SeriesParams, soc_pct: float, speed_kmh: float = 0.0, grade_pct: float = 0.0):
+    """At rest (or rolling at ``speed_kmh``, the drive shaft twisted by the running resistance),
+    the engine stopped."""
+    from hdhils.plant.driveline import roll
+
+    x = initial_state(sp.drive, soc_pct, 1.0)
+    if speed_kmh > 0.0:
+        roll(sp.drive, x, 0, speed_kmh, grade_pct)
+    return x
+
+
+def initial_outputs(row: np.ndarray, sp: SeriesParams, x: np.ndarray) -> None:
+    """The outputs known before the first step: speeds, SOC, terminal voltage."""
+    p = sp.drive
+    for name, value in (("Vehicle_Speed", x[W_WHEEL] * p.rd * 3.6), ("Motor_Speed", x[W_INPUT] * RPM),
+                        ("Eng_Ne", x[W_ENGINE] * RPM), ("Gen_speed", x[W_ENGINE] * sp.gen.ratio * RPM),
+                        ("RESS_SOC", x[SOC]), ("RESS_Voltage", x[V_TERMINAL])):
+        row[OUTPUTS.index(name)] = value
+
+
+@njit(cache=True, inline="always")
+def series_step(sp, x, t_engine, t_gen, t_m, brake_n, slope_pct, out_row, write):
+    """One fixed step for the engine's crankshaft torque, the generator's torque (positive
+    motoring the engine) and each motor's torque; ``out_row`` gets the outputs if ``write``.
+    Returns 0 or the status of :func:`hdhils.plant.driveline.state_status`."""
+    p, g = sp.drive, sp.gen
+    t_a = t_engine + through_gear(t_gen, g.ratio, g.eff)  # the generator's torque on the engine shaft
+    status = mechanics_step(p, x, t_a, t_m * sp.motor_num, 0, 0.0, brake_n, slope_pct)
+    if status:
+        return status
+    volt = x[V_TERMINAL]
+    motor_rpm = x[W_INPUT] * RPM
+    if t_m >= 0.0:
+        _, p_motor, _ = operating_point(p.m_speed, p.m_ref, p.m_vol, p.m_tq_drive, p.m_p_drive_w, motor_rpm, volt, t_m)
+    else:
+        _, p_motor, _ = operating_point(p.m_speed, p.m_ref, p.m_vol, p.m_tq_regen, p.m_p_regen_w, motor_rpm, volt, t_m)
+    p_motor *= sp.motor_num
+    gen_rpm = x[W_ENGINE] * g.ratio * RPM
+    _, p_gen = generator_map(g, gen_rpm, t_gen, volt)
+    current = storage_step(p, x, p_motor + p_gen)
+    if write:
+        out_row[0] = x[W_WHEEL] * p.rd * 3.6
+        out_row[1] = motor_rpm
+        out_row[2] = t_m
+        out_row[3] = p_motor / volt
+        out_row[4] = p_motor
+        out_row[5] = x[RESIST_N]
+        out_row[6] = x[DISTANCE_M] / 1000.0
+        out_row[7] = x[ACC_WHEEL] * p.rd
+        out_row[8] = x[SOC]
+        out_row[9] = x[V_TERMINAL]
+        out_row[10] = x[V_TERMINAL] * current
+        out_row[11] = current
+        out_row[12] = x[W_ENGINE] * RPM
+        out_row[13] = t_engine
+        out_row[14] = gen_rpm
+        out_row[15] = t_gen
+        out_row[16] = p_gen / KW
+        out_row[17] = p_gen / volt
+        out_row[18] = brake_n
+    return state_status(x, N_STATE)
+
+
+@njit(cache=True)
+def advance(sp, x, u0, u1, n_steps, log_every, log, log_pos):
+    """Advance ``n_steps`` with the replay inputs ramped linearly from ``u0`` to ``u1``; every
+    ``log_every`` steps one row of outputs goes to ``log[log_pos]``. Returns (next log row,
+    status, steps done)."""
+    row = np.empty(N_OUTPUT)
+    for s in range(n_steps):
+        w = (s + 1) / n_steps
+        u = u0 + w * (u1 - u0)
+        write = (s + 1) % log_every == 0
+        status = series_step(sp, x, u[IN_ENGINE_TQ], u[IN_GEN_TQ], u[IN_MOTOR_TQ], u[IN_BRAKE_N], u[IN_SLOPE_PCT],
+                             row, write)
+        if status:
+            return log_pos, status, s + 1
+        if write:
+            log[log_pos, :] = row
+            log_pos += 1
+    return log_pos, 0, n_steps
+
+
+def check_status(status: int, time_s: float) -> None:
+    """Turn a non-zero step status into an error naming the time and the component."""
+    error = status_error(status, time_s, SERIES_STATE_COMPONENTS)
+    if error is not None:
+        raise error

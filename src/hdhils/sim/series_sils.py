@@ -1,0 +1,103 @@
+"""The series HEV model run in closed loop: driver model (Ch.1 §5), reference ECU
+(:mod:`hdhils.control.ecu_series`, Ch.1 §7), engine, generator and motor models (§6-1, §6-2) and
+the power train and battery of :mod:`hdhils.plant.series`, stepped at ``stepsize`` inside one
+compiled loop.
+
+:func:`simulate` follows a speed trace (a cycle, or the speed of Attached Sheet 4 for the SILS
+operation check) and returns the logged channels.
+"""
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from hdhils.control.driver import driver_force_n, driver_params, interp_uniform
+from hdhils.control.ecu_series import series_ecu_params, series_ecu_state, series_ecu_step
+from hdhils.plant import series as S
+from hdhils.plant.engine import E_FUEL_L, compile_engine, engine_state, engine_step
+from hdhils.plant.generator import (N_GENERATOR_STATE, generator_map, generator_step, power_command_nm,
+                                    speed_control_nm)
+from hdhils.plant.motor import compile_motor_limits, max_drive_nm, max_regen_nm
+from hdhils.sim.trace import Run, checked_trace, log_time_s, run_chunks
+
+EXTRA = ("Fuel_Consumption", "driver_force_N", "v_ref_kmh", "Motor_Tq_ref", "ECU_ref_Power", "Gen_ref_rev",
+         "Engine_Start_active")
+CHANNELS = S.OUTPUTS + EXTRA
+
+
+@njit(cache=True)
+def run_closed_loop(sp, e, m, q, d, x, es, gs, cs, aux, ref_t0, ref_step, ref_v, ref_grade, t0, n_steps, log_every, log,
+                    pos):
+    """Advance the closed loop ``n_steps`` from time ``t0``; returns (next log row, status, steps).
+
+    ``aux`` holds the driver's integral and the motor torque behind its time constant."""
+    p, g = sp.drive, sp.gen
+    row = np.zeros(log.shape[1])
+    integral = aux[0:1]
+    ratio = p.nf / p.gear_rate[0]
+    eff = p.tm_eff[0] * p.diff_eff
+    for s in range(n_steps):
+        t = t0 + (s + 1) * p.dt
+        v_kmh = x[S.W_WHEEL] * p.rd * 3.6
+        force, v_ref = driver_force_n(d, integral, t, x[S.W_WHEEL] * p.rd, ref_t0, ref_step, ref_v, p.dt)
+        ne = x[S.W_ENGINE] * S.RPM
+        gen_rpm = ne * g.ratio
+        motor_rpm = x[S.W_INPUT] * S.RPM
+        volt = x[S.V_TERMINAL]
+        max_drive, max_regen = max_drive_nm(p, m, motor_rpm, volt), max_regen_nm(p, m, motor_rpm, volt)
+        motor_cmd, brake, firing, rev_control, rev_ref, speed_mode, gen_ref, power_kw = series_ecu_step(
+            q, cs, force, v_kmh, v_ref, ne, gen_rpm, motor_rpm, x[S.W_DIFF] - x[S.W_WHEEL], max_drive, max_regen, p.rd, ratio, eff,
+            sp.motor_num, x[S.SOC], p.dt)
+        t_e = engine_step(e, es, ne, 0.0, firing, False, rev_control, rev_ref, p.dt)
+        if speed_mode:
+            gen_cmd = speed_control_nm(g, gs, gen_rpm, gen_ref, q.starter_nm, p.dt)
+        else:
+            gen_cmd = power_command_nm(power_kw, gen_rpm)
+        gen_tq, _ = generator_map(g, gen_rpm, gen_cmd, volt)
+        t_gen = generator_step(g, gs, gen_tq, p.dt)
+        aux[1] += (motor_cmd - aux[1]) * p.dt / max(m.tau_s, p.dt)  # §6-2: time constant tcm1
+        write = (s + 1) % log_every == 0
+        grade = interp_uniform(ref_t0, ref_step, ref_grade, t)
+        status = S.series_step(sp, x, t_e, t_gen, aux[1], brake, grade, row, write)
+        if status:
+            return pos, status, s + 1
+        if write:
+            n = S.N_OUTPUT
+            row[n] = es[E_FUEL_L]
+            row[n + 1] = force
+            row[n + 2] = v_ref
+            row[n + 3] = motor_cmd
+            row[n + 4] = power_kw
+            row[n + 5] = gen_ref if speed_mode else 0.0
+            row[n + 6] = 1.0 if speed_mode else 0.0
+            log[pos, :] = row
+            pos += 1
+    return pos, 0, n_steps
+
+
+def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | None = None,
+             log_rate_hz: float = 10.0, chunk_s: float = 10.0, progress=None) -> Run:
+    """Follow the speed trace (and the road's ``grade_pct``, the ``koubai`` input, on the same time
+    base) with the reference ECU and the driver model. A trace that starts above 0 km/h starts
+    rolling at that speed. ``progress(fraction)`` is called after every chunk."""
+    sp = S.compile_series(ps)
+    p = sp.drive
+    trace = checked_trace(p.dt, ref_time_s, ref_speed_kmh, grade_pct, log_rate_hz)
+    e, m, q = compile_engine(ps), compile_motor_limits(ps), series_ecu_params(ps)
+    ratio = p.nf / p.gear_rate[0]
+    mass_eq = (p.j_wheel + p.j_diff + p.gear_j[0] * p.nf ** 2 + p.j_input * ratio ** 2) / p.rd ** 2
+    d = driver_params(ps, mass_eq_kg=mass_eq)
+    soc = ps["initial_batt_capacity"] if soc_pct is None else soc_pct
+    es, aux = engine_state(e), np.zeros(2)
+    gs, cs = np.zeros(N_GENERATOR_STATE), series_ecu_state()
+    x = S.series_initial_state(sp, soc, trace.speed_kmh[0], trace.grade_pct[0])
+    log = trace.new_log(len(CHANNELS))
+    S.initial_outputs(log[0], sp, x)
+
+    def advance(t0, n, pos):
+        return run_closed_loop(sp, e, m, q, d, x, es, gs, cs, aux, trace.time_s[0], trace.step_s, trace.speed_kmh,
+                               trace.grade_pct, t0, n, trace.steps_per_log, log, pos)
+
+    rows = run_chunks(trace, p.dt, chunk_s, advance, S.check_status, progress)
+    channels = {name: log[:rows, j] for j, name in enumerate(CHANNELS)}
+    return Run(log_time_s(trace, p.dt, rows), channels, float(es[E_FUEL_L]), float(x[S.AH_OUT]))

@@ -1,0 +1,72 @@
+"""What the closed-loop runs of both models share: the checked speed trace, the log and the
+chunked advance (the kernel runs ``chunk_s`` at a time so that a progress display and, later, a
+real-time loop can run between chunks)."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from hdhils.errors import HdhilsError
+
+
+@dataclass(frozen=True)
+class Run:
+    """Logged channels at ``time_s``; ``fuel_l`` and ``delta_ah`` over the run."""
+
+    time_s: np.ndarray
+    channels: dict[str, np.ndarray]
+    fuel_l: float
+    delta_ah: float
+
+
+@dataclass(frozen=True)
+class Trace:
+    """A reference speed (and gradient) on an equal time step, and the run's step counts."""
+
+    time_s: np.ndarray
+    speed_kmh: np.ndarray
+    grade_pct: np.ndarray
+    step_s: float
+    steps_per_log: int
+    n_steps: int
+
+    def new_log(self, n_channels: int) -> np.ndarray:
+        return np.zeros((self.n_steps // self.steps_per_log + 1, n_channels))
+
+
+def checked_trace(dt: float, ref_time_s, ref_speed_kmh, grade_pct, log_rate_hz: float) -> Trace:
+    steps_per_log = int(round(1.0 / (log_rate_hz * dt)))
+    if steps_per_log < 1 or abs(steps_per_log * dt * log_rate_hz - 1.0) > 1e-9:
+        raise HdhilsError(f"log rate {log_rate_hz:g} Hz is not a whole number of {dt:g} s steps")
+    ref_t = np.ascontiguousarray(ref_time_s, dtype=float)
+    ref_v = np.ascontiguousarray(ref_speed_kmh, dtype=float)
+    steps = np.diff(ref_t)
+    if ref_t.size < 2 or np.any(np.abs(steps - steps[0]) > 1e-9 * max(1.0, steps[0])) or steps[0] <= 0:
+        raise HdhilsError("the reference speed must be sampled at equal time steps (load it with hdhils.cycles)")
+    grade = np.zeros(ref_t.size) if grade_pct is None else np.ascontiguousarray(grade_pct, dtype=float)
+    if grade.shape != ref_t.shape or not np.all(np.isfinite(grade)):
+        raise HdhilsError("the gradient must be finite and sampled with the reference speed")
+    n_total = int(round((ref_t[-1] - ref_t[0]) / dt))
+    n_total -= n_total % steps_per_log
+    return Trace(ref_t, ref_v, grade, float(steps[0]), steps_per_log, n_total)
+
+
+def run_chunks(trace: Trace, dt: float, chunk_s: float, advance, check_status, progress=None) -> int:
+    """Call ``advance(t0, n_steps, log_pos) -> (log_pos, status, steps_done)`` chunk by chunk over
+    the trace; ``check_status(status, time_s)`` raises on a failed step. Returns the log rows."""
+    pos, done = 1, 0
+    spl = trace.steps_per_log
+    chunk = max(spl, int(round(chunk_s / dt)) // spl * spl)
+    while done < trace.n_steps:
+        n = min(chunk, trace.n_steps - done)
+        pos, status, did = advance(trace.time_s[0] + done * dt, n, pos)
+        check_status(status, trace.time_s[0] + (done + did) * dt)
+        done += n
+        if progress is not None:
+            progress(done / trace.n_steps)
+    return pos
+
+
+def log_time_s(trace: Trace, dt: float, rows: int) -> np.ndarray:
+    return trace.time_s[0] + np.arange(rows) * trace.steps_per_log * dt

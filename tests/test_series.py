@@ -1,0 +1,135 @@
+"""The series model: generator, engine-generator body, reference ECU rules, replay and SILS
+against Attached Sheet 4, simulate and check from the command line."""
+import json
+
+import numpy as np
+import pytest
+from numba import njit
+
+from hdhils.control.ecu_series import (CRANKING, GENERATING, OFF, S_GEN_NM, S_MODE, STOPPING, series_ecu_params,
+                                       series_ecu_state, series_ecu_step)
+from hdhils.params import reference
+from hdhils.plant import series as S
+from hdhils.plant.driveline import through_gear
+from hdhils.plant.generator import generator_map
+from hdhils.procedures.operation_check import check_results
+from hdhils.procedures.reference_results import reference_results
+from hdhils.procedures.replay import run_series_replay
+from hdhils.procedures.sils import run_series_sils
+from hdhils.sim.series_sils import simulate
+from test_cli import assert_user_error, hdhils
+
+PS = reference("series")
+SP = S.compile_series(PS)
+
+
+def test_generator_map_extrapolates_the_torque_axis_as_sheet_4_needs():
+    # 3345 r/min, 120 Nm generating, 310 V (Sheet 4, 20-35 s). By hand from gen_elepower_reduction:
+    # 2600 r/min: -60 kW at 100 Nm, -50 at 90 -> -80 at 120; 3900 r/min: -70, -60 -> -90;
+    # weight (3345 - 2600) / 1300 = 0.57308 -> -85.731 kW. gen_tq_reduction is -T there.
+    torque, power_w = generator_map(SP.gen, 3345.0, -120.0, 310.0)
+    assert torque == pytest.approx(-120.0, abs=1e-9)
+    assert power_w == pytest.approx(-1000.0 * (80.0 + 10.0 * 745.0 / 1300.0), rel=1e-12)
+    # the battery of Sheet 4 at 30.0 s: motor 49.80 kW (maps at 8499.93 r/min, 26.20 Nm), 3 A of
+    # accessories at 308.84 V, generator -85.73 kW -> -113.7 A; the sheet prints -113.49 A
+    assert (49.80e3 + 3.0 * 308.84 + power_w) / 308.84 == pytest.approx(-113.49, abs=0.5)
+
+
+def test_engine_generator_balance_at_sheet_4_generation_point():
+    # 282.47 Nm at 1500 r/min (EgDrive Tq) holds the engine against 120 Nm at the generator through
+    # 2.23 with 0.95 and the drag cf5: 120 x 2.23 / 0.95 + 0.005 x 157.08 = 282.47
+    omega = 1500.0 / 60.0 * 2.0 * np.pi
+    load = -through_gear(-120.0, SP.gen.ratio, SP.gen.eff) + SP.drive.cf5 * omega
+    assert load == pytest.approx(282.47, abs=0.01)
+
+
+def test_motor_speed_is_wheel_speed_times_reduction_and_final_gear():
+    x = S.series_initial_state(SP, 60.0, speed_kmh=41.01)
+    row = np.zeros(S.N_OUTPUT)
+    S.initial_outputs(row, SP, x)
+    motor = row[S.OUTPUTS.index("Motor_Speed")]
+    assert motor == pytest.approx(8754.04, rel=2e-4)  # Sheet 4 at 35.0 s: 8754.04 r/min at 41.01 km/h
+
+
+@njit
+def _ecu_run(q, c, soc, ne, n, dt):
+    modes = np.empty(n)
+    for k in range(n):
+        series_ecu_step(q, c, 1000.0, 30.0, 30.0, ne[k], ne[k] * 2.23, 5000.0, 0.0, 400.0, 400.0, 0.47, 37.82,
+                        0.9025, 1.0, soc[k], dt)
+        modes[k] = c[S_MODE]
+    return modes
+
+
+def test_series_ecu_starts_generates_and_stops_on_the_soc_thresholds():
+    q = series_ecu_params(PS)
+    c = series_ecu_state()
+    dt = 0.0005
+    n = 4000
+    soc = np.full(n, 55.0)
+    soc[1000:] = 51.9  # below 52 %: start
+    soc[3000:] = 60.0  # at 60 %: stop
+    ne = np.zeros(n)
+    ne[2000:] = 600.0  # the engine has passed the firing speed
+    modes = _ecu_run(q, c, soc, ne, n, dt)
+    assert modes[999] == OFF and modes[1000] == CRANKING and modes[2000] == GENERATING
+    assert modes[2999] == GENERATING and modes[3000] == STOPPING
+    # from GENERATING at 2000 the torque ramps 120 Nm/s: 1000 steps = 0.5 s -> -60 Nm at the stop,
+    # back to zero in another 0.5 s; the run ends there, at OFF
+    assert modes[-1] == OFF and c[S_GEN_NM] == 0.0
+
+
+def test_replay_of_sheet_4_engine_generator_follows_the_recorded_speed():
+    time_s, channels = run_series_replay()
+    check = {i.item: i for i in check_results("series", time_s, channels).items}
+    # recorded torques in, the engine-generator body's speed out: the dynamics of j5 and the
+    # generator's reaction (docs/series_model_notes.md); the integration drifts 3 % open loop
+    assert check["engine speed"].regression.r2 >= 0.999
+    assert abs(check["engine speed"].regression.slope - 1.0) <= 0.03
+    # the vehicle: Sheet 2's inertias accelerate 1.36x faster than Sheet 4 (notes: 4144 vs ~6400 kg)
+    assert 1.30 <= check["vehicle speed"].regression.slope <= 1.42
+
+
+def test_sils_follows_sheet_4_speed_and_keeps_the_coulomb_count():
+    time_s, channels = run_series_sils()
+    check = {i.item: i for i in check_results("series", time_s, channels).items}
+    speed = check["vehicle speed"].regression
+    assert speed.r2 >= 0.998 and abs(speed.slope - 1.0) <= 0.002
+    assert check["motor speed"].regression.r2 >= 0.998
+    ref = reference_results("series")
+    run = simulate(PS, ref.time_s, ref["Vehicle Speed"], soc_pct=60.0)
+    soc = run.channels["RESS_SOC"]
+    # SOC is the coulomb count of the current (Ch.1 §6-3): 6 Ah, the run's Ah out of the battery
+    assert soc[-1] == pytest.approx(60.0 - run.delta_ah / 6.0 * 100.0, abs=1e-9)
+    assert run.delta_ah > 0.0  # the motor drew more than the 15 s of generation gave back
+    # Sheet 4's sequence: motor launch, engine start below 52 % SOC, generation at 120 Nm and
+    # 1500 r/min, stop at 60 %, the engine run down, regeneration, standstill (times in the notes)
+    c, t = run.channels, run.time_s
+    start = np.flatnonzero(c["Engine_Start_active"] > 0.5)[0]
+    assert soc[start] < 52.0 <= soc[start - 1]  # the log's 0.1 s either side of the switch
+    generating = np.flatnonzero(c["Gen_Tq"] < -119.9)
+    assert generating.size > 100 and np.all(np.abs(c["Eng_Ne"][generating[-50:]] - 1500.0) < 1.0)
+    stop = generating[-1] + 1  # the torque ramps back from here
+    assert soc[stop] >= 60.0 > soc[stop - 2] and np.all(c["Eng_Ne"][t > t[stop] + 6.0] == 0.0)
+    assert c["Motor_Tq"][(t > 44.0) & (t < 52.0)].max() < 0.0  # regenerating
+    assert c["Vehicle_Speed"][-1] == 0.0 and c["Gen_Tq"][-1] == 0.0  # no denormal left in the lag
+
+
+def test_cli_simulate_and_check_series(tmp_path):
+    cycle = tmp_path / "c.csv"
+    cycle.write_text("time_s,speed_kmh\n" + "".join(f"{t},{min(t, 20) * 1.5}\n" for t in range(41)))
+    out = tmp_path / "r.csv"
+    r = hdhils("simulate", "series", "--cycle", cycle, "-o", out)
+    assert r.returncode == 0, r.stderr
+    header = out.read_text().splitlines()[0].split(",")
+    assert {"Vehicle_Speed", "Motor_Speed", "Eng_Ne", "Gen_Tq", "RESS_SOC"} <= set(header)
+    r = hdhils("check", "series", "--mode", "replay", "--json", tmp_path / "c.json")
+    assert r.returncode == 3 and "generator torque" in r.stdout
+    doc = json.loads((tmp_path / "c.json").read_text())
+    assert doc["model"] == "series" and len(doc["items"]) == 10 and doc["pass"] is False
+
+
+def test_cli_simulate_series_with_a_parallel_set_is_an_error(tmp_path):
+    r = hdhils("simulate", "series", "--vehicle", "parallel", "--cycle", "je05", "-o", tmp_path / "r.csv")
+    assert_user_error(r, "parallel parameter set, not series")
+    assert not (tmp_path / "r.csv").exists()
