@@ -19,14 +19,15 @@ from hdhils.plant import parallel as P
 
 
 def main(seconds=1829.0):
-    p = P.compile_parallel(reference("parallel"))
-    x = P.initial_state(p, 60.0, 4.0)
+    plant = P.compile_parallel(reference("parallel"))
+    p = plant.drive
+    x = P.initial_state(plant, 60.0, 4.0)
     u = np.zeros(P.N_INPUT)
     u[[P.IN_ENGINE_TQ, P.IN_MOTOR_TQ, P.IN_SHIFT, P.IN_CLUTCH_PCT]] = 150.0, 40.0, 4.0, 100.0
     chunk = int(round(0.1 / p.dt))
     log = np.zeros((int(seconds / 0.1) + 2, P.N_OUTPUT))
     t0 = time.perf_counter()
-    P.advance(p, x.copy(), u, u, chunk, chunk, log, 0)
+    P.advance(plant, x.copy(), u, u, chunk, chunk, log, 0)
     compile_s = time.perf_counter() - t0
     n_chunks = int(round(seconds / 0.1))
     pos = 0
@@ -34,7 +35,7 @@ def main(seconds=1829.0):
     for k in range(n_chunks):
         u[P.IN_BRAKE_N] = 0.0 if x[P.W_WHEEL] * p.rd < 20.0 else 6000.0  # keep the speed in a realistic range
         u[P.IN_MOTOR_TQ] = 40.0 if (k // 100) % 2 == 0 else -40.0
-        pos, status, done = P.advance(p, x, u, u, chunk, chunk, log, pos)
+        pos, status, done = P.advance(plant, x, u, u, chunk, chunk, log, pos)
         P.check_status(status, (k * chunk + done) * p.dt)
     wall = time.perf_counter() - t0
     steps = n_chunks * chunk

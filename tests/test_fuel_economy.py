@@ -97,7 +97,8 @@ def test_fuel_economy_of_the_embedded_parallel_vehicle(tmp_path):
 def test_fuel_economy_bad_input(tmp_path):
     report = tmp_path / "report"
     assert_user_error(hdhils("fuel-economy", "--category", "T99", "--report", report), "unknown category 'T99'")
-    assert_user_error(hdhils("fuel-economy", "series", "--report", report), "Chapter 3 procedure is not written yet")
+    assert_user_error(hdhils("fuel-economy", "series", "--transmission", "AMT", "--report", report),
+                      "a series HEV has no transmission")
     bad = tmp_path / "intercity.csv"
     bad.write_text("time_s,speed_kmh\n0,80\n1,-3\n")
     assert_user_error(hdhils("fuel-economy", "--intercity", bad, "--report", report), "negative speed")
@@ -106,3 +107,20 @@ def test_fuel_economy_bad_input(tmp_path):
     assert_user_error(hdhils("fuel-economy", user_file, "--report", report), "give the vehicle's fuel-economy category")
     assert_user_error(hdhils("fuel-economy", "--transmission", "MT", "--report", report), "TRIAS 5-8-2006")
     assert not report.exists()
+
+
+def test_fuel_economy_series_route_bus_end_to_end(tmp_path):
+    out, report = tmp_path / "fe.json", tmp_path / "report"
+    r = hdhils("fuel-economy", "series", "--json", out, "--report", report)
+    assert r.returncode == 0, r.stdout + r.stderr
+    doc = json.loads(out.read_text())
+    assert doc["category"] == "BR5" and doc["transmission"] == "none" and doc["intercity_ratio_pct"] == 0
+    assert set(doc["modes"]) == {"city", "urban"} and doc["provisional"] is False  # no intercity mode at 0 %
+    city = doc["modes"]["city"]
+    assert abs(city["dE_over_C"]) < 0.003 and city["valid"]
+    assert doc["combined_km_per_l"] == city["km_per_l"]
+    # JE05 above 61 km/h: Sheet 2's motor stops at 13000 r/min; the time below the band there is
+    # the accelerator-fully-depressed case of Ch.3 §3-3, reported and not counted
+    assert city["speed_below_band_exempt_s"] > 150.0 and city["speed_cumulative_s"] <= 2.0
+    assert "intercity mode not run" in r.stdout
+    assert (report / "index.html").read_text().count("data:image/png") == 3

@@ -14,7 +14,7 @@ PS = reference("parallel")
 
 
 def _run(p, x, u, seconds, log_every=200):
-    n = int(round(seconds / p.dt))
+    n = int(round(seconds / p.drive.dt))
     log = np.zeros((n // log_every + 1, P.N_OUTPUT))
     pos, status, _ = P.advance(p, x, u, u, n, log_every, log, 0)
     assert status == 0
@@ -29,7 +29,8 @@ def _inputs(engine_nm=0.0, motor_nm=0.0, shift=2.0, clutch_pct=0.0, brake_n=0.0,
 
 
 def test_constant_motor_torque_without_resistance_by_hand():
-    p = P.compile_parallel(PS)._replace(la=0.0, lb=0.0, lc=0.0, static_friction_nm=0.0)
+    plant = P.compile_parallel(PS)
+    p = plant._replace(drive=plant.drive._replace(la=0.0, lb=0.0, lc=0.0, static_friction_nm=0.0))
     x = P.initial_state(p, 60.0, 2.0)
     log = _run(p, x, _inputs(motor_nm=50.0), 1.0)
     # 2nd gear: ratio n2 * nf = 4.0 * 4.9 = 19.6, efficiency 0.95 * 0.95; motor torque at the input

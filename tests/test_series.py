@@ -55,7 +55,7 @@ def test_motor_speed_is_wheel_speed_times_reduction_and_final_gear():
 def _ecu_run(q, c, soc, ne, n, dt):
     modes = np.empty(n)
     for k in range(n):
-        series_ecu_step(q, c, 1000.0, 30.0, 30.0, ne[k], ne[k] * 2.23, 5000.0, 0.0, 400.0, 400.0, 0.47, 37.82,
+        series_ecu_step(q, c, 1000.0, 30.0, 30.0, ne[k], ne[k] * 2.23, 0.0, 400.0, 400.0, 0.47, 37.82,
                         0.9025, 1.0, soc[k], dt)
         modes[k] = c[S_MODE]
     return modes

@@ -215,7 +215,9 @@ def cmd_simulate(args) -> int:
     return 0
 
 
-DEFAULT_CATEGORY = {"parallel": "T5"}  # the embedded set's 6000 kg is nearest T5's test mass, 5735.5 kg
+# the embedded parallel set's 6000 kg is nearest T5's test mass, 5735.5 kg; the series set's 12000 kg
+# (Sheet 2: gross weight 15200 kg, a bus whose motor limits it to 61 km/h) is BR5's 11962.5 kg
+DEFAULT_CATEGORY = {"parallel": "T5", "series": "BR5"}
 
 
 def _progress_printer():
@@ -240,9 +242,7 @@ def cmd_fuel_economy(args) -> int:
     from hdhils.report.html import render
 
     ps = load(args.vehicle)
-    if ps.model != "parallel":
-        raise HdhilsError(f"{args.vehicle}: fuel-economy runs the parallel model only for now (the series model "
-                          "runs with 'hdhils simulate series'; its Chapter 3 procedure is not written yet)")
+    transmission = args.transmission or ("none" if ps.model == "series" else "AMT")
     category = args.category or DEFAULT_CATEGORY.get(args.vehicle)
     if category is None:
         raise HdhilsError(f"{args.vehicle}: give the vehicle's fuel-economy category with --category (T1..T11, "
@@ -253,7 +253,7 @@ def cmd_fuel_economy(args) -> int:
     spec = category_spec(category, intercity_ratio_pct=args.intercity_ratio)
     show, clear = _progress_printer()
     try:
-        result = fuel_economy(ps, spec, args.transmission, intercity_file=args.intercity,
+        result = fuel_economy(ps, spec, transmission, intercity_file=args.intercity,
                               nominal_v=args.nominal_voltage, density_kg_l=args.density,
                               lower_heating_value_j_kg=args.lhv * 1e6, progress=show)
     finally:
@@ -482,10 +482,12 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("fuel-economy", help="fuel consumption rate by simulated running of city, intercity and urban "
                                             "modes (Ch.3 §3); exit 3 if a criterion fails")
     p.add_argument("vehicle", nargs="?", default="parallel",
-                   help="'parallel' (embedded, category T5), 'series', or a parameter file (default: parallel)")
+                   help="'parallel' (embedded, category T5), 'series' (embedded, category BR5), or a parameter file "
+                        "(default: parallel)")
     p.add_argument("--category", help="fuel-economy category T1..T11, TT1, TT2, BR1..BR5, B1..B7 (Ch.3 Attached Sheet 1)")
-    p.add_argument("--transmission", choices=["MT", "AT", "AMT"], default="AMT",
-                   help="AMT: the ECU shifts (Ch.1 §11 (2)); default AMT")
+    p.add_argument("--transmission", choices=["MT", "AT", "AMT"],
+                   help="AMT: the ECU shifts (Ch.1 §11 (2)); default AMT for a parallel vehicle, none for a series "
+                        "one (it has no transmission)")
     p.add_argument("--intercity", help="intercity mode CSV (time_s, speed_kmh[, grade_pct]); default: a stand-in, "
                                        "marked provisional")
     p.add_argument("--shift-schedule", help="gear positions vs time (not written yet)")

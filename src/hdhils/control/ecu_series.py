@@ -4,7 +4,7 @@ The document gives no logic for the reference ECU; these rules are inferred from
 Sheet 4 (docs/series_model_notes.md has the numbers):
 
 * traction and braking: the motor gives the driver's demand at the tyres through the reduction
-  and final gears, within its limits (none above ``upper_rev``); braking, it regenerates up to
+  and final gears, within its limits (the closed loop gives none above ``upper_rev``); braking, it regenerates up to
   its limit and the mechanical brake takes the rest (regeneration only below the SOC window's top);
 * engine start when the SOC falls below ``SOC_START_PCT`` (52 %: the sheet starts at 17.4 s,
   SOC 51.99 %), stop when it reaches ``SOC_STOP_PCT`` (60 %: the sheet stops at 35.0 s, 60.00 %);
@@ -73,10 +73,12 @@ def series_ecu_state() -> np.ndarray:
 
 
 @njit(cache=True, inline="always")
-def series_ecu_step(q, c, force_n, v_kmh, v_ref_kmh, ne_rpm, gen_rpm, motor_rpm, twist_rate_rad_s, max_drive_nm,
-                    max_regen_nm, rd, ratio, eff, motor_num, soc_pct, dt):
+def series_ecu_step(q, c, force_n, v_kmh, v_ref_kmh, ne_rpm, gen_rpm, twist_rate_rad_s, max_drive_nm, max_regen_nm,
+                    rd, ratio, eff, motor_num, soc_pct, dt):
     """Commands for one step: (motor torque Nm per motor, brake N, firing, revolution control,
-    its speed r/min, generator speed control, ``Gen_ref_rev`` r/min, ``ECU_ref Power`` kW).
+    its speed r/min, generator speed control, ``Gen_ref_rev`` r/min, ``ECU_ref Power`` kW, and
+    whether the driver demands more than the motor can give — the "accelerator fully
+    depressed" of Ch.3 §3-3).
 
     ``ratio`` and ``eff`` are the motor-to-wheel ratio and efficiency (reduction x final gear);
     ``twist_rate_rad_s`` is the differential's speed less the wheel's."""
@@ -101,14 +103,15 @@ def series_ecu_step(q, c, force_n, v_kmh, v_ref_kmh, ne_rpm, gen_rpm, motor_rpm,
     firing = mode == GENERATING
     gen_power_kw = c[S_GEN_NM] * gen_rpm / 60.0 * 2.0 * np.pi / 1000.0 if mode >= GENERATING else 0.0
 
-    motor_nm, brake = 0.0, 0.0
+    motor_nm, brake, full_demand = 0.0, 0.0, False
     wheel_nm = force_n * rd
     at_rest = v_kmh <= q.stop_kmh and force_n <= 0.0
     if at_rest:
         brake = q.hold_brake_n if v_ref_kmh <= q.stop_kmh else 0.0
     elif force_n > 0.0:
-        if motor_rpm < q.upper_rev_rpm:
-            motor_nm = min(wheel_nm / (ratio * eff) / motor_num, max_drive_nm)
+        demand = wheel_nm / (ratio * eff) / motor_num
+        full_demand = demand >= max_drive_nm
+        motor_nm = min(demand, max_drive_nm)
     else:
         regen = 0.0 if soc_pct >= q.soc_max_pct else max_regen_nm
         motor_nm = max(wheel_nm * eff / ratio / motor_num, -regen)
@@ -116,4 +119,5 @@ def series_ecu_step(q, c, force_n, v_kmh, v_ref_kmh, ne_rpm, gen_rpm, motor_rpm,
     if not at_rest:
         motor_nm -= q.anti_jerk_nms * twist_rate_rad_s / (ratio * motor_num)
         motor_nm = min(max(motor_nm, -max_regen_nm), max_drive_nm)
-    return motor_nm, brake, firing, firing, q.generation_rpm, mode == CRANKING, c[S_GEN_REF], gen_power_kw
+    return (motor_nm, brake, firing, firing, q.generation_rpm, mode == CRANKING, c[S_GEN_REF], gen_power_kw,
+            full_demand)

@@ -66,6 +66,11 @@ class DrivelineParams(NamedTuple):
     reduce_eff: float
     clutch_max_nm: float
     sync_nm: float
+
+
+class StorageParams(NamedTuple):
+    """The battery's maps and the accessories' currents (Ch.1 §6-3; same names in Sheets 1 and 2)."""
+    dt: float
     soc_axis: np.ndarray
     ov_dis: np.ndarray
     ov_ch: np.ndarray
@@ -74,26 +79,19 @@ class DrivelineParams(NamedTuple):
     capacity_ah: float
     acc_v_axis: np.ndarray
     acc_current_a: np.ndarray
-    m_speed: np.ndarray
-    m_ref: np.ndarray
-    m_vol: np.ndarray
-    m_tq_drive: np.ndarray
-    m_tq_regen: np.ndarray
-    m_p_drive_w: np.ndarray
-    m_p_regen_w: np.ndarray
 
 
-def storage_and_motor_fields(ps, power_unit_w: float) -> dict:
-    """The battery, accessory and motor-map fields of :class:`DrivelineParams` (same names in
-    Attached Sheets 1 and 2; the motor's electric power maps in W, or kW x ``power_unit_w``)."""
+def compile_storage(ps) -> StorageParams:
     a = lambda name: np.ascontiguousarray(ps[name], dtype=np.float64)  # noqa: E731
-    return dict(soc_axis=a("SOC"), ov_dis=a("disch_open_voltage"), ov_ch=a("ch_open_voltage"),
-                r_dis=a("disch_inside_resi"), r_ch=a("ch_inside_resi"), capacity_ah=ps["batt_capacity"],
-                acc_v_axis=a("vol_accessory"), acc_current_a=a("curr_accessory1") + a("curr_accessory2"),
-                m_speed=a("motor_speed"), m_ref=a("motor_ref"), m_vol=a("motor_vol"), m_tq_drive=a("motor_tq_drive"),
-                m_tq_regen=a("motor_tq_reduction"), m_p_drive_w=a("motor_elepower_drive") * power_unit_w,
-                m_p_regen_w=a("motor_elepower_reduction") * power_unit_w)
+    return StorageParams(ps["stepsize"], a("SOC"), a("disch_open_voltage"), a("ch_open_voltage"), a("disch_inside_resi"),
+                         a("ch_inside_resi"), ps["batt_capacity"], a("vol_accessory"),
+                         a("curr_accessory1") + a("curr_accessory2"))
 
+
+# The kernel's records are split by component because every array of a record passed to an inlined
+# function is reference-counted at the call (an atomic increment and decrement each): passing the
+# whole power train's record to the mechanics and to the battery cost the parallel step 420 ns more
+# (benchmarks/plant_step.py: 810 -> 420 ns once split). Pass a function only the record it reads.
 
 # ---- state: one float64 vector
 # (the last two hold the step's wheel acceleration and running resistance for the outputs: a
@@ -105,11 +103,11 @@ STATE_COMPONENTS = ("engine speed", "transmission input speed", "vehicle (wheel)
                     "differential speed", "drive shaft twist", "vehicle acceleration", "running resistance")
 
 
-def initial_state(p: DrivelineParams, soc_pct: float, shift_p: float) -> np.ndarray:
+def initial_state(b: StorageParams, soc_pct: float, shift_p: float) -> np.ndarray:
     """At rest in ``shift_p``, SOC ``soc_pct``, terminal voltage the open voltage."""
     x = np.zeros(N_STATE)
     x[SOC] = soc_pct
-    x[V_TERMINAL] = float(np.interp(soc_pct, p.soc_axis, p.ov_dis))
+    x[V_TERMINAL] = float(np.interp(soc_pct, b.soc_axis, b.ov_dis))
     x[GEAR_PREV] = shift_p
     x[GEAR_LOCKED] = 1.0
     return x
@@ -240,23 +238,23 @@ def mechanics_step(p, x, t_e, t_m, k, clutch_pct, brake_n, slope_pct):
 
 
 @njit(cache=True, inline="always")
-def storage_step(p, x, load_w):
+def storage_step(b, x, load_w):
     """One step of the battery for the electric load ``load_w`` [W, discharge > 0] plus the
     accessories at the present voltage (Ch.1 §6-3); returns the current [A]."""
     volt = x[V_TERMINAL]
-    i_acc, _ = interp1(p.acc_v_axis, p.acc_current_a, volt, CLAMP)
+    i_acc, _ = interp1(b.acc_v_axis, b.acc_current_a, volt, CLAMP)
     p_batt = load_w + i_acc * volt
     soc = x[SOC]
     if p_batt >= 0.0:
-        vo, _ = interp1(p.soc_axis, p.ov_dis, soc, CLAMP)
-        ri, _ = interp1(p.soc_axis, p.r_dis, soc, CLAMP)
+        vo, _ = interp1(b.soc_axis, b.ov_dis, soc, CLAMP)
+        ri, _ = interp1(b.soc_axis, b.r_dis, soc, CLAMP)
     else:
-        vo, _ = interp1(p.soc_axis, p.ov_ch, soc, CLAMP)
-        ri, _ = interp1(p.soc_axis, p.r_ch, soc, CLAMP)
+        vo, _ = interp1(b.soc_axis, b.ov_ch, soc, CLAMP)
+        ri, _ = interp1(b.soc_axis, b.r_ch, soc, CLAMP)
     current, _ = current_for_power_a(p_batt, vo, ri)
     x[V_TERMINAL] = terminal_voltage_v(vo, ri, current)
-    x[SOC] = soc_step_pct(soc, current, p.dt, p.capacity_ah)
-    x[AH_OUT] += current * p.dt / 3600.0
+    x[SOC] = soc_step_pct(soc, current, b.dt, b.capacity_ah)
+    x[AH_OUT] += current * b.dt / 3600.0
     return current
 
 

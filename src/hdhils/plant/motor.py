@@ -17,6 +17,25 @@ from numba import njit
 from hdhils.maps import CLAMP, bracket, interp2, interp3
 
 
+class MotorMaps(NamedTuple):
+    """Torque and electric power [W] over speed x command x voltage, drive and regeneration."""
+    speed_axis: np.ndarray
+    command_axis: np.ndarray
+    voltage_axis: np.ndarray
+    tq_drive: np.ndarray
+    tq_regen: np.ndarray
+    p_drive_w: np.ndarray
+    p_regen_w: np.ndarray
+
+
+def compile_motor_maps(ps, power_unit_w: float) -> MotorMaps:
+    """The motor maps of a set; the electric power maps are in W (Sheet 1) or kW (Sheet 2):
+    ``power_unit_w`` 1 or 1000."""
+    a = lambda name: np.ascontiguousarray(ps[name], dtype=np.float64)  # noqa: E731
+    return MotorMaps(a("motor_speed"), a("motor_ref"), a("motor_vol"), a("motor_tq_drive"), a("motor_tq_reduction"),
+                     a("motor_elepower_drive") * power_unit_w, a("motor_elepower_reduction") * power_unit_w)
+
+
 class MotorLimits(NamedTuple):
     speed_axis: np.ndarray
     voltage_axis: np.ndarray
@@ -113,15 +132,30 @@ def _bilinear(table, i0, i1, t, j, k0, k1, w):
 
 
 @njit(cache=True, inline="always")
-def max_drive_nm(p, m, motor_rpm, voltage_v):
+def motor_power_w(mm, speed_rpm, voltage_v, torque_nm):
+    """Electric power [W] for ``torque_nm`` (drive maps when positive, regeneration maps when
+    negative) at speed and voltage."""
+    if torque_nm >= 0.0:
+        _, power, _ = operating_point(mm.speed_axis, mm.command_axis, mm.voltage_axis, mm.tq_drive, mm.p_drive_w,
+                                      speed_rpm, voltage_v, torque_nm)
+    else:
+        _, power, _ = operating_point(mm.speed_axis, mm.command_axis, mm.voltage_axis, mm.tq_regen, mm.p_regen_w,
+                                      speed_rpm, voltage_v, torque_nm)
+    return power
+
+
+@njit(cache=True, inline="always")
+def max_drive_nm(mm, m, motor_rpm, voltage_v):
     """Maximum drive torque at speed and voltage: the lesser of the limit map (``m``,
-    :class:`MotorLimits`) and the torque map at 100 % (``p``, a driveline record with the motor maps)."""
-    at_full, _ = interp3(p.m_speed, p.m_ref, p.m_vol, p.m_tq_drive, motor_rpm, 100.0, voltage_v, CLAMP)
+    :class:`MotorLimits`) and the torque map at 100 % (``mm``, :class:`MotorMaps`)."""
+    at_full, _ = interp3(mm.speed_axis, mm.command_axis, mm.voltage_axis, mm.tq_drive, motor_rpm, 100.0, voltage_v,
+                         CLAMP)
     return min(torque_limit(m.speed_axis, m.voltage_axis, m.drive_nm, motor_rpm, voltage_v), abs(at_full))
 
 
 @njit(cache=True, inline="always")
-def max_regen_nm(p, m, motor_rpm, voltage_v):
+def max_regen_nm(mm, m, motor_rpm, voltage_v):
     """Maximum regenerative torque magnitude, as :func:`max_drive_nm`."""
-    at_full, _ = interp3(p.m_speed, p.m_ref, p.m_vol, p.m_tq_regen, motor_rpm, 100.0, voltage_v, CLAMP)
+    at_full, _ = interp3(mm.speed_axis, mm.command_axis, mm.voltage_axis, mm.tq_regen, motor_rpm, 100.0, voltage_v,
+                         CLAMP)
     return min(torque_limit(m.speed_axis, m.voltage_axis, m.regen_nm, motor_rpm, voltage_v), abs(at_full))

@@ -35,19 +35,31 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from typing import NamedTuple
+
 from hdhils.plant.driveline import (ACC_WHEEL, AH_OUT, RESIST_N, CLUTCH_LOCKED, DISTANCE_M, GEAR_LOCKED, GEAR_PREV,  # noqa: F401
                                    N_STATE, RPM, SOC, STATE_COMPONENTS, TWIST_DRIVE_SHAFT, V_TERMINAL, W_DIFF,
-                                   W_ENGINE, W_INPUT, W_WHEEL, DrivelineParams, gear_index, mechanics_step,
-                                   motor_at_input, roll, state_status, status_error, storage_and_motor_fields,
+                                   W_ENGINE, W_INPUT, W_WHEEL, DrivelineParams, StorageParams, compile_storage,
+                                   gear_index, mechanics_step, motor_at_input, roll, state_status, status_error,
                                    storage_step, through_gear)
 from hdhils.plant.driveline import initial_state as at_rest
-from hdhils.plant.motor import operating_point
+from hdhils.plant.motor import MotorMaps, compile_motor_maps, motor_power_w
 
 
-def compile_parallel(ps) -> DrivelineParams:
-    """The kernel-ready record of a parallel parameter set (Attached Sheet 1 layout)."""
+class ParallelPlant(NamedTuple):
+    drive: DrivelineParams
+    storage: StorageParams
+    motor: MotorMaps
+
+
+def compile_parallel(ps) -> ParallelPlant:
+    """The kernel-ready records of a parallel parameter set (Attached Sheet 1 layout)."""
     if ps.model != "parallel":
         raise ValueError("compile_parallel needs a parallel parameter set")
+    return ParallelPlant(compile_driveline(ps), compile_storage(ps), compile_motor_maps(ps, 1.0))  # power maps in W
+
+
+def compile_driveline(ps) -> DrivelineParams:
     a = lambda name: np.ascontiguousarray(ps[name], dtype=np.float64)  # noqa: E731
     motor_ratio = ps["tm_gear_ratio"] * ps["mo_gear_ratio"] * ps["mo_gear_ratio_in"]
     return DrivelineParams(
@@ -58,7 +70,7 @@ def compile_parallel(ps) -> DrivelineParams:
         diff_eff=ps["diff_efficiency"],
         shift_axis=a("shift_p"), gear_rate=a("gear_rate"), gear_j=a("gear_j"), tm_eff=a("tm_efficiency"),
         motor_ratio=motor_ratio, reduce_eff=ps["reduce_efficiency"], clutch_max_nm=ps["cl_TQ_MAX"],
-        sync_nm=ps["Sync_yoryo"], **storage_and_motor_fields(ps, 1.0))  # motor power maps in W (Sheet 1)
+        sync_nm=ps["Sync_yoryo"])
 
 
 # ---- inputs: held or ramped over a chunk
@@ -70,11 +82,12 @@ OUTPUTS = ("Speed_Out", "Ne_rpm_Out", "Ni_rpm", "No_rpm", "Motor_Rev", "Motor_Tq
 N_OUTPUT = len(OUTPUTS)
 
 
-def initial_state(p: DrivelineParams, soc_pct: float, shift_p: float, speed_kmh: float = 0.0,
+def initial_state(plant: ParallelPlant, soc_pct: float, shift_p: float, speed_kmh: float = 0.0,
                   grade_pct: float = 0.0) -> np.ndarray:
     """At rest, or (``speed_kmh`` > 0) rolling in ``shift_p`` with the clutch closed, the engine at the
     input shaft's speed and the drive shaft twisted by the running resistance at that speed."""
-    x = at_rest(p, soc_pct, shift_p)
+    p = plant.drive
+    x = at_rest(plant.storage, soc_pct, shift_p)
     if speed_kmh > 0.0:
         roll(p, x, int(np.flatnonzero(p.shift_axis == shift_p)[0]), speed_kmh, grade_pct)
         x[W_ENGINE] = x[W_INPUT]
@@ -82,8 +95,9 @@ def initial_state(p: DrivelineParams, soc_pct: float, shift_p: float, speed_kmh:
     return x
 
 
-def initial_outputs(row: np.ndarray, p: DrivelineParams, x: np.ndarray, shift_p: float) -> None:
+def initial_outputs(row: np.ndarray, plant: ParallelPlant, x: np.ndarray, shift_p: float) -> None:
     """The outputs known before the first step: speeds, SOC, terminal voltage, gear."""
+    p = plant.drive
     for name, value in (("Speed_Out", x[W_WHEEL] * p.rd * 3.6), ("Ne_rpm_Out", x[W_ENGINE] * RPM),
                         ("Ni_rpm", x[W_INPUT] * RPM), ("No_rpm", x[W_DIFF] * p.nf * RPM),
                         ("Motor_Rev", x[W_INPUT] * p.motor_ratio * RPM), ("RESS_SOC", x[SOC]),
@@ -91,15 +105,16 @@ def initial_outputs(row: np.ndarray, p: DrivelineParams, x: np.ndarray, shift_p:
         row[OUTPUTS.index(name)] = value
 
 
-@njit(cache=True, inline="always")  # a call would copy the parameter record's ~20 arrays every step
-def _step(p, x, u, out_row, write):
+@njit(cache=True, inline="always")
+def _step(p, b, mm, x, u, out_row, write):
     """One fixed step driven by the engine and motor output torques in ``u`` (replay)."""
-    return powertrain_step(p, x, u[0], u[1], u[2], u[3], u[4], u[5], out_row, write)
+    return powertrain_step(p, b, mm, x, u[0], u[1], u[2], u[3], u[4], u[5], out_row, write)
 
 
 @njit(cache=True, inline="always")
-def powertrain_step(p, x, t_e, t_m, shift, clutch_pct, brake_n, slope_pct, out_row, write):
-    """One fixed step of the power train and the battery for given engine and motor output torques;
+def powertrain_step(p, b, mm, x, t_e, t_m, shift, clutch_pct, brake_n, slope_pct, out_row, write):
+    """One fixed step of the power train (``p``), the battery (``b``) and the motor's maps (``mm``)
+    for given engine and motor output torques;
     ``out_row`` gets the outputs if ``write``. Returns 0, or 1 + the index of the first state that
     became NaN or Inf (the step is then void)."""
     k = gear_index(p.shift_axis, shift)
@@ -115,13 +130,8 @@ def powertrain_step(p, x, t_e, t_m, shift, clutch_pct, brake_n, slope_pct, out_r
     # motor and battery
     motor_rpm = x[W_INPUT] * p.motor_ratio * RPM
     volt = x[V_TERMINAL]
-    if t_m >= 0.0:
-        cmd, p_motor, _ = operating_point(p.m_speed, p.m_ref, p.m_vol, p.m_tq_drive, p.m_p_drive_w, motor_rpm,
-                                          volt, t_m)
-    else:
-        cmd, p_motor, _ = operating_point(p.m_speed, p.m_ref, p.m_vol, p.m_tq_regen, p.m_p_regen_w, motor_rpm,
-                                          volt, t_m)
-    current = storage_step(p, x, p_motor)
+    p_motor = motor_power_w(mm, motor_rpm, volt, t_m)
+    current = storage_step(b, x, p_motor)
     volt = x[V_TERMINAL]
 
     if write:
@@ -147,13 +157,14 @@ def powertrain_step(p, x, t_e, t_m, shift, clutch_pct, brake_n, slope_pct, out_r
 
 
 @njit(cache=True)
-def advance(p, x, u0, u1, n_steps, log_every, log, log_pos):
+def advance(plant, x, u0, u1, n_steps, log_every, log, log_pos):
     """Advance ``n_steps`` fixed steps with the inputs ramped linearly from ``u0`` to ``u1``;
     every ``log_every`` steps one row of outputs goes to ``log[log_pos]``.
 
     Returns (next log row, status, steps done): status 0, or 1 + the index of the state that
     became NaN or Inf, in which case the run stops after that step.
     """
+    p, b, mm = plant.drive, plant.storage, plant.motor
     u = np.empty(N_INPUT)
     row = np.empty(N_OUTPUT)
     for s in range(n_steps):
@@ -162,7 +173,7 @@ def advance(p, x, u0, u1, n_steps, log_every, log, log_pos):
             u[j] = u0[j] + w * (u1[j] - u0[j])
         u[IN_SHIFT] = u0[IN_SHIFT] if s + 1 < n_steps else u1[IN_SHIFT]  # a gear position does not ramp
         write = (s + 1) % log_every == 0
-        status = _step(p, x, u, row, write)
+        status = _step(p, b, mm, x, u, row, write)
         if status:
             return log_pos, status, s + 1
         if write:

@@ -31,25 +31,28 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from hdhils.plant.driveline import (ACC_WHEEL, AH_OUT, RESIST_N, DISTANCE_M, N_STATE, RPM, SOC, STATE_COMPONENTS, V_TERMINAL, W_DIFF,  # noqa: F401
-                                    W_ENGINE, W_INPUT, W_WHEEL, DrivelineParams, initial_state, mechanics_step,
-                                    state_status, status_error, storage_and_motor_fields, storage_step, through_gear)
+from hdhils.plant.driveline import (ACC_WHEEL, AH_OUT, DISTANCE_M, N_STATE, RESIST_N, RPM, SOC,  # noqa: F401
+                                    STATE_COMPONENTS, V_TERMINAL, W_DIFF, W_ENGINE, W_INPUT, W_WHEEL, DrivelineParams,
+                                    StorageParams, compile_storage, initial_state, mechanics_step, roll,
+                                    state_status, status_error, storage_step, through_gear)
 from hdhils.plant.generator import GeneratorParams, compile_generator, generator_map
-from hdhils.plant.motor import operating_point
+from hdhils.plant.motor import MotorMaps, compile_motor_maps, motor_power_w
 
 KW = 1000.0
 SERIES_STATE_COMPONENTS = tuple(c.replace("transmission input speed", "motor speed")
                                 .replace("engine speed", "engine-generator speed") for c in STATE_COMPONENTS)
 
 
-class SeriesParams(NamedTuple):
+class SeriesPlant(NamedTuple):
     drive: DrivelineParams
+    storage: StorageParams
+    motor: MotorMaps
     gen: GeneratorParams
     motor_num: float
 
 
-def compile_series(ps, *, generator_inertia: bool = False) -> SeriesParams:
-    """The kernel-ready record of a series parameter set (Attached Sheet 2 layout)."""
+def compile_series(ps, *, generator_inertia: bool = False) -> SeriesPlant:
+    """The kernel-ready records of a series parameter set (Attached Sheet 2 layout)."""
     if ps.model != "series":
         raise ValueError("compile_series needs a series parameter set")
     j_engine = ps["j5"] + (ps["generator_j"] * ps["gen_gear_ratio"] ** 2 if generator_inertia else 0.0)
@@ -60,9 +63,9 @@ def compile_series(ps, *, generator_inertia: bool = False) -> SeriesParams:
         j_input=ps["motor_j"] + ps["j4"], j_wheel=ps["j1"] + ps["tire_j"], j_diff=ps["j2"],
         k_drive_shaft=ps["k1"], c_drive_shaft=ps["c1"], nf=ps["nf"], diff_eff=ps["diff_efficiency"],
         shift_axis=one, gear_rate=one / ps["reduction_gear_ratio"], gear_j=one * ps["j3"],
-        tm_eff=one * ps["reduce_efficiency"], motor_ratio=1.0, reduce_eff=1.0, clutch_max_nm=0.0, sync_nm=0.0,
-        **storage_and_motor_fields(ps, KW))
-    return SeriesParams(drive, compile_generator(ps), float(ps["motor_num"]))
+        tm_eff=one * ps["reduce_efficiency"], motor_ratio=1.0, reduce_eff=1.0, clutch_max_nm=0.0, sync_nm=0.0)
+    return SeriesPlant(drive, compile_storage(ps), compile_motor_maps(ps, KW), compile_generator(ps),
+                       float(ps["motor_num"]))
 
 
 # ---- inputs of the replay: held or ramped over a chunk
@@ -74,18 +77,16 @@ OUTPUTS = ("Vehicle_Speed", "Motor_Speed", "Motor_Tq", "Motor_Current", "Motor_P
 N_OUTPUT = len(OUTPUTS)
 
 
-def series_initial_state(sp: SeriesParams, soc_pct: float, speed_kmh: float = 0.0, grade_pct: float = 0.0):
+def series_initial_state(sp: SeriesPlant, soc_pct: float, speed_kmh: float = 0.0, grade_pct: float = 0.0):
     """At rest (or rolling at ``speed_kmh``, the drive shaft twisted by the running resistance),
     the engine stopped."""
-    from hdhils.plant.driveline import roll
-
-    x = initial_state(sp.drive, soc_pct, 1.0)
+    x = initial_state(sp.storage, soc_pct, 1.0)
     if speed_kmh > 0.0:
         roll(sp.drive, x, 0, speed_kmh, grade_pct)
     return x
 
 
-def initial_outputs(row: np.ndarray, sp: SeriesParams, x: np.ndarray) -> None:
+def initial_outputs(row: np.ndarray, sp: SeriesPlant, x: np.ndarray) -> None:
     """The outputs known before the first step: speeds, SOC, terminal voltage."""
     p = sp.drive
     for name, value in (("Vehicle_Speed", x[W_WHEEL] * p.rd * 3.6), ("Motor_Speed", x[W_INPUT] * RPM),
@@ -95,25 +96,20 @@ def initial_outputs(row: np.ndarray, sp: SeriesParams, x: np.ndarray) -> None:
 
 
 @njit(cache=True, inline="always")
-def series_step(sp, x, t_engine, t_gen, t_m, brake_n, slope_pct, out_row, write):
-    """One fixed step for the engine's crankshaft torque, the generator's torque (positive
-    motoring the engine) and each motor's torque; ``out_row`` gets the outputs if ``write``.
-    Returns 0 or the status of :func:`hdhils.plant.driveline.state_status`."""
-    p, g = sp.drive, sp.gen
+def series_step(p, b, mm, g, motor_num, x, t_engine, t_gen, t_m, brake_n, slope_pct, out_row, write):
+    """One fixed step (the records of :class:`SeriesPlant`) for the engine's crankshaft torque, the
+    generator's torque (positive motoring the engine) and each motor's torque; ``out_row`` gets the
+    outputs if ``write``. Returns 0 or the status of :func:`hdhils.plant.driveline.state_status`."""
     t_a = t_engine + through_gear(t_gen, g.ratio, g.eff)  # the generator's torque on the engine shaft
-    status = mechanics_step(p, x, t_a, t_m * sp.motor_num, 0, 0.0, brake_n, slope_pct)
+    status = mechanics_step(p, x, t_a, t_m * motor_num, 0, 0.0, brake_n, slope_pct)
     if status:
         return status
     volt = x[V_TERMINAL]
     motor_rpm = x[W_INPUT] * RPM
-    if t_m >= 0.0:
-        _, p_motor, _ = operating_point(p.m_speed, p.m_ref, p.m_vol, p.m_tq_drive, p.m_p_drive_w, motor_rpm, volt, t_m)
-    else:
-        _, p_motor, _ = operating_point(p.m_speed, p.m_ref, p.m_vol, p.m_tq_regen, p.m_p_regen_w, motor_rpm, volt, t_m)
-    p_motor *= sp.motor_num
+    p_motor = motor_power_w(mm, motor_rpm, volt, t_m) * motor_num
     gen_rpm = x[W_ENGINE] * g.ratio * RPM
     _, p_gen = generator_map(g, gen_rpm, t_gen, volt)
-    current = storage_step(p, x, p_motor + p_gen)
+    current = storage_step(b, x, p_motor + p_gen)
     if write:
         out_row[0] = x[W_WHEEL] * p.rd * 3.6
         out_row[1] = motor_rpm
@@ -142,13 +138,16 @@ def advance(sp, x, u0, u1, n_steps, log_every, log, log_pos):
     """Advance ``n_steps`` with the replay inputs ramped linearly from ``u0`` to ``u1``; every
     ``log_every`` steps one row of outputs goes to ``log[log_pos]``. Returns (next log row,
     status, steps done)."""
+    p, b, mm, g, motor_num = sp.drive, sp.storage, sp.motor, sp.gen, sp.motor_num
     row = np.empty(N_OUTPUT)
+    u = np.empty(N_INPUT)
     for s in range(n_steps):
         w = (s + 1) / n_steps
-        u = u0 + w * (u1 - u0)
+        for j in range(N_INPUT):
+            u[j] = u0[j] + w * (u1[j] - u0[j])
         write = (s + 1) % log_every == 0
-        status = series_step(sp, x, u[IN_ENGINE_TQ], u[IN_GEN_TQ], u[IN_MOTOR_TQ], u[IN_BRAKE_N], u[IN_SLOPE_PCT],
-                             row, write)
+        status = series_step(p, b, mm, g, motor_num, x, u[IN_ENGINE_TQ], u[IN_GEN_TQ], u[IN_MOTOR_TQ],
+                             u[IN_BRAKE_N], u[IN_SLOPE_PCT], row, write)
         if status:
             return log_pos, status, s + 1
         if write:

@@ -66,8 +66,10 @@ def at_corrected(km_per_l: float, mode: str, transmission: str) -> float:
 
 
 def combined_km_per_l(city_km_per_l: float, intercity_km_per_l: float, intercity_ratio_pct: float) -> float:
-    """E = 1 / ((1 - a/100) / Eu + (a/100) / Eh) (Ch.3 §3-5)."""
+    """E = 1 / ((1 - a/100) / Eu + (a/100) / Eh) (Ch.3 §3-5); at a = 0 Eu alone (Eh may be absent)."""
     a = intercity_ratio_pct / 100.0
+    if a == 0.0:
+        return city_km_per_l
     return 1.0 / ((1.0 - a) / city_km_per_l + a / intercity_km_per_l)
 
 

@@ -18,8 +18,17 @@ Decisions where the document is silent (docs/fuel_economy.md has them all):
 * Intercity stand-in: the official intercity table is not public here; the stand-in is 80 km/h
   on a level road for 900 s (20.0 km), started rolling at 80 km/h. Every result that depends on
   it is marked provisional.
-* Gear positions (Ch.1 §11): the embedded vehicles' gears are chosen by the reference ECU (an
-  AMT in §11 (2)); the TRIAS 5-8-2006 program for MT/AT is not public here.
+* Gear positions (Ch.1 §11): the embedded parallel vehicle's gears are chosen by the reference
+  ECU (an AMT in §11 (2)); the TRIAS 5-8-2006 program for MT/AT is not public here. A series
+  vehicle has no transmission and no gear positions (§11): its transmission is reported "none".
+* Series vehicles (Ch.3 §3-2, Ch.1 §10-4 to §10-10 read for a power train without a gearbox):
+  j1 = (W + 0.07 kerb) rd^2 less the driven side's j2 + j3 nf^2; the reduction gear takes the
+  "other gears" efficiency 0.95, the final gear 0.95; torsion and engine delay as for parallel.
+  The deviations below the band while the driver demands more than the motor's maximum drive
+  torque (none at its rotation limit ``upper_rev``) are exempt as "accelerator fully depressed"
+  (§3-3).
+* A category whose intercity running ratio is 0 % (route buses, BR1-BR5) has no intercity mode:
+  it is not run and the combined figure is the city mode's.
 * Speed-trace exclusions (§3-3): a deviation that touches the first 2.0 s after the reference
   leaves standstill (a start), or 1.0 s either side of a gear change of the run, is left out of
   the cumulative total (it still counts for the 1.0 s limit of one deviation); a deviation below
@@ -75,12 +84,28 @@ def intercity_standin() -> Cycle:
                  f"hdhils stand-in: {INTERCITY_STANDIN_KMH:g} km/h, level, {INTERCITY_STANDIN_S:g} s")
 
 
-def running_modes(intercity_file=None) -> list[Mode]:
-    """City (JE05), intercity (``intercity_file`` or the stand-in) and urban (JE05 644-1410 s)."""
+def running_modes(intercity_file=None, *, intercity: bool = True) -> list[Mode]:
+    """City (JE05), intercity (``intercity_file`` or the stand-in; left out if not ``intercity``)
+    and urban (JE05 644-1410 s)."""
     city = load_cycle("je05")
-    intercity = intercity_standin() if intercity_file is None else load_cycle(intercity_file)
-    return [Mode("city", city, False), Mode("intercity", intercity, intercity_file is None),
-            Mode("urban", urban_mode(), False)]
+    modes = [Mode("city", city, False)]
+    if intercity:
+        cycle = intercity_standin() if intercity_file is None else load_cycle(intercity_file)
+        modes.append(Mode("intercity", cycle, intercity_file is None))
+    return modes + [Mode("urban", urban_mode(), False)]
+
+
+@dataclass(frozen=True)
+class ModelChannels:
+    """The logged channels the procedure reads, by model (Tables 2 and 3 name them differently)."""
+    speed: str
+    engine_speed: str
+    engine_torque: str
+
+
+CHANNELS = {"parallel": ModelChannels("Speed_Out", "Ne_rpm_Out", "Eng_Tq"),
+            "series": ModelChannels("Vehicle_Speed", "Eng_Ne", "EgDriveTq")}
+NO_TRANSMISSION = "none"
 
 
 def apply_category(ps, spec: CategorySpec, transmission: str):
@@ -91,15 +116,22 @@ def apply_category(ps, spec: CategorySpec, transmission: str):
     transmission 0.98 in the direct gear, 0.95 in the others, final 0.95 (§10-4); torsion of
     §10-8; engine delay 0.01 s / 0.01 s (§10-9); gear change 1 s for an MT (§10-10).
     """
-    if transmission not in TRANSMISSIONS:
-        raise HdhilsError(f"transmission must be one of {', '.join(TRANSMISSIONS)}, found {transmission!r}")
-    rate = np.asarray(ps["gear_rate"], dtype=float)
-    driven = int(np.argmin(np.abs(rate - 1.0))) if np.any(rate == 1.0) else int(np.argmax(rate))
-    j_driven = ps["j2"] + ps["gear_j"][driven] * ps["nf"] ** 2
+    allowed = (NO_TRANSMISSION,) if ps.model == "series" else TRANSMISSIONS
+    if transmission not in allowed:
+        raise HdhilsError(f"transmission must be one of {', '.join(allowed)} for a {ps.model} vehicle, found "
+                          f"{transmission!r}" + (" (a series HEV has no transmission, Ch.1 §11)"
+                                                 if ps.model == "series" else ""))
+    if ps.model == "series":
+        j_driven = ps["j2"] + ps["j3"] * ps["nf"] ** 2
+        gearing = {"reduce_efficiency": OTHER_EFFICIENCY}
+    else:
+        rate = np.asarray(ps["gear_rate"], dtype=float)
+        driven = int(np.argmin(np.abs(rate - 1.0))) if np.any(rate == 1.0) else int(np.argmax(rate))
+        j_driven = ps["j2"] + ps["gear_j"][driven] * ps["nf"] ** 2
+        gearing = {"tm_efficiency": np.where(rate == 1.0, DIRECT_EFFICIENCY, OTHER_EFFICIENCY)}
     j1 = (spec.test_mass_kg + ROTATING_MASS_SHARE * spec.kerb_mass_kg) * ps["rd"] ** 2 - j_driven
-    efficiency = np.where(rate == 1.0, DIRECT_EFFICIENCY, OTHER_EFFICIENCY)
     values = {"ms": spec.test_mass_kg, "la": spec.mu_r * spec.test_mass_kg, "lb": 0.0, "lc": spec.mu_a_A, "j1": j1,
-              "tm_efficiency": efficiency, "diff_efficiency": FINAL_EFFICIENCY, **TORSION,
+              **gearing, "diff_efficiency": FINAL_EFFICIENCY, **TORSION,
               "eg_m_SIM": np.full(np.shape(ps["eg_m_SIM"]), ENGINE_DELAY_S),
               "eg_j_SIM": np.full(np.shape(ps["eg_j_SIM"]), ENGINE_DELAY_S)}
     if transmission == "MT":
@@ -139,10 +171,11 @@ class ModeResult:
     run: object = field(repr=False)
     points_outside_map: int = 0
     balance_failure: str = ""  # why no initial SOC balances, if none does
+    exempt_s: float = 0.0  # time below the band with the accelerator fully depressed (§3-3: not counted)
 
     @property
     def valid(self) -> bool:
-        return self.balanced and self.trace.passed
+        return bool(self.balanced and self.trace.passed)
 
     def to_json(self) -> dict:
         return {"distance_km": self.distance_km, "fuel_l": self.fuel_l, "km_per_l": self.km_per_l,
@@ -150,6 +183,7 @@ class ModeResult:
                 "electricity_balance_ok": self.balanced,
                 "speed_violations": [d.to_json() for d in self.trace.deviations],
                 "speed_cumulative_s": self.trace.cumulative_s, "speed_longest_s": self.trace.longest_s,
+                "speed_below_band_exempt_s": self.exempt_s,
                 "soc_iterations": [vars(i) for i in self.iterations], "points_outside_fuel_map": self.points_outside_map,
                 "provisional": self.provisional, "valid": self.valid,
                 **({"electricity_balance_failure": self.balance_failure} if self.balance_failure else {})}
@@ -168,10 +202,13 @@ def trace_masks(run, ref: Cycle):
     starts = ref.time_s[1:][(ref.speed_kmh[:-1] <= 0.0) & (ref.speed_kmh[1:] > 0.0)] - 1.0
     for s in starts:
         excluded |= (t >= s) & (t <= s + START_EXCLUDED_S)
-    for s in t[1:][np.diff(ch["shift_p"]) != 0]:
-        excluded |= np.abs(t - s) <= SHIFT_EXCLUDED_S
-    exempt = (ch["throttle_pct"] >= 100.0 - 1e-9) & (ch["Motor_Tq_ref"] > 0.0) & \
-        (np.abs(ch["Motor_Tq"] - ch["Motor_Tq_ref"]) <= 1e-6 * np.maximum(1.0, np.abs(ch["Motor_Tq_ref"])))
+    settled = np.abs(ch["Motor_Tq"] - ch["Motor_Tq_ref"]) <= 1e-6 * np.maximum(1.0, np.abs(ch["Motor_Tq_ref"]))
+    if "shift_p" in ch:  # parallel: gear changes; full throttle with the motor at its assist limit
+        for s in t[1:][np.diff(ch["shift_p"]) != 0]:
+            excluded |= np.abs(t - s) <= SHIFT_EXCLUDED_S
+        exempt = (ch["throttle_pct"] >= 100.0 - 1e-9) & (ch["Motor_Tq_ref"] > 0.0) & settled
+    else:  # series: the driver asks more of the traction motor than its maximum (none at its rotation limit)
+        exempt = ch["full_demand"] > 0.5
     return excluded, exempt
 
 
@@ -183,13 +220,20 @@ def run_mode(ps, mode: Mode, transmission: str, *, simulate, nominal_v: float, d
     runs = {}
 
     def balance(soc: float) -> float:
+        if soc in runs:  # Brent's method starts by evaluating the bracket's ends again
+            return runs[soc][2]
         run = simulate(ps, cycle.time_s, cycle.speed_kmh, grade_pct=cycle.grade_pct, soc_pct=soc,
                        progress=None if progress is None else (lambda f: progress(mode.name, len(iterations), f)))
-        fuel = fuel_from_operating_points(ps, run.time_s, run.channels["Ne_rpm_Out"], run.channels["Eng_Tq"],
-                                          run.channels["Speed_Out"])
-        ratio = electricity_balance_ratio(run.delta_ah, nominal_v, fuel.fuel_l, density_kg_l, lower_heating_value_j_kg)
+        names = CHANNELS[ps.model]
+        fuel = fuel_from_operating_points(ps, run.time_s, run.channels[names.engine_speed],
+                                          run.channels[names.engine_torque], run.channels[names.speed])
+        if fuel.fuel_l > 0.0:
+            ratio = electricity_balance_ratio(run.delta_ah, nominal_v, fuel.fuel_l, density_kg_l,
+                                              lower_heating_value_j_kg)
+        else:  # no fuel (a series engine that never started): all the energy came from the battery
+            ratio = math.copysign(1.0, run.delta_ah)
         iterations.append(Iteration(soc, run.delta_ah, ratio))
-        runs[soc] = (run, fuel)
+        runs[soc] = (run, fuel, ratio)
         if abs(ratio) < ELECTRICITY_BALANCE_LIMIT:
             raise _Balanced(soc)
         return ratio
@@ -214,18 +258,20 @@ def run_mode(ps, mode: Mode, transmission: str, *, simulate, nominal_v: float, d
         pass
     soc = iterations[-1].initial_soc_pct if balanced else \
         min(iterations, key=lambda i: abs(i.dE_over_C)).initial_soc_pct
-    run, fuel = runs[soc]
+    run, fuel, _ = runs[soc]
     last = next(i for i in reversed(iterations) if i.initial_soc_pct == soc)
     if not balanced:
         notes_soc = f"no initial SOC within {lo:g}-{hi:g} % gives |dE/C| < {ELECTRICITY_BALANCE_LIMIT:g}"
     else:
         notes_soc = ""
     excluded, exempt = trace_masks(run, cycle)
-    trace = check_speed_trace(run.time_s, run.channels["Speed_Out"], cycle.time_s, cycle.speed_kmh,
+    trace = check_speed_trace(run.time_s, run.channels[CHANNELS[ps.model].speed], cycle.time_s, cycle.speed_kmh,
                               excluded=excluded, exempt=exempt)
     km_per_l = at_corrected(fuel.km_per_l, mode.name, transmission)
+    speed = run.channels[CHANNELS[ps.model].speed]
+    exempt_s = float(np.sum((speed < trace.lower_kmh) & exempt) * np.median(np.diff(run.time_s)))
     return ModeResult(mode.name, mode.provisional, fuel.distance_km, fuel.fuel_l, km_per_l, soc, last.delta_ah,
-                      last.dE_over_C, iterations, trace, balanced, run, fuel.points_outside_map, notes_soc)
+                      last.dE_over_C, iterations, trace, balanced, run, fuel.points_outside_map, notes_soc, exempt_s)
 
 
 class _Balanced(Exception):
@@ -270,23 +316,22 @@ class FuelEconomyResult:
 def fuel_economy(ps, spec: CategorySpec, transmission: str, *, intercity_file=None, nominal_v: float | None = None,
                  density_kg_l: float = DIESEL_DENSITY_KG_L,
                  lower_heating_value_j_kg: float = DIESEL_LOWER_HEATING_VALUE_J_KG, progress=None) -> FuelEconomyResult:
-    """The whole procedure of Ch.3 §3 for one vehicle."""
-    if ps.model != "parallel":
-        raise HdhilsError(f"{ps.source}: fuel economy runs the parallel model only (the series model is not "
-                          "written yet)")
+    """The whole procedure of Ch.3 §3 for one vehicle (``transmission`` "none" for a series one)."""
     if transmission in ("MT", "AT"):
         raise HdhilsError(f"transmission {transmission}: its gear positions come from the TRIAS 5-8-2006 program "
                           "(Ch.1 §11 (1)), which is not public; the full-load shift strategy is not written yet — "
                           "use --transmission AMT (the ECU shifts)")
-    from hdhils.sim.parallel_sils import simulate
+    from hdhils.sim import parallel_sils, series_sils
 
+    simulate = series_sils.simulate if ps.model == "series" else parallel_sils.simulate
     vehicle, notes = apply_category(ps, spec, transmission)
     nominal = nominal_voltage_v(vehicle) if nominal_v is None else float(nominal_v)
     modes = {}
-    for mode in running_modes(intercity_file):
+    for mode in running_modes(intercity_file, intercity=spec.intercity_ratio_pct > 0.0):
         modes[mode.name] = run_mode(vehicle, mode, transmission, simulate=simulate, nominal_v=nominal,
                                     density_kg_l=density_kg_l, lower_heating_value_j_kg=lower_heating_value_j_kg,
                                     progress=progress)
-    combined = combined_km_per_l(modes["city"].km_per_l, modes["intercity"].km_per_l, spec.intercity_ratio_pct)
+    intercity_km_per_l = modes["intercity"].km_per_l if "intercity" in modes else math.nan  # not used at 0 %
+    combined = combined_km_per_l(modes["city"].km_per_l, intercity_km_per_l, spec.intercity_ratio_pct)
     return FuelEconomyResult(ps.source, ps.model, spec, transmission, modes, combined, notes, nominal, density_kg_l,
                              lower_heating_value_j_kg)

@@ -66,17 +66,18 @@ def run_parallel_replay(ps=None):
     """Replay Attached Sheet 3 on the plant: (time, channels under the sheet's column names)."""
     ps = ps or reference("parallel")
     ref = reference_results("parallel")
-    p = P.compile_parallel(ps)
+    plant = P.compile_parallel(ps)
+    p = plant.drive
     u = parallel_replay_inputs(p, ref)
-    x = P.initial_state(p, ref["RESS SOC"][0], ref["shift_p"][0])
+    x = P.initial_state(plant, ref["RESS SOC"][0], ref["shift_p"][0])
     x[P.V_TERMINAL] = ref["RESS Voltage"][0]
     n = ref.time_s.size
     log = np.zeros((n, P.N_OUTPUT))
-    P.initial_outputs(log[0], p, x, ref["shift_p"][0])
+    P.initial_outputs(log[0], plant, x, ref["shift_p"][0])
     steps = int(round((ref.time_s[1] - ref.time_s[0]) / p.dt))
     pos = 1
     for k in range(n - 1):
-        pos, status, done = P.advance(p, x, u[k], u[k + 1], steps, steps, log, pos)
+        pos, status, done = P.advance(plant, x, u[k], u[k + 1], steps, steps, log, pos)
         P.check_status(status, ref.time_s[k] + done * p.dt)
     channels = {sheet: log[:, P.OUTPUTS.index(name)] for sheet, name in SHEET_COLUMNS.items()}
     return ref.time_s, channels

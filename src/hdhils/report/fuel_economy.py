@@ -4,6 +4,7 @@ from __future__ import annotations
 import numpy as np
 
 from hdhils.procedures.fuel import ELECTRICITY_BALANCE_LIMIT
+from hdhils.procedures.fuel_economy import CHANNELS
 from hdhils.procedures.speed_trace import CUMULATIVE_DEVIATION_MAX_S, ONE_DEVIATION_MAX_S
 from hdhils.report.html import Report
 
@@ -33,12 +34,17 @@ def table_text(result) -> str:
         lines.append(f"{name:<11}{m.distance_km:8.3f}{m.fuel_l:9.4f}{m.km_per_l:8.3f}{m.initial_soc_pct:8.2f}"
                      f"{m.delta_ah:+9.4f}{m.dE_over_C:+10.5f}{len(m.trace.deviations):5d}{m.trace.cumulative_s:7.1f}"
                      f"  {'yes' if m.valid else 'NO'}{mark(m)}")
+    if "intercity" not in result.modes:
+        lines.append("intercity mode not run: the category's intercity running ratio is 0 %")
     lines.append(f"combined (city + intercity, a = {result.category.intercity_ratio_pct:g} %): "
                  f"{result.combined_km_per_l:.3f} km/L{' (provisional)' if result.provisional else ''}")
     for name, m in result.modes.items():
         for d in m.trace.deviations:
             lines.append(f"  {name} speed deviation at {d.start_s:.1f} s for {d.duration_s:.1f} s, {d.side} the band "
                          f"by {d.worst_kmh:.2f} km/h{' (start or gear change: not in the total)' if d.excluded else ''}")
+        if m.exempt_s > 0.0:
+            lines.append(f"  {name}: {m.exempt_s:.1f} s below the band with the accelerator fully depressed (the "
+                         "vehicle cannot go faster; not counted, Ch.3 §3-3)")
         if m.balance_failure:
             lines.append(f"  {name}: {m.balance_failure}")
     if result.provisional:
@@ -74,17 +80,17 @@ def build_report(result, vehicle_ps, inputs) -> Report:
     report.tables.append(("Speed deviations (Ch.3 §3-3)", ["mode", "start s", "duration s", "side", "worst km/h",
                                                            "start/gear change"], deviations or [["none"] + [""] * 5]))
     for name, m in result.modes.items():
-        report.figures.append(lambda fig, name=name, m=m: _speed_and_soc(fig, name, m))
-    report.figures.append(lambda fig: _operating_points(fig, result.modes["city"], vehicle_ps))
+        report.figures.append(lambda fig, name=name, m=m: _speed_and_soc(fig, name, m, CHANNELS[result.model]))
+    report.figures.append(lambda fig: _operating_points(fig, result.modes["city"], vehicle_ps, CHANNELS[result.model]))
     return report
 
 
-def _speed_and_soc(fig, name, m):
+def _speed_and_soc(fig, name, m, names):
     t, ch = m.run.time_s, m.run.channels
     ax1, ax2 = fig.subplots(2, 1, sharex=True, height_ratios=[3, 1])
     ax1.fill_between(t, m.trace.lower_kmh, m.trace.upper_kmh, color="#cde", label="tolerance band (±2 km/h, ±1 s)")
     ax1.plot(t, ch["v_ref_kmh"], color="#246", lw=0.6, label="reference")
-    ax1.plot(t, ch["Speed_Out"], color="#c40", lw=0.6, label="simulated")
+    ax1.plot(t, ch[names.speed], color="#c40", lw=0.6, label="simulated")
     for d in m.trace.deviations:
         ax1.axvspan(d.start_s, d.start_s + d.duration_s, color="red", alpha=0.3)
     ax1.set_ylabel("speed [km/h]")
@@ -95,14 +101,14 @@ def _speed_and_soc(fig, name, m):
     ax2.set_xlabel("time [s]")
 
 
-def _operating_points(fig, m, ps):
+def _operating_points(fig, m, ps, names):
     ax = fig.subplots()
     n, tq = np.asarray(ps["eg_fuel_rev"]), np.asarray(ps["eg_fuel_tq"])
     grid = ax.contourf(n, tq, np.asarray(ps["fuel_consumption"]).T, levels=12, cmap="Greys", alpha=0.6)
     fig.colorbar(grid, ax=ax, label="fuel [L/h]")
     ax.plot(ps["eg_rev"], ps["eg_max_trq"], color="black", lw=1, label="maximum torque")
     ch = m.run.channels
-    ax.plot(ch["Ne_rpm_Out"], ch["Eng_Tq"], ".", ms=1, color="#c40", label="operating points, city mode")
+    ax.plot(ch[names.engine_speed], ch[names.engine_torque], ".", ms=1, color="#c40", label="operating points, city mode")
     ax.set_xlabel("engine speed [r/min]")
     ax.set_ylabel("engine torque [Nm]")
     ax.set_title("Engine operating points over the fuel map (Ch.3 §3-5)")

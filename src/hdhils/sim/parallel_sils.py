@@ -22,11 +22,12 @@ CHANNELS = P.OUTPUTS + EXTRA
 
 
 @njit(cache=True)
-def run_closed_loop(p, e, m, q, d, x, es, cs, aux, ref_t0, ref_step, ref_v, ref_grade, t0, n_steps, log_every, log,
+def run_closed_loop(plant, e, m, q, d, x, es, cs, aux, ref_t0, ref_step, ref_v, ref_grade, t0, n_steps, log_every, log,
                     pos):
     """Advance the closed loop ``n_steps`` from time ``t0``; returns (next log row, status, steps).
 
     ``aux`` holds the driver's integral and the motor torque behind its time constant."""
+    p, b, mm = plant.drive, plant.storage, plant.motor
     row = np.zeros(log.shape[1])
     integral = aux[0:1]
     motor_tq = aux[1]
@@ -43,17 +44,17 @@ def run_closed_loop(p, e, m, q, d, x, es, cs, aux, ref_t0, ref_step, ref_v, ref_
         ni = x[P.W_INPUT] * P.RPM
         motor_rpm = ni * p.motor_ratio
         volt = x[P.V_TERMINAL]
-        max_drive, max_regen = max_drive_nm(p, m, motor_rpm, volt), max_regen_nm(p, m, motor_rpm, volt)
+        max_drive, max_regen = max_drive_nm(mm, m, motor_rpm, volt), max_regen_nm(mm, m, motor_rpm, volt)
         engine_now = es[E_LAG]
         throttle, firing, starter, rev_control, rev_ref, motor_cmd, clutch_pct, brake = ecu_step(
-            q, e, cs, force, v_kmh, v_ref, ne, ni, x[P.W_DIFF] - x[P.W_WHEEL], engine_now, max_drive, max_regen, p.rd, ratio, eff,
-            p.motor_ratio, p.reduce_eff, x[P.SOC], p.dt)
+            q, e, cs, force, v_kmh, v_ref, ne, ni, x[P.W_DIFF] - x[P.W_WHEEL], engine_now, max_drive, max_regen,
+            p.rd, ratio, eff, p.motor_ratio, p.reduce_eff, x[P.SOC], p.dt)
         t_e = engine_step(e, es, ne, throttle, firing, starter, rev_control, rev_ref, p.dt)
         motor_tq += (motor_cmd - motor_tq) * p.dt / max(m.tau_s, p.dt)  # §6-2: time constant tcm1
         aux[1] = motor_tq
         write = (s + 1) % log_every == 0
         grade = interp_uniform(ref_t0, ref_step, ref_grade, t)
-        status = P.powertrain_step(p, x, t_e, motor_tq, gear, clutch_pct, brake, grade, row, write)
+        status = P.powertrain_step(p, b, mm, x, t_e, motor_tq, gear, clutch_pct, brake, grade, row, write)
         if status:
             return pos, status, s + 1
         if write:
@@ -74,7 +75,8 @@ def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | 
     base) with the reference ECU and the driver model (``matched_shifts``: see
     :mod:`hdhils.control.ecu_parallel`). A trace that starts above 0 km/h starts rolling at that
     speed, engine running, clutch closed. ``progress(fraction)`` is called after every chunk."""
-    p = P.compile_parallel(ps)
+    plant = P.compile_parallel(ps)
+    p = plant.drive
     trace = checked_trace(p.dt, ref_time_s, ref_speed_kmh, grade_pct, log_rate_hz)
     e, m, d = compile_engine(ps), compile_motor_limits(ps), driver_params(ps)
     q = ecu_params(ps, matched_shifts=matched_shifts)
@@ -82,12 +84,12 @@ def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | 
     es, cs, aux = engine_state(e), ecu_state(2.0), np.zeros(2)
     if trace.speed_kmh[0] > 0.0:
         rolling_start(q, cs, trace.speed_kmh[0])
-    x = P.initial_state(p, soc, cs[C_GEAR], trace.speed_kmh[0], trace.grade_pct[0])
+    x = P.initial_state(plant, soc, cs[C_GEAR], trace.speed_kmh[0], trace.grade_pct[0])
     log = trace.new_log(len(CHANNELS))
-    P.initial_outputs(log[0], p, x, cs[C_GEAR])
+    P.initial_outputs(log[0], plant, x, cs[C_GEAR])
 
     def advance(t0, n, pos):
-        return run_closed_loop(p, e, m, q, d, x, es, cs, aux, trace.time_s[0], trace.step_s, trace.speed_kmh,
+        return run_closed_loop(plant, e, m, q, d, x, es, cs, aux, trace.time_s[0], trace.step_s, trace.speed_kmh,
                                trace.grade_pct, t0, n, trace.steps_per_log, log, pos)
 
     rows = run_chunks(trace, p.dt, chunk_s, advance, P.check_status, progress)

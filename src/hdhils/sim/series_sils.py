@@ -20,8 +20,8 @@ from hdhils.plant.generator import (N_GENERATOR_STATE, generator_map, generator_
 from hdhils.plant.motor import compile_motor_limits, max_drive_nm, max_regen_nm
 from hdhils.sim.trace import Run, checked_trace, log_time_s, run_chunks
 
-EXTRA = ("Fuel_Consumption", "driver_force_N", "v_ref_kmh", "Motor_Tq_ref", "ECU_ref_Power", "Gen_ref_rev",
-         "Engine_Start_active")
+EXTRA = ("Fuel_Consumption", "driver_force_N", "v_ref_kmh", "Motor_Tq_ref", "MotorDriveTqMax", "MotorRegenTqMax",
+         "ECU_ref_Power", "Gen_ref_rev", "Engine_Start_active", "full_demand")
 CHANNELS = S.OUTPUTS + EXTRA
 
 
@@ -31,7 +31,7 @@ def run_closed_loop(sp, e, m, q, d, x, es, gs, cs, aux, ref_t0, ref_step, ref_v,
     """Advance the closed loop ``n_steps`` from time ``t0``; returns (next log row, status, steps).
 
     ``aux`` holds the driver's integral and the motor torque behind its time constant."""
-    p, g = sp.drive, sp.gen
+    p, b, mm, g, motor_num = sp.drive, sp.storage, sp.motor, sp.gen, sp.motor_num
     row = np.zeros(log.shape[1])
     integral = aux[0:1]
     ratio = p.nf / p.gear_rate[0]
@@ -44,10 +44,12 @@ def run_closed_loop(sp, e, m, q, d, x, es, gs, cs, aux, ref_t0, ref_step, ref_v,
         gen_rpm = ne * g.ratio
         motor_rpm = x[S.W_INPUT] * S.RPM
         volt = x[S.V_TERMINAL]
-        max_drive, max_regen = max_drive_nm(p, m, motor_rpm, volt), max_regen_nm(p, m, motor_rpm, volt)
-        motor_cmd, brake, firing, rev_control, rev_ref, speed_mode, gen_ref, power_kw = series_ecu_step(
-            q, cs, force, v_kmh, v_ref, ne, gen_rpm, motor_rpm, x[S.W_DIFF] - x[S.W_WHEEL], max_drive, max_regen, p.rd, ratio, eff,
-            sp.motor_num, x[S.SOC], p.dt)
+        max_drive, max_regen = max_drive_nm(mm, m, motor_rpm, volt), max_regen_nm(mm, m, motor_rpm, volt)
+        if motor_rpm >= q.upper_rev_rpm:
+            max_drive = 0.0  # the positive rotation limit upper_rev (Attached Sheet 2)
+        motor_cmd, brake, firing, rev_control, rev_ref, speed_mode, gen_ref, power_kw, full = series_ecu_step(
+            q, cs, force, v_kmh, v_ref, ne, gen_rpm, x[S.W_DIFF] - x[S.W_WHEEL], max_drive, max_regen, p.rd, ratio, eff,
+            motor_num, x[S.SOC], p.dt)
         t_e = engine_step(e, es, ne, 0.0, firing, False, rev_control, rev_ref, p.dt)
         if speed_mode:
             gen_cmd = speed_control_nm(g, gs, gen_rpm, gen_ref, q.starter_nm, p.dt)
@@ -58,7 +60,7 @@ def run_closed_loop(sp, e, m, q, d, x, es, gs, cs, aux, ref_t0, ref_step, ref_v,
         aux[1] += (motor_cmd - aux[1]) * p.dt / max(m.tau_s, p.dt)  # §6-2: time constant tcm1
         write = (s + 1) % log_every == 0
         grade = interp_uniform(ref_t0, ref_step, ref_grade, t)
-        status = S.series_step(sp, x, t_e, t_gen, aux[1], brake, grade, row, write)
+        status = S.series_step(p, b, mm, g, motor_num, x, t_e, t_gen, aux[1], brake, grade, row, write)
         if status:
             return pos, status, s + 1
         if write:
@@ -67,9 +69,12 @@ def run_closed_loop(sp, e, m, q, d, x, es, gs, cs, aux, ref_t0, ref_step, ref_v,
             row[n + 1] = force
             row[n + 2] = v_ref
             row[n + 3] = motor_cmd
-            row[n + 4] = power_kw
-            row[n + 5] = gen_ref if speed_mode else 0.0
-            row[n + 6] = 1.0 if speed_mode else 0.0
+            row[n + 4] = max_drive
+            row[n + 5] = max_regen
+            row[n + 6] = power_kw
+            row[n + 7] = gen_ref if speed_mode else 0.0
+            row[n + 8] = 1.0 if speed_mode else 0.0
+            row[n + 9] = 1.0 if full else 0.0
             log[pos, :] = row
             pos += 1
     return pos, 0, n_steps
