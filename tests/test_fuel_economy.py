@@ -106,6 +106,7 @@ def test_fuel_economy_bad_input(tmp_path):
     user_file = resources.files("hdhils.params.data") / "parallel.toml"
     assert_user_error(hdhils("fuel-economy", user_file, "--report", report), "give the vehicle's fuel-economy category")
     assert_user_error(hdhils("fuel-economy", "--transmission", "MT", "--report", report), "TRIAS 5-8-2006")
+    assert_user_error(hdhils("fuel-economy", "--jobs", "0", "--report", report), "--jobs: expected")
     assert not report.exists()
 
 
@@ -124,3 +125,22 @@ def test_fuel_economy_series_route_bus_end_to_end(tmp_path):
     assert city["speed_below_band_exempt_s"] > 150.0 and city["speed_cumulative_s"] <= 2.0
     assert "intercity mode not run" in r.stdout
     assert (report / "index.html").read_text().count("data:image/png") == 3
+
+
+def test_modes_run_in_processes_give_the_results_of_a_run_one_after_another():
+    from hdhils.procedures.fuel_economy import _run_modes
+
+    modes = []
+    for name, length in (("urban", 61.0), ("city", 121.0), ("intercity", 81.0)):
+        t = np.arange(0.0, length)
+        modes.append(Mode(name, Cycle(name, t, np.full(t.size, 40.0), np.zeros(t.size), "test"), False))
+    settings = dict(simulate=_fake_simulate(lambda soc: 0.004 * (soc - 37.3)), nominal_v=282.5, density_kg_l=0.835,
+                    lower_heating_value_j_kg=43e6)
+    seen = []
+    one_by_one = _run_modes(PS, modes, "AMT", settings, None, 1)
+    side_by_side = _run_modes(PS, modes, "AMT", settings, lambda *item: seen.append(item), 2)
+    assert list(side_by_side) == ["urban", "city", "intercity"]  # the order of the modes, not of completion
+    for name, r in one_by_one.items():
+        s = side_by_side[name]
+        assert (s.km_per_l, s.initial_soc_pct, s.dE_over_C, len(s.iterations)) == \
+            (r.km_per_l, r.initial_soc_pct, r.dE_over_C, len(r.iterations))

@@ -62,7 +62,7 @@ def test_soc_is_the_coulomb_count_of_the_battery_current():
     p = P.compile_parallel(PS)
     x = P.initial_state(p, 60.0, 2.0)
     log = _run(p, x, _inputs(motor_nm=80.0), 3.0, log_every=1)
-    charge_ah = np.sum(log[:, P.OUTPUTS.index("RESS_Current")]) * p.dt / 3600.0  # Ch.1 §6-3, rectangle rule
+    charge_ah = np.sum(log[:, P.OUTPUTS.index("RESS_Current")]) * p.drive.dt / 3600.0  # Ch.1 §6-3, rectangle rule
     assert x[P.AH_OUT] == pytest.approx(charge_ah, rel=1e-12)
     assert x[P.SOC] == pytest.approx(60.0 - charge_ah / 6.0 * 100.0, abs=1e-10)
     assert charge_ah > 0.05  # the motor drew current
@@ -101,4 +101,4 @@ def test_nan_stops_the_run_with_time_and_component():
     pos, status, done = P.advance(p, x, u, u, 10, 5, log, 0)
     assert status == 1 + P.W_INPUT and done == 1 and pos == 0
     with pytest.raises(HdhilsError, match=r"simulation stopped at t = 12.0005 s: the transmission input speed state became NaN or Inf"):
-        P.check_status(status, 12.0 + done * p.dt)
+        P.check_status(status, 12.0 + done * p.drive.dt)

@@ -225,10 +225,13 @@ def _progress_printer():
     if not sys.stderr.isatty():
         return None, lambda: None
 
-    def show(mode, run, fraction):
-        print(f"\r  {mode}: SOC search run {run + 1}, {fraction * 100:5.1f} %   ", end="", file=sys.stderr, flush=True)
+    status = {}  # the modes run side by side: one entry each
 
-    return show, lambda: print("\r" + " " * 60 + "\r", end="", file=sys.stderr, flush=True)
+    def show(mode, run, fraction):
+        status[mode] = f"{mode} run {run + 1} {fraction * 100:3.0f} %"
+        print("\r  SOC search: " + ", ".join(status.values()) + "   ", end="", file=sys.stderr, flush=True)
+
+    return show, lambda: print("\r" + " " * 79 + "\r", end="", file=sys.stderr, flush=True)
 
 
 def cmd_fuel_economy(args) -> int:
@@ -241,6 +244,8 @@ def cmd_fuel_economy(args) -> int:
     from hdhils.report.fuel_economy import build_report, table_text
     from hdhils.report.html import render
 
+    if args.jobs is not None and args.jobs < 1:
+        raise HdhilsError(f"--jobs: expected a number of processes of 1 or more, found {args.jobs}")
     ps = load(args.vehicle)
     transmission = args.transmission or ("none" if ps.model == "series" else "AMT")
     category = args.category or DEFAULT_CATEGORY.get(args.vehicle)
@@ -255,7 +260,7 @@ def cmd_fuel_economy(args) -> int:
     try:
         result = fuel_economy(ps, spec, transmission, intercity_file=args.intercity,
                               nominal_v=args.nominal_voltage, density_kg_l=args.density,
-                              lower_heating_value_j_kg=args.lhv * 1e6, progress=show)
+                              lower_heating_value_j_kg=args.lhv * 1e6, progress=show, jobs=args.jobs)
     finally:
         clear()
     files = {}
@@ -495,6 +500,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--nominal-voltage", type=float, help="V_nominal of §3-4 [V] (default: open voltage at 50 %% SOC)")
     p.add_argument("--density", type=float, default=0.835, help="fuel density [kg/L] (default 0.835, diesel)")
     p.add_argument("--lhv", type=float, default=43.0, help="fuel lower heating value [MJ/kg] (default 43.0, diesel)")
+    p.add_argument("--jobs", type=int, help="processes for the running modes (default: the machine's cores)")
     p.add_argument("--json", metavar="OUT.json", help="write the results as JSON")
     p.add_argument("--report", metavar="DIR", help="write an HTML report with plots and a manifest")
     p.set_defaults(func=cmd_fuel_economy)

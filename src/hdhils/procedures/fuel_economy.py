@@ -43,6 +43,10 @@ Decisions where the document is silent (docs/fuel_economy.md has them all):
 from __future__ import annotations
 
 import math
+import multiprocessing
+import os
+import queue as queue_module
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -315,8 +319,12 @@ class FuelEconomyResult:
 
 def fuel_economy(ps, spec: CategorySpec, transmission: str, *, intercity_file=None, nominal_v: float | None = None,
                  density_kg_l: float = DIESEL_DENSITY_KG_L,
-                 lower_heating_value_j_kg: float = DIESEL_LOWER_HEATING_VALUE_J_KG, progress=None) -> FuelEconomyResult:
-    """The whole procedure of Ch.3 §3 for one vehicle (``transmission`` "none" for a series one)."""
+                 lower_heating_value_j_kg: float = DIESEL_LOWER_HEATING_VALUE_J_KG, progress=None,
+                 jobs: int | None = None) -> FuelEconomyResult:
+    """The whole procedure of Ch.3 §3 for one vehicle (``transmission`` "none" for a series one).
+
+    The running modes are independent: with ``jobs`` > 1 (default: the machine's cores) they run in
+    that many processes, the longest first; the results are those of a run one after another."""
     if transmission in ("MT", "AT"):
         raise HdhilsError(f"transmission {transmission}: its gear positions come from the TRIAS 5-8-2006 program "
                           "(Ch.1 §11 (1)), which is not public; the full-load shift strategy is not written yet — "
@@ -326,12 +334,45 @@ def fuel_economy(ps, spec: CategorySpec, transmission: str, *, intercity_file=No
     simulate = series_sils.simulate if ps.model == "series" else parallel_sils.simulate
     vehicle, notes = apply_category(ps, spec, transmission)
     nominal = nominal_voltage_v(vehicle) if nominal_v is None else float(nominal_v)
-    modes = {}
-    for mode in running_modes(intercity_file, intercity=spec.intercity_ratio_pct > 0.0):
-        modes[mode.name] = run_mode(vehicle, mode, transmission, simulate=simulate, nominal_v=nominal,
-                                    density_kg_l=density_kg_l, lower_heating_value_j_kg=lower_heating_value_j_kg,
-                                    progress=progress)
-    intercity_km_per_l = modes["intercity"].km_per_l if "intercity" in modes else math.nan  # not used at 0 %
-    combined = combined_km_per_l(modes["city"].km_per_l, intercity_km_per_l, spec.intercity_ratio_pct)
-    return FuelEconomyResult(ps.source, ps.model, spec, transmission, modes, combined, notes, nominal, density_kg_l,
-                             lower_heating_value_j_kg)
+    settings = dict(simulate=simulate, nominal_v=nominal, density_kg_l=density_kg_l,
+                    lower_heating_value_j_kg=lower_heating_value_j_kg)
+    modes = running_modes(intercity_file, intercity=spec.intercity_ratio_pct > 0.0)
+    results = _run_modes(vehicle, modes, transmission, settings, progress, jobs or os.cpu_count() or 1)
+    intercity_km_per_l = results["intercity"].km_per_l if "intercity" in results else math.nan  # not used at 0 %
+    combined = combined_km_per_l(results["city"].km_per_l, intercity_km_per_l, spec.intercity_ratio_pct)
+    return FuelEconomyResult(ps.source, ps.model, spec, transmission, results, combined, notes, nominal,
+                             density_kg_l, lower_heating_value_j_kg)
+
+
+def _run_modes(vehicle, modes: list[Mode], transmission: str, settings: dict, progress, jobs: int) -> dict:
+    """``run_mode`` for every mode, in order of ``modes``; in ``jobs`` forked processes if > 1."""
+    if jobs <= 1 or len(modes) == 1 or "fork" not in multiprocessing.get_all_start_methods():
+        return {m.name: run_mode(vehicle, m, transmission, progress=progress, **settings) for m in modes}
+    context = multiprocessing.get_context("fork")
+    reports = context.Queue() if progress is not None else None
+    longest_first = sorted(modes, key=lambda m: -m.cycle.duration_s)
+    # the vehicle and the settings reach the workers by the fork (initargs are not pickled then; a
+    # parameter set cannot be), the modes and the results by pickling
+    with ProcessPoolExecutor(min(jobs, len(modes)), mp_context=context, initializer=_worker_init,
+                             initargs=(reports, vehicle, transmission, settings)) as pool:
+        futures = {m.name: pool.submit(_worker_run_mode, m) for m in longest_first}
+        while reports is not None and not all(f.done() for f in futures.values()):
+            try:
+                progress(*reports.get(timeout=0.2))
+            except queue_module.Empty:
+                pass
+        return {m.name: futures[m.name].result() for m in modes}
+
+
+_worker = {}
+
+
+def _worker_init(reports, vehicle, transmission: str, settings: dict):
+    _worker.update(reports=reports, vehicle=vehicle, transmission=transmission, settings=settings)
+
+
+def _worker_run_mode(mode: Mode) -> ModeResult:
+    """``run_mode`` in a worker process, its progress sent to the parent's queue."""
+    reports = _worker["reports"]
+    progress = None if reports is None else (lambda *item: reports.put(item))
+    return run_mode(_worker["vehicle"], mode, _worker["transmission"], progress=progress, **_worker["settings"])
