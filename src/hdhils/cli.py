@@ -252,15 +252,13 @@ def cmd_fuel_economy(args) -> int:
     if category is None:
         raise HdhilsError(f"{args.vehicle}: give the vehicle's fuel-economy category with --category (T1..T11, "
                           "TT1, TT2, BR1..BR5, B1..B7; Ch.3 Attached Sheet 1)")
-    if args.shift_schedule:
-        raise HdhilsError("--shift-schedule: gear positions from a file are not written yet (the reference ECU "
-                          "shifts, Ch.1 §11 (2))")
     spec = category_spec(category, intercity_ratio_pct=args.intercity_ratio)
     show, clear = _progress_printer()
     try:
         result = fuel_economy(ps, spec, transmission, intercity_file=args.intercity,
                               nominal_v=args.nominal_voltage, density_kg_l=args.density,
-                              lower_heating_value_j_kg=args.lhv * 1e6, progress=show, jobs=args.jobs)
+                              lower_heating_value_j_kg=args.lhv * 1e6, progress=show, jobs=args.jobs,
+                              shift_schedule=args.shift_schedule)
     finally:
         clear()
     files = {}
@@ -269,7 +267,7 @@ def cmd_fuel_economy(args) -> int:
     if args.report:
         vehicle_file = resources.files("hdhils.params.data") / f"{args.vehicle}.toml" if args.vehicle in MODELS \
             else Path(args.vehicle)
-        inputs = [Path(str(vehicle_file))] + ([Path(args.intercity)] if args.intercity else [])
+        inputs = [Path(str(vehicle_file))] + [Path(p) for p in (args.intercity, args.shift_schedule) if p]
         report = build_report(result, ps, inputs)
         report.outputs = [str(p) for p in files]
         for name, text in render(report).items():
@@ -491,11 +489,13 @@ def build_parser() -> argparse.ArgumentParser:
                         "(default: parallel)")
     p.add_argument("--category", help="fuel-economy category T1..T11, TT1, TT2, BR1..BR5, B1..B7 (Ch.3 Attached Sheet 1)")
     p.add_argument("--transmission", choices=["MT", "AT", "AMT"],
-                   help="AMT: the ECU shifts (Ch.1 §11 (2)); default AMT for a parallel vehicle, none for a series "
-                        "one (it has no transmission)")
+                   help="AMT: the ECU shifts (Ch.1 §11 (2)); MT, AT: gear positions from --shift-schedule or "
+                        "hdhils's full-load strategy (§11 (1); TRIAS 5-8-2006 is not public); default AMT for a "
+                        "parallel vehicle, none for a series one (it has no transmission)")
     p.add_argument("--intercity", help="intercity mode CSV (time_s, speed_kmh[, grade_pct]); default: a stand-in, "
                                        "marked provisional")
-    p.add_argument("--shift-schedule", help="gear positions vs time (not written yet)")
+    p.add_argument("--shift-schedule", help="CSV of gear positions vs time (time_s, gear) for JE05: the city mode "
+                                             "and its urban segment (the intercity mode takes the full-load strategy)")
     p.add_argument("--intercity-ratio", type=float, help="intercity running ratio [%%] instead of the category's")
     p.add_argument("--nominal-voltage", type=float, help="V_nominal of §3-4 [V] (default: open voltage at 50 %% SOC)")
     p.add_argument("--density", type=float, default=0.835, help="fuel density [kg/L] (default 0.835, diesel)")

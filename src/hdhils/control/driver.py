@@ -55,6 +55,14 @@ def interp_uniform(t0, step, values, t):
 
 
 @njit(cache=True, inline="always")
+def held_uniform(t0, step, values, t):
+    """The value of a trace sampled every ``step`` from ``t0`` at its last sample at or before ``t``
+    (a gear position is held, not interpolated)."""
+    i = int((t - t0) / step + 1e-9)
+    return values[min(max(i, 0), values.shape[0] - 1)]
+
+
+@njit(cache=True, inline="always")
 def driver_force_n(d, integral, t, v_m_s, ref_t0, ref_step, ref_v_kmh, dt):
     """Demanded tyre force at time ``t``; ``integral`` (a 1-element array) is the PI state. The
     reference speed is sampled every ``ref_step`` seconds from ``ref_t0`` (cycles are, see

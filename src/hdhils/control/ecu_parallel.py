@@ -219,6 +219,16 @@ def choose_gear(q, c, v_kmh, dt):
     return c[C_GEAR]
 
 
+@njit(cache=True, inline="always")
+def scheduled_gear(q, c, target):
+    """The gear of a schedule (Ch.1 §11 (1), :mod:`hdhils.procedures.gears`): a change opens the
+    clutch for the shift time, as :func:`choose_gear` does."""
+    if target != c[C_GEAR]:
+        c[C_GEAR] = target
+        c[C_SHIFT_TIMER] = q.shift_open_s
+    return c[C_GEAR]
+
+
 def rolling_start(q: EcuParams, c: np.ndarray, speed_kmh: float) -> None:
     """ECU state for a run that starts rolling at ``speed_kmh``: its gear, engine on, clutch closed."""
     choose_gear(q, c, speed_kmh, 0.0)

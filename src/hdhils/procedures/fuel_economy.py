@@ -18,9 +18,12 @@ Decisions where the document is silent (docs/fuel_economy.md has them all):
 * Intercity stand-in: the official intercity table is not public here; the stand-in is 80 km/h
   on a level road for 900 s (20.0 km), started rolling at 80 km/h. Every result that depends on
   it is marked provisional.
-* Gear positions (Ch.1 §11): the embedded parallel vehicle's gears are chosen by the reference
-  ECU (an AMT in §11 (2)); the TRIAS 5-8-2006 program for MT/AT is not public here. A series
-  vehicle has no transmission and no gear positions (§11): its transmission is reported "none".
+* Gear positions (Ch.1 §11): with an AMT the reference ECU shifts (§11 (2)); with an MT or AT
+  the positions come from ``--shift-schedule`` (for JE05: the city mode and the urban segment of
+  it) or from the full-load strategy of :mod:`hdhils.procedures.gears` (the TRIAS 5-8-2006
+  program is not public here), which also gives the intercity mode's. An AMT may use a schedule
+  too (§11 (2): "the gear positions specified in Item (1) may be used"). A series vehicle has no
+  transmission and no gear positions (§11): its transmission is reported "none".
 * Series vehicles (Ch.3 §3-2, Ch.1 §10-4 to §10-10 read for a power train without a gearbox):
   j1 = (W + 0.07 kerb) rd^2 less the driven side's j2 + j3 nf^2; the reduction gear takes the
   "other gears" efficiency 0.95, the final gear 0.95; torsion and engine delay as for parallel.
@@ -217,16 +220,18 @@ def trace_masks(run, ref: Cycle):
 
 
 def run_mode(ps, mode: Mode, transmission: str, *, simulate, nominal_v: float, density_kg_l: float,
-             lower_heating_value_j_kg: float, progress=None) -> ModeResult:
-    """One running mode with the initial SOC searched for the electricity balance (§3-4)."""
+             lower_heating_value_j_kg: float, progress=None, gear_schedule=None) -> ModeResult:
+    """One running mode with the initial SOC searched for the electricity balance (§3-4);
+    ``gear_schedule`` a gear for every sample of the mode, or None (the ECU shifts)."""
     cycle = mode.cycle
+    gears = {} if gear_schedule is None else {"gear_schedule": gear_schedule}
     iterations: list[Iteration] = []
     runs = {}
 
     def balance(soc: float) -> float:
         if soc in runs:  # Brent's method starts by evaluating the bracket's ends again
             return runs[soc][2]
-        run = simulate(ps, cycle.time_s, cycle.speed_kmh, grade_pct=cycle.grade_pct, soc_pct=soc,
+        run = simulate(ps, cycle.time_s, cycle.speed_kmh, grade_pct=cycle.grade_pct, soc_pct=soc, **gears,
                        progress=None if progress is None else (lambda f: progress(mode.name, len(iterations), f)))
         names = CHANNELS[ps.model]
         fuel = fuel_from_operating_points(ps, run.time_s, run.channels[names.engine_speed],
@@ -320,16 +325,20 @@ class FuelEconomyResult:
 def fuel_economy(ps, spec: CategorySpec, transmission: str, *, intercity_file=None, nominal_v: float | None = None,
                  density_kg_l: float = DIESEL_DENSITY_KG_L,
                  lower_heating_value_j_kg: float = DIESEL_LOWER_HEATING_VALUE_J_KG, progress=None,
-                 jobs: int | None = None) -> FuelEconomyResult:
+                 jobs: int | None = None, shift_schedule=None, strategy=None) -> FuelEconomyResult:
     """The whole procedure of Ch.3 §3 for one vehicle (``transmission`` "none" for a series one).
+
+    Gear positions (Ch.1 §11): ``shift_schedule`` a file for the city mode (and the urban segment
+    of it), else for MT and AT ``strategy(ps, cycle)`` (:func:`hdhils.procedures.gears.full_load_schedule`
+    by default), also for the intercity mode; with an AMT the ECU shifts unless a file is given.
 
     The running modes are independent: with ``jobs`` > 1 (default: the machine's cores) they run in
     that many processes, the longest first; the results are those of a run one after another."""
-    if transmission in ("MT", "AT"):
-        raise HdhilsError(f"transmission {transmission}: its gear positions come from the TRIAS 5-8-2006 program "
-                          "(Ch.1 §11 (1)), which is not public; the full-load shift strategy is not written yet — "
-                          "use --transmission AMT (the ECU shifts)")
+    from hdhils.procedures import gears
     from hdhils.sim import parallel_sils, series_sils
+
+    if ps.model == "series" and shift_schedule is not None:
+        raise HdhilsError(f"{shift_schedule}: a series HEV has no transmission, so no gear positions (Ch.1 §11)")
 
     simulate = series_sils.simulate if ps.model == "series" else parallel_sils.simulate
     vehicle, notes = apply_category(ps, spec, transmission)
@@ -337,17 +346,26 @@ def fuel_economy(ps, spec: CategorySpec, transmission: str, *, intercity_file=No
     settings = dict(simulate=simulate, nominal_v=nominal, density_kg_l=density_kg_l,
                     lower_heating_value_j_kg=lower_heating_value_j_kg)
     modes = running_modes(intercity_file, intercity=spec.intercity_ratio_pct > 0.0)
-    results = _run_modes(vehicle, modes, transmission, settings, progress, jobs or os.cpu_count() or 1)
+    schedules = {}
+    for mode in modes:
+        if shift_schedule is not None and mode.name != "intercity":
+            schedules[mode.name] = gears.read_shift_schedule(shift_schedule, vehicle, mode.cycle)
+        elif transmission in ("MT", "AT"):
+            schedules[mode.name] = (strategy or gears.full_load_schedule)(vehicle, mode.cycle)
+    results = _run_modes(vehicle, modes, transmission, settings, schedules, progress, jobs or os.cpu_count() or 1)
     intercity_km_per_l = results["intercity"].km_per_l if "intercity" in results else math.nan  # not used at 0 %
     combined = combined_km_per_l(results["city"].km_per_l, intercity_km_per_l, spec.intercity_ratio_pct)
     return FuelEconomyResult(ps.source, ps.model, spec, transmission, results, combined, notes, nominal,
                              density_kg_l, lower_heating_value_j_kg)
 
 
-def _run_modes(vehicle, modes: list[Mode], transmission: str, settings: dict, progress, jobs: int) -> dict:
-    """``run_mode`` for every mode, in order of ``modes``; in ``jobs`` forked processes if > 1."""
+def _run_modes(vehicle, modes: list[Mode], transmission: str, settings: dict, schedules: dict, progress,
+               jobs: int) -> dict:
+    """``run_mode`` for every mode (gear positions from ``schedules`` by mode name), in order of
+    ``modes``; in ``jobs`` forked processes if > 1."""
     if jobs <= 1 or len(modes) == 1 or "fork" not in multiprocessing.get_all_start_methods():
-        return {m.name: run_mode(vehicle, m, transmission, progress=progress, **settings) for m in modes}
+        return {m.name: run_mode(vehicle, m, transmission, progress=progress, gear_schedule=schedules.get(m.name),
+                                 **settings) for m in modes}
     context = multiprocessing.get_context("fork")
     reports = context.Queue() if progress is not None else None
     longest_first = sorted(modes, key=lambda m: -m.cycle.duration_s)
@@ -355,7 +373,7 @@ def _run_modes(vehicle, modes: list[Mode], transmission: str, settings: dict, pr
     # parameter set cannot be), the modes and the results by pickling
     with ProcessPoolExecutor(min(jobs, len(modes)), mp_context=context, initializer=_worker_init,
                              initargs=(reports, vehicle, transmission, settings)) as pool:
-        futures = {m.name: pool.submit(_worker_run_mode, m) for m in longest_first}
+        futures = {m.name: pool.submit(_worker_run_mode, m, schedules.get(m.name)) for m in longest_first}
         while reports is not None and not all(f.done() for f in futures.values()):
             try:
                 progress(*reports.get(timeout=0.2))
@@ -371,8 +389,9 @@ def _worker_init(reports, vehicle, transmission: str, settings: dict):
     _worker.update(reports=reports, vehicle=vehicle, transmission=transmission, settings=settings)
 
 
-def _worker_run_mode(mode: Mode) -> ModeResult:
+def _worker_run_mode(mode: Mode, gear_schedule) -> ModeResult:
     """``run_mode`` in a worker process, its progress sent to the parent's queue."""
     reports = _worker["reports"]
     progress = None if reports is None else (lambda *item: reports.put(item))
-    return run_mode(_worker["vehicle"], mode, _worker["transmission"], progress=progress, **_worker["settings"])
+    return run_mode(_worker["vehicle"], mode, _worker["transmission"], progress=progress, gear_schedule=gear_schedule,
+                    **_worker["settings"])

@@ -10,8 +10,10 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from hdhils.control.driver import driver_force_n, driver_params, interp_uniform
-from hdhils.control.ecu_parallel import C_GEAR, choose_gear, ecu_params, ecu_state, ecu_step, rolling_start
+from hdhils.control.driver import driver_force_n, driver_params, held_uniform, interp_uniform
+from hdhils.control.ecu_parallel import (C_GEAR, choose_gear, ecu_params, ecu_state, ecu_step, rolling_start,
+                                        scheduled_gear)
+from hdhils.errors import HdhilsError
 from hdhils.plant import parallel as P
 from hdhils.plant.engine import E_FUEL_L, E_LAG, E_THROTTLE, compile_engine, engine_state, engine_step
 from hdhils.plant.motor import compile_motor_limits, max_drive_nm, max_regen_nm
@@ -22,11 +24,12 @@ CHANNELS = P.OUTPUTS + EXTRA
 
 
 @njit(cache=True)
-def run_closed_loop(plant, e, m, q, d, x, es, cs, aux, ref_t0, ref_step, ref_v, ref_grade, t0, n_steps, log_every, log,
-                    pos):
+def run_closed_loop(plant, e, m, q, d, x, es, cs, aux, ref_t0, ref_step, ref_v, ref_grade, ref_gear, t0, n_steps,
+                    log_every, log, pos):
     """Advance the closed loop ``n_steps`` from time ``t0``; returns (next log row, status, steps).
 
-    ``aux`` holds the driver's integral and the motor torque behind its time constant."""
+    ``aux`` holds the driver's integral and the motor torque behind its time constant;
+    ``ref_gear`` the gear positions on the trace's time base, or nothing (the ECU shifts)."""
     p, b, mm = plant.drive, plant.storage, plant.motor
     row = np.zeros(log.shape[1])
     integral = aux[0:1]
@@ -35,7 +38,10 @@ def run_closed_loop(plant, e, m, q, d, x, es, cs, aux, ref_t0, ref_step, ref_v, 
         t = t0 + (s + 1) * p.dt
         v_kmh = x[P.W_WHEEL] * p.rd * 3.6
         force, v_ref = driver_force_n(d, integral, t, x[P.W_WHEEL] * p.rd, ref_t0, ref_step, ref_v, p.dt)
-        gear = choose_gear(q, cs, v_kmh, p.dt)
+        if ref_gear.shape[0]:
+            gear = scheduled_gear(q, cs, held_uniform(ref_t0, ref_step, ref_gear, t))
+        else:
+            gear = choose_gear(q, cs, v_kmh, p.dt)
         k = P.gear_index(p.shift_axis, gear)
         rate = p.gear_rate[k]
         ratio = p.nf / rate if rate > 0.0 else 0.0
@@ -70,11 +76,14 @@ def run_closed_loop(plant, e, m, q, d, x, es, cs, aux, ref_t0, ref_step, ref_v, 
 
 
 def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | None = None,
-             log_rate_hz: float = 10.0, chunk_s: float = 10.0, matched_shifts: bool = True, progress=None) -> Run:
+             log_rate_hz: float = 10.0, chunk_s: float = 10.0, matched_shifts: bool = True, gear_schedule=None,
+             progress=None) -> Run:
     """Follow the speed trace (and the road's ``grade_pct``, the ``koubai`` input, on the same time
     base) with the reference ECU and the driver model (``matched_shifts``: see
     :mod:`hdhils.control.ecu_parallel`). A trace that starts above 0 km/h starts rolling at that
-    speed, engine running, clutch closed. ``progress(fraction)`` is called after every chunk."""
+    speed, engine running, clutch closed. ``gear_schedule``: a gear position for every sample of the
+    trace (Ch.1 §11 (1)) in place of the ECU's choice. ``progress(fraction)`` is called after every
+    chunk."""
     plant = P.compile_parallel(ps)
     p = plant.drive
     trace = checked_trace(p.dt, ref_time_s, ref_speed_kmh, grade_pct, log_rate_hz)
@@ -82,15 +91,20 @@ def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | 
     q = ecu_params(ps, matched_shifts=matched_shifts)
     soc = ps["initial_batt_capacity"] if soc_pct is None else soc_pct
     es, cs, aux = engine_state(e), ecu_state(2.0), np.zeros(2)
+    gears = np.zeros(0) if gear_schedule is None else np.ascontiguousarray(gear_schedule, dtype=float)
+    if gears.size and gears.shape != trace.time_s.shape:
+        raise HdhilsError("the gear schedule must give a gear for every sample of the reference speed")
     if trace.speed_kmh[0] > 0.0:
         rolling_start(q, cs, trace.speed_kmh[0])
+    if gears.size:
+        cs[C_GEAR] = gears[0]
     x = P.initial_state(plant, soc, cs[C_GEAR], trace.speed_kmh[0], trace.grade_pct[0])
     log = trace.new_log(len(CHANNELS))
     P.initial_outputs(log[0], plant, x, cs[C_GEAR])
 
     def advance(t0, n, pos):
         return run_closed_loop(plant, e, m, q, d, x, es, cs, aux, trace.time_s[0], trace.step_s, trace.speed_kmh,
-                               trace.grade_pct, t0, n, trace.steps_per_log, log, pos)
+                               trace.grade_pct, gears, t0, n, trace.steps_per_log, log, pos)
 
     rows = run_chunks(trace, p.dt, chunk_s, advance, P.check_status, progress)
     channels = {name: log[:rows, j] for j, name in enumerate(CHANNELS)}
