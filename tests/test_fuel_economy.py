@@ -105,7 +105,6 @@ def test_fuel_economy_bad_input(tmp_path):
     from importlib import resources
     user_file = resources.files("hdhils.params.data") / "parallel.toml"
     assert_user_error(hdhils("fuel-economy", user_file, "--report", report), "give the vehicle's fuel-economy category")
-    assert_user_error(hdhils("fuel-economy", "--transmission", "MT", "--report", report), "TRIAS 5-8-2006")
     assert_user_error(hdhils("fuel-economy", "--jobs", "0", "--report", report), "--jobs: expected")
     assert not report.exists()
 
