@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from hdhils.cycles.cycle import Cycle
+from hdhils.errors import HdhilsError
 from hdhils.params import reference
 from hdhils.procedures.categories import category_spec
 from hdhils.procedures.fuel import electricity_balance_ratio
@@ -136,10 +137,28 @@ def test_modes_run_in_processes_give_the_results_of_a_run_one_after_another():
     settings = dict(simulate=_fake_simulate(lambda soc: 0.004 * (soc - 37.3)), nominal_v=282.5, density_kg_l=0.835,
                     lower_heating_value_j_kg=43e6)
     seen = []
-    one_by_one = _run_modes(PS, modes, "AMT", settings, None, 1)
-    side_by_side = _run_modes(PS, modes, "AMT", settings, lambda *item: seen.append(item), 2)
+    one_by_one = _run_modes(PS, modes, "AMT", settings, {}, None, 1)
+    side_by_side = _run_modes(PS, modes, "AMT", settings, {}, lambda *item: seen.append(item), 2)
     assert list(side_by_side) == ["urban", "city", "intercity"]  # the order of the modes, not of completion
     for name, r in one_by_one.items():
         s = side_by_side[name]
         assert (s.km_per_l, s.initial_soc_pct, s.dE_over_C, len(s.iterations)) == \
             (r.km_per_l, r.initial_soc_pct, r.dE_over_C, len(r.iterations))
+
+
+def test_intercity_file_against_distance(tmp_path):
+    from hdhils.cycles import load_cycle
+
+    path = tmp_path / "intercity_d.csv"
+    # 1 km at 60 km/h (60 s), then 1 km rising linearly to 90 km/h (mean 75 km/h: 48 s) up a 2 % grade
+    path.write_text("distance_m,speed_kmh,grade_pct\n0,60,0\n1000,60,0\n2000,90,2\n")
+    c = load_cycle(path)
+    assert c.duration_s == pytest.approx(108.0, abs=1.0) and c.time_s[1] - c.time_s[0] == 1.0
+    assert c.distance_km == pytest.approx(2.0, rel=2e-3)
+    assert c.speed_kmh[30] == pytest.approx(60.0) and c.grade_pct[30] == 0.0 and c.grade_pct[-1] > 1.9
+    path.write_text("distance_m,speed_kmh\n0,60\n500,0\n")
+    with pytest.raises(HdhilsError, match=r"intercity_d.csv:3: speed 0 km/h; a distance-based mode needs"):
+        load_cycle(path)
+    path.write_text("distance_m,speed_kmh\n0,60\n0,60\n")
+    with pytest.raises(HdhilsError, match=r"intercity_d.csv:3: distance 0 m does not follow 0 m"):
+        load_cycle(path)

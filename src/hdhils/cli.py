@@ -492,8 +492,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="AMT: the ECU shifts (Ch.1 §11 (2)); MT, AT: gear positions from --shift-schedule or "
                         "hdhils's full-load strategy (§11 (1); TRIAS 5-8-2006 is not public); default AMT for a "
                         "parallel vehicle, none for a series one (it has no transmission)")
-    p.add_argument("--intercity", help="intercity mode CSV (time_s, speed_kmh[, grade_pct]); default: a stand-in, "
-                                       "marked provisional")
+    p.add_argument("--intercity", help="intercity mode CSV (time_s or distance_m, speed_kmh[, grade_pct]); default: "
+                                       "a stand-in, marked provisional")
     p.add_argument("--shift-schedule", help="CSV of gear positions vs time (time_s, gear) for JE05: the city mode "
                                              "and its urban segment (the intercity mode takes the full-load strategy)")
     p.add_argument("--intercity-ratio", type=float, help="intercity running ratio [%%] instead of the category's")

@@ -9,6 +9,13 @@ segment does not depend on that choice.
 A user's file is a CSV with ``time_s`` and ``speed_kmh`` columns and optionally ``grade_pct``
 (longitudinal gradient, the ``koubai`` input); time must start at or after 0, increase in equal
 steps (no gaps) and speeds must be finite and non-negative.
+
+A file may instead give the speed and gradient against distance (``distance_m`` in place of
+``time_s``; Ch.3 §3-3 allows an intercity mode "vs time or distance"): the reference's own time at
+each point is the integral of distance over speed (linear speed between the points, so the
+segment time is length / mean speed), and the trace is resampled every ``DISTANCE_STEP_S`` by
+linear interpolation. The speed must be positive (a stop has no length), distance increasing.
+The gradient is then applied at the reference's time, not at the vehicle's position.
 """
 from __future__ import annotations
 
@@ -18,11 +25,12 @@ from pathlib import Path
 
 import numpy as np
 
-from hdhils.csvio import parse_csv, read_text
+from hdhils.csvio import header_of, parse_csv, read_text
 from hdhils.errors import HdhilsError
 
 SHIPPED = {"je05": "je05.csv", "whvc": "whvc.csv", "hd-udds": "hd_udds.csv"}
 URBAN_START_S, URBAN_END_S = 644.0, 1410.0  # Ch.3 §3-3: the 644th to the 1410th second of JE05
+DISTANCE_STEP_S = 1.0  # time step of a trace made from a distance-based file
 
 
 @dataclass(frozen=True)
@@ -49,6 +57,8 @@ class Cycle:
 
 
 def _parse(text: str, where: str, name: str, source: str) -> Cycle:
+    if "distance_m" in header_of(text, where) and "time_s" not in header_of(text, where):
+        return _parse_distance(text, where, name, source)
     table = parse_csv(text, where, numeric=["time_s", "speed_kmh"], optional=["grade_pct"])
     time, speed = table.columns["time_s"], table.columns["speed_kmh"]
     grade = table.columns.get("grade_pct", np.zeros(time.size))
@@ -80,6 +90,25 @@ def load_cycle(spec: str | Path) -> Cycle:
     if not path.is_file():
         raise HdhilsError(f"{path}: no such file (shipped cycles: {', '.join([*SHIPPED, 'urban'])})")
     return _parse(read_text(path), str(path), path.stem, str(path))
+
+
+def _parse_distance(text: str, where: str, name: str, source: str) -> Cycle:
+    table = parse_csv(text, where, numeric=["distance_m", "speed_kmh"], optional=["grade_pct"])
+    distance, speed = table.columns["distance_m"], table.columns["speed_kmh"]
+    grade = table.columns.get("grade_pct", np.zeros(distance.size))
+    if distance.size < 2:
+        raise HdhilsError(f"{where}: a cycle needs two or more rows")
+    for k in np.flatnonzero(speed <= 0)[:1]:
+        raise HdhilsError(f"{table.where(k)}: speed {speed[k]:g} km/h; a distance-based mode needs a positive "
+                          "speed at every point (a stop has no length)")
+    for k in np.flatnonzero(np.diff(distance) <= 0)[:1]:
+        raise HdhilsError(f"{table.where(k + 1)}: distance {distance[k + 1]:g} m does not follow {distance[k]:g} m "
+                          "(it must increase)")
+    segment_s = np.diff(distance) / ((speed[1:] + speed[:-1]) / 2.0 / 3.6)
+    at = np.concatenate([[0.0], np.cumsum(segment_s)])
+    time = np.arange(0.0, at[-1] + 1e-9, DISTANCE_STEP_S)
+    return Cycle(name, time, np.interp(time, at, speed), np.interp(time, at, grade),
+                 f"{source} (distance-based, resampled every {DISTANCE_STEP_S:g} s)")
 
 
 def urban_mode() -> Cycle:
