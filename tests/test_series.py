@@ -123,6 +123,17 @@ def test_cli_simulate_and_check_series(tmp_path):
     assert r.returncode == 0, r.stderr
     header = out.read_text().splitlines()[0].split(",")
     assert {"Vehicle_Speed", "Motor_Speed", "Eng_Ne", "Gen_Tq", "RESS_SOC"} <= set(header)
+    import pyarrow.parquet as pq
+
+    pq_out = tmp_path / "r.parquet"
+    assert hdhils("simulate", "series", "--cycle", cycle, "-o", pq_out).returncode == 0
+    table = pq.read_table(pq_out)
+    csv_rows = np.genfromtxt(out, delimiter=",", names=True)
+    assert table.num_rows == csv_rows.size and table.schema.metadata[b"hdhils_model"] == b"series"
+    assert np.allclose(table.column("Vehicle_Speed").to_numpy(), csv_rows["Vehicle_Speed"], rtol=1e-5, atol=1e-9)
+    assert (pq_out.stat().st_mode & 0o777) != 0o600  # the umask's permissions, not the temporary's
+    assert_user_error(hdhils("simulate", "series", "--cycle", cycle, "-o", tmp_path / "r.xlsx"),
+                      "expected a .csv or .parquet output file")
     r = hdhils("check", "series", "--mode", "replay", "--json", tmp_path / "c.json")
     assert r.returncode == 3 and "generator torque" in r.stdout
     doc = json.loads((tmp_path / "c.json").read_text())

@@ -198,17 +198,22 @@ def cmd_fuel_calc(args) -> int:
 def cmd_simulate(args) -> int:
     from hdhils.cycles import load_cycle
     from hdhils.params import load
-    from hdhils.csvio import columns_csv
+    from hdhils.csvio import columns_csv, columns_parquet
     from hdhils.sim import parallel_sils, series_sils
 
     simulate = parallel_sils.simulate if args.model == "parallel" else series_sils.simulate
     ps = load(args.vehicle or args.model, args.model)
+    out = Path(args.output)
+    if out.suffix.lower() not in (".csv", ".parquet"):
+        raise HdhilsError(f"{out}: expected a .csv or .parquet output file")
     cycle = load_cycle(args.cycle)
     run = simulate(ps, cycle.time_s, cycle.speed_kmh, soc_pct=args.soc, log_rate_hz=args.log_rate)
-    out = Path(args.output)
-    if out.suffix.lower() != ".csv":
-        raise HdhilsError(f"{out}: only .csv output is written for now")
-    write_files_atomically({out: columns_csv("time_s", run.time_s, run.channels)})
+    if out.suffix.lower() == ".parquet":
+        content = columns_parquet("time_s", run.time_s, run.channels,
+                                  {"hdhils_model": args.model, "hdhils_vehicle": ps.source, "hdhils_cycle": cycle.source})
+    else:
+        content = columns_csv("time_s", run.time_s, run.channels)
+    write_files_atomically({out: content})
     distance = run.channels["Distance"][-1]
     print(f"{cycle.name}: {run.time_s[-1] - run.time_s[0]:.1f} s, {distance:.3f} km, fuel {run.fuel_l:.4f} L, "
           f"battery {run.delta_ah:+.4f} Ah; wrote {out} ({len(run.time_s)} rows at {args.log_rate:g} Hz)")
@@ -479,7 +484,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--vehicle", help="parameter set (default: the embedded reference set)")
     p.add_argument("--soc", type=float, help="initial SOC [%%] (default: initial_batt_capacity)")
     p.add_argument("--log-rate", type=float, default=10.0, help="logging rate [Hz], a whole number of steps")
-    p.add_argument("-o", "--output", required=True, help="CSV file of the logged channels")
+    p.add_argument("-o", "--output", required=True, help="file of the logged channels: .csv, or .parquet (needs the "
+                                                         "parquet extra: pip install 'hdhils[parquet]')")
     p.set_defaults(func=cmd_simulate)
 
     p = sub.add_parser("fuel-economy", help="fuel consumption rate by simulated running of city, intercity and urban "

@@ -84,3 +84,20 @@ def columns_csv(time_name: str, time_s, columns: dict, time_format: str = ".4f")
     for k, t in enumerate(time_s):
         lines.append(",".join([format(t, time_format)] + [f"{columns[n][k]:.6g}" for n in names]))
     return "\n".join(lines) + "\n"
+
+
+def columns_parquet(time_name: str, time_s, columns: dict, metadata: dict[str, str] | None = None) -> bytes:
+    """A time column and named columns as a Parquet file (float64 columns, ``metadata`` in the
+    schema); needs pyarrow (``pip install 'hdhils[parquet]'``)."""
+    try:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+    except ImportError:
+        raise HdhilsError("writing .parquet needs pyarrow: python -m pip install 'hdhils[parquet]' "
+                          "(or write .csv)") from None
+    table = pa.table({time_name: np.asarray(time_s, dtype=float),
+                      **{n: np.asarray(v, dtype=float) for n, v in columns.items()}})
+    table = table.replace_schema_metadata({k.encode(): v.encode() for k, v in (metadata or {}).items()})
+    sink = pa.BufferOutputStream()
+    pq.write_table(table, sink)
+    return sink.getvalue().to_pybytes()
