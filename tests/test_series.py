@@ -144,3 +144,22 @@ def test_cli_simulate_series_with_a_parallel_set_is_an_error(tmp_path):
     r = hdhils("simulate", "series", "--vehicle", "parallel", "--cycle", "je05", "-o", tmp_path / "r.csv")
     assert_user_error(r, "parallel parameter set, not series")
     assert not (tmp_path / "r.csv").exists()
+
+
+def test_engine_outputs_of_a_run_by_hand():
+    from hdhils.plant.engine import ENGINE_OUTPUTS
+
+    ref = reference_results("series")
+    run = simulate(PS, ref.time_s, ref["Vehicle Speed"], soc_pct=60.0)
+    c = run.channels
+    assert set(ENGINE_OUTPUTS) <= set(c)
+    rpm = c["Eng_Ne"]
+    # eg_loss and eg_max_trq of Attached Sheet 2 at the logged engine speed (linear on eg_rev)
+    at = np.flatnonzero(c["Gen_Tq"] < -119.9)[-10]  # generating at 1500 r/min, 1 s before the stop
+    assert c["EgLossTq"][at] == pytest.approx(np.interp(rpm[at], PS["eg_rev"], PS["eg_loss"]), rel=1e-3)
+    assert c["EgMaxTq"][at] == pytest.approx(np.interp(rpm[at], PS["eg_rev"], PS["eg_max_trq"]), rel=1e-3)
+    # without the accessory loss (-1 Nm in Sheet 2): one newton-metre more than EgDriveTq (from 0.5 s,
+    # when the engine's 0.01 s lag has taken up the accessory loss of the first step)
+    assert np.allclose(c["EgDriveTq_woLoss"][5:] - c["EgDriveTq"][5:], 1.0, atol=1e-6)
+    assert np.all((c["Eg_Tq_map_sirei"] >= 0.0) & (c["Eg_Tq_map_sirei"] <= 100.0))
+    assert c["Eg_Tq_map_sirei"][at] > 0.0 and c["Eg_Tq_map_sirei"][-1] == 0.0  # generating; fuel cut at the end

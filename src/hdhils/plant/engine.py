@@ -46,6 +46,7 @@ class EngineParams(NamedTuple):
     asr_p: float
     asr_i: float
     asr_d: float
+    loss: np.ndarray  # friction torque eg_loss over eg_rev, for the EgLossTq output
 
 
 E_LAG, E_STARTER, E_FUEL_L, E_POS, E_ASR_INT, E_ASR_ERR, E_THROTTLE, N_ENGINE_STATE = range(8)
@@ -58,7 +59,7 @@ def compile_engine(ps) -> EngineParams:
                         a("accessory_loss"), a("eg_fuel_rev"), a("eg_fuel_tq"), a("fuel_consumption"),
                         max(1, int(round(delay_s / ps["stepsize"]))), float(ps["eg_j_SIM"][0]), float(ps["ST_TQ"]),
                         float(ps["Rev_limit"]), float(ps["adj_EngASR_PID_P"]), float(ps["adj_EngASR_PID_I"]),
-                        float(ps["adj_EngASR_PID_D"]))
+                        float(ps["adj_EngASR_PID_D"]), a("eg_loss"))
 
 
 def engine_state(e: EngineParams) -> np.ndarray:
@@ -128,3 +129,19 @@ def engine_step(e, s, speed_rpm, throttle_pct, firing, starter_on, rev_control, 
         flow, _ = interp2(e.fuel_rev, e.fuel_tq, e.fuel_map_l_h, speed_rpm, s[E_LAG], CLAMP)
         s[E_FUEL_L] += max(flow, 0.0) * dt / 3600.0
     return s[E_LAG] + s[E_STARTER]
+
+
+# Table 2/3 engine outputs computed from the state at a logged step (not every step)
+ENGINE_OUTPUTS = ("EgLossTq", "EgMaxTq", "EgDriveTq_woLoss", "Eg_Tq_map_sirei")
+
+
+@njit(cache=True, inline="always")
+def engine_outputs(e, s, speed_rpm, row, k):
+    """``row[k:k + 4]`` = :data:`ENGINE_OUTPUTS`: the friction torque and the maximum torque at the
+    speed (``eg_loss``, ``eg_max_trq``), the generated torque without the accessory loss, and the
+    torque map's command (the throttle applied, %)."""
+    accessory, _ = interp1(e.rev, e.accessory, speed_rpm, CLAMP)
+    row[k], _ = interp1(e.rev, e.loss, speed_rpm, CLAMP)
+    row[k + 1], _ = interp1(e.rev, e.max_torque, speed_rpm, CLAMP)
+    row[k + 2] = s[E_LAG] + s[E_STARTER] - accessory
+    row[k + 3] = s[E_THROTTLE]

@@ -15,12 +15,15 @@ from hdhils.control.ecu_parallel import (C_GEAR, choose_gear, ecu_params, ecu_st
                                         scheduled_gear)
 from hdhils.errors import HdhilsError
 from hdhils.plant import parallel as P
-from hdhils.plant.engine import E_FUEL_L, E_LAG, E_THROTTLE, compile_engine, engine_state, engine_step
+from hdhils.plant.engine import (E_FUEL_L, E_LAG, E_THROTTLE, ENGINE_OUTPUTS, compile_engine, engine_outputs,
+                                 engine_state, engine_step)
 from hdhils.plant.motor import compile_motor_limits, max_drive_nm, max_regen_nm
 from hdhils.sim.trace import Run, checked_trace, log_time_s, run_chunks  # noqa: F401 (Run: the result type)
 
-EXTRA = ("Fuel_Consumption", "driver_force_N", "throttle_pct", "v_ref_kmh", "Motor_Tq_ref")
+EXTRA = ("Fuel_Consumption", "driver_force_N", "throttle_pct", "v_ref_kmh", "Motor_Tq_ref", "EgDriveTq", "Motor_Current",
+         "MotorDriveTqMax", "MotorRegenTqMax") + ENGINE_OUTPUTS
 CHANNELS = P.OUTPUTS + EXTRA
+MOTOR_POWER = P.OUTPUTS.index("Motor_Power")
 
 
 @njit(cache=True)
@@ -70,6 +73,11 @@ def run_closed_loop(plant, e, m, q, d, x, es, cs, aux, ref_t0, ref_step, ref_v, 
             row[n + 2] = es[E_THROTTLE]
             row[n + 3] = v_ref
             row[n + 4] = motor_cmd
+            row[n + 5] = t_e
+            row[n + 6] = row[MOTOR_POWER] / x[P.V_TERMINAL]
+            row[n + 7] = max_drive
+            row[n + 8] = max_regen
+            engine_outputs(e, es, ne, row, n + 9)
             log[pos, :] = row
             pos += 1
     return pos, 0, n_steps

@@ -14,14 +14,14 @@ from numba import njit
 from hdhils.control.driver import driver_force_n, driver_params, interp_uniform
 from hdhils.control.ecu_series import series_ecu_params, series_ecu_state, series_ecu_step
 from hdhils.plant import series as S
-from hdhils.plant.engine import E_FUEL_L, compile_engine, engine_state, engine_step
+from hdhils.plant.engine import E_FUEL_L, ENGINE_OUTPUTS, compile_engine, engine_outputs, engine_state, engine_step
 from hdhils.plant.generator import (N_GENERATOR_STATE, generator_map, generator_step, power_command_nm,
                                     speed_control_nm)
 from hdhils.plant.motor import compile_motor_limits, max_drive_nm, max_regen_nm
 from hdhils.sim.trace import Run, checked_trace, log_time_s, run_chunks
 
 EXTRA = ("Fuel_Consumption", "driver_force_N", "v_ref_kmh", "Motor_Tq_ref", "MotorDriveTqMax", "MotorRegenTqMax",
-         "ECU_ref_Power", "Gen_ref_rev", "Engine_Start_active", "full_demand")
+         "ECU_ref_Power", "Gen_ref_rev", "Engine_Start_active", "full_demand") + ENGINE_OUTPUTS
 CHANNELS = S.OUTPUTS + EXTRA
 
 
@@ -75,6 +75,7 @@ def run_closed_loop(sp, e, m, q, d, x, es, gs, cs, aux, ref_t0, ref_step, ref_v,
             row[n + 7] = gen_ref if speed_mode else 0.0
             row[n + 8] = 1.0 if speed_mode else 0.0
             row[n + 9] = 1.0 if full else 0.0
+            engine_outputs(e, es, ne, row, n + 10)
             log[pos, :] = row
             pos += 1
     return pos, 0, n_steps
