@@ -35,10 +35,9 @@ from hdhils.plant.driveline import (ACC_WHEEL, AH_OUT, DISTANCE_M, N_STATE, RESI
                                     STATE_COMPONENTS, V_TERMINAL, W_DIFF, W_ENGINE, W_INPUT, W_WHEEL, DrivelineParams,
                                     StorageParams, compile_storage, initial_state, mechanics_step, roll,
                                     state_status, status_error, storage_step, through_gear)
-from hdhils.plant.generator import GeneratorParams, compile_generator, generator_map
+from hdhils.plant.generator import KW, GeneratorParams, compile_generator, generator_map
 from hdhils.plant.motor import MotorMaps, compile_motor_maps, motor_power_w
 
-KW = 1000.0
 SERIES_STATE_COMPONENTS = tuple(c.replace("transmission input speed", "motor speed")
                                 .replace("engine speed", "engine-generator speed") for c in STATE_COMPONENTS)
 
