@@ -11,27 +11,21 @@ import argparse
 import json
 import time
 
-from hdhils.cycles import load_cycle
 from hdhils.params import reference
 from hdhils.procedures.categories import category_spec
-from hdhils.procedures.fuel_economy import fuel_economy
-from hdhils.sim import parallel_sils, series_sils
-
-SETUP = {"parallel": ("T5", "AMT", parallel_sils.simulate), "series": ("BR5", "none", series_sils.simulate)}
+from hdhils.procedures.fuel_economy import DEFAULT_CATEGORY, default_transmission, fuel_economy
+from hdhils.sim import simulator
+from warm_up import warm_up_s
 
 
 def main():
     parser = argparse.ArgumentParser()
-    parser.add_argument("--vehicle", choices=sorted(SETUP), default="parallel")
+    parser.add_argument("--vehicle", choices=sorted(DEFAULT_CATEGORY), default="parallel")
     vehicle = parser.parse_args().vehicle
-    category, transmission, simulate = SETUP[vehicle]
     ps = reference(vehicle)
-    cycle = load_cycle("je05")
+    compile_s = warm_up_s(simulator(vehicle), ps)
     t0 = time.perf_counter()
-    simulate(ps, cycle.time_s[:3], cycle.speed_kmh[:3])
-    compile_s = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    result = fuel_economy(ps, category_spec(category), transmission)
+    result = fuel_economy(ps, category_spec(DEFAULT_CATEGORY[vehicle]), default_transmission(vehicle))
     wall = time.perf_counter() - t0
     runs = sum(len(m.iterations) for m in result.modes.values())
     simulated = sum(len(m.iterations) * (m.run.time_s[-1] - m.run.time_s[0]) for m in result.modes.values())

@@ -13,19 +13,18 @@ import time
 
 from hdhils.cycles import load_cycle
 from hdhils.params import reference
-from hdhils.sim import parallel_sils, series_sils
+from hdhils.sim import simulator
+from warm_up import warm_up_s
 
 
 def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--model", choices=["parallel", "series"], default="parallel")
     model = parser.parse_args().model
-    simulate = (parallel_sils if model == "parallel" else series_sils).simulate
+    simulate = simulator(model)
     ps = reference(model)
     cycle = load_cycle("je05")
-    t0 = time.perf_counter()
-    simulate(ps, cycle.time_s[:3], cycle.speed_kmh[:3])
-    compile_s = time.perf_counter() - t0
+    compile_s = warm_up_s(simulate, ps)
     t0 = time.perf_counter()
     run = simulate(ps, cycle.time_s, cycle.speed_kmh)
     wall = time.perf_counter() - t0

@@ -11,7 +11,7 @@ from hdhils.control.ecu_series import (CRANKING, GENERATING, OFF, S_GEN_NM, S_MO
 from hdhils.params import reference
 from hdhils.plant import series as S
 from hdhils.plant.driveline import through_gear
-from hdhils.plant.generator import generator_map
+from hdhils.plant.generator import generator_power_w, generator_torque_nm
 from hdhils.procedures.operation_check import check_results
 from hdhils.procedures.reference_results import reference_results
 from hdhils.procedures.replay import run_series_replay
@@ -27,7 +27,7 @@ def test_generator_map_extrapolates_the_torque_axis_as_sheet_4_needs():
     # 3345 r/min, 120 Nm generating, 310 V (Sheet 4, 20-35 s). By hand from gen_elepower_reduction:
     # 2600 r/min: -60 kW at 100 Nm, -50 at 90 -> -80 at 120; 3900 r/min: -70, -60 -> -90;
     # weight (3345 - 2600) / 1300 = 0.57308 -> -85.731 kW. gen_tq_reduction is -T there.
-    torque, power_w = generator_map(SP.gen, 3345.0, -120.0, 310.0)
+    torque, power_w = (f(SP.gen, 3345.0, -120.0, 310.0) for f in (generator_torque_nm, generator_power_w))
     assert torque == pytest.approx(-120.0, abs=1e-9)
     assert power_w == pytest.approx(-1000.0 * (80.0 + 10.0 * 745.0 / 1300.0), rel=1e-12)
     # the battery of Sheet 4 at 30.0 s: motor 49.80 kW (maps at 8499.93 r/min, 26.20 Nm), 3 A of

@@ -199,9 +199,9 @@ def cmd_simulate(args) -> int:
     from hdhils.cycles import load_cycle
     from hdhils.params import load
     from hdhils.csvio import columns_csv, columns_parquet
-    from hdhils.sim import parallel_sils, series_sils
+    from hdhils.sim import simulator
 
-    simulate = parallel_sils.simulate if args.model == "parallel" else series_sils.simulate
+    simulate = simulator(args.model)
     ps = load(args.vehicle or args.model, args.model)
     out = Path(args.output)
     if out.suffix.lower() not in (".csv", ".parquet"):
@@ -218,11 +218,6 @@ def cmd_simulate(args) -> int:
     print(f"{cycle.name}: {run.time_s[-1] - run.time_s[0]:.1f} s, {distance:.3f} km, fuel {run.fuel_l:.4f} L, "
           f"battery {run.delta_ah:+.4f} Ah; wrote {out} ({len(run.time_s)} rows at {args.log_rate:g} Hz)")
     return 0
-
-
-# the embedded parallel set's 6000 kg is nearest T5's test mass, 5735.5 kg; the series set's 12000 kg
-# (Sheet 2: gross weight 15200 kg, a bus whose motor limits it to 61 km/h) is BR5's 11962.5 kg
-DEFAULT_CATEGORY = {"parallel": "T5", "series": "BR5"}
 
 
 def _progress_printer():
@@ -245,14 +240,14 @@ def cmd_fuel_economy(args) -> int:
     from hdhils.params import load
     from hdhils.params.io import MODELS
     from hdhils.procedures.categories import category_spec
-    from hdhils.procedures.fuel_economy import fuel_economy
+    from hdhils.procedures.fuel_economy import DEFAULT_CATEGORY, default_transmission, fuel_economy
     from hdhils.report.fuel_economy import build_report, table_text
     from hdhils.report.html import render
 
     if args.jobs is not None and args.jobs < 1:
         raise HdhilsError(f"--jobs: expected a number of processes of 1 or more, found {args.jobs}")
     ps = load(args.vehicle)
-    transmission = args.transmission or ("none" if ps.model == "series" else "AMT")
+    transmission = args.transmission or default_transmission(ps.model)
     category = args.category or DEFAULT_CATEGORY.get(args.vehicle)
     if category is None:
         raise HdhilsError(f"{args.vehicle}: give the vehicle's fuel-economy category with --category (T1..T11, "

@@ -67,18 +67,25 @@ def _trilinear(table, i0, i1, t, j0, j1, u, k0, k1, w):
 
 
 @njit(cache=True, inline="always")
-def generator_map(g, speed_rpm, torque_cmd_nm, voltage_v):
-    """(torque [Nm], electric power [W]) for the torque command at speed and voltage: the drive
-    maps for a positive command (motoring), the regeneration maps for a negative one; the
-    torque axis extrapolated."""
+def _read(g, table, speed_rpm, torque_cmd_nm, voltage_v):
+    """``table`` over speed x |torque command| x voltage, the torque axis extrapolated."""
     i0, i1, t, _ = bracket(g.rpm_axis, speed_rpm, CLAMP)
     j0, j1, u, _ = bracket(g.torque_axis, abs(torque_cmd_nm), EXTRAPOLATE)
     k0, k1, w, _ = bracket(g.voltage_axis, voltage_v, CLAMP)
-    if torque_cmd_nm >= 0.0:
-        return (_trilinear(g.tq_drive, i0, i1, t, j0, j1, u, k0, k1, w),
-                _trilinear(g.p_drive_w, i0, i1, t, j0, j1, u, k0, k1, w))
-    return (_trilinear(g.tq_regen, i0, i1, t, j0, j1, u, k0, k1, w),
-            _trilinear(g.p_regen_w, i0, i1, t, j0, j1, u, k0, k1, w))
+    return _trilinear(table, i0, i1, t, j0, j1, u, k0, k1, w)
+
+
+@njit(cache=True, inline="always")
+def generator_torque_nm(g, speed_rpm, torque_cmd_nm, voltage_v):
+    """The torque [Nm] for the torque command at speed and voltage: the drive map for a positive
+    command (motoring), the regeneration map for a negative one."""
+    return _read(g, g.tq_drive if torque_cmd_nm >= 0.0 else g.tq_regen, speed_rpm, torque_cmd_nm, voltage_v)
+
+
+@njit(cache=True, inline="always")
+def generator_power_w(g, speed_rpm, torque_cmd_nm, voltage_v):
+    """The electric power [W] for the torque command, as :func:`generator_torque_nm`."""
+    return _read(g, g.p_drive_w if torque_cmd_nm >= 0.0 else g.p_regen_w, speed_rpm, torque_cmd_nm, voltage_v)
 
 
 @njit(cache=True, inline="always")

@@ -35,7 +35,7 @@ from hdhils.plant.driveline import (ACC_WHEEL, AH_OUT, DISTANCE_M, N_STATE, RESI
                                     STATE_COMPONENTS, V_TERMINAL, W_DIFF, W_ENGINE, W_INPUT, W_WHEEL, DrivelineParams,
                                     StorageParams, compile_storage, initial_state, mechanics_step, roll,
                                     state_status, status_error, storage_step, through_gear)
-from hdhils.plant.generator import KW, GeneratorParams, compile_generator, generator_map
+from hdhils.plant.generator import KW, GeneratorParams, compile_generator, generator_power_w
 from hdhils.plant.motor import MotorMaps, compile_motor_maps, motor_power_w
 
 SERIES_STATE_COMPONENTS = tuple(c.replace("transmission input speed", "motor speed")
@@ -107,7 +107,7 @@ def series_step(p, b, mm, g, motor_num, x, t_engine, t_gen, t_m, brake_n, slope_
     motor_rpm = x[W_INPUT] * RPM
     p_motor = motor_power_w(mm, motor_rpm, volt, t_m) * motor_num
     gen_rpm = x[W_ENGINE] * g.ratio * RPM
-    _, p_gen = generator_map(g, gen_rpm, t_gen, volt)
+    p_gen = generator_power_w(g, gen_rpm, t_gen, volt)
     current = storage_step(b, x, p_motor + p_gen)
     if write:
         out_row[0] = x[W_WHEEL] * p.rd * 3.6

@@ -113,6 +113,14 @@ class ModelChannels:
 CHANNELS = {"parallel": ModelChannels("Speed_Out", "Ne_rpm_Out", "Eng_Tq"),
             "series": ModelChannels("Vehicle_Speed", "Eng_Ne", "EgDriveTq")}
 NO_TRANSMISSION = "none"
+# the embedded parallel set's 6000 kg is nearest T5's test mass, 5735.5 kg; the series set's 12000 kg
+# (Sheet 2: gross weight 15200 kg, a bus whose motor limits it to 61 km/h) is BR5's 11962.5 kg
+DEFAULT_CATEGORY = {"parallel": "T5", "series": "BR5"}
+
+
+def default_transmission(model: str) -> str:
+    """AMT for a parallel vehicle (the reference ECU shifts), none for a series one."""
+    return NO_TRANSMISSION if model == "series" else "AMT"
 
 
 def apply_category(ps, spec: CategorySpec, transmission: str):
@@ -209,10 +217,10 @@ def trace_masks(run, ref: Cycle):
     starts = ref.time_s[1:][(ref.speed_kmh[:-1] <= 0.0) & (ref.speed_kmh[1:] > 0.0)] - 1.0
     for s in starts:
         excluded |= (t >= s) & (t <= s + START_EXCLUDED_S)
-    settled = np.abs(ch["Motor_Tq"] - ch["Motor_Tq_ref"]) <= 1e-6 * np.maximum(1.0, np.abs(ch["Motor_Tq_ref"]))
     if "shift_p" in ch:  # parallel: gear changes; full throttle with the motor at its assist limit
         for s in t[1:][np.diff(ch["shift_p"]) != 0]:
             excluded |= np.abs(t - s) <= SHIFT_EXCLUDED_S
+        settled = np.abs(ch["Motor_Tq"] - ch["Motor_Tq_ref"]) <= 1e-6 * np.maximum(1.0, np.abs(ch["Motor_Tq_ref"]))
         exempt = (ch["throttle_pct"] >= 100.0 - 1e-9) & (ch["Motor_Tq_ref"] > 0.0) & settled
     else:  # series: the driver asks more of the traction motor than its maximum (none at its rotation limit)
         exempt = ch["full_demand"] > 0.5
@@ -335,12 +343,12 @@ def fuel_economy(ps, spec: CategorySpec, transmission: str, *, intercity_file=No
     The running modes are independent: with ``jobs`` > 1 (default: the machine's cores) they run in
     that many processes, the longest first; the results are those of a run one after another."""
     from hdhils.procedures import gears
-    from hdhils.sim import parallel_sils, series_sils
+    from hdhils.sim import simulator
 
     if ps.model == "series" and shift_schedule is not None:
         raise HdhilsError(f"{shift_schedule}: a series HEV has no transmission, so no gear positions (Ch.1 §11)")
 
-    simulate = series_sils.simulate if ps.model == "series" else parallel_sils.simulate
+    simulate = simulator(ps.model)
     vehicle, notes = apply_category(ps, spec, transmission)
     nominal = nominal_voltage_v(vehicle) if nominal_v is None else float(nominal_v)
     settings = dict(simulate=simulate, nominal_v=nominal, density_kg_l=density_kg_l,

@@ -23,7 +23,7 @@ import numpy as np
 from hdhils.params import reference
 from hdhils.plant import parallel as P
 from hdhils.procedures.reference_results import reference_results
-from hdhils.procedures.sils import SHEET_COLUMNS
+from hdhils.procedures.sils import SERIES_SHEET_COLUMNS, SHEET_COLUMNS
 
 CLUTCH_SLIP_RPM = 30.0
 
@@ -113,12 +113,6 @@ def series_replay_inputs(sp, ref) -> np.ndarray:
     stopped = ref["Vehicle Speed"] <= 0.0
     u[stopped & (ref.time_s > 10.0), S.IN_BRAKE_N] = 5000.0  # holding at the end
     return u
-
-
-SERIES_SHEET_COLUMNS = {"Vehicle Speed": "Vehicle_Speed", "Motor Speed": "Motor_Speed", "Motor Tq": "Motor_Tq",
-                        "RESS Current": "RESS_Current", "RESS SOC": "RESS_SOC", "RESS Voltage": "RESS_Voltage",
-                        "Eng_Ne": "Eng_Ne", "EgDrive Tq": "EgDriveTq", "Gen speed": "Gen_speed",
-                        "Gen_Tq Nm": "Gen_Tq"}
 
 
 def run_series_replay(ps=None):

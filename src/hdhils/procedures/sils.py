@@ -17,6 +17,11 @@ SHEET_COLUMNS = {"Speed Out": "Speed_Out", "Motor Rev": "Motor_Rev", "Motor Tq":
                  "Ne_rpm Out": "Ne_rpm_Out", "RESS Current": "RESS_Current", "RESS SOC": "RESS_SOC",
                  "RESS Voltage": "RESS_Voltage", "Eng Tq": "Eng_Tq", "shift_p": "shift_p"}
 
+SERIES_SHEET_COLUMNS = {"Vehicle Speed": "Vehicle_Speed", "Motor Speed": "Motor_Speed", "Motor Tq": "Motor_Tq",
+                        "RESS Current": "RESS_Current", "RESS SOC": "RESS_SOC", "RESS Voltage": "RESS_Voltage",
+                        "Eng_Ne": "Eng_Ne", "EgDrive Tq": "EgDriveTq", "Gen speed": "Gen_speed",
+                        "Gen_Tq Nm": "Gen_Tq"}
+
 
 def run_parallel_sils(ps=None):
     """Run the closed loop on the sheet's speed: (time, channels under the sheet's column names)."""
@@ -29,8 +34,6 @@ def run_parallel_sils(ps=None):
 def run_series_sils(ps=None):
     """Run the series closed loop on Attached Sheet 4's speed from its 60 % SOC: (time, channels
     under the sheet's column names)."""
-    from hdhils.procedures.replay import SERIES_SHEET_COLUMNS
-
     ps = ps or reference("series")
     ref = reference_results("series")
     run = series_sils.simulate(ps, ref.time_s, ref["Vehicle Speed"], soc_pct=float(ref["RESS SOC"][0]))

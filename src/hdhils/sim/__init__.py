@@ -1,1 +1,13 @@
-"""Simulation: the signal interface of the HEV models (Ch.1 §9) and, later, the kernel."""
+"""Simulation: the signal interface of the HEV models (Ch.1 §9) and their closed-loop runs."""
+
+
+def simulator(model: str):
+    """The closed-loop ``simulate`` of a model: :func:`hdhils.sim.parallel_sils.simulate` or
+    :func:`hdhils.sim.series_sils.simulate` (imported on demand)."""
+    if model == "parallel":
+        from hdhils.sim.parallel_sils import simulate
+    elif model == "series":
+        from hdhils.sim.series_sils import simulate
+    else:
+        raise ValueError(f"no closed-loop simulation for a {model!r} model")
+    return simulate

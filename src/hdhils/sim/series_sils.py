@@ -15,7 +15,7 @@ from hdhils.control.driver import driver_force_n, driver_params, interp_uniform
 from hdhils.control.ecu_series import series_ecu_params, series_ecu_state, series_ecu_step
 from hdhils.plant import series as S
 from hdhils.plant.engine import E_FUEL_L, ENGINE_OUTPUTS, compile_engine, engine_outputs, engine_state, engine_step
-from hdhils.plant.generator import (N_GENERATOR_STATE, generator_map, generator_step, power_command_nm,
+from hdhils.plant.generator import (N_GENERATOR_STATE, generator_step, generator_torque_nm, power_command_nm,
                                     speed_control_nm)
 from hdhils.plant.motor import compile_motor_limits, max_drive_nm, max_regen_nm
 from hdhils.sim.trace import Run, checked_trace, log_time_s, run_chunks
@@ -55,7 +55,7 @@ def run_closed_loop(sp, e, m, q, d, x, es, gs, cs, aux, ref_t0, ref_step, ref_v,
             gen_cmd = speed_control_nm(g, gs, gen_rpm, gen_ref, q.starter_nm, p.dt)
         else:
             gen_cmd = power_command_nm(power_kw, gen_rpm)
-        gen_tq, _ = generator_map(g, gen_rpm, gen_cmd, volt)
+        gen_tq = generator_torque_nm(g, gen_rpm, gen_cmd, volt)
         t_gen = generator_step(g, gs, gen_tq, p.dt)
         aux[1] += (motor_cmd - aux[1]) * p.dt / max(m.tau_s, p.dt)  # §6-2: time constant tcm1
         write = (s + 1) % log_every == 0
