@@ -28,6 +28,22 @@ from hdhils.procedures.sils import SERIES_SHEET_COLUMNS, SHEET_COLUMNS
 CLUTCH_SLIP_RPM = 30.0
 
 
+def brake_for_deceleration_n(p: P.DrivelineParams, k: int, drive_nm: float, j_input: float, speed_kmh: float,
+                             accel_m_s2: float) -> float:
+    """The brake force [N] at the tyres that the plant's equation of motion needs, besides the
+    torque ``drive_nm`` at the transmission input (gear index ``k``) and the running resistance,
+    to decelerate at ``accel_m_s2``; never negative. ``j_input`` is the inertia turning with the
+    input shaft."""
+    rate = p.gear_rate[k]
+    ratio = p.nf / rate if rate > 0 else 0.0
+    eff = p.tm_eff[k] * p.diff_eff
+    e = eff if drive_nm >= 0 else 1.0 / eff
+    j_wheel_side = p.j_wheel + p.j_diff + p.gear_j[k] * p.nf ** 2 + ratio * ratio * e * j_input
+    resist = (p.la + p.lb * speed_kmh + p.lc * speed_kmh ** 2) * p.g * p.rd + p.cf1 * speed_kmh / 3.6 / p.rd
+    t_brake = P.through_gear(drive_nm, ratio, eff) - resist - j_wheel_side * accel_m_s2 / p.rd
+    return max(t_brake, 0.0) / p.rd
+
+
 def parallel_replay_inputs(p: P.DrivelineParams, ref) -> np.ndarray:
     """Inputs at each row of the sheet (rows x N_INPUT), clutch and brake reconstructed."""
     n = ref.time_s.size
@@ -44,19 +60,10 @@ def parallel_replay_inputs(p: P.DrivelineParams, ref) -> np.ndarray:
         if a >= 0.0 or ref["Motor Tq"][k] > 0.0:
             continue
         idx = int(np.flatnonzero(p.shift_axis == ref["shift_p"][k])[0])
-        rate = p.gear_rate[idx]
-        ratio = p.nf / rate if rate > 0 else 0.0
-        eff = p.tm_eff[idx] * p.diff_eff
         drive = (ref["Eng Tq"][k] if engaged[k] else 0.0) + P.motor_at_input(ref["Motor Tq"][k], p.motor_ratio,
                                                                               p.reduce_eff)
-        e = eff if drive >= 0 else 1.0 / eff
         j_in = p.j_input + (p.j_engine if engaged[k] else 0.0)
-        j_c = p.j_wheel + p.gear_j[idx] * p.nf ** 2
-        v_kmh = ref["Speed Out"][k]
-        resist = (p.la + p.lb * v_kmh + p.lc * v_kmh ** 2) * p.g * p.rd + p.cf1 * v[k] / p.rd
-        wheel_drive = P.through_gear(drive, ratio, eff)
-        t_brake = wheel_drive - resist - (j_c + ratio * ratio * e * j_in) * a / p.rd
-        u[k, P.IN_BRAKE_N] = max(t_brake, 0.0) / p.rd
+        u[k, P.IN_BRAKE_N] = brake_for_deceleration_n(p, idx, drive, j_in, ref["Speed Out"][k], a)
     stopped = ref["Speed Out"] <= 0.0
     u[stopped & (ref.time_s > 10.0), P.IN_BRAKE_N] = 5000.0  # holding at the end
     return u
@@ -96,20 +103,13 @@ def series_replay_inputs(sp, ref) -> np.ndarray:
     u[:, S.IN_ENGINE_TQ] = ref["EgDrive Tq"]
     u[:, S.IN_GEN_TQ] = ref["Gen_Tq Nm"]
     u[:, S.IN_MOTOR_TQ] = ref["Motor Tq"]
-    ratio = p.nf / p.gear_rate[0]
-    eff = p.tm_eff[0] * p.diff_eff
     v = ref["Vehicle Speed"] / 3.6
     for k in range(n - 1):
         a = (v[k + 1] - v[k]) / (ref.time_s[k + 1] - ref.time_s[k])
         t_m = ref["Motor Tq"][k] * sp.motor_num
         if a >= 0.0 or t_m > 0.0:
             continue
-        e = eff if t_m >= 0 else 1.0 / eff
-        j_total = p.j_wheel + p.j_diff + p.gear_j[0] * p.nf ** 2 + ratio * ratio * e * p.j_input
-        v_kmh = ref["Vehicle Speed"][k]
-        resist = (p.la + p.lb * v_kmh + p.lc * v_kmh ** 2) * p.g * p.rd + p.cf1 * v[k] / p.rd
-        t_brake = P.through_gear(t_m, ratio, eff) - resist - j_total * a / p.rd
-        u[k, S.IN_BRAKE_N] = max(t_brake, 0.0) / p.rd
+        u[k, S.IN_BRAKE_N] = brake_for_deceleration_n(p, 0, t_m, p.j_input, ref["Vehicle Speed"][k], a)
     stopped = ref["Vehicle Speed"] <= 0.0
     u[stopped & (ref.time_s > 10.0), S.IN_BRAKE_N] = 5000.0  # holding at the end
     return u
