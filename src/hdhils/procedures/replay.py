@@ -78,16 +78,20 @@ def run_parallel_replay(ps=None):
     u = parallel_replay_inputs(p, ref)
     x = P.initial_state(plant, ref["RESS SOC"][0], ref["shift_p"][0])
     x[P.V_TERMINAL] = ref["RESS Voltage"][0]
-    n = ref.time_s.size
-    log = np.zeros((n, P.N_OUTPUT))
+    log = np.zeros((ref.time_s.size, P.N_OUTPUT))
     P.initial_outputs(log[0], plant, x, ref["shift_p"][0])
-    steps = int(round((ref.time_s[1] - ref.time_s[0]) / p.dt))
+    _replay(P, plant, p.dt, x, u, ref, log)
+    return ref.time_s, {sheet: log[:, P.OUTPUTS.index(name)] for sheet, name in SHEET_COLUMNS.items()}
+
+
+def _replay(model, plant, dt: float, x: np.ndarray, u: np.ndarray, ref, log: np.ndarray) -> None:
+    """Advance ``model``'s plant (:mod:`hdhils.plant.parallel` or ``.series``) row by row of the
+    sheet, the inputs ramped over each 0.1 s; ``log`` gets a row per sheet row after its first."""
+    steps = int(round((ref.time_s[1] - ref.time_s[0]) / dt))
     pos = 1
-    for k in range(n - 1):
-        pos, status, done = P.advance(plant, x, u[k], u[k + 1], steps, steps, log, pos)
-        P.check_status(status, ref.time_s[k] + done * p.dt)
-    channels = {sheet: log[:, P.OUTPUTS.index(name)] for sheet, name in SHEET_COLUMNS.items()}
-    return ref.time_s, channels
+    for k in range(ref.time_s.size - 1):
+        pos, status, done = model.advance(plant, x, u[k], u[k + 1], steps, steps, log, pos)
+        model.check_status(status, ref.time_s[k] + done * dt)
 
 
 def series_replay_inputs(sp, ref) -> np.ndarray:
@@ -125,12 +129,7 @@ def run_series_replay(ps=None):
     u = series_replay_inputs(sp, ref)
     x = S.series_initial_state(sp, ref["RESS SOC"][0])
     x[S.V_TERMINAL] = ref["RESS Voltage"][0]
-    n = ref.time_s.size
-    log = np.zeros((n, S.N_OUTPUT))
+    log = np.zeros((ref.time_s.size, S.N_OUTPUT))
     S.initial_outputs(log[0], sp, x)
-    steps = int(round((ref.time_s[1] - ref.time_s[0]) / sp.drive.dt))
-    pos = 1
-    for k in range(n - 1):
-        pos, status, done = S.advance(sp, x, u[k], u[k + 1], steps, steps, log, pos)
-        S.check_status(status, ref.time_s[k] + done * sp.drive.dt)
+    _replay(S, sp, sp.drive.dt, x, u, ref, log)
     return ref.time_s, {sheet: log[:, S.OUTPUTS.index(name)] for sheet, name in SERIES_SHEET_COLUMNS.items()}
