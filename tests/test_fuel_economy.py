@@ -106,6 +106,10 @@ def test_fuel_economy_bad_input(tmp_path):
     from importlib import resources
     user_file = resources.files("hdhils.params.data") / "parallel.toml"
     assert_user_error(hdhils("fuel-economy", user_file, "--report", report), "give the vehicle's fuel-economy category")
+    wrong = tmp_path / "wrong.toml"
+    wrong.write_text(user_file.read_text().replace('model = "parallel"', 'model = "mild-hybrid"', 1))
+    assert_user_error(hdhils("fuel-economy", wrong, "--category", "T5", "--report", report),
+                      "wrong.toml:3: meta.model: expected one of 'parallel', 'series', found 'mild-hybrid'")
     assert_user_error(hdhils("fuel-economy", "--jobs", "0", "--report", report), "--jobs: expected")
     assert not report.exists()
 
