@@ -7,7 +7,8 @@ and regenerating by turns (40 Nm / -40 Nm every 10 s, so that the SOC stays in r
 in 0.1 s like the replay, and prints JSON {"steps", "wall_s", "realtime_factor", "ns_per_step",
 "compile_s"}; compile (or cache load) time is excluded from the factor and reported. The target
 of the open issue, >= 3000x with ECU and driver, needs about 160 ns per step.
-Measured here (2 cores, 2026-12-13): about 440 ns per step, 1140x real time.
+Measured here (2 cores, 2026-12-14): about 115-145 ns per step, 3500x real time (550-610 ns
+before the loops were compiled without numba's reference counting, hdhils.kernel).
 """
 import json
 import time

@@ -44,6 +44,7 @@ from hdhils.plant.driveline import (ACC_WHEEL, AH_OUT, RESIST_N, CLUTCH_LOCKED, 
                                    storage_step, through_gear)
 from hdhils.plant.driveline import initial_state as at_rest
 from hdhils.plant.motor import MotorMaps, compile_motor_maps, motor_power_w
+from hdhils.kernel import check_log_room, kernel, ramp
 
 
 class ParallelPlant(NamedTuple):
@@ -106,12 +107,6 @@ def initial_outputs(row: np.ndarray, plant: ParallelPlant, x: np.ndarray, shift_
 
 
 @njit(cache=True, inline="always")
-def _step(p, b, mm, x, u, out_row, write):
-    """One fixed step driven by the engine and motor output torques in ``u`` (replay)."""
-    return powertrain_step(p, b, mm, x, u[0], u[1], u[2], u[3], u[4], u[5], out_row, write)
-
-
-@njit(cache=True, inline="always")
 def powertrain_step(p, b, mm, x, t_e, t_m, shift, clutch_pct, brake_n, slope_pct, out_row, write):
     """One fixed step of the power train (``p``), the battery (``b``) and the motor's maps (``mm``)
     for given engine and motor output torques;
@@ -156,7 +151,7 @@ def powertrain_step(p, b, mm, x, t_e, t_m, shift, clutch_pct, brake_n, slope_pct
     return state_status(x, N_STATE)
 
 
-@njit(cache=True)
+@kernel
 def advance(plant, x, u0, u1, n_steps, log_every, log, log_pos):
     """Advance ``n_steps`` fixed steps with the inputs ramped linearly from ``u0`` to ``u1``;
     every ``log_every`` steps one row of outputs goes to ``log[log_pos]``.
@@ -165,20 +160,17 @@ def advance(plant, x, u0, u1, n_steps, log_every, log, log_pos):
     became NaN or Inf, in which case the run stops after that step.
     """
     p, b, mm = plant.drive, plant.storage, plant.motor
-    u = np.empty(N_INPUT)
-    row = np.empty(N_OUTPUT)
+    check_log_room(log, log_pos, n_steps, log_every)
     for s in range(n_steps):
         w = (s + 1) / n_steps
-        for j in range(N_INPUT):
-            u[j] = u0[j] + w * (u1[j] - u0[j])
-        u[IN_SHIFT] = u0[IN_SHIFT] if s + 1 < n_steps else u1[IN_SHIFT]  # a gear position does not ramp
+        shift = u0[IN_SHIFT] if s + 1 < n_steps else u1[IN_SHIFT]  # a gear position does not ramp
         write = (s + 1) % log_every == 0
-        status = _step(p, b, mm, x, u, row, write)
+        status = powertrain_step(p, b, mm, x, ramp(u0, u1, IN_ENGINE_TQ, w), ramp(u0, u1, IN_MOTOR_TQ, w), shift,
+                                 ramp(u0, u1, IN_CLUTCH_PCT, w), ramp(u0, u1, IN_BRAKE_N, w),
+                                 ramp(u0, u1, IN_SLOPE_PCT, w), log[log_pos], write)  # a row is read only if written
         if status:
             return log_pos, status, s + 1
-        if write:
-            log[log_pos, :] = row
-            log_pos += 1
+        log_pos += write
     return log_pos, 0, n_steps
 
 

@@ -36,6 +36,7 @@ from hdhils.plant.driveline import (ACC_WHEEL, AH_OUT, DISTANCE_M, N_STATE, RESI
                                     StorageParams, compile_storage, initial_state, mechanics_step, roll,
                                     state_status, status_error, storage_step, through_gear)
 from hdhils.plant.generator import KW, GeneratorParams, compile_generator, generator_power_w
+from hdhils.kernel import check_log_room, kernel, ramp
 from hdhils.plant.motor import MotorMaps, compile_motor_maps, motor_power_w
 
 SERIES_STATE_COMPONENTS = tuple(c.replace("transmission input speed", "motor speed")
@@ -132,26 +133,22 @@ def series_step(p, b, mm, g, motor_num, x, t_engine, t_gen, t_m, brake_n, slope_
     return state_status(x, N_STATE)
 
 
-@njit(cache=True)
+@kernel
 def advance(sp, x, u0, u1, n_steps, log_every, log, log_pos):
     """Advance ``n_steps`` with the replay inputs ramped linearly from ``u0`` to ``u1``; every
     ``log_every`` steps one row of outputs goes to ``log[log_pos]``. Returns (next log row,
     status, steps done)."""
     p, b, mm, g, motor_num = sp.drive, sp.storage, sp.motor, sp.gen, sp.motor_num
-    row = np.empty(N_OUTPUT)
-    u = np.empty(N_INPUT)
+    check_log_room(log, log_pos, n_steps, log_every)
     for s in range(n_steps):
         w = (s + 1) / n_steps
-        for j in range(N_INPUT):
-            u[j] = u0[j] + w * (u1[j] - u0[j])
         write = (s + 1) % log_every == 0
-        status = series_step(p, b, mm, g, motor_num, x, u[IN_ENGINE_TQ], u[IN_GEN_TQ], u[IN_MOTOR_TQ],
-                             u[IN_BRAKE_N], u[IN_SLOPE_PCT], row, write)
+        status = series_step(p, b, mm, g, motor_num, x, ramp(u0, u1, IN_ENGINE_TQ, w), ramp(u0, u1, IN_GEN_TQ, w),
+                             ramp(u0, u1, IN_MOTOR_TQ, w), ramp(u0, u1, IN_BRAKE_N, w), ramp(u0, u1, IN_SLOPE_PCT, w),
+                             log[log_pos], write)  # a row is read only if written
         if status:
             return log_pos, status, s + 1
-        if write:
-            log[log_pos, :] = row
-            log_pos += 1
+        log_pos += write
     return log_pos, 0, n_steps
 
 

@@ -8,12 +8,12 @@ operation check) and returns the logged channels.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from hdhils.control.driver import driver_force_n, driver_params, held_uniform, interp_uniform
 from hdhils.control.ecu_parallel import (C_GEAR, choose_gear, ecu_params, ecu_state, ecu_step, rolling_start,
                                         scheduled_gear)
 from hdhils.errors import HdhilsError
+from hdhils.kernel import check_log_room, kernel
 from hdhils.plant import parallel as P
 from hdhils.plant.engine import (E_FUEL_L, E_LAG, E_THROTTLE, ENGINE_OUTPUTS, compile_engine, engine_outputs,
                                  engine_state, engine_step)
@@ -26,7 +26,7 @@ CHANNELS = P.OUTPUTS + EXTRA
 MOTOR_POWER = P.OUTPUTS.index("Motor_Power")
 
 
-@njit(cache=True)
+@kernel
 def run_closed_loop(plant, e, m, q, d, x, es, cs, aux, ref_t0, ref_step, ref_v, ref_grade, ref_gear, t0, n_steps,
                     log_every, log, pos):
     """Advance the closed loop ``n_steps`` from time ``t0``; returns (next log row, status, steps).
@@ -34,7 +34,7 @@ def run_closed_loop(plant, e, m, q, d, x, es, cs, aux, ref_t0, ref_step, ref_v, 
     ``aux`` holds the driver's integral and the motor torque behind its time constant;
     ``ref_gear`` the gear positions on the trace's time base, or nothing (the ECU shifts)."""
     p, b, mm = plant.drive, plant.storage, plant.motor
-    row = np.zeros(log.shape[1])
+    check_log_room(log, pos, n_steps, log_every)
     integral = aux[0:1]
     motor_tq = aux[1]
     for s in range(n_steps):
@@ -62,6 +62,7 @@ def run_closed_loop(plant, e, m, q, d, x, es, cs, aux, ref_t0, ref_step, ref_v, 
         motor_tq += (motor_cmd - motor_tq) * p.dt / max(m.tau_s, p.dt)  # §6-2: time constant tcm1
         aux[1] = motor_tq
         write = (s + 1) % log_every == 0
+        row = log[pos]  # read only if written
         grade = interp_uniform(ref_t0, ref_step, ref_grade, t)
         status = P.powertrain_step(p, b, mm, x, t_e, motor_tq, gear, clutch_pct, brake, grade, row, write)
         if status:
@@ -78,7 +79,6 @@ def run_closed_loop(plant, e, m, q, d, x, es, cs, aux, ref_t0, ref_step, ref_v, 
             row[n + 7] = max_drive
             row[n + 8] = max_regen
             engine_outputs(e, es, ne, row, n + 9)
-            log[pos, :] = row
             pos += 1
     return pos, 0, n_steps
 

@@ -9,7 +9,6 @@ operation check) and returns the logged channels.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from hdhils.control.driver import driver_force_n, driver_params, interp_uniform
 from hdhils.control.ecu_series import series_ecu_params, series_ecu_state, series_ecu_step
@@ -17,6 +16,7 @@ from hdhils.plant import series as S
 from hdhils.plant.engine import E_FUEL_L, ENGINE_OUTPUTS, compile_engine, engine_outputs, engine_state, engine_step
 from hdhils.plant.generator import (N_GENERATOR_STATE, generator_step, generator_torque_nm, power_command_nm,
                                     speed_control_nm)
+from hdhils.kernel import check_log_room, kernel
 from hdhils.plant.motor import compile_motor_limits, max_drive_nm, max_regen_nm
 from hdhils.sim.trace import Run, checked_trace, log_time_s, run_chunks
 
@@ -25,14 +25,14 @@ EXTRA = ("Fuel_Consumption", "driver_force_N", "v_ref_kmh", "Motor_Tq_ref", "Mot
 CHANNELS = S.OUTPUTS + EXTRA
 
 
-@njit(cache=True)
+@kernel
 def run_closed_loop(sp, e, m, q, d, x, es, gs, cs, aux, ref_t0, ref_step, ref_v, ref_grade, t0, n_steps, log_every, log,
                     pos):
     """Advance the closed loop ``n_steps`` from time ``t0``; returns (next log row, status, steps).
 
     ``aux`` holds the driver's integral and the motor torque behind its time constant."""
     p, b, mm, g, motor_num = sp.drive, sp.storage, sp.motor, sp.gen, sp.motor_num
-    row = np.zeros(log.shape[1])
+    check_log_room(log, pos, n_steps, log_every)
     integral = aux[0:1]
     ratio = p.nf / p.gear_rate[0]
     eff = p.tm_eff[0] * p.diff_eff
@@ -59,6 +59,7 @@ def run_closed_loop(sp, e, m, q, d, x, es, gs, cs, aux, ref_t0, ref_step, ref_v,
         t_gen = generator_step(g, gs, gen_tq, p.dt)
         aux[1] += (motor_cmd - aux[1]) * p.dt / max(m.tau_s, p.dt)  # §6-2: time constant tcm1
         write = (s + 1) % log_every == 0
+        row = log[pos]  # read only if written
         grade = interp_uniform(ref_t0, ref_step, ref_grade, t)
         status = S.series_step(p, b, mm, g, motor_num, x, t_e, t_gen, aux[1], brake, grade, row, write)
         if status:
@@ -76,7 +77,6 @@ def run_closed_loop(sp, e, m, q, d, x, es, gs, cs, aux, ref_t0, ref_step, ref_v,
             row[n + 8] = 1.0 if speed_mode else 0.0
             row[n + 9] = 1.0 if full else 0.0
             engine_outputs(e, es, ne, row, n + 10)
-            log[pos, :] = row
             pos += 1
     return pos, 0, n_steps
 
