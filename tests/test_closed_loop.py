@@ -6,7 +6,7 @@ from numba import njit
 from hdhils.control.driver import driver_force_n, driver_params
 from hdhils.control.ecu_parallel import C_GEAR, C_SHIFT_TIMER, choose_gear, ecu_params, ecu_state
 from hdhils.params import reference
-from hdhils.plant.engine import E_FUEL_L, compile_engine, engine_state, engine_step
+from hdhils.plant.engine import E_FUEL_L, compile_engine, engine_state, engine_step, speed_interval
 from hdhils.plant.vehicle import sheet_load_n
 from hdhils.procedures.operation_check import check_results
 from hdhils.procedures.sils import run_parallel_sils
@@ -19,7 +19,7 @@ PS = reference("parallel")
 def _engine_run(e, s, n, speed, throttle, firing, starter, dt):
     out = np.empty(n)
     for k in range(n):
-        out[k] = engine_step(e, s, speed, throttle, firing, starter, False, 0.0, dt)
+        out[k] = engine_step(e, s, speed, speed_interval(e, speed), throttle, firing, starter, False, 0.0, dt)
     return out
 
 

@@ -5,7 +5,7 @@ from numba import njit
 from scipy.interpolate import RegularGridInterpolator
 
 from hdhils.errors import HdhilsError
-from hdhils.maps import CLAMP, ERROR, EXTRAPOLATE, Table, interp1, interp2, interp3
+from hdhils.maps import CLAMP, ERROR, EXTRAPOLATE, Table, common_axis, interp1, interp2, interp3, on_axis
 from hdhils.params import reference
 
 # Both implementations evaluate the same multilinear formula in float64; they differ only in
@@ -162,3 +162,19 @@ def test_numba_cache_folder_is_keyed_by_the_package_sources(tmp_path):
     env["NUMBA_CACHE_DIR"] = str(tmp_path / "mine")
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True).stdout.strip()
     assert out == str(tmp_path / "mine")  # a user's choice is respected
+
+
+@pytest.mark.parametrize("dim", [0, 1])
+@pytest.mark.parametrize("seed", range(5))
+def test_a_table_on_a_common_axis_is_the_same_function(dim, seed):
+    """on_axis adds points where the table is linear and clamped values beyond its ends: the
+    look-ups agree with the original table's at any query, inside and outside (to rounding)."""
+    rng = np.random.default_rng(seed)
+    axes, values = _random_table(rng, 2)
+    other = np.cumsum(rng.uniform(0.1, 2.0, size=5)) - 4.0
+    merged = common_axis(axes[dim], other)
+    assert np.all(np.isin(axes[dim], merged)) and np.all(np.isin(other, merged)) and np.all(np.diff(merged) > 0)
+    new_axes = tuple(merged if k == dim else a for k, a in enumerate(axes))
+    qs = _queries(rng, axes)
+    np.testing.assert_allclose(Table("t", new_axes, on_axis(values, axes[dim], merged, dim)).lookup(*qs).values,
+                               Table("t", axes, values).lookup(*qs).values, rtol=0, atol=RTOL * np.abs(values).max() * 10)

@@ -7,7 +7,7 @@ from hdhils.constants import GRAVITY_M_S2 as G
 from hdhils.params import reference
 from hdhils.plant.battery import current_for_power_a, soc_step_pct, terminal_voltage_v
 from hdhils.plant.shaft import shaft_torque_nm
-from hdhils.plant.vehicle import gradient_rad, running_resistance_n, sheet_load_n
+from hdhils.plant.vehicle import gradient_rad, gradient_sine, running_resistance_n, sheet_load_n
 from hdhils.procedures.reference_results import reference_results
 
 
@@ -23,6 +23,9 @@ def test_running_resistance_by_hand():
     theta = gradient_rad(2.0)
     assert theta == pytest.approx(math.atan(0.02))
     assert running_resistance_n(0.0, 6000.0, 0.0, 0.0, theta, G) == pytest.approx(1176.563, rel=1e-6)
+    # the kernel's form takes sin(theta) = s / sqrt(1 + s^2) for the slope s = 0.02
+    assert gradient_sine(2.0) == pytest.approx(math.sin(math.atan(0.02)), rel=1e-15)
+    assert sheet_load_n(0.0, 0.0, 0.0, 0.0, 6000.0, gradient_sine(2.0), G) == pytest.approx(1176.563, rel=1e-6)
 
 
 def test_battery_current_for_power_matches_attached_sheet_3():

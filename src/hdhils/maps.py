@@ -69,20 +69,41 @@ def bracket(axis, q, policy):
 
 
 @njit(cache=True, inline="always")
+def along(v, b):
+    """v on the interval ``b`` of :func:`bracket` (a 1-D table)."""
+    i0, i1, t, _ = b
+    return v[i0] + t * (v[i1] - v[i0])
+
+
+@njit(cache=True, inline="always")
+def along2(v, bx, by):
+    """Bilinear ``v[i, j]`` on the intervals ``bx``, ``by`` of :func:`bracket`."""
+    i0, i1, t, _ = bx
+    j0, j1, u, _ = by
+    a = v[i0, j0] + u * (v[i0, j1] - v[i0, j0])
+    b = v[i1, j0] + u * (v[i1, j1] - v[i1, j0])
+    return a + t * (b - a)
+
+
+@njit(cache=True, inline="always")
+def column(v, bx, j):
+    """``v[:, j]`` of a 2-D table on the interval ``bx`` of its first axis."""
+    i0, i1, t, _ = bx
+    return v[i0, j] + t * (v[i1, j] - v[i0, j])
+
+
+@njit(cache=True, inline="always")
 def interp1(x, v, qx, policy):
     """v(qx) on axis x; returns (value, outside)."""
-    i0, i1, t, out = bracket(x, qx, policy)
-    return v[i0] + t * (v[i1] - v[i0]), out
+    b = bracket(x, qx, policy)
+    return along(v, b), b[3]
 
 
 @njit(cache=True, inline="always")
 def interp2(x, y, v, qx, qy, policy):
     """Bilinear v(qx, qy), ``v[i, j]`` at ``(x[i], y[j])``; returns (value, outside)."""
-    i0, i1, t, ox = bracket(x, qx, policy)
-    j0, j1, u, oy = bracket(y, qy, policy)
-    a = v[i0, j0] + u * (v[i0, j1] - v[i0, j0])
-    b = v[i1, j0] + u * (v[i1, j1] - v[i1, j0])
-    return a + t * (b - a), ox or oy
+    bx, by = bracket(x, qx, policy), bracket(y, qy, policy)
+    return along2(v, bx, by), bx[3] or by[3]
 
 
 @njit(cache=True, inline="always")
@@ -98,6 +119,26 @@ def interp3(x, y, z, v, qx, qy, qz, policy):
     a = c00 + u * (c01 - c00)
     b = c10 + u * (c11 - c10)
     return a + t * (b - a), ox or oy or oz
+
+
+def common_axis(*axes) -> np.ndarray:
+    """The union of the points of several axes (for :func:`on_axis`)."""
+    return np.unique(np.concatenate([np.asarray(a, dtype=np.float64) for a in axes]))
+
+
+def on_axis(values, axis, new_axis, dim: int = 0) -> np.ndarray:
+    """``values`` tabulated along ``dim`` on ``axis``, re-tabulated on ``new_axis``, a superset of
+    its points (:func:`common_axis`), clamped beyond ``axis``.
+
+    The piecewise-(bi/tri)linear function of the table is unchanged (a point added where the
+    function is linear, and clamped values beyond the ends), so that tables on different axes of
+    the same quantity (the engine's speed) can share one :func:`bracket` per step: the kernel's
+    look-ups cost mostly their bisections.
+    """
+    values = np.asarray(values, dtype=np.float64)
+    moved = np.moveaxis(values, dim, -1)
+    out = np.apply_along_axis(lambda line: np.interp(new_axis, axis, line), -1, moved)
+    return np.ascontiguousarray(np.moveaxis(out, -1, dim))
 
 
 @njit(cache=True)

@@ -51,8 +51,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from hdhils.maps import CLAMP, interp2
-from hdhils.plant.engine import throttle_for_torque_pct
+from hdhils.plant.engine import map_torque_nm, throttle_for_torque_pct
 
 
 # Not from Attached Sheet 3 (45 s never leave 45-60 %): on long cycles the motor assists only above
@@ -104,13 +103,13 @@ def ecu_state(first_gear: float = 2.0) -> np.ndarray:
 
 
 @njit(cache=True, inline="always")
-def ecu_step(q, e, c, force_n, v_kmh, v_ref_kmh, ne_rpm, ni_rpm, twist_rate_rad_s, engine_nm, motor_max_drive_nm,
+def ecu_step(q, e, c, force_n, v_kmh, v_ref_kmh, ne_rpm, ne_b, ni_rpm, twist_rate_rad_s, engine_nm, motor_max_drive_nm,
              motor_max_regen_nm, rd, ratio_of_gear, eff_of_gear, motor_ratio, reduce_eff, soc_pct, dt):
     """Commands for one step: (throttle %, firing, starter, revolution control, its speed r/min,
     motor torque Nm, clutch %, brake N).
 
     ``e`` is the engine's record (:func:`hdhils.plant.engine.compile_engine`): the ECU knows the
-    engine's torque map.
+    engine's torque map; ``ne_b`` is the engine speed's interval on it (``speed_interval``).
 
     ``ratio_of_gear`` and ``eff_of_gear`` are the present gear's ratio (input / wheel speed) and
     efficiency, after :func:`choose_gear`; ``twist_rate_rad_s`` is the differential's speed less
@@ -134,8 +133,7 @@ def ecu_step(q, e, c, force_n, v_kmh, v_ref_kmh, ne_rpm, ni_rpm, twist_rate_rad_
         need_input = wheel_nm * eff / ratio if ratio > 0.0 else 0.0  # the wheel drives the input side
     hard_braking = False
     if force_n <= 0.0:
-        friction, _ = interp2(e.rev_acc, e.cmd_axis, e.torque_map, ne_rpm, 0.0, CLAMP)
-        hard_braking = need_input <= friction
+        hard_braking = need_input <= map_torque_nm(e, ne_b, 0.0)  # the friction
     # clutch
     if c[C_SHIFT_TIMER] > 0.0:
         c[C_SHIFT_TIMER] -= dt
@@ -173,19 +171,19 @@ def ecu_step(q, e, c, force_n, v_kmh, v_ref_kmh, ne_rpm, ni_rpm, twist_rate_rad_
                 charge_nm = min(q.charge_nm_per_pct * max(q.charge_below_pct - soc_pct, 0.0), q.charge_max_nm,
                                 motor_max_regen_nm)
                 need_engine = need_input + charge_nm * motor_ratio / reduce_eff
-                at_set, _ = interp2(e.rev_acc, e.cmd_axis, e.torque_map, ne_rpm, q.throttle_pct, CLAMP)
+                at_set = map_torque_nm(e, ne_b, q.throttle_pct)
                 shortfall = need_input - engine_at_input - assist_max * motor_ratio * reduce_eff
                 if need_engine < at_set:
-                    throttle = throttle_for_torque_pct(e, ne_rpm, need_engine)  # load following
+                    throttle = throttle_for_torque_pct(e, ne_b, need_engine)  # load following
                 elif shortfall > 0.0:
-                    full, _ = interp2(e.rev_acc, e.cmd_axis, e.torque_map, ne_rpm, 100.0, CLAMP)
+                    full = map_torque_nm(e, ne_b, 100.0)
                     if full > engine_at_input:
                         throttle += (100.0 - q.throttle_pct) * min(shortfall / (full - engine_at_input), 1.0)
         motor_nm = (need_input - engine_at_input) / (motor_ratio * reduce_eff)
         motor_nm = min(max(motor_nm, -charge_nm), assist_max)
     else:
         if engaged and not hard_braking:
-            throttle = throttle_for_torque_pct(e, ne_rpm, need_input)  # load following: a gentle slowing
+            throttle = throttle_for_torque_pct(e, ne_b, need_input)  # load following: a gentle slowing
             rev_control = False
         elif engaged:
             firing = False  # fuel cut while the wheels drive the engine; declutched it keeps idling

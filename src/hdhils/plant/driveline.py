@@ -31,10 +31,10 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from hdhils.maps import CLAMP, interp1
+from hdhils.maps import CLAMP, along, bracket
 from hdhils.plant.battery import current_for_power_a, soc_step_pct, terminal_voltage_v
 from hdhils.plant.shaft import shaft_torque_nm
-from hdhils.plant.vehicle import gradient_rad, sheet_load_n
+from hdhils.plant.vehicle import gradient_sine, sheet_load_n
 
 RPM = 60.0 / (2.0 * math.pi)  # (r/min) / (rad/s)
 
@@ -119,7 +119,7 @@ def roll(p: DrivelineParams, x: np.ndarray, k: int, speed_kmh: float, grade_pct:
     w_wheel = speed_kmh / 3.6 / p.rd
     x[W_WHEEL] = x[W_DIFF] = w_wheel
     x[W_INPUT] = w_wheel * p.nf / p.gear_rate[k]
-    resist_nm = sheet_load_n(speed_kmh, p.la, p.lb, p.lc, p.mass_kg, gradient_rad(grade_pct), p.g) * p.rd \
+    resist_nm = sheet_load_n(speed_kmh, p.la, p.lb, p.lc, p.mass_kg, gradient_sine(grade_pct), p.g) * p.rd \
         + p.cf1 * w_wheel
     x[TWIST_DRIVE_SHAFT] = resist_nm / p.k_drive_shaft
 
@@ -162,7 +162,7 @@ def mechanics_step(p, x, t_e, t_m, k, clutch_pct, brake_n, slope_pct):
     tb = motor_at_input(t_m, p.motor_ratio, p.reduce_eff)
     t_shaft = shaft_torque_nm(x[TWIST_DRIVE_SHAFT], w_d, w_w, p.k_drive_shaft, p.c_drive_shaft)
     v_kmh = w_w * p.rd * 3.6
-    resist_n = sheet_load_n(v_kmh, p.la, p.lb, p.lc, p.mass_kg, gradient_rad(slope_pct), p.g)
+    resist_n = sheet_load_n(v_kmh, p.la, p.lb, p.lc, p.mass_kg, gradient_sine(slope_pct), p.g)
     t_resist = resist_n * p.rd + p.cf1 * w_w
     t_brake = brake_n * p.rd
     cap_cl = clutch_pct / 100.0 * p.clutch_max_nm
@@ -242,15 +242,13 @@ def storage_step(b, x, load_w):
     """One step of the battery for the electric load ``load_w`` [W, discharge > 0] plus the
     accessories at the present voltage (Ch.1 §6-3); returns the current [A]."""
     volt = x[V_TERMINAL]
-    i_acc, _ = interp1(b.acc_v_axis, b.acc_current_a, volt, CLAMP)
-    p_batt = load_w + i_acc * volt
+    p_batt = load_w + along(b.acc_current_a, bracket(b.acc_v_axis, volt, CLAMP)) * volt
     soc = x[SOC]
+    sb = bracket(b.soc_axis, soc, CLAMP)  # one interval for the open voltage and the resistance
     if p_batt >= 0.0:
-        vo, _ = interp1(b.soc_axis, b.ov_dis, soc, CLAMP)
-        ri, _ = interp1(b.soc_axis, b.r_dis, soc, CLAMP)
+        vo, ri = along(b.ov_dis, sb), along(b.r_dis, sb)
     else:
-        vo, _ = interp1(b.soc_axis, b.ov_ch, soc, CLAMP)
-        ri, _ = interp1(b.soc_axis, b.r_ch, soc, CLAMP)
+        vo, ri = along(b.ov_ch, sb), along(b.r_ch, sb)
     current, _ = current_for_power_a(p_batt, vo, ri)
     x[V_TERMINAL] = terminal_voltage_v(vo, ri, current)
     x[SOC] = soc_step_pct(soc, current, b.dt, b.capacity_ah)

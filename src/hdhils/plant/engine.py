@@ -24,19 +24,20 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from hdhils.maps import CLAMP, interp1, interp2
+from hdhils.maps import CLAMP, along, along2, bracket, column, common_axis, on_axis
 
 STARTER_RISE_S = 1.5  # Attached Sheet 3: the starter torque rises to ST_TQ in 1.5 s
 
 
 class EngineParams(NamedTuple):
-    rev_acc: np.ndarray
+    """The engine's tables, all on one speed axis (``eg_rev_acc``, ``eg_rev`` and ``eg_fuel_rev``
+    merged, :func:`hdhils.maps.on_axis`: the tables' values unchanged) so that a step finds the
+    engine speed's interval once (:func:`speed_interval`)."""
+    speed_axis: np.ndarray
     cmd_axis: np.ndarray
     torque_map: np.ndarray
-    rev: np.ndarray
     max_torque: np.ndarray
     accessory: np.ndarray
-    fuel_rev: np.ndarray
     fuel_tq: np.ndarray
     fuel_map_l_h: np.ndarray
     delay_steps: int
@@ -46,7 +47,7 @@ class EngineParams(NamedTuple):
     asr_p: float
     asr_i: float
     asr_d: float
-    loss: np.ndarray  # friction torque eg_loss over eg_rev, for the EgLossTq output
+    loss: np.ndarray  # friction torque eg_loss, for the EgLossTq output
 
 
 E_LAG, E_STARTER, E_FUEL_L, E_POS, E_ASR_INT, E_ASR_ERR, E_THROTTLE, N_ENGINE_STATE = range(8)
@@ -54,12 +55,14 @@ E_LAG, E_STARTER, E_FUEL_L, E_POS, E_ASR_INT, E_ASR_ERR, E_THROTTLE, N_ENGINE_ST
 
 def compile_engine(ps) -> EngineParams:
     a = lambda name: np.ascontiguousarray(ps[name], dtype=np.float64)  # noqa: E731
+    speed = common_axis(a("eg_rev_acc"), a("eg_rev"), a("eg_fuel_rev"))
+    on_speed = lambda name, axis: on_axis(a(name), a(axis), speed)  # noqa: E731
     delay_s = float(ps["eg_m_SIM"][0])  # §10-9: 0.01 s (the schedule of the sheets is constant)
-    return EngineParams(a("eg_rev_acc"), a("eg_tq"), a("eg_tq_map"), a("eg_rev"), a("eg_max_trq"),
-                        a("accessory_loss"), a("eg_fuel_rev"), a("eg_fuel_tq"), a("fuel_consumption"),
+    return EngineParams(speed, a("eg_tq"), on_speed("eg_tq_map", "eg_rev_acc"), on_speed("eg_max_trq", "eg_rev"),
+                        on_speed("accessory_loss", "eg_rev"), a("eg_fuel_tq"), on_speed("fuel_consumption", "eg_fuel_rev"),
                         max(1, int(round(delay_s / ps["stepsize"]))), float(ps["eg_j_SIM"][0]), float(ps["ST_TQ"]),
                         float(ps["Rev_limit"]), float(ps["adj_EngASR_PID_P"]), float(ps["adj_EngASR_PID_I"]),
-                        float(ps["adj_EngASR_PID_D"]), a("eg_loss"))
+                        float(ps["adj_EngASR_PID_D"]), on_speed("eg_loss", "eg_rev"))
 
 
 def engine_state(e: EngineParams) -> np.ndarray:
@@ -67,19 +70,31 @@ def engine_state(e: EngineParams) -> np.ndarray:
 
 
 @njit(cache=True, inline="always")
-def throttle_for_torque_pct(e, speed_rpm, torque_nm):
-    """The throttle [%] at which the torque map gives ``torque_nm`` at ``speed_rpm`` (the map rises
-    with the throttle; a torque beyond its range gives the end of the throttle axis).
+def speed_interval(e, speed_rpm):
+    """The engine speed's interval on the tables' axis, for the look-ups of one step."""
+    return bracket(e.speed_axis, speed_rpm, CLAMP)
+
+
+@njit(cache=True, inline="always")
+def map_torque_nm(e, sb, throttle_pct):
+    """The torque map at the speed interval ``sb`` and a throttle [%]."""
+    return along2(e.torque_map, sb, bracket(e.cmd_axis, throttle_pct, CLAMP))
+
+
+@njit(cache=True, inline="always")
+def throttle_for_torque_pct(e, sb, torque_nm):
+    """The throttle [%] at which the torque map gives ``torque_nm`` at the speed interval ``sb``
+    (the map rises with the throttle; a torque beyond its range gives the end of the throttle axis).
 
     For a fixed speed the bilinear map is piecewise linear along the throttle axis, so the
     inverse is exact between the axis points.
     """
     n = e.cmd_axis.shape[0]
-    prev, _ = interp2(e.rev_acc, e.cmd_axis, e.torque_map, speed_rpm, e.cmd_axis[0], CLAMP)
+    prev = column(e.torque_map, sb, 0)
     if torque_nm <= prev:
         return e.cmd_axis[0]
     for j in range(1, n):
-        cur, _ = interp2(e.rev_acc, e.cmd_axis, e.torque_map, speed_rpm, e.cmd_axis[j], CLAMP)
+        cur = column(e.torque_map, sb, j)
         if cur >= torque_nm:
             w = (torque_nm - prev) / (cur - prev) if cur > prev else 1.0
             return e.cmd_axis[j - 1] + w * (e.cmd_axis[j] - e.cmd_axis[j - 1])
@@ -100,9 +115,10 @@ def revolution_control_pct(e, s, speed_rpm, ref_rpm, dt):
 
 
 @njit(cache=True, inline="always")
-def engine_step(e, s, speed_rpm, throttle_pct, firing, starter_on, rev_control, rev_ref_rpm, dt):
-    """Torque at the crankshaft for one step; ``firing`` False means fuel cut or ignition off.
-    With ``rev_control`` the throttle comes from the revolution control to ``rev_ref_rpm``."""
+def engine_step(e, s, speed_rpm, sb, throttle_pct, firing, starter_on, rev_control, rev_ref_rpm, dt):
+    """Torque at the crankshaft for one step at ``speed_rpm`` (its interval ``sb``,
+    :func:`speed_interval`); ``firing`` False means fuel cut or ignition off. With
+    ``rev_control`` the throttle comes from the revolution control to ``rev_ref_rpm``."""
     if rev_control:
         throttle_pct = revolution_control_pct(e, s, speed_rpm, rev_ref_rpm, dt)
     else:
@@ -111,22 +127,18 @@ def engine_step(e, s, speed_rpm, throttle_pct, firing, starter_on, rev_control, 
     fueled = firing and speed_rpm <= e.rev_limit_rpm
     cmd = throttle_pct if fueled else 0.0
     s[E_THROTTLE] = cmd
-    raw, _ = interp2(e.rev_acc, e.cmd_axis, e.torque_map, speed_rpm, cmd, CLAMP)
-    limit, _ = interp1(e.rev, e.max_torque, speed_rpm, CLAMP)
-    raw = min(raw, limit)
-    acc, _ = interp1(e.rev, e.accessory, speed_rpm, CLAMP)
-    raw += acc
-    k = N_ENGINE_STATE + int(s[E_POS])
-    delayed = s[k]
-    s[k] = raw
-    s[E_POS] = (s[E_POS] + 1.0) % e.delay_steps
+    raw = min(map_torque_nm(e, sb, cmd), along(e.max_torque, sb)) + along(e.accessory, sb)
+    pos = int(s[E_POS])
+    delayed = s[N_ENGINE_STATE + pos]
+    s[N_ENGINE_STATE + pos] = raw
+    s[E_POS] = pos + 1 if pos + 1 < e.delay_steps else 0
     s[E_LAG] += (delayed - s[E_LAG]) * dt / max(e.lag_s, dt)
     if starter_on:
         s[E_STARTER] = min(s[E_STARTER] + e.starter_nm / STARTER_RISE_S * dt, e.starter_nm)
     else:
         s[E_STARTER] = 0.0
     if fueled:
-        flow, _ = interp2(e.fuel_rev, e.fuel_tq, e.fuel_map_l_h, speed_rpm, s[E_LAG], CLAMP)
+        flow = along2(e.fuel_map_l_h, sb, bracket(e.fuel_tq, s[E_LAG], CLAMP))
         s[E_FUEL_L] += max(flow, 0.0) * dt / 3600.0
     return s[E_LAG] + s[E_STARTER]
 
@@ -140,8 +152,8 @@ def engine_outputs(e, s, speed_rpm, row, k):
     """``row[k:k + 4]`` = :data:`ENGINE_OUTPUTS`: the friction torque and the maximum torque at the
     speed (``eg_loss``, ``eg_max_trq``), the generated torque without the accessory loss, and the
     torque map's command (the throttle applied, %)."""
-    accessory, _ = interp1(e.rev, e.accessory, speed_rpm, CLAMP)
-    row[k], _ = interp1(e.rev, e.loss, speed_rpm, CLAMP)
-    row[k + 1], _ = interp1(e.rev, e.max_torque, speed_rpm, CLAMP)
-    row[k + 2] = s[E_LAG] + s[E_STARTER] - accessory
+    sb = speed_interval(e, speed_rpm)
+    row[k] = along(e.loss, sb)
+    row[k + 1] = along(e.max_torque, sb)
+    row[k + 2] = s[E_LAG] + s[E_STARTER] - along(e.accessory, sb)
     row[k + 3] = s[E_THROTTLE]

@@ -14,7 +14,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from hdhils.maps import CLAMP, bracket, interp2, interp3
+from hdhils.maps import CLAMP, along2, bracket, common_axis, interp3, on_axis
 
 
 class MotorMaps(NamedTuple):
@@ -37,18 +37,29 @@ def compile_motor_maps(ps, power_unit_w: float) -> MotorMaps:
 
 
 class MotorLimits(NamedTuple):
+    """The motor's maximum drive and regenerative torque (§6-2) for the ECU: the limit maps
+    ``motor_max_mtr_tq_lim``, ``motor_max_reg_tq`` and the torque maps at a 100 % command, all on
+    one speed axis (``motor_speed_max`` and ``motor_speed`` merged, :func:`hdhils.maps.on_axis`)
+    and the voltage axis ``motor_vol``, so that they share one look-up of speed and voltage."""
     speed_axis: np.ndarray
     voltage_axis: np.ndarray
     drive_nm: np.ndarray
     regen_nm: np.ndarray
+    full_drive_nm: np.ndarray
+    full_regen_nm: np.ndarray
     tau_s: float
 
 
 def compile_motor_limits(ps) -> MotorLimits:
     """Maximum drive and regenerative torque maps and the time constant ``tcm1`` (§6-2)."""
     a = lambda name: np.ascontiguousarray(ps[name], dtype=np.float64)  # noqa: E731
-    return MotorLimits(a("motor_speed_max"), a("motor_vol"), a("motor_max_mtr_tq_lim"), a("motor_max_reg_tq"),
-                       float(ps["tcm1"]))
+    speed = common_axis(a("motor_speed_max"), a("motor_speed"))
+    command = a("motor_ref")
+    at_full = lambda name: on_axis(np.apply_along_axis(lambda line: np.interp(100.0, command, line), 1, a(name)),  # noqa: E731
+                                   a("motor_speed"), speed)
+    return MotorLimits(speed, a("motor_vol"), on_axis(a("motor_max_mtr_tq_lim"), a("motor_speed_max"), speed),
+                       on_axis(a("motor_max_reg_tq"), a("motor_speed_max"), speed), at_full("motor_tq_drive"),
+                       at_full("motor_tq_reduction"), float(ps["tcm1"]))
 
 
 @njit(cache=True, inline="always")
@@ -78,13 +89,6 @@ def command_for_torque_pct(speed_axis, command_axis, voltage_axis, torque_map, s
 def electric_power(speed_axis, command_axis, voltage_axis, power_map, speed_rpm, command_pct, voltage_v):
     """Electric power from the map at speed, command and voltage (clamped); returns (value, outside)."""
     return interp3(speed_axis, command_axis, voltage_axis, power_map, speed_rpm, command_pct, voltage_v, CLAMP)
-
-
-@njit(cache=True, inline="always")
-def torque_limit(speed_axis, voltage_axis, limit_map, speed_rpm, voltage_v):
-    """Maximum drive or regenerative torque magnitude at speed and voltage (clamped)."""
-    value, _ = interp2(speed_axis, voltage_axis, limit_map, speed_rpm, voltage_v, CLAMP)
-    return value
 
 
 @njit(cache=True, inline="always")
@@ -145,17 +149,10 @@ def motor_power_w(mm, speed_rpm, voltage_v, torque_nm):
 
 
 @njit(cache=True, inline="always")
-def max_drive_nm(mm, m, motor_rpm, voltage_v):
-    """Maximum drive torque at speed and voltage: the lesser of the limit map (``m``,
-    :class:`MotorLimits`) and the torque map at 100 % (``mm``, :class:`MotorMaps`)."""
-    at_full, _ = interp3(mm.speed_axis, mm.command_axis, mm.voltage_axis, mm.tq_drive, motor_rpm, 100.0, voltage_v,
-                         CLAMP)
-    return min(torque_limit(m.speed_axis, m.voltage_axis, m.drive_nm, motor_rpm, voltage_v), abs(at_full))
-
-
-@njit(cache=True, inline="always")
-def max_regen_nm(mm, m, motor_rpm, voltage_v):
-    """Maximum regenerative torque magnitude, as :func:`max_drive_nm`."""
-    at_full, _ = interp3(mm.speed_axis, mm.command_axis, mm.voltage_axis, mm.tq_regen, motor_rpm, 100.0, voltage_v,
-                         CLAMP)
-    return min(torque_limit(m.speed_axis, m.voltage_axis, m.regen_nm, motor_rpm, voltage_v), abs(at_full))
+def motor_limits_nm(m, motor_rpm, voltage_v):
+    """(maximum drive torque, maximum regenerative torque magnitude) at speed and voltage: each the
+    lesser of its limit map and the torque map at 100 % (``m``, :class:`MotorLimits`)."""
+    sb = bracket(m.speed_axis, motor_rpm, CLAMP)
+    vb = bracket(m.voltage_axis, voltage_v, CLAMP)
+    return (min(along2(m.drive_nm, sb, vb), abs(along2(m.full_drive_nm, sb, vb))),
+            min(along2(m.regen_nm, sb, vb), abs(along2(m.full_regen_nm, sb, vb))))

@@ -22,13 +22,22 @@ def gradient_rad(koubai_pct):
 
 
 @njit(cache=True, inline="always")
+def gradient_sine(koubai_pct):
+    """sin(theta) of the slope input ``koubai`` [%]: sin(atan(s)) = s / sqrt(1 + s^2), s = koubai / 100
+    (the same number as ``math.sin(gradient_rad(koubai_pct))`` to rounding, without the two
+    transcendental calls, a tenth of the power train's step)."""
+    slope = koubai_pct / 100.0
+    return slope / math.sqrt(1.0 + slope * slope)
+
+
+@njit(cache=True, inline="always")
 def running_resistance_n(speed_kmh, mass_kg, mu_r, mu_a_area, theta_rad, g):
     """R = mu_r*m*g + m*g*sin(theta) + mu_a*A*V^2*g [N] (Ch.1 §6-4 (1))."""
     return mu_r * mass_kg * g + mass_kg * g * math.sin(theta_rad) + mu_a_area * speed_kmh * speed_kmh * g
 
 
 @njit(cache=True, inline="always")
-def sheet_load_n(speed_kmh, la_kgf, lb_kgf_kmh, lc_kgf_kmh2, mass_kg, theta_rad, g):
-    """(la + lb*V + lc*V^2) * g + m*g*sin(theta) [N]: the Attached Sheets' load formula."""
-    return (la_kgf + lb_kgf_kmh * speed_kmh + lc_kgf_kmh2 * speed_kmh * speed_kmh) * g \
-        + mass_kg * g * math.sin(theta_rad)
+def sheet_load_n(speed_kmh, la_kgf, lb_kgf_kmh, lc_kgf_kmh2, mass_kg, sin_theta, g):
+    """(la + lb*V + lc*V^2) * g + m*g*sin(theta) [N]: the Attached Sheets' load formula, for the
+    gradient's sine (:func:`gradient_sine`)."""
+    return (la_kgf + lb_kgf_kmh * speed_kmh + lc_kgf_kmh2 * speed_kmh * speed_kmh) * g + mass_kg * g * sin_theta

@@ -28,7 +28,7 @@ import numpy as np
 from hdhils.csvio import read_csv
 from hdhils.cycles.cycle import Cycle
 from hdhils.errors import HdhilsError
-from hdhils.plant.vehicle import gradient_rad, sheet_load_n
+from hdhils.plant.vehicle import gradient_sine, sheet_load_n
 
 POWER_RESERVE = 0.9
 LOW_SHARE = 0.2
@@ -90,7 +90,7 @@ def full_load_schedule(ps, cycle: Cycle) -> np.ndarray:
     mass_eq = max(ps["ms"], ps["j1"] / rd ** 2)
     v = cycle.speed_kmh / 3.6
     accel = np.gradient(v, cycle.time_s)
-    resist = np.array([sheet_load_n(s, ps["la"], ps["lb"], ps["lc"], ps["ms"], gradient_rad(g), ps["g"])
+    resist = np.array([sheet_load_n(s, ps["la"], ps["lb"], ps["lc"], ps["ms"], gradient_sine(g), ps["g"])
                        for s, g in zip(cycle.speed_kmh, cycle.grade_pct)])
     need_w = (resist + mass_eq * accel) * v
     first = start_gear(ps)

@@ -16,8 +16,8 @@ from hdhils.errors import HdhilsError
 from hdhils.kernel import check_log_room, kernel
 from hdhils.plant import parallel as P
 from hdhils.plant.engine import (E_FUEL_L, E_LAG, E_THROTTLE, ENGINE_OUTPUTS, compile_engine, engine_outputs,
-                                 engine_state, engine_step)
-from hdhils.plant.motor import compile_motor_limits, max_drive_nm, max_regen_nm
+                                 engine_state, engine_step, speed_interval)
+from hdhils.plant.motor import compile_motor_limits, motor_limits_nm
 from hdhils.sim.trace import Run, checked_trace, log_time_s, run_chunks  # noqa: F401 (Run: the result type)
 
 EXTRA = ("Fuel_Consumption", "driver_force_N", "throttle_pct", "v_ref_kmh", "Motor_Tq_ref", "EgDriveTq", "Motor_Current",
@@ -53,12 +53,13 @@ def run_closed_loop(plant, e, m, q, d, x, es, cs, aux, ref_t0, ref_step, ref_v, 
         ni = x[P.W_INPUT] * P.RPM
         motor_rpm = ni * p.motor_ratio
         volt = x[P.V_TERMINAL]
-        max_drive, max_regen = max_drive_nm(mm, m, motor_rpm, volt), max_regen_nm(mm, m, motor_rpm, volt)
+        max_drive, max_regen = motor_limits_nm(m, motor_rpm, volt)
+        ne_b = speed_interval(e, ne)
         engine_now = es[E_LAG]
         throttle, firing, starter, rev_control, rev_ref, motor_cmd, clutch_pct, brake = ecu_step(
-            q, e, cs, force, v_kmh, v_ref, ne, ni, x[P.W_DIFF] - x[P.W_WHEEL], engine_now, max_drive, max_regen,
+            q, e, cs, force, v_kmh, v_ref, ne, ne_b, ni, x[P.W_DIFF] - x[P.W_WHEEL], engine_now, max_drive, max_regen,
             p.rd, ratio, eff, p.motor_ratio, p.reduce_eff, x[P.SOC], p.dt)
-        t_e = engine_step(e, es, ne, throttle, firing, starter, rev_control, rev_ref, p.dt)
+        t_e = engine_step(e, es, ne, ne_b, throttle, firing, starter, rev_control, rev_ref, p.dt)
         motor_tq += (motor_cmd - motor_tq) * p.dt / max(m.tau_s, p.dt)  # §6-2: time constant tcm1
         aux[1] = motor_tq
         write = (s + 1) % log_every == 0

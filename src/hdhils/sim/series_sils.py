@@ -13,11 +13,12 @@ import numpy as np
 from hdhils.control.driver import driver_force_n, driver_params, interp_uniform
 from hdhils.control.ecu_series import series_ecu_params, series_ecu_state, series_ecu_step
 from hdhils.plant import series as S
-from hdhils.plant.engine import E_FUEL_L, ENGINE_OUTPUTS, compile_engine, engine_outputs, engine_state, engine_step
+from hdhils.plant.engine import (E_FUEL_L, ENGINE_OUTPUTS, compile_engine, engine_outputs, engine_state, engine_step,
+                                 speed_interval)
 from hdhils.plant.generator import (N_GENERATOR_STATE, generator_step, generator_torque_nm, power_command_nm,
                                     speed_control_nm)
 from hdhils.kernel import check_log_room, kernel
-from hdhils.plant.motor import compile_motor_limits, max_drive_nm, max_regen_nm
+from hdhils.plant.motor import compile_motor_limits, motor_limits_nm
 from hdhils.sim.trace import Run, checked_trace, log_time_s, run_chunks
 
 EXTRA = ("Fuel_Consumption", "driver_force_N", "v_ref_kmh", "Motor_Tq_ref", "MotorDriveTqMax", "MotorRegenTqMax",
@@ -44,13 +45,13 @@ def run_closed_loop(sp, e, m, q, d, x, es, gs, cs, aux, ref_t0, ref_step, ref_v,
         gen_rpm = ne * g.ratio
         motor_rpm = x[S.W_INPUT] * S.RPM
         volt = x[S.V_TERMINAL]
-        max_drive, max_regen = max_drive_nm(mm, m, motor_rpm, volt), max_regen_nm(mm, m, motor_rpm, volt)
+        max_drive, max_regen = motor_limits_nm(m, motor_rpm, volt)
         if motor_rpm >= q.upper_rev_rpm:
             max_drive = 0.0  # the positive rotation limit upper_rev (Attached Sheet 2)
         motor_cmd, brake, firing, rev_control, rev_ref, speed_mode, gen_ref, power_kw, full = series_ecu_step(
             q, cs, force, v_kmh, v_ref, ne, gen_rpm, x[S.W_DIFF] - x[S.W_WHEEL], max_drive, max_regen, p.rd, ratio, eff,
             motor_num, x[S.SOC], p.dt)
-        t_e = engine_step(e, es, ne, 0.0, firing, False, rev_control, rev_ref, p.dt)
+        t_e = engine_step(e, es, ne, speed_interval(e, ne), 0.0, firing, False, rev_control, rev_ref, p.dt)
         if speed_mode:
             gen_cmd = speed_control_nm(g, gs, gen_rpm, gen_ref, q.starter_nm, p.dt)
         else:
