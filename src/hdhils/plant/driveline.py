@@ -60,6 +60,7 @@ class DrivelineParams(NamedTuple):
     diff_eff: float
     shift_axis: np.ndarray
     gear_rate: np.ndarray
+    ratio: np.ndarray  # input speed / wheel speed per gear, nf / gear_rate (0 in neutral)
     gear_j: np.ndarray
     tm_eff: np.ndarray
     motor_ratio: float
@@ -79,6 +80,12 @@ class StorageParams(NamedTuple):
     capacity_ah: float
     acc_v_axis: np.ndarray
     acc_current_a: np.ndarray
+
+
+def overall_ratios(nf: float, gear_rate: np.ndarray) -> np.ndarray:
+    """Input speed / wheel speed for each gear, nf / gear_rate; 0 for a neutral (gear_rate 0)."""
+    rate = np.asarray(gear_rate, dtype=np.float64)
+    return np.where(rate > 0.0, nf / np.where(rate > 0.0, rate, 1.0), 0.0)
 
 
 def compile_storage(ps) -> StorageParams:
@@ -118,7 +125,7 @@ def roll(p: DrivelineParams, x: np.ndarray, k: int, speed_kmh: float, grade_pct:
     their speeds, the drive shaft twisted by the running resistance there."""
     w_wheel = speed_kmh / 3.6 / p.rd
     x[W_WHEEL] = x[W_DIFF] = w_wheel
-    x[W_INPUT] = w_wheel * p.nf / p.gear_rate[k]
+    x[W_INPUT] = w_wheel * p.ratio[k]
     resist_nm = sheet_load_n(speed_kmh, p.la, p.lb, p.lc, p.mass_kg, gradient_sine(grade_pct), p.g) * p.rd \
         + p.cf1 * w_wheel
     x[TWIST_DRIVE_SHAFT] = resist_nm / p.k_drive_shaft
@@ -151,8 +158,7 @@ def mechanics_step(p, x, t_e, t_m, k, clutch_pct, brake_n, slope_pct):
     ``x[ACC_WHEEL]``, ``x[RESIST_N]``. Returns 0, or 1 + the index of the first speed that became
     NaN or Inf (the step is then void)."""
     dt = p.dt
-    rate = p.gear_rate[k]
-    ratio = p.nf / rate if rate > 0.0 else 0.0  # input speed / wheel speed
+    ratio = p.ratio[k]
     eff = p.tm_eff[k] * p.diff_eff
     w_a, w_b, w_d, w_w = x[W_ENGINE], x[W_INPUT], x[W_DIFF], x[W_WHEEL]
     j_a, j_b, j_d, j_w = p.j_engine, p.j_input, p.j_diff + p.gear_j[k] * p.nf * p.nf, p.j_wheel

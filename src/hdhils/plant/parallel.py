@@ -40,7 +40,7 @@ from typing import NamedTuple
 from hdhils.plant.driveline import (ACC_WHEEL, AH_OUT, RESIST_N, CLUTCH_LOCKED, DISTANCE_M, GEAR_LOCKED, GEAR_PREV,  # noqa: F401
                                    N_STATE, RPM, SOC, STATE_COMPONENTS, TWIST_DRIVE_SHAFT, V_TERMINAL, W_DIFF,
                                    W_ENGINE, W_INPUT, W_WHEEL, DrivelineParams, StorageParams, compile_storage,
-                                   gear_index, mechanics_step, motor_at_input, roll, state_status, status_error,
+                                   gear_index, mechanics_step, motor_at_input, overall_ratios, roll, state_status, status_error,
                                    storage_step, through_gear)
 from hdhils.plant.driveline import initial_state as at_rest
 from hdhils.plant.motor import MotorMaps, compile_motor_maps, motor_power_w
@@ -69,7 +69,7 @@ def compile_driveline(ps) -> DrivelineParams:
         j_input=ps["j4"] + ps["jt"] + ps["reduce_j"] * motor_ratio ** 2 + ps["motor_j"] * motor_ratio ** 2,
         j_wheel=ps["j1"], j_diff=ps["j2"], k_drive_shaft=ps["k1"], c_drive_shaft=ps["c1"], nf=ps["nf"],
         diff_eff=ps["diff_efficiency"],
-        shift_axis=a("shift_p"), gear_rate=a("gear_rate"), gear_j=a("gear_j"), tm_eff=a("tm_efficiency"),
+        shift_axis=a("shift_p"), gear_rate=a("gear_rate"), ratio=overall_ratios(ps["nf"], a("gear_rate")), gear_j=a("gear_j"), tm_eff=a("tm_efficiency"),
         motor_ratio=motor_ratio, reduce_eff=ps["reduce_efficiency"], clutch_max_nm=ps["cl_TQ_MAX"],
         sync_nm=ps["Sync_yoryo"])
 

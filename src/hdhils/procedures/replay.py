@@ -34,8 +34,7 @@ def brake_for_deceleration_n(p: P.DrivelineParams, k: int, drive_nm: float, j_in
     torque ``drive_nm`` at the transmission input (gear index ``k``) and the running resistance,
     to decelerate at ``accel_m_s2``; never negative. ``j_input`` is the inertia turning with the
     input shaft."""
-    rate = p.gear_rate[k]
-    ratio = p.nf / rate if rate > 0 else 0.0
+    ratio = p.ratio[k]
     eff = p.tm_eff[k] * p.diff_eff
     e = eff if drive_nm >= 0 else 1.0 / eff
     j_wheel_side = p.j_wheel + p.j_diff + p.gear_j[k] * p.nf ** 2 + ratio * ratio * e * j_input

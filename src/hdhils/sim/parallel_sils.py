@@ -46,8 +46,7 @@ def run_closed_loop(plant, e, m, q, d, x, es, cs, aux, ref_t0, ref_step, ref_v, 
         else:
             gear = choose_gear(q, cs, v_kmh, p.dt)
         k = P.gear_index(p.shift_axis, gear)
-        rate = p.gear_rate[k]
-        ratio = p.nf / rate if rate > 0.0 else 0.0
+        ratio = p.ratio[k]
         eff = p.tm_eff[k] * p.diff_eff
         ne = x[P.W_ENGINE] * P.RPM
         ni = x[P.W_INPUT] * P.RPM

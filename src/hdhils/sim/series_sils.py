@@ -35,7 +35,7 @@ def run_closed_loop(sp, e, m, q, d, x, es, gs, cs, aux, ref_t0, ref_step, ref_v,
     p, b, mm, g, motor_num = sp.drive, sp.storage, sp.motor, sp.gen, sp.motor_num
     check_log_room(log, pos, n_steps, log_every)
     integral = aux[0:1]
-    ratio = p.nf / p.gear_rate[0]
+    ratio = p.ratio[0]
     eff = p.tm_eff[0] * p.diff_eff
     for s in range(n_steps):
         t = t0 + (s + 1) * p.dt
@@ -91,7 +91,7 @@ def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | 
     p = sp.drive
     trace = checked_trace(p.dt, ref_time_s, ref_speed_kmh, grade_pct, log_rate_hz)
     e, m, q = compile_engine(ps), compile_motor_limits(ps), series_ecu_params(ps)
-    ratio = p.nf / p.gear_rate[0]
+    ratio = p.ratio[0]
     mass_eq = (p.j_wheel + p.j_diff + p.gear_j[0] * p.nf ** 2 + p.j_input * ratio ** 2) / p.rd ** 2
     d = driver_params(ps, mass_eq_kg=mass_eq)
     soc = ps["initial_batt_capacity"] if soc_pct is None else soc_pct
