@@ -49,6 +49,36 @@ def test_constant_motor_torque_without_resistance_by_hand():
     assert ni == pytest.approx(19.6 * w_d * rpm, rel=1e-12)
 
 
+def test_load_torque_on_the_engine_by_hand():
+    """Eg_Fuka_Nm, the torque the clutch takes from the engine: engine torque less j5 x its
+    acceleration while the clutch is locked, the clutch's capacity while it slips, 0 when open."""
+    plant = P.compile_parallel(PS)
+    x = P.initial_state(plant, 60.0, 2.0, speed_kmh=20.0)  # rolling in 2nd, clutch closed
+    log = _run(plant, x, _inputs(engine_nm=150.0, clutch_pct=100.0), 0.5, log_every=1)
+    rpm = 60.0 / (2.0 * np.pi)
+    w = log[:, P.OUTPUTS.index("Ne_rpm_Out")] / rpm
+    alpha = (w[-1] - w[-2]) / plant.drive.dt  # the last step's engine acceleration
+    assert log[-1, P.OUTPUTS.index("Eg_Fuka_Nm")] == pytest.approx(150.0 - PS["j5"] * alpha, rel=1e-9)
+    assert 0.0 < log[-1, P.OUTPUTS.index("Eg_Fuka_Nm")] < 150.0
+    # at 10 % stroke the capacity 0.1 x cl_TQ_MAX is less than 150 Nm: the clutch slips at its capacity
+    x = P.initial_state(plant, 60.0, 2.0, speed_kmh=20.0)
+    x[P.W_ENGINE] *= 1.2  # faster than the input shaft, the clutch slipping
+    x[P.CLUTCH_LOCKED] = 0.0
+    log = _run(plant, x, _inputs(engine_nm=150.0, clutch_pct=10.0), 0.01, log_every=1)
+    assert log[0, P.OUTPUTS.index("Eg_Fuka_Nm")] == pytest.approx(0.1 * PS["cl_TQ_MAX"], rel=1e-12)
+    log = _run(plant, P.initial_state(plant, 60.0, 2.0), _inputs(engine_nm=50.0), 0.01, log_every=1)
+    assert np.all(log[:, P.OUTPUTS.index("Eg_Fuka_Nm")] == 0.0)
+
+
+def test_derived_outputs_by_hand():
+    ch = {"Ne_rpm_Out": np.array([800.0]), "Ni_rpm": np.array([1100.0]), "Motor_Tq": np.array([50.0, -50.0])}
+    d = P.derived_outputs(PS, ch)
+    assert d["Nc_rpm"][0] == pytest.approx(1100.0 / (40.0 / 22.0))  # counter gear nc = 40/22: 605 r/min
+    assert d["Nt_rpm"][0] == 1100.0 and d["Ne_out"][0] == 800.0
+    # speed-up gear 1.6 x 1.8 = 2.88, reduce_efficiency 0.9 (divided when the motor regenerates)
+    assert d["Motor_Tq_fb"] == pytest.approx([50.0 * 2.88 * 0.9, -50.0 * 2.88 / 0.9])
+
+
 def test_vehicle_at_rest_is_held_by_static_friction():
     p = P.compile_parallel(PS)
     x = P.initial_state(p, 60.0, 2.0)

@@ -101,13 +101,15 @@ def compile_storage(ps) -> StorageParams:
 # (benchmarks/plant_step.py: 810 -> 420 ns once split). Pass a function only the record it reads.
 
 # ---- state: one float64 vector
-# (the last two hold the step's wheel acceleration and running resistance for the outputs: a
-# tuple returned from an inlined function costs the kernel ~15 % of its speed)
+# (the last three hold the step's wheel acceleration, running resistance and the torque the clutch
+# takes from the engine, for the outputs: a tuple returned from an inlined function costs the kernel
+# ~15 % of its speed)
 W_ENGINE, W_INPUT, W_WHEEL, SOC, V_TERMINAL, CLUTCH_LOCKED, GEAR_LOCKED, GEAR_PREV, DISTANCE_M, AH_OUT, \
-    W_DIFF, TWIST_DRIVE_SHAFT, ACC_WHEEL, RESIST_N, N_STATE = range(15)
+    W_DIFF, TWIST_DRIVE_SHAFT, ACC_WHEEL, RESIST_N, CLUTCH_NM, N_STATE = range(16)
 STATE_COMPONENTS = ("engine speed", "transmission input speed", "vehicle (wheel) speed", "battery SOC",
                     "battery voltage", "clutch", "gear", "gear", "vehicle distance", "battery coulomb count",
-                    "differential speed", "drive shaft twist", "vehicle acceleration", "running resistance")
+                    "differential speed", "drive shaft twist", "vehicle acceleration", "running resistance",
+                    "clutch torque")
 
 
 def initial_state(b: StorageParams, soc_pct: float, shift_p: float) -> np.ndarray:
@@ -156,7 +158,8 @@ def mechanics_step(p, x, t_e, t_m, k, clutch_pct, brake_n, slope_pct):
     """One step of the four bodies for the torque ``t_e`` on A and the motor torque ``t_m`` in gear
     index ``k``; the wheel acceleration [rad/s2] and the running resistance [N] go to
     ``x[ACC_WHEEL]``, ``x[RESIST_N]``. Returns 0, or 1 + the index of the first speed that became
-    NaN or Inf (the step is then void)."""
+    NaN or Inf (the step is then void). The torque the clutch takes from the engine goes to
+    ``x[CLUTCH_NM]``."""
     dt = p.dt
     ratio = p.ratio[k]
     eff = p.tm_eff[k] * p.diff_eff
@@ -199,6 +202,7 @@ def mechanics_step(p, x, t_e, t_m, k, clutch_pct, brake_n, slope_pct):
             clutch_locked = False
             continue
         break
+    clutch_was_locked = clutch_locked  # during this step (for the clutch torque)
 
     # the wheel: the shaft drives it against the running resistance and the brake; at rest it is held
     # while the shaft torque is within the static friction plus the brake
@@ -240,6 +244,7 @@ def mechanics_step(p, x, t_e, t_m, k, clutch_pct, brake_n, slope_pct):
     x[DISTANCE_M] += w_w_new * p.rd * dt
     x[ACC_WHEEL] = acc_w
     x[RESIST_N] = resist_n
+    x[CLUTCH_NM] = ta - j_a * acc_a if clutch_was_locked else t_cl
     return 0
 
 

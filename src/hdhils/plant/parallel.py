@@ -37,7 +37,7 @@ from numba import njit
 
 from typing import NamedTuple
 
-from hdhils.plant.driveline import (ACC_WHEEL, AH_OUT, RESIST_N, CLUTCH_LOCKED, DISTANCE_M, GEAR_LOCKED, GEAR_PREV,  # noqa: F401
+from hdhils.plant.driveline import (ACC_WHEEL, AH_OUT, CLUTCH_NM, RESIST_N, CLUTCH_LOCKED, DISTANCE_M, GEAR_LOCKED, GEAR_PREV,  # noqa: F401
                                    N_STATE, RPM, SOC, STATE_COMPONENTS, TWIST_DRIVE_SHAFT, V_TERMINAL, W_DIFF,
                                    W_ENGINE, W_INPUT, W_WHEEL, DrivelineParams, StorageParams, compile_storage,
                                    gear_index, mechanics_step, motor_at_input, overall_ratios, roll, state_status, status_error,
@@ -79,8 +79,10 @@ IN_ENGINE_TQ, IN_MOTOR_TQ, IN_SHIFT, IN_CLUTCH_PCT, IN_BRAKE_N, IN_SLOPE_PCT, N_
 # ---- logged outputs (Table 2 names where the table has them)
 OUTPUTS = ("Speed_Out", "Ne_rpm_Out", "Ni_rpm", "No_rpm", "Motor_Rev", "Motor_Tq", "Eng_Tq", "RESS_Current",
            "RESS_Voltage", "RESS_SOC", "RESS_Power", "Motor_Power", "Distance", "KASOKUDO", "RL_N_Out", "shift_p",
-           "BR_TQ_N", "CL_q_1")
+           "BR_TQ_N", "CL_q_1", "Eg_Fuka_Nm")
 N_OUTPUT = len(OUTPUTS)
+# Table 2 outputs that follow from the logged ones (:func:`derived_outputs`)
+DERIVED = ("Ne_out", "Nc_rpm", "Nt_rpm", "Motor_Tq_fb")
 
 
 def initial_state(plant: ParallelPlant, soc_pct: float, shift_p: float, speed_kmh: float = 0.0,
@@ -94,6 +96,24 @@ def initial_state(plant: ParallelPlant, soc_pct: float, shift_p: float, speed_km
         x[W_ENGINE] = x[W_INPUT]
         x[CLUTCH_LOCKED] = 1.0
     return x
+
+
+def derived_outputs(ps, channels: dict) -> dict:
+    """The Table 2 outputs that follow from logged ones (readings of names the document does not
+    define further, docs/parallel_model_notes.md):
+
+    * ``Ne_out``, the engine model's speed output: the power train's ``Ne_rpm_Out``;
+    * ``Nc_rpm``, the counter shaft: the input shaft's speed over the counter gear ``nc``;
+    * ``Nt_rpm``, the turbine: this version has no fluid coupling, the turbine (``jt``) turns with
+      the input shaft;
+    * ``Motor_Tq_fb``, the motor's torque fed back to the power train: at the transmission input,
+      through the speed-up gear (``tm_gear_ratio * mo_gear_ratio``) and its ``reduce_efficiency``.
+    """
+    ratio = ps["tm_gear_ratio"] * ps["mo_gear_ratio"] * ps["mo_gear_ratio_in"]
+    t_m = channels["Motor_Tq"]
+    eff = ps["reduce_efficiency"]
+    return {"Ne_out": channels["Ne_rpm_Out"], "Nc_rpm": channels["Ni_rpm"] / ps["nc"], "Nt_rpm": channels["Ni_rpm"],
+            "Motor_Tq_fb": t_m * ratio * np.where(t_m >= 0.0, eff, 1.0 / eff)}
 
 
 def initial_outputs(row: np.ndarray, plant: ParallelPlant, x: np.ndarray, shift_p: float) -> None:
@@ -148,6 +168,7 @@ def powertrain_step(p, b, mm, x, t_e, t_m, shift, clutch_pct, brake_n, slope_pct
         out_row[15] = shift
         out_row[16] = brake_n
         out_row[17] = clutch_pct
+        out_row[18] = x[CLUTCH_NM]
     return state_status(x, N_STATE)
 
 

@@ -116,4 +116,5 @@ def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | 
 
     rows = run_chunks(trace, p.dt, chunk_s, advance, P.check_status, progress)
     channels = {name: log[:rows, j] for j, name in enumerate(CHANNELS)}
+    channels.update(P.derived_outputs(ps, channels))
     return Run(log_time_s(trace, p.dt, rows), channels, float(es[E_FUEL_L]), float(x[P.AH_OUT]))
