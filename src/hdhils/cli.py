@@ -207,7 +207,8 @@ def cmd_simulate(args) -> int:
     if out.suffix.lower() not in (".csv", ".parquet"):
         raise HdhilsError(f"{out}: expected a .csv or .parquet output file")
     cycle = load_cycle(args.cycle)
-    run = simulate(ps, cycle.time_s, cycle.speed_kmh, soc_pct=args.soc, log_rate_hz=args.log_rate)
+    run = simulate(ps, cycle.time_s, cycle.speed_kmh, soc_pct=args.soc, log_rate_hz=args.log_rate, ress=args.ress,
+                   capacitor_soc=args.capacitor_soc)
     if out.suffix.lower() == ".parquet":
         content = columns_parquet("time_s", run.time_s, run.channels,
                                   {"hdhils_model": args.model, "hdhils_vehicle": ps.source, "hdhils_cycle": cycle.source})
@@ -215,8 +216,9 @@ def cmd_simulate(args) -> int:
         content = columns_csv("time_s", run.time_s, run.channels)
     write_files_atomically({out: content})
     distance = run.channels["Distance"][-1]
+    limited = f" ({run.storage_limited_s:.1f} s at its limit)" if run.storage_limited_s > 0.0 else ""
     print(f"{cycle.name}: {run.time_s[-1] - run.time_s[0]:.1f} s, {distance:.3f} km, fuel {run.fuel_l:.4f} L, "
-          f"battery {run.delta_ah:+.4f} Ah; wrote {out} ({len(run.time_s)} rows at {args.log_rate:g} Hz)")
+          f"{args.ress} {run.delta_ah:+.4f} Ah{limited}; wrote {out} ({len(run.time_s)} rows at {args.log_rate:g} Hz)")
     return 0
 
 
@@ -477,7 +479,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("model", choices=["parallel", "series"])
     p.add_argument("--cycle", required=True, help="je05, whvc, hd-udds, urban, or a CSV with time_s, speed_kmh")
     p.add_argument("--vehicle", help="parameter set (default: the embedded reference set)")
-    p.add_argument("--soc", type=float, help="initial SOC [%%] (default: initial_batt_capacity)")
+    p.add_argument("--soc", type=float, help="initial SOC [%%] (default: initial_batt_capacity, or "
+                                             "initial_capa_capacity with --ress capacitor)")
+    p.add_argument("--ress", choices=["battery", "capacitor"], default="battery",
+                   help="electric storage device, the switch RESS_change of Table 4 (default: battery)")
+    p.add_argument("--capacitor-soc", choices=["voltage", "energy"], default="voltage",
+                   help="the capacitor's SOC: open voltage / cap_max_vol (default), or its square (stored energy)")
     p.add_argument("--log-rate", type=float, default=10.0, help="logging rate [Hz], a whole number of steps")
     p.add_argument("-o", "--output", required=True, help="file of the logged channels: .csv, or .parquet (needs the "
                                                          "parquet extra: pip install 'hdhils[parquet]')")

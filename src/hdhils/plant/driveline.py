@@ -32,7 +32,9 @@ import numpy as np
 from numba import njit
 
 from hdhils.maps import CLAMP, along, bracket
+from hdhils.errors import HdhilsError
 from hdhils.plant.battery import current_for_power_a, soc_step_pct, terminal_voltage_v
+from hdhils.plant.capacitor import SOC_READINGS, capacitor_maps, energy_soc_pct, open_voltage_by_energy_v
 from hdhils.plant.shaft import shaft_torque_nm
 from hdhils.plant.vehicle import gradient_sine, sheet_load_n
 
@@ -70,7 +72,8 @@ class DrivelineParams(NamedTuple):
 
 
 class StorageParams(NamedTuple):
-    """The battery's maps and the accessories' currents (Ch.1 §6-3; same names in Sheets 1 and 2)."""
+    """The electric storage device (Ch.1 §6-3; same names in Sheets 1 and 2): the battery's maps, or
+    the capacitor read as a battery (:mod:`hdhils.plant.capacitor`), and the accessories' currents."""
     dt: float
     soc_axis: np.ndarray
     ov_dis: np.ndarray
@@ -80,6 +83,13 @@ class StorageParams(NamedTuple):
     capacity_ah: float
     acc_v_axis: np.ndarray
     acc_current_a: np.ndarray
+    max_charge_v: float  # terminal voltage limit while charging (cap_max_vol_ch; inf for the battery)
+    energy_soc: bool  # the capacitor's "energy" SOC reading: Vo = cap_max_v sqrt(SOC / 100)
+    cap_f: float
+    cap_max_v: float
+
+
+RESS = ("battery", "capacitor")  # RESS_change 0 / 1 (Table 4)
 
 
 def overall_ratios(nf: float, gear_rate: np.ndarray) -> np.ndarray:
@@ -88,11 +98,36 @@ def overall_ratios(nf: float, gear_rate: np.ndarray) -> np.ndarray:
     return np.where(rate > 0.0, nf / np.where(rate > 0.0, rate, 1.0), 0.0)
 
 
-def compile_storage(ps) -> StorageParams:
+def compile_storage(ps, ress: str = "battery", capacitor_soc: str = "voltage",
+                    accessories: tuple[bool, bool] = (True, True)) -> StorageParams:
+    """The storage record for the switch settings of Table 4: ``ress`` (``RESS_change``) the battery
+    or the capacitor (with its SOC reading, :mod:`hdhils.plant.capacitor`), ``accessories`` the
+    switches ``Accessory1_ON``, ``Accessory2_ON``."""
+    if ress not in RESS:
+        raise HdhilsError(f"RESS_change: expected one of {', '.join(RESS)}, found {ress!r}")
+    if capacitor_soc not in SOC_READINGS:
+        raise HdhilsError(f"capacitor SOC reading: expected one of {', '.join(SOC_READINGS)}, found {capacitor_soc!r}")
     a = lambda name: np.ascontiguousarray(ps[name], dtype=np.float64)  # noqa: E731
+    acc = a("curr_accessory1") * accessories[0] + a("curr_accessory2") * accessories[1]
+    if ress == "capacitor":
+        c = capacitor_maps(ps)
+        return StorageParams(ps["stepsize"], c["soc_axis"], c["ov_dis"], c["ov_ch"], c["r_dis"], c["r_ch"],
+                             c["capacity_ah"], a("vol_accessory"), acc, float(ps["cap_max_vol_ch"]),
+                             capacitor_soc == "energy", float(ps["capacity"]), float(ps["cap_max_vol"]))
     return StorageParams(ps["stepsize"], a("SOC"), a("disch_open_voltage"), a("ch_open_voltage"), a("disch_inside_resi"),
-                         a("ch_inside_resi"), ps["batt_capacity"], a("vol_accessory"),
-                         a("curr_accessory1") + a("curr_accessory2"))
+                         a("ch_inside_resi"), ps["batt_capacity"], a("vol_accessory"), acc, math.inf, False, 0.0, 0.0)
+
+
+def initial_soc_pct(ps, ress: str = "battery") -> float:
+    """The set's initial SOC of the storage device: ``initial_batt_capacity`` or ``initial_capa_capacity``."""
+    return float(ps["initial_capa_capacity"] if ress == "capacitor" else ps["initial_batt_capacity"])
+
+
+def open_voltage_v(b: StorageParams, soc_pct: float) -> float:
+    """The open voltage at ``soc_pct`` (discharge map), for the state at rest."""
+    if b.energy_soc:
+        return open_voltage_by_energy_v(soc_pct, b.cap_max_v)
+    return float(np.interp(soc_pct, b.soc_axis, b.ov_dis))
 
 
 # The kernel's records are split by component because every array of a record passed to an inlined
@@ -104,19 +139,21 @@ def compile_storage(ps) -> StorageParams:
 # (the last three hold the step's wheel acceleration, running resistance and the torque the clutch
 # takes from the engine, for the outputs: a tuple returned from an inlined function costs the kernel
 # ~15 % of its speed)
+# STORAGE_LIMITED_S counts the time the storage spent at a limit (the battery's maximum power, the
+# capacitor's charging voltage)
 W_ENGINE, W_INPUT, W_WHEEL, SOC, V_TERMINAL, CLUTCH_LOCKED, GEAR_LOCKED, GEAR_PREV, DISTANCE_M, AH_OUT, \
-    W_DIFF, TWIST_DRIVE_SHAFT, ACC_WHEEL, RESIST_N, CLUTCH_NM, N_STATE = range(16)
-STATE_COMPONENTS = ("engine speed", "transmission input speed", "vehicle (wheel) speed", "battery SOC",
-                    "battery voltage", "clutch", "gear", "gear", "vehicle distance", "battery coulomb count",
+    W_DIFF, TWIST_DRIVE_SHAFT, ACC_WHEEL, RESIST_N, CLUTCH_NM, STORAGE_LIMITED_S, N_STATE = range(17)
+STATE_COMPONENTS = ("engine speed", "transmission input speed", "vehicle (wheel) speed", "storage SOC",
+                    "storage voltage", "clutch", "gear", "gear", "vehicle distance", "storage coulomb count",
                     "differential speed", "drive shaft twist", "vehicle acceleration", "running resistance",
-                    "clutch torque")
+                    "clutch torque", "storage limit time")
 
 
 def initial_state(b: StorageParams, soc_pct: float, shift_p: float) -> np.ndarray:
     """At rest in ``shift_p``, SOC ``soc_pct``, terminal voltage the open voltage."""
     x = np.zeros(N_STATE)
     x[SOC] = soc_pct
-    x[V_TERMINAL] = float(np.interp(soc_pct, b.soc_axis, b.ov_dis))
+    x[V_TERMINAL] = open_voltage_v(b, soc_pct)
     x[GEAR_PREV] = shift_p
     x[GEAR_LOCKED] = 1.0
     return x
@@ -250,8 +287,10 @@ def mechanics_step(p, x, t_e, t_m, k, clutch_pct, brake_n, slope_pct):
 
 @njit(cache=True, inline="always")
 def storage_step(b, x, load_w):
-    """One step of the battery for the electric load ``load_w`` [W, discharge > 0] plus the
-    accessories at the present voltage (Ch.1 §6-3); returns the current [A]."""
+    """One step of the storage device for the electric load ``load_w`` [W, discharge > 0] plus the
+    accessories at the present voltage (Ch.1 §6-3); returns the current [A]. Beyond the battery's
+    largest power, or above the capacitor's charging voltage, the current is limited and the step
+    counted in ``x[STORAGE_LIMITED_S]``."""
     volt = x[V_TERMINAL]
     p_batt = load_w + along(b.acc_current_a, bracket(b.acc_v_axis, volt, CLAMP)) * volt
     soc = x[SOC]
@@ -260,10 +299,20 @@ def storage_step(b, x, load_w):
         vo, ri = along(b.ov_dis, sb), along(b.r_dis, sb)
     else:
         vo, ri = along(b.ov_ch, sb), along(b.r_ch, sb)
-    current, _ = current_for_power_a(p_batt, vo, ri)
+    if b.energy_soc:
+        vo = open_voltage_by_energy_v(soc, b.cap_max_v)
+    current, limited = current_for_power_a(p_batt, vo, ri)
+    if ri > 0.0 and vo - ri * current > b.max_charge_v:
+        current = (vo - b.max_charge_v) / ri  # charging held at the voltage limit
+        limited = True
     x[V_TERMINAL] = terminal_voltage_v(vo, ri, current)
-    x[SOC] = soc_step_pct(soc, current, b.dt, b.capacity_ah)
+    if b.energy_soc:
+        x[SOC] = energy_soc_pct(vo - current * b.dt / b.cap_f, b.cap_max_v)
+    else:
+        x[SOC] = soc_step_pct(soc, current, b.dt, b.capacity_ah)
     x[AH_OUT] += current * b.dt / 3600.0
+    if limited:
+        x[STORAGE_LIMITED_S] += b.dt
     return current
 
 
@@ -281,11 +330,9 @@ def state_status(x, n):
 
 def status_error(status: int, time_s: float, components: tuple[str, ...]):
     """The error for a non-zero step status (see :func:`state_status`), or None for 0."""
-    from hdhils.errors import HdhilsError
-
     if not status:
         return None
     if status == 1 + len(components):
-        return HdhilsError(f"simulation stopped at t = {time_s:.4f} s: the battery SOC left 0-100 %")
+        return HdhilsError(f"simulation stopped at t = {time_s:.4f} s: the storage SOC left 0-100 %")
     return HdhilsError(f"simulation stopped at t = {time_s:.4f} s: the {components[status - 1]} state "
                        f"became NaN or Inf")

@@ -37,7 +37,7 @@ from numba import njit
 
 from typing import NamedTuple
 
-from hdhils.plant.driveline import (ACC_WHEEL, AH_OUT, CLUTCH_NM, RESIST_N, CLUTCH_LOCKED, DISTANCE_M, GEAR_LOCKED, GEAR_PREV,  # noqa: F401
+from hdhils.plant.driveline import (ACC_WHEEL, AH_OUT, CLUTCH_NM, RESIST_N, STORAGE_LIMITED_S, CLUTCH_LOCKED, DISTANCE_M, GEAR_LOCKED, GEAR_PREV,  # noqa: F401
                                    N_STATE, RPM, SOC, STATE_COMPONENTS, TWIST_DRIVE_SHAFT, V_TERMINAL, W_DIFF,
                                    W_ENGINE, W_INPUT, W_WHEEL, DrivelineParams, StorageParams, compile_storage,
                                    gear_index, mechanics_step, motor_at_input, overall_ratios, roll, state_status, status_error,
@@ -53,11 +53,13 @@ class ParallelPlant(NamedTuple):
     motor: MotorMaps
 
 
-def compile_parallel(ps) -> ParallelPlant:
-    """The kernel-ready records of a parallel parameter set (Attached Sheet 1 layout)."""
+def compile_parallel(ps, *, ress: str = "battery", capacitor_soc: str = "voltage") -> ParallelPlant:
+    """The kernel-ready records of a parallel parameter set (Attached Sheet 1 layout), with the
+    battery or the capacitor (``RESS_change``, :func:`hdhils.plant.driveline.compile_storage`)."""
     if ps.model != "parallel":
         raise ValueError("compile_parallel needs a parallel parameter set")
-    return ParallelPlant(compile_driveline(ps), compile_storage(ps), compile_motor_maps(ps, 1.0))  # power maps in W
+    return ParallelPlant(compile_driveline(ps), compile_storage(ps, ress, capacitor_soc),
+                         compile_motor_maps(ps, 1.0))  # power maps in W
 
 
 def compile_driveline(ps) -> DrivelineParams:

@@ -31,7 +31,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from hdhils.plant.driveline import (ACC_WHEEL, AH_OUT, DISTANCE_M, N_STATE, RESIST_N, RPM, SOC,  # noqa: F401
+from hdhils.plant.driveline import (ACC_WHEEL, AH_OUT, DISTANCE_M, N_STATE, RESIST_N, RPM, SOC, STORAGE_LIMITED_S,  # noqa: F401
                                     STATE_COMPONENTS, V_TERMINAL, W_DIFF, W_ENGINE, W_INPUT, W_WHEEL, DrivelineParams,
                                     StorageParams, compile_storage, initial_state, mechanics_step, overall_ratios, roll,
                                     state_status, status_error, storage_step, through_gear)
@@ -51,8 +51,10 @@ class SeriesPlant(NamedTuple):
     motor_num: float
 
 
-def compile_series(ps, *, generator_inertia: bool = False) -> SeriesPlant:
-    """The kernel-ready records of a series parameter set (Attached Sheet 2 layout)."""
+def compile_series(ps, *, generator_inertia: bool = False, ress: str = "battery",
+                   capacitor_soc: str = "voltage") -> SeriesPlant:
+    """The kernel-ready records of a series parameter set (Attached Sheet 2 layout), with the
+    battery or the capacitor (``RESS_change``, :func:`hdhils.plant.driveline.compile_storage`)."""
     if ps.model != "series":
         raise ValueError("compile_series needs a series parameter set")
     j_engine = ps["j5"] + (ps["generator_j"] * ps["gen_gear_ratio"] ** 2 if generator_inertia else 0.0)
@@ -65,7 +67,7 @@ def compile_series(ps, *, generator_inertia: bool = False) -> SeriesPlant:
         shift_axis=one, gear_rate=one / ps["reduction_gear_ratio"],
         ratio=overall_ratios(ps["nf"], one / ps["reduction_gear_ratio"]), gear_j=one * ps["j3"],
         tm_eff=one * ps["reduce_efficiency"], motor_ratio=1.0, reduce_eff=1.0, clutch_max_nm=0.0, sync_nm=0.0)
-    return SeriesPlant(drive, compile_storage(ps), compile_motor_maps(ps, KW), compile_generator(ps),
+    return SeriesPlant(drive, compile_storage(ps, ress, capacitor_soc), compile_motor_maps(ps, KW), compile_generator(ps),
                        float(ps["motor_num"]))
 
 

@@ -14,6 +14,7 @@ from hdhils.control.ecu_parallel import (C_GEAR, choose_gear, ecu_params, ecu_st
                                         scheduled_gear)
 from hdhils.errors import HdhilsError
 from hdhils.kernel import check_log_room, kernel
+from hdhils.plant.driveline import initial_soc_pct
 from hdhils.plant import parallel as P
 from hdhils.plant.engine import (E_FUEL_L, E_LAG, E_THROTTLE, ENGINE_OUTPUTS, compile_engine, engine_outputs,
                                  engine_state, engine_step, speed_interval)
@@ -84,7 +85,8 @@ def run_closed_loop(plant, e, m, q, d, x, es, cs, aux, ref_t0, ref_step, ref_v, 
 
 
 def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | None = None,
-             log_rate_hz: float = 10.0, chunk_s: float = 10.0, matched_shifts: bool = True, gear_schedule=None,
+             log_rate_hz: float = 10.0, chunk_s: float = 10.0, ress: str = "battery",
+             capacitor_soc: str = "voltage", matched_shifts: bool = True, gear_schedule=None,
              progress=None) -> Run:
     """Follow the speed trace (and the road's ``grade_pct``, the ``koubai`` input, on the same time
     base) with the reference ECU and the driver model (``matched_shifts``: see
@@ -92,12 +94,12 @@ def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | 
     speed, engine running, clutch closed. ``gear_schedule``: a gear position for every sample of the
     trace (Ch.1 §11 (1)) in place of the ECU's choice. ``progress(fraction)`` is called after every
     chunk."""
-    plant = P.compile_parallel(ps)
+    plant = P.compile_parallel(ps, ress=ress, capacitor_soc=capacitor_soc)
     p = plant.drive
     trace = checked_trace(p.dt, ref_time_s, ref_speed_kmh, grade_pct, log_rate_hz)
     e, m, d = compile_engine(ps), compile_motor_limits(ps), driver_params(ps)
     q = ecu_params(ps, matched_shifts=matched_shifts)
-    soc = ps["initial_batt_capacity"] if soc_pct is None else soc_pct
+    soc = initial_soc_pct(ps, ress) if soc_pct is None else soc_pct
     es, cs, aux = engine_state(e), ecu_state(2.0), np.zeros(2)
     gears = np.zeros(0) if gear_schedule is None else np.ascontiguousarray(gear_schedule, dtype=float)
     if gears.size and gears.shape != trace.time_s.shape:
@@ -117,4 +119,4 @@ def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | 
     rows = run_chunks(trace, p.dt, chunk_s, advance, P.check_status, progress)
     channels = {name: log[:rows, j] for j, name in enumerate(CHANNELS)}
     channels.update(P.derived_outputs(ps, channels))
-    return Run(log_time_s(trace, p.dt, rows), channels, float(es[E_FUEL_L]), float(x[P.AH_OUT]))
+    return Run(log_time_s(trace, p.dt, rows), channels, float(es[E_FUEL_L]), float(x[P.AH_OUT]), float(x[P.STORAGE_LIMITED_S]))

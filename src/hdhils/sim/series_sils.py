@@ -18,6 +18,7 @@ from hdhils.plant.engine import (E_FUEL_L, ENGINE_OUTPUTS, compile_engine, engin
 from hdhils.plant.generator import (N_GENERATOR_STATE, generator_step, generator_torque_nm, power_command_nm,
                                     speed_control_nm)
 from hdhils.kernel import check_log_room, kernel
+from hdhils.plant.driveline import initial_soc_pct
 from hdhils.plant.motor import compile_motor_limits, motor_limits_nm
 from hdhils.sim.trace import Run, checked_trace, log_time_s, run_chunks
 
@@ -83,18 +84,19 @@ def run_closed_loop(sp, e, m, q, d, x, es, gs, cs, aux, ref_t0, ref_step, ref_v,
 
 
 def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | None = None,
-             log_rate_hz: float = 10.0, chunk_s: float = 10.0, progress=None) -> Run:
+             log_rate_hz: float = 10.0, chunk_s: float = 10.0, ress: str = "battery",
+             capacitor_soc: str = "voltage", progress=None) -> Run:
     """Follow the speed trace (and the road's ``grade_pct``, the ``koubai`` input, on the same time
     base) with the reference ECU and the driver model. A trace that starts above 0 km/h starts
     rolling at that speed. ``progress(fraction)`` is called after every chunk."""
-    sp = S.compile_series(ps)
+    sp = S.compile_series(ps, ress=ress, capacitor_soc=capacitor_soc)
     p = sp.drive
     trace = checked_trace(p.dt, ref_time_s, ref_speed_kmh, grade_pct, log_rate_hz)
     e, m, q = compile_engine(ps), compile_motor_limits(ps), series_ecu_params(ps)
     ratio = p.ratio[0]
     mass_eq = (p.j_wheel + p.j_diff + p.gear_j[0] * p.nf ** 2 + p.j_input * ratio ** 2) / p.rd ** 2
     d = driver_params(ps, mass_eq_kg=mass_eq)
-    soc = ps["initial_batt_capacity"] if soc_pct is None else soc_pct
+    soc = initial_soc_pct(ps, ress) if soc_pct is None else soc_pct
     es, aux = engine_state(e), np.zeros(2)
     gs, cs = np.zeros(N_GENERATOR_STATE), series_ecu_state()
     x = S.series_initial_state(sp, soc, trace.speed_kmh[0], trace.grade_pct[0])
@@ -107,4 +109,4 @@ def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | 
 
     rows = run_chunks(trace, p.dt, chunk_s, advance, S.check_status, progress)
     channels = {name: log[:rows, j] for j, name in enumerate(CHANNELS)}
-    return Run(log_time_s(trace, p.dt, rows), channels, float(es[E_FUEL_L]), float(x[S.AH_OUT]))
+    return Run(log_time_s(trace, p.dt, rows), channels, float(es[E_FUEL_L]), float(x[S.AH_OUT]), float(x[S.STORAGE_LIMITED_S]))

@@ -12,12 +12,14 @@ from hdhils.errors import HdhilsError
 
 @dataclass(frozen=True)
 class Run:
-    """Logged channels at ``time_s``; ``fuel_l`` and ``delta_ah`` over the run."""
+    """Logged channels at ``time_s``; ``fuel_l`` and ``delta_ah`` over the run, and the time the
+    storage device spent at a limit (its largest power, the capacitor's charging voltage)."""
 
     time_s: np.ndarray
     channels: dict[str, np.ndarray]
     fuel_l: float
     delta_ah: float
+    storage_limited_s: float = 0.0
 
 
 @dataclass(frozen=True)
