@@ -14,11 +14,12 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from hdhils.maps import CLAMP, along2, bracket, common_axis, interp3, on_axis
+from hdhils.maps import CLAMP, along, along2, bracket, common_axis, interp3, on_axis
 
 
 class MotorMaps(NamedTuple):
-    """Torque and electric power [W] over speed x command x voltage, drive and regeneration."""
+    """Torque and electric power [W] over speed x command x voltage, drive and regeneration; the
+    excitation-loss current ``reiji`` [A] over speed (drawn while the motor is off)."""
     speed_axis: np.ndarray
     command_axis: np.ndarray
     voltage_axis: np.ndarray
@@ -26,14 +27,16 @@ class MotorMaps(NamedTuple):
     tq_regen: np.ndarray
     p_drive_w: np.ndarray
     p_regen_w: np.ndarray
+    excitation_a: np.ndarray
 
 
 def compile_motor_maps(ps, power_unit_w: float) -> MotorMaps:
     """The motor maps of a set; the electric power maps are in W (Sheet 1) or kW (Sheet 2):
     ``power_unit_w`` 1 or 1000."""
     a = lambda name: np.ascontiguousarray(ps[name], dtype=np.float64)  # noqa: E731
+    excitation = a("reiji") if "reiji" in ps else np.zeros_like(a("motor_speed"))  # Sheet 2 has none
     return MotorMaps(a("motor_speed"), a("motor_ref"), a("motor_vol"), a("motor_tq_drive"), a("motor_tq_reduction"),
-                     a("motor_elepower_drive") * power_unit_w, a("motor_elepower_reduction") * power_unit_w)
+                     a("motor_elepower_drive") * power_unit_w, a("motor_elepower_reduction") * power_unit_w, excitation)
 
 
 class MotorLimits(NamedTuple):
@@ -136,9 +139,12 @@ def _bilinear(table, i0, i1, t, j, k0, k1, w):
 
 
 @njit(cache=True, inline="always")
-def motor_power_w(mm, speed_rpm, voltage_v, torque_nm):
+def motor_power_w(mm, speed_rpm, voltage_v, torque_nm, motor_on):
     """Electric power [W] for ``torque_nm`` (drive maps when positive, regeneration maps when
-    negative) at speed and voltage."""
+    negative) at speed and voltage; with the motor off (mode 0,
+    :mod:`hdhils.plant.motor_control`) its excitation-loss current at the voltage."""
+    if not motor_on:
+        return along(mm.excitation_a, bracket(mm.speed_axis, abs(speed_rpm), CLAMP)) * voltage_v
     if torque_nm >= 0.0:
         _, power, _ = operating_point(mm.speed_axis, mm.command_axis, mm.voltage_axis, mm.tq_drive, mm.p_drive_w,
                                       speed_rpm, voltage_v, torque_nm)

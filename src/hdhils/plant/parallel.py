@@ -129,9 +129,9 @@ def initial_outputs(row: np.ndarray, plant: ParallelPlant, x: np.ndarray, shift_
 
 
 @njit(cache=True, inline="always")
-def powertrain_step(p, b, mm, x, t_e, t_m, shift, clutch_pct, brake_n, slope_pct, out_row, write):
+def powertrain_step(p, b, mm, x, t_e, t_m, motor_on, shift, clutch_pct, brake_n, slope_pct, out_row, write):
     """One fixed step of the power train (``p``), the battery (``b``) and the motor's maps (``mm``)
-    for given engine and motor output torques;
+    for given engine and motor output torques (``motor_on`` False: the motor's mode 0);
     ``out_row`` gets the outputs if ``write``. Returns 0, or 1 + the index of the first state that
     became NaN or Inf (the step is then void)."""
     k = gear_index(p.shift_axis, shift)
@@ -147,7 +147,7 @@ def powertrain_step(p, b, mm, x, t_e, t_m, shift, clutch_pct, brake_n, slope_pct
     # motor and battery
     motor_rpm = x[W_INPUT] * p.motor_ratio * RPM
     volt = x[V_TERMINAL]
-    p_motor = motor_power_w(mm, motor_rpm, volt, t_m)
+    p_motor = motor_power_w(mm, motor_rpm, volt, t_m, motor_on)
     current = storage_step(b, x, p_motor)
     volt = x[V_TERMINAL]
 
@@ -188,7 +188,7 @@ def advance(plant, x, u0, u1, n_steps, log_every, log, log_pos):
         w = (s + 1) / n_steps
         shift = u0[IN_SHIFT] if s + 1 < n_steps else u1[IN_SHIFT]  # a gear position does not ramp
         write = (s + 1) % log_every == 0
-        status = powertrain_step(p, b, mm, x, ramp(u0, u1, IN_ENGINE_TQ, w), ramp(u0, u1, IN_MOTOR_TQ, w), shift,
+        status = powertrain_step(p, b, mm, x, ramp(u0, u1, IN_ENGINE_TQ, w), ramp(u0, u1, IN_MOTOR_TQ, w), True, shift,
                                  ramp(u0, u1, IN_CLUTCH_PCT, w), ramp(u0, u1, IN_BRAKE_N, w),
                                  ramp(u0, u1, IN_SLOPE_PCT, w), log[log_pos], write)  # a row is read only if written
         if status:

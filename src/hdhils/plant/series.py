@@ -99,17 +99,17 @@ def initial_outputs(row: np.ndarray, sp: SeriesPlant, x: np.ndarray) -> None:
 
 
 @njit(cache=True, inline="always")
-def series_step(p, b, mm, g, motor_num, x, t_engine, t_gen, t_m, brake_n, slope_pct, out_row, write):
+def series_step(p, b, mm, g, motor_num, x, t_engine, t_gen, t_m, motor_on, brake_n, slope_pct, out_row, write):
     """One fixed step (the records of :class:`SeriesPlant`) for the engine's crankshaft torque, the
-    generator's torque (positive motoring the engine) and each motor's torque; ``out_row`` gets the
-    outputs if ``write``. Returns 0 or the status of :func:`hdhils.plant.driveline.state_status`."""
+    generator's torque (positive motoring the engine) and each motor's torque (``motor_on`` False:
+    mode 0); ``out_row`` gets the outputs if ``write``. Returns 0 or the status of :func:`hdhils.plant.driveline.state_status`."""
     t_a = t_engine + through_gear(t_gen, g.ratio, g.eff)  # the generator's torque on the engine shaft
     status = mechanics_step(p, x, t_a, t_m * motor_num, 0, 0.0, brake_n, slope_pct)
     if status:
         return status
     volt = x[V_TERMINAL]
     motor_rpm = x[W_INPUT] * RPM
-    p_motor = motor_power_w(mm, motor_rpm, volt, t_m) * motor_num
+    p_motor = motor_power_w(mm, motor_rpm, volt, t_m, motor_on) * motor_num
     gen_rpm = x[W_ENGINE] * g.ratio * RPM
     p_gen = generator_power_w(g, gen_rpm, t_gen, volt)
     current = storage_step(b, x, p_motor + p_gen)
@@ -147,7 +147,7 @@ def advance(sp, x, u0, u1, n_steps, log_every, log, log_pos):
         w = (s + 1) / n_steps
         write = (s + 1) % log_every == 0
         status = series_step(p, b, mm, g, motor_num, x, ramp(u0, u1, IN_ENGINE_TQ, w), ramp(u0, u1, IN_GEN_TQ, w),
-                             ramp(u0, u1, IN_MOTOR_TQ, w), ramp(u0, u1, IN_BRAKE_N, w), ramp(u0, u1, IN_SLOPE_PCT, w),
+                             ramp(u0, u1, IN_MOTOR_TQ, w), True, ramp(u0, u1, IN_BRAKE_N, w), ramp(u0, u1, IN_SLOPE_PCT, w),
                              log[log_pos], write)  # a row is read only if written
         if status:
             return log_pos, status, s + 1

@@ -19,6 +19,7 @@ from hdhils.plant import parallel as P
 from hdhils.plant.engine import (E_FUEL_L, E_LAG, E_THROTTLE, ENGINE_OUTPUTS, compile_engine, engine_outputs,
                                  engine_state, engine_step, speed_interval)
 from hdhils.plant.motor import compile_motor_limits, motor_limits_nm
+from hdhils.plant.motor_control import MODE_OFF, motor_command_nm, motor_control, motor_control_state
 from hdhils.sim.trace import Run, checked_trace, log_time_s, run_chunks  # noqa: F401 (Run: the result type)
 
 EXTRA = ("Fuel_Consumption", "driver_force_N", "throttle_pct", "v_ref_kmh", "Motor_Tq_ref", "EgDriveTq", "Motor_Current",
@@ -28,11 +29,12 @@ MOTOR_POWER = P.OUTPUTS.index("Motor_Power")
 
 
 @kernel
-def run_closed_loop(plant, e, m, q, d, x, es, cs, aux, ref_t0, ref_step, ref_v, ref_grade, ref_gear, t0, n_steps,
+def run_closed_loop(plant, e, m, mc, q, d, x, es, cs, ms, aux, ref_t0, ref_step, ref_v, ref_grade, ref_gear, t0, n_steps,
                     log_every, log, pos):
     """Advance the closed loop ``n_steps`` from time ``t0``; returns (next log row, status, steps).
 
-    ``aux`` holds the driver's integral and the motor torque behind its time constant;
+    ``aux`` holds the driver's integral and the motor torque behind its time constant, ``ms`` the
+    state of the motor's input block (``mc``, :mod:`hdhils.plant.motor_control`);
     ``ref_gear`` the gear positions on the trace's time base, or nothing (the ECU shifts)."""
     p, b, mm = plant.drive, plant.storage, plant.motor
     check_log_room(log, pos, n_steps, log_every)
@@ -60,12 +62,14 @@ def run_closed_loop(plant, e, m, q, d, x, es, cs, aux, ref_t0, ref_step, ref_v, 
             q, e, cs, force, v_kmh, v_ref, ne, ne_b, ni, x[P.W_DIFF] - x[P.W_WHEEL], engine_now, max_drive, max_regen,
             p.rd, ratio, eff, p.motor_ratio, p.reduce_eff, x[P.SOC], p.dt)
         t_e = engine_step(e, es, ne, ne_b, throttle, firing, starter, rev_control, rev_ref, p.dt)
-        motor_tq += (motor_cmd - motor_tq) * p.dt / max(m.tau_s, p.dt)  # §6-2: time constant tcm1
+        command = motor_command_nm(mc, ms, motor_cmd, 0.0, motor_rpm, p.dt)  # Table 2: the mode and switches
+        motor_tq += (command - motor_tq) * p.dt / max(m.tau_s, p.dt)  # §6-2: time constant tcm1
         aux[1] = motor_tq
         write = (s + 1) % log_every == 0
         row = log[pos]  # read only if written
         grade = interp_uniform(ref_t0, ref_step, ref_grade, t)
-        status = P.powertrain_step(p, b, mm, x, t_e, motor_tq, gear, clutch_pct, brake, grade, row, write)
+        status = P.powertrain_step(p, b, mm, x, t_e, motor_tq, mc.mode != MODE_OFF, gear, clutch_pct, brake, grade, row,
+                                   write)
         if status:
             return pos, status, s + 1
         if write:
@@ -86,19 +90,22 @@ def run_closed_loop(plant, e, m, q, d, x, es, cs, aux, ref_t0, ref_step, ref_v, 
 
 def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | None = None,
              log_rate_hz: float = 10.0, chunk_s: float = 10.0, ress: str = "battery",
-             capacitor_soc: str = "voltage", matched_shifts: bool = True, gear_schedule=None,
-             progress=None) -> Run:
+             capacitor_soc: str = "voltage", motor_switches: dict | None = None, matched_shifts: bool = True,
+             gear_schedule=None, progress=None) -> Run:
     """Follow the speed trace (and the road's ``grade_pct``, the ``koubai`` input, on the same time
     base) with the reference ECU and the driver model (``matched_shifts``: see
     :mod:`hdhils.control.ecu_parallel`). A trace that starts above 0 km/h starts rolling at that
     speed, engine running, clutch closed. ``gear_schedule``: a gear position for every sample of the
-    trace (Ch.1 §11 (1)) in place of the ECU's choice. ``progress(fraction)`` is called after every
-    chunk."""
+    trace (Ch.1 §11 (1)) in place of the ECU's choice. ``motor_switches``: the motor's mode and
+    switches (keywords of :func:`hdhils.plant.motor_control.motor_control`; Table 4's sample by
+    default, the settings the reference ECU is made for). ``progress(fraction)`` is called after
+    every chunk."""
     plant = P.compile_parallel(ps, ress=ress, capacitor_soc=capacitor_soc)
     p = plant.drive
     trace = checked_trace(p.dt, ref_time_s, ref_speed_kmh, grade_pct, log_rate_hz)
     e, m, d = compile_engine(ps), compile_motor_limits(ps), driver_params(ps)
     q = ecu_params(ps, matched_shifts=matched_shifts)
+    mc, ms = motor_control(ps, **(motor_switches or {})), motor_control_state()
     soc = initial_soc_pct(ps, ress) if soc_pct is None else soc_pct
     es, cs, aux = engine_state(e), ecu_state(2.0), np.zeros(2)
     gears = np.zeros(0) if gear_schedule is None else np.ascontiguousarray(gear_schedule, dtype=float)
@@ -113,7 +120,7 @@ def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | 
     P.initial_outputs(log[0], plant, x, cs[C_GEAR])
 
     def advance(t0, n, pos):
-        return run_closed_loop(plant, e, m, q, d, x, es, cs, aux, trace.time_s[0], trace.step_s, trace.speed_kmh,
+        return run_closed_loop(plant, e, m, mc, q, d, x, es, cs, ms, aux, trace.time_s[0], trace.step_s, trace.speed_kmh,
                                trace.grade_pct, gears, t0, n, trace.steps_per_log, log, pos)
 
     rows = run_chunks(trace, p.dt, chunk_s, advance, P.check_status, progress)

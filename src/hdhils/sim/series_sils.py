@@ -20,6 +20,7 @@ from hdhils.plant.generator import (N_GENERATOR_STATE, generator_step, generator
 from hdhils.kernel import check_log_room, kernel
 from hdhils.plant.driveline import initial_soc_pct
 from hdhils.plant.motor import compile_motor_limits, motor_limits_nm
+from hdhils.plant.motor_control import MODE_OFF, motor_command_nm, motor_control, motor_control_state
 from hdhils.sim.trace import Run, checked_trace, log_time_s, run_chunks
 
 EXTRA = ("Fuel_Consumption", "driver_force_N", "v_ref_kmh", "Motor_Tq_ref", "MotorDriveTqMax", "MotorRegenTqMax",
@@ -28,11 +29,12 @@ CHANNELS = S.OUTPUTS + EXTRA
 
 
 @kernel
-def run_closed_loop(sp, e, m, q, d, x, es, gs, cs, aux, ref_t0, ref_step, ref_v, ref_grade, t0, n_steps, log_every, log,
+def run_closed_loop(sp, e, m, mc, q, d, x, es, gs, cs, ms, aux, ref_t0, ref_step, ref_v, ref_grade, t0, n_steps, log_every, log,
                     pos):
     """Advance the closed loop ``n_steps`` from time ``t0``; returns (next log row, status, steps).
 
-    ``aux`` holds the driver's integral and the motor torque behind its time constant."""
+    ``aux`` holds the driver's integral and the motor torque behind its time constant, ``ms`` the
+    state of the motor's input block (``mc``, :mod:`hdhils.plant.motor_control`)."""
     p, b, mm, g, motor_num = sp.drive, sp.storage, sp.motor, sp.gen, sp.motor_num
     check_log_room(log, pos, n_steps, log_every)
     integral = aux[0:1]
@@ -59,11 +61,13 @@ def run_closed_loop(sp, e, m, q, d, x, es, gs, cs, aux, ref_t0, ref_step, ref_v,
             gen_cmd = power_command_nm(power_kw, gen_rpm)
         gen_tq = generator_torque_nm(g, gen_rpm, gen_cmd, volt)
         t_gen = generator_step(g, gs, gen_tq, p.dt)
-        aux[1] += (motor_cmd - aux[1]) * p.dt / max(m.tau_s, p.dt)  # §6-2: time constant tcm1
+        command = motor_command_nm(mc, ms, motor_cmd, 0.0, motor_rpm, p.dt)  # Table 3: the mode and switches
+        aux[1] += (command - aux[1]) * p.dt / max(m.tau_s, p.dt)  # §6-2: time constant tcm1
         write = (s + 1) % log_every == 0
         row = log[pos]  # read only if written
         grade = interp_uniform(ref_t0, ref_step, ref_grade, t)
-        status = S.series_step(p, b, mm, g, motor_num, x, t_e, t_gen, aux[1], brake, grade, row, write)
+        status = S.series_step(p, b, mm, g, motor_num, x, t_e, t_gen, aux[1], mc.mode != MODE_OFF, brake, grade, row,
+                               write)
         if status:
             return pos, status, s + 1
         if write:
@@ -85,14 +89,17 @@ def run_closed_loop(sp, e, m, q, d, x, es, gs, cs, aux, ref_t0, ref_step, ref_v,
 
 def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | None = None,
              log_rate_hz: float = 10.0, chunk_s: float = 10.0, ress: str = "battery",
-             capacitor_soc: str = "voltage", progress=None) -> Run:
+             capacitor_soc: str = "voltage", motor_switches: dict | None = None, progress=None) -> Run:
     """Follow the speed trace (and the road's ``grade_pct``, the ``koubai`` input, on the same time
     base) with the reference ECU and the driver model. A trace that starts above 0 km/h starts
-    rolling at that speed. ``progress(fraction)`` is called after every chunk."""
+    rolling at that speed. ``motor_switches``: as for the parallel model
+    (:func:`hdhils.plant.motor_control.motor_control`). ``progress(fraction)`` is called after every
+    chunk."""
     sp = S.compile_series(ps, ress=ress, capacitor_soc=capacitor_soc)
     p = sp.drive
     trace = checked_trace(p.dt, ref_time_s, ref_speed_kmh, grade_pct, log_rate_hz)
     e, m, q = compile_engine(ps), compile_motor_limits(ps), series_ecu_params(ps)
+    mc, ms = motor_control(ps, **(motor_switches or {})), motor_control_state()
     ratio = p.ratio[0]
     mass_eq = (p.j_wheel + p.j_diff + p.gear_j[0] * p.nf ** 2 + p.j_input * ratio ** 2) / p.rd ** 2
     d = driver_params(ps, mass_eq_kg=mass_eq)
@@ -104,7 +111,7 @@ def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | 
     S.initial_outputs(log[0], sp, x)
 
     def advance(t0, n, pos):
-        return run_closed_loop(sp, e, m, q, d, x, es, gs, cs, aux, trace.time_s[0], trace.step_s, trace.speed_kmh,
+        return run_closed_loop(sp, e, m, mc, q, d, x, es, gs, cs, ms, aux, trace.time_s[0], trace.step_s, trace.speed_kmh,
                                trace.grade_pct, t0, n, trace.steps_per_log, log, pos)
 
     rows = run_chunks(trace, p.dt, chunk_s, advance, S.check_status, progress)

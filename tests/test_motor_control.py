@@ -1,0 +1,71 @@
+"""The motor model's input block (Table 2 motor inputs, Table 4 switch settings;
+hdhils.plant.motor_control): modes 0-3, signed/unsigned command, regeneration switch."""
+import numpy as np
+import pytest
+
+from hdhils.errors import HdhilsError
+from hdhils.maps import Table
+from hdhils.params import reference
+from hdhils.plant.motor import compile_motor_maps, motor_power_w
+from hdhils.plant.motor_control import motor_command_nm, motor_control, motor_control_state
+
+PS = reference("parallel")
+DT = 0.0005
+
+
+def _command(tq_ref, speed_rpm=1000.0, ref_rpm=0.0, **switches):
+    return motor_command_nm(motor_control(PS, **switches), motor_control_state(), tq_ref, ref_rpm, speed_rpm, DT)
+
+
+def test_table_4_sample_settings_pass_the_signed_command():
+    assert _command(-42.0) == -42.0 and _command(17.0) == 17.0  # mode 2, signed, automatic switching
+
+
+@pytest.mark.parametrize("mode, command_change, reduction_switch, tq_ref, expected", [
+    (1, 1, 1, -30.0, 30.0),   # unsigned: the magnitude, power running in mode 1
+    (2, 1, 1, 30.0, -30.0),   # unsigned: regeneration in mode 2
+    (1, 0, 0, -30.0, 30.0),   # the regeneration switch signal decides: mode 1 drives
+    (2, 0, 0, 30.0, -30.0),   # ... mode 2 regenerates
+    (1, 0, 1, -30.0, -30.0),  # signed and automatic: the sign decides whatever the mode
+    (0, 0, 1, 30.0, 0.0),     # off
+])
+def test_mode_and_switches(mode, command_change, reduction_switch, tq_ref, expected):
+    assert _command(tq_ref, mode=mode, command_change=command_change, reduction_switch=reduction_switch) == expected
+
+
+def test_revolution_control_by_hand():
+    # adj_MotorASR_PID_P = 0.06 Nm per r/min, I = 0, Motor_Tq_Max = 100 Nm (Attached Sheet 1)
+    assert _command(0.0, speed_rpm=1000.0, ref_rpm=1500.0, mode=3) == pytest.approx(30.0)
+    assert _command(0.0, speed_rpm=1000.0, ref_rpm=900.0, mode=3) == pytest.approx(-6.0)
+    assert _command(0.0, speed_rpm=1000.0, ref_rpm=9000.0, mode=3) == 100.0  # held at Motor_Tq_Max
+    c = motor_control(PS, mode=3)._replace(asr_i=0.01)
+    s = motor_control_state()
+    motor_command_nm(c, s, 0.0, 1100.0, 1000.0, DT)  # 100 r/min for one step: integral 0.05 r/min s
+    assert s[0] == pytest.approx(100.0 * DT)
+    assert motor_command_nm(c, s, 0.0, 9000.0, 1000.0, DT) == 100.0 and s[0] == pytest.approx(100.0 * DT)  # held
+
+
+def test_the_motor_off_draws_its_excitation_current():
+    mm = compile_motor_maps(PS, 1.0)
+    # reiji over motor_speed: 1.5 A at 3000 r/min, 3.0 at 4000 -> 2.25 A at 3500 r/min; at 300 V 675 W
+    assert motor_power_w(mm, 3500.0, 300.0, 50.0, False) == pytest.approx(675.0)
+    assert motor_power_w(mm, 3500.0, 300.0, 50.0, True) > 10000.0  # on: the map's power for 50 Nm
+
+
+def test_bad_settings_are_refused():
+    with pytest.raises(HdhilsError, match="Motor_cont_mode: expected one of 0, 1, 2, 3, found 4"):
+        motor_control(PS, mode=4)
+    with pytest.raises(HdhilsError, match="needs adj_MotorASR_PID_P.*the series set does not have"):
+        motor_control(reference("series"), mode=3)
+
+
+def test_a_closed_loop_run_with_the_motor_off():
+    from hdhils.sim.parallel_sils import simulate
+
+    t = np.arange(0.0, 11.0)
+    run = simulate(PS, t, np.full(t.size, 40.0), motor_switches={"mode": 0})  # rolling on the engine
+    ch = run.channels
+    assert np.all(ch["Motor_Tq"] == 0.0) and ch["Motor_Rev"].min() > 1000.0
+    # the battery gives the excitation current only (Sheet 1 has no accessory current)
+    excitation = Table.from_parameters(PS, "reiji")(ch["Motor_Rev"][1:])
+    np.testing.assert_allclose(ch["RESS_Current"][1:], excitation, rtol=2e-3)
