@@ -6,6 +6,10 @@ Runs the 1829 s of JE05 at the 0.5 ms step of the reference set, logging at 10 H
 JSON {"steps", "wall_s", "realtime_factor", "compile_s"}: compile_s is the time of a first
 short run (compiling, or loading the compiled cache), excluded from the factor. The target of
 the model issues is >= 3000x on one core of this machine.
+
+Measured here (2 cores, 2026-12-14; the machine's timings vary by up to 30 % between runs, so take
+the best of several): parallel 2400-2600x, series 2300-2500x (about 440x and 410x before the loops
+were compiled without numba's reference counting, hdhils.kernel).
 """
 import argparse
 import json
