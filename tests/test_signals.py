@@ -33,7 +33,9 @@ def test_cli_json_lists_every_signal():
     r = hdhils("signals", "parallel", "--json")
     doc = json.loads(r.stdout)
     assert r.returncode == 0 and len(doc) == 66
-    assert set(doc[0]) == {"block", "direction", "number", "name", "key", "designation", "unit", "remarks"}
+    assert set(doc[0]) == {"block", "direction", "number", "name", "key", "designation", "unit", "remarks", "logged"}
+    outputs = [d for d in doc if d["direction"] == "output"]
+    assert sum(d["logged"] for d in outputs) == 29 and all(d["logged"] is None for d in doc if d["direction"] == "input")
     r = hdhils("signals", "series")
     assert "29 inputs, 33 outputs" in r.stdout
 
