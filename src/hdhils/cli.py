@@ -208,8 +208,11 @@ def cmd_simulate(args) -> int:
     if out.suffix.lower() not in (".csv", ".parquet"):
         raise HdhilsError(f"{out}: expected a .csv or .parquet output file")
     cycle = load_cycle(args.cycle)
+    options = {"fluid_coupling": True} if args.fluid_coupling else {}
+    if args.fluid_coupling and args.model != "parallel":
+        raise HdhilsError("--fluid-coupling: the series model has no clutch or coupling between engine and wheels")
     run = simulate(ps, cycle.time_s, cycle.speed_kmh, soc_pct=args.soc, log_rate_hz=args.log_rate, ress=args.ress,
-                   capacitor_soc=args.capacitor_soc)
+                   capacitor_soc=args.capacitor_soc, **options)
     if out.suffix.lower() == ".parquet":
         content = columns_parquet("time_s", run.time_s, run.channels,
                                   {"hdhils_model": args.model, "hdhils_vehicle": ps.source, "hdhils_cycle": cycle.source})
@@ -486,6 +489,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="electric storage device, the switch RESS_change of Table 4 (default: battery)")
     p.add_argument("--capacitor-soc", choices=["voltage", "energy"], default="voltage",
                    help="the capacitor's SOC: open voltage / cap_max_vol (default), or its square (stored energy)")
+    p.add_argument("--fluid-coupling", action="store_true",
+                   help="parallel model: drive through the set's fluid coupling / torque converter (switch F_coup_ON; "
+                        "the ECU's clutch command works the lock-up clutch)")
     p.add_argument("--log-rate", type=float, default=10.0, help="logging rate [Hz], a whole number of steps")
     p.add_argument("-o", "--output", required=True, help="file of the logged channels: .csv, or .parquet (needs the "
                                                          "parquet extra: pip install 'hdhils[parquet]')")

@@ -34,6 +34,7 @@ from numba import njit
 from hdhils.maps import CLAMP, along, bracket
 from hdhils.errors import HdhilsError
 from hdhils.plant.battery import current_for_power_a, soc_step_pct, terminal_voltage_v
+from hdhils.plant.fluid_coupling import coupling_torques_nm
 from hdhils.plant.capacitor import SOC_READINGS, capacitor_maps, energy_soc_pct, open_voltage_by_energy_v
 from hdhils.plant.shaft import shaft_torque_nm
 from hdhils.plant.vehicle import gradient_sine, sheet_load_n
@@ -69,6 +70,18 @@ class DrivelineParams(NamedTuple):
     reduce_eff: float
     clutch_max_nm: float
     sync_nm: float
+    # fluid coupling (F_coup_on, :mod:`hdhils.plant.fluid_coupling`): the coupling between A and B is
+    # then the pump and turbine plus the lock-up clutch (capacity lockup_max_nm at a 100 % stroke)
+    coupling: bool
+    lockup_max_nm: float
+    coupling_e: np.ndarray
+    coupling_capacity: np.ndarray
+    torque_ratio_e: np.ndarray
+    torque_ratio: np.ndarray
+
+
+NO_COUPLING = dict(coupling=False, lockup_max_nm=0.0, coupling_e=np.array([0.0, 1.0]), coupling_capacity=np.zeros(2),
+                   torque_ratio_e=np.array([0.0, 1.0]), torque_ratio=np.ones(2))
 
 
 class StorageParams(NamedTuple):
@@ -195,8 +208,9 @@ def mechanics_step(p, x, t_e, t_m, k, clutch_pct, brake_n, slope_pct):
     """One step of the four bodies for the torque ``t_e`` on A and the motor torque ``t_m`` in gear
     index ``k``; the wheel acceleration [rad/s2] and the running resistance [N] go to
     ``x[ACC_WHEEL]``, ``x[RESIST_N]``. Returns 0, or 1 + the index of the first speed that became
-    NaN or Inf (the step is then void). The torque the clutch takes from the engine goes to
-    ``x[CLUTCH_NM]``."""
+    NaN or Inf (the step is then void). The torque the clutch (and the fluid coupling's pump) takes
+    from the engine goes to ``x[CLUTCH_NM]``. With a fluid coupling (``p.coupling``) ``clutch_pct``
+    is the lock-up clutch's stroke and the transmission clutch behind the turbine stays closed."""
     dt = p.dt
     ratio = p.ratio[k]
     eff = p.tm_eff[k] * p.diff_eff
@@ -206,12 +220,18 @@ def mechanics_step(p, x, t_e, t_m, k, clutch_pct, brake_n, slope_pct):
     # external torques on each body; the drive shaft (Ch.1 §10-8) joins the differential D and the wheel W
     ta = t_e - p.cf5 * w_a
     tb = motor_at_input(t_m, p.motor_ratio, p.reduce_eff)
+    t_pump = 0.0
+    if p.coupling:  # the pump loads the engine, the turbine drives the input side
+        t_pump, t_turbine = coupling_torques_nm(p.coupling_e, p.coupling_capacity, p.torque_ratio_e, p.torque_ratio,
+                                                w_a, w_b)
+        ta -= t_pump
+        tb += t_turbine
     t_shaft = shaft_torque_nm(x[TWIST_DRIVE_SHAFT], w_d, w_w, p.k_drive_shaft, p.c_drive_shaft)
     v_kmh = w_w * p.rd * 3.6
     resist_n = sheet_load_n(v_kmh, p.la, p.lb, p.lc, p.mass_kg, gradient_sine(slope_pct), p.g)
     t_resist = resist_n * p.rd + p.cf1 * w_w
     t_brake = brake_n * p.rd
-    cap_cl = clutch_pct / 100.0 * p.clutch_max_nm
+    cap_cl = clutch_pct / 100.0 * (p.lockup_max_nm if p.coupling else p.clutch_max_nm)
     gear_open = ratio == 0.0
 
     clutch_locked = x[CLUTCH_LOCKED] > 0.5 and cap_cl > 0.0
@@ -281,7 +301,7 @@ def mechanics_step(p, x, t_e, t_m, k, clutch_pct, brake_n, slope_pct):
     x[DISTANCE_M] += w_w_new * p.rd * dt
     x[ACC_WHEEL] = acc_w
     x[RESIST_N] = resist_n
-    x[CLUTCH_NM] = ta - j_a * acc_a if clutch_was_locked else t_cl
+    x[CLUTCH_NM] = (ta - j_a * acc_a if clutch_was_locked else t_cl) + t_pump
     return 0
 
 

@@ -40,7 +40,7 @@ from typing import NamedTuple
 from hdhils.plant.driveline import (ACC_WHEEL, AH_OUT, CLUTCH_NM, RESIST_N, STORAGE_LIMITED_S, CLUTCH_LOCKED, DISTANCE_M, GEAR_LOCKED, GEAR_PREV,  # noqa: F401
                                    N_STATE, RPM, SOC, STATE_COMPONENTS, TWIST_DRIVE_SHAFT, V_TERMINAL, W_DIFF,
                                    W_ENGINE, W_INPUT, W_WHEEL, DrivelineParams, StorageParams, compile_storage,
-                                   gear_index, mechanics_step, motor_at_input, overall_ratios, roll, state_status, status_error,
+                                   NO_COUPLING, gear_index, mechanics_step, motor_at_input, overall_ratios, roll, state_status, status_error,
                                    storage_step, through_gear)
 from hdhils.plant.driveline import initial_state as at_rest
 from hdhils.plant.motor import MotorMaps, compile_motor_maps, motor_power_w
@@ -53,16 +53,18 @@ class ParallelPlant(NamedTuple):
     motor: MotorMaps
 
 
-def compile_parallel(ps, *, ress: str = "battery", capacitor_soc: str = "voltage") -> ParallelPlant:
+def compile_parallel(ps, *, ress: str = "battery", capacitor_soc: str = "voltage",
+                     fluid_coupling: bool = False) -> ParallelPlant:
     """The kernel-ready records of a parallel parameter set (Attached Sheet 1 layout), with the
-    battery or the capacitor (``RESS_change``, :func:`hdhils.plant.driveline.compile_storage`)."""
+    battery or the capacitor (``RESS_change``, :func:`hdhils.plant.driveline.compile_storage`) and
+    with or without the fluid coupling (``F_coup_ON``, :mod:`hdhils.plant.fluid_coupling`)."""
     if ps.model != "parallel":
         raise ValueError("compile_parallel needs a parallel parameter set")
-    return ParallelPlant(compile_driveline(ps), compile_storage(ps, ress, capacitor_soc),
+    return ParallelPlant(compile_driveline(ps, fluid_coupling), compile_storage(ps, ress, capacitor_soc),
                          compile_motor_maps(ps, 1.0))  # power maps in W
 
 
-def compile_driveline(ps) -> DrivelineParams:
+def compile_driveline(ps, fluid_coupling: bool = False) -> DrivelineParams:
     a = lambda name: np.ascontiguousarray(ps[name], dtype=np.float64)  # noqa: E731
     motor_ratio = ps["tm_gear_ratio"] * ps["mo_gear_ratio"] * ps["mo_gear_ratio_in"]
     return DrivelineParams(
@@ -71,9 +73,13 @@ def compile_driveline(ps) -> DrivelineParams:
         j_input=ps["j4"] + ps["jt"] + ps["reduce_j"] * motor_ratio ** 2 + ps["motor_j"] * motor_ratio ** 2,
         j_wheel=ps["j1"], j_diff=ps["j2"], k_drive_shaft=ps["k1"], c_drive_shaft=ps["c1"], nf=ps["nf"],
         diff_eff=ps["diff_efficiency"],
-        shift_axis=a("shift_p"), gear_rate=a("gear_rate"), ratio=overall_ratios(ps["nf"], a("gear_rate")), gear_j=a("gear_j"), tm_eff=a("tm_efficiency"),
+        shift_axis=a("shift_p"), gear_rate=a("gear_rate"), ratio=overall_ratios(ps["nf"], a("gear_rate")),
+        gear_j=a("gear_j"), tm_eff=a("tm_efficiency"),
         motor_ratio=motor_ratio, reduce_eff=ps["reduce_efficiency"], clutch_max_nm=ps["cl_TQ_MAX"],
-        sync_nm=ps["Sync_yoryo"])
+        sync_nm=ps["Sync_yoryo"],
+        **(dict(coupling=True, lockup_max_nm=float(ps["Lock_Up_TQ_MAX"]), coupling_e=a("tq_y_e"),
+                coupling_capacity=a("tq_y_y"), torque_ratio_e=a("tq_t_e"), torque_ratio=a("tq_t_t"))
+           if fluid_coupling else NO_COUPLING))
 
 
 # ---- inputs: held or ramped over a chunk

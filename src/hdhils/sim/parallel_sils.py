@@ -90,17 +90,20 @@ def run_closed_loop(plant, e, m, mc, q, d, x, es, cs, ms, aux, ref_t0, ref_step,
 
 def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | None = None,
              log_rate_hz: float = 10.0, chunk_s: float = 10.0, ress: str = "battery",
-             capacitor_soc: str = "voltage", motor_switches: dict | None = None, matched_shifts: bool = True,
+             capacitor_soc: str = "voltage", fluid_coupling: bool = False, motor_switches: dict | None = None,
+             matched_shifts: bool = True,
              gear_schedule=None, progress=None) -> Run:
     """Follow the speed trace (and the road's ``grade_pct``, the ``koubai`` input, on the same time
     base) with the reference ECU and the driver model (``matched_shifts``: see
     :mod:`hdhils.control.ecu_parallel`). A trace that starts above 0 km/h starts rolling at that
     speed, engine running, clutch closed. ``gear_schedule``: a gear position for every sample of the
-    trace (Ch.1 §11 (1)) in place of the ECU's choice. ``motor_switches``: the motor's mode and
+    trace (Ch.1 §11 (1)) in place of the ECU's choice. ``fluid_coupling`` (``F_coup_ON``): the
+    engine drives through the set's fluid coupling, the ECU's clutch command working its lock-up
+    clutch (:mod:`hdhils.plant.fluid_coupling`). ``motor_switches``: the motor's mode and
     switches (keywords of :func:`hdhils.plant.motor_control.motor_control`; Table 4's sample by
     default, the settings the reference ECU is made for). ``progress(fraction)`` is called after
     every chunk."""
-    plant = P.compile_parallel(ps, ress=ress, capacitor_soc=capacitor_soc)
+    plant = P.compile_parallel(ps, ress=ress, capacitor_soc=capacitor_soc, fluid_coupling=fluid_coupling)
     p = plant.drive
     trace = checked_trace(p.dt, ref_time_s, ref_speed_kmh, grade_pct, log_rate_hz)
     e, m, d = compile_engine(ps), compile_motor_limits(ps), driver_params(ps)
