@@ -22,8 +22,8 @@ def test_pump_and_turbine_torques_by_hand():
     assert coupling_torques_nm(E, CAPACITY, E, RATIO, 0.0, 0.0) == (0.0, 0.0)
 
 
-def _plant(lockup_max=1000.0):
-    plant = P.compile_parallel(PS, fluid_coupling=True)
+def _plant(lockup_max=1000.0, spring=True):
+    plant = P.compile_parallel(PS, fluid_coupling=True, clutch_spring=spring)
     drive = plant.drive._replace(coupling_capacity=CAPACITY, torque_ratio=RATIO, lockup_max_nm=lockup_max)
     return plant._replace(drive=drive)
 
@@ -45,8 +45,11 @@ def test_stall_the_engine_holds_its_speed_where_the_pump_takes_its_torque():
     assert log[0, P.OUTPUTS.index("Eg_Fuka_Nm")] == pytest.approx(40.0, rel=1e-12)  # the load on the engine
 
 
-def test_the_lockup_clutch_joins_pump_and_turbine():
-    plant = _plant()
+@pytest.mark.parametrize("spring", [False, True])
+def test_the_lockup_clutch_joins_pump_and_turbine(spring):
+    """Rigid, the lock-up clutch locks pump and turbine at one speed; through its spring (k_Lc,
+    c_Lc) the two swing against each other, the swing dying out (within 0.1 rad/s after 1 s)."""
+    plant = _plant(spring=spring)
     x = P.initial_state(plant, 60.0, 2.0, speed_kmh=20.0)
     x[P.W_ENGINE] *= 1.1
     x[P.CLUTCH_LOCKED] = 0.0
@@ -54,7 +57,11 @@ def test_the_lockup_clutch_joins_pump_and_turbine():
     u[[P.IN_ENGINE_TQ, P.IN_SHIFT, P.IN_CLUTCH_PCT]] = 100.0, 2.0, 100.0  # lock-up on
     log = np.zeros((11, P.N_OUTPUT))
     P.advance(plant, x, u, u, 2000, 200, log, 0)
-    assert x[P.CLUTCH_LOCKED] == 1.0 and x[P.W_ENGINE] == x[P.W_INPUT]
+    assert x[P.CLUTCH_LOCKED] == 1.0
+    if spring:
+        assert abs(x[P.W_ENGINE] - x[P.W_INPUT]) < 0.1
+    else:
+        assert x[P.W_ENGINE] == x[P.W_INPUT]
 
 
 def test_simulate_through_the_coupling_of_the_embedded_set():

@@ -110,17 +110,19 @@ def test_replay_invariants():
 
 
 def test_replay_figures_do_not_regress():
-    """Achieved by the rigid plant of this version (docs/parallel_model_notes.md): the recorded torques
-    pass trivially; the other items fail Table 1 by the margins below, which a change may only shrink."""
+    """Achieved by the plant of this version (docs/parallel_model_notes.md): the recorded torques
+    pass trivially; the other items fail Table 1 by the margins below, which a change may only shrink
+    (the clutch torsion spring, session 4, shrank five and grew the vehicle speed's from 0.0269 to
+    0.0282, and raised every r2)."""
     t, ch = run_parallel_replay()
     items = {i.item: i for i in check_results("parallel", t, ch).items}
     assert items["motor torque"].passed and items["engine torque"].passed
-    worst_slope = {"vehicle speed": 0.028, "motor speed": 0.004, "RESS voltage": 0.027, "RESS current": 0.030,
-                   "RESS SOC": 0.028, "engine speed": 0.061}
+    worst_slope = {"vehicle speed": 0.029, "motor speed": 0.0035, "RESS voltage": 0.024, "RESS current": 0.016,
+                   "RESS SOC": 0.026, "engine speed": 0.060}
     for item, bound in worst_slope.items():
         assert abs(items[item].regression.slope - 1.0) <= bound, item
-    assert items["vehicle speed"].regression.r2 >= 0.997 and items["RESS SOC"].regression.r2 >= 0.999
-    assert items["motor speed"].regression.r2 >= 0.887
+    assert items["vehicle speed"].regression.r2 >= 0.9975 and items["RESS SOC"].regression.r2 >= 0.9993
+    assert items["motor speed"].regression.r2 >= 0.901 and items["engine speed"].regression.r2 >= 0.879
 
 
 def test_nan_stops_the_run_with_time_and_component():
@@ -132,3 +134,24 @@ def test_nan_stops_the_run_with_time_and_component():
     assert status == 1 + P.W_INPUT and done == 1 and pos == 0
     with pytest.raises(HdhilsError, match=r"simulation stopped at t = 12.0005 s: the transmission input speed state became NaN or Inf"):
         P.check_status(status, 12.0 + done * p.drive.dt)
+
+
+def test_clutch_torsion_spring_oscillates_at_its_frequency_by_hand():
+    """Neutral gear, clutch locked, no torques, the spring k4 = 2000 Nm/rad twisted by 0.01 rad
+    without damping: engine (j5 = 1.1) and input side swing against each other at
+    w = sqrt(k4 (1/j5 + 1/j_input)); the spring's torque is the clutch torque, within its capacity."""
+    plant = P.compile_parallel(PS)
+    p = plant._replace(drive=plant.drive._replace(c_clutch_spring=0.0))
+    x = P.initial_state(p, 60.0, 0.0)  # shift_p 0: neutral
+    x[P.CLUTCH_LOCKED] = 1.0
+    x[P.TWIST_CLUTCH] = 0.01
+    x[P.W_ENGINE] = x[P.W_INPUT] = 100.0  # turning, so that the engine's speed stays above zero
+    log = _run(p, x, _inputs(shift=0.0, clutch_pct=100.0), 1.0, log_every=1)
+    torque = log[:, P.OUTPUTS.index("Eg_Fuka_Nm")]
+    j_b = p.drive.j_input
+    period = 2.0 * np.pi / np.sqrt(2000.0 * (1.0 / 1.1 + 1.0 / j_b))
+    crossings = np.flatnonzero(np.diff(np.sign(torque)) != 0)
+    measured = 2.0 * np.mean(np.diff(crossings)) * p.drive.dt
+    assert measured == pytest.approx(period, rel=0.01)  # zero crossings at the 0.5 ms step: <1 % of ~80 ms
+    assert np.abs(torque).max() == pytest.approx(2000.0 * 0.01, rel=0.01)  # the amplitude is kept (no damping)
+    assert x[P.CLUTCH_LOCKED] == 1.0

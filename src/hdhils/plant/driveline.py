@@ -72,6 +72,8 @@ class DrivelineParams(NamedTuple):
     sync_nm: float
     # fluid coupling (F_coup_on, :mod:`hdhils.plant.fluid_coupling`): the coupling between A and B is
     # then the pump and turbine plus the lock-up clutch (capacity lockup_max_nm at a 100 % stroke)
+    k_clutch_spring: float  # clutch torsion spring k4, c4 (Ch.1 §10-8); 0: A and B rigid while locked
+    c_clutch_spring: float
     coupling: bool
     lockup_max_nm: float
     coupling_e: np.ndarray
@@ -80,7 +82,7 @@ class DrivelineParams(NamedTuple):
     torque_ratio: np.ndarray
 
 
-NO_COUPLING = dict(coupling=False, lockup_max_nm=0.0, coupling_e=np.array([0.0, 1.0]), coupling_capacity=np.zeros(2),
+NO_COUPLING = dict(k_clutch_spring=0.0, c_clutch_spring=0.0, coupling=False, lockup_max_nm=0.0, coupling_e=np.array([0.0, 1.0]), coupling_capacity=np.zeros(2),
                    torque_ratio_e=np.array([0.0, 1.0]), torque_ratio=np.ones(2))
 
 
@@ -155,11 +157,11 @@ def open_voltage_v(b: StorageParams, soc_pct: float) -> float:
 # STORAGE_LIMITED_S counts the time the storage spent at a limit (the battery's maximum power, the
 # capacitor's charging voltage)
 W_ENGINE, W_INPUT, W_WHEEL, SOC, V_TERMINAL, CLUTCH_LOCKED, GEAR_LOCKED, GEAR_PREV, DISTANCE_M, AH_OUT, \
-    W_DIFF, TWIST_DRIVE_SHAFT, ACC_WHEEL, RESIST_N, CLUTCH_NM, STORAGE_LIMITED_S, N_STATE = range(17)
+    W_DIFF, TWIST_DRIVE_SHAFT, ACC_WHEEL, RESIST_N, CLUTCH_NM, STORAGE_LIMITED_S, TWIST_CLUTCH, N_STATE = range(18)
 STATE_COMPONENTS = ("engine speed", "transmission input speed", "vehicle (wheel) speed", "storage SOC",
                     "storage voltage", "clutch", "gear", "gear", "vehicle distance", "storage coulomb count",
                     "differential speed", "drive shaft twist", "vehicle acceleration", "running resistance",
-                    "clutch torque", "storage limit time")
+                    "clutch torque", "storage limit time", "clutch spring twist")
 
 
 def initial_state(b: StorageParams, soc_pct: float, shift_p: float) -> np.ndarray:
@@ -240,10 +242,20 @@ def mechanics_step(p, x, t_e, t_m, k, clutch_pct, brake_n, slope_pct):
     t_cl = cap_cl * (1.0 if w_a > w_b else -1.0 if w_a < w_b else 0.0)
     slip_g = w_b - ratio * w_d
     t_g = 0.0 if gear_open else p.sync_nm * (1.0 if slip_g > 0.0 else -1.0 if slip_g < 0.0 else 0.0)
+    # with the clutch torsion spring (k4, c4) a locked clutch joins A and B through the spring; it
+    # slips when the spring's torque exceeds its capacity
+    spring = p.k_clutch_spring > 0.0
+    t_spring = shaft_torque_nm(x[TWIST_CLUTCH], w_a, w_b, p.k_clutch_spring, p.c_clutch_spring)
+    if spring and clutch_locked and abs(t_spring) > cap_cl:
+        clutch_locked = False
+    t_ab = t_spring if clutch_locked else t_cl  # (with the spring) the torque from A into B
 
     for _ in range(2):  # a locked clutch that cannot hold is re-solved slipping
-        drive = (ta if clutch_locked else t_cl) + tb  # torque into the input side from A and the motor
-        j_in = j_b + (j_a if clutch_locked else 0.0)
+        if spring:
+            drive, j_in = t_ab + tb, j_b
+        else:
+            drive = (ta if clutch_locked else t_cl) + tb  # torque into the input side from A and the motor
+            j_in = j_b + (j_a if clutch_locked else 0.0)
         if gear_locked:
             e = eff
             acc_d = (through_gear(drive, ratio, e) - t_shaft) / (j_d + ratio * ratio * e * j_in)
@@ -254,6 +266,9 @@ def mechanics_step(p, x, t_e, t_m, k, clutch_pct, brake_n, slope_pct):
         else:
             acc_b = (drive - t_g) / j_in
             acc_d = (through_gear(t_g, ratio, eff) - t_shaft) / j_d
+        if spring:
+            acc_a = (ta - t_ab) / j_a
+            break
         acc_a = acc_b if clutch_locked else (ta - t_cl) / j_a
         if clutch_locked and abs(ta - j_a * acc_a) > cap_cl:
             clutch_locked = False
@@ -273,7 +288,7 @@ def mechanics_step(p, x, t_e, t_m, k, clutch_pct, brake_n, slope_pct):
     w_w_new = max(w_w + acc_w * dt, 0.0)
     if gear_locked:
         w_b_new = ratio * w_d_new
-    if clutch_locked:
+    if clutch_locked and not spring:
         if w_b_new < 0.0:  # the engine cannot turn backwards: the clutch slips instead
             clutch_locked = False
             w_a_new = 0.0
@@ -281,16 +296,21 @@ def mechanics_step(p, x, t_e, t_m, k, clutch_pct, brake_n, slope_pct):
             w_a_new = w_b_new
     # slipping couplings lock when their slip changes sign
     if not clutch_locked and cap_cl > 0.0 and (w_a - w_b) * (w_a_new - w_b_new) <= 0.0:
-        if gear_locked:
+        if spring:
+            pass  # the spring takes up the slip's end
+        elif gear_locked:
             w_a_new = w_b_new
         else:
             w_a_new = w_b_new = (j_a * w_a_new + j_b * w_b_new) / (j_a + j_b)
         clutch_locked = True
     if not gear_locked and not gear_open and (w_b - ratio * w_d) * (w_b_new - ratio * w_d_new) <= 0.0:
         w_b_new = ratio * w_d_new
-        if clutch_locked:
+        if clutch_locked and not spring:
             w_a_new = w_b_new
         gear_locked = True
+    if spring:  # locked, the spring winds by the slip; slipping, it carries the friction torque
+        x[TWIST_CLUTCH] = x[TWIST_CLUTCH] + (w_a_new - w_b_new) * dt if clutch_was_locked else \
+            t_cl / p.k_clutch_spring
     for j, w_new in ((W_ENGINE, w_a_new), (W_INPUT, w_b_new), (W_DIFF, w_d_new), (W_WHEEL, w_w_new)):
         if not math.isfinite(w_new):
             return 1 + j
@@ -301,7 +321,7 @@ def mechanics_step(p, x, t_e, t_m, k, clutch_pct, brake_n, slope_pct):
     x[DISTANCE_M] += w_w_new * p.rd * dt
     x[ACC_WHEEL] = acc_w
     x[RESIST_N] = resist_n
-    x[CLUTCH_NM] = (ta - j_a * acc_a if clutch_was_locked else t_cl) + t_pump
+    x[CLUTCH_NM] = (t_ab if spring else ta - j_a * acc_a if clutch_was_locked else t_cl) + t_pump
     return 0
 
 

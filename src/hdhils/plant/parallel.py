@@ -37,7 +37,7 @@ from numba import njit
 
 from typing import NamedTuple
 
-from hdhils.plant.driveline import (ACC_WHEEL, AH_OUT, CLUTCH_NM, RESIST_N, STORAGE_LIMITED_S, CLUTCH_LOCKED, DISTANCE_M, GEAR_LOCKED, GEAR_PREV,  # noqa: F401
+from hdhils.plant.driveline import (ACC_WHEEL, AH_OUT, CLUTCH_NM, RESIST_N, STORAGE_LIMITED_S, TWIST_CLUTCH, CLUTCH_LOCKED, DISTANCE_M, GEAR_LOCKED, GEAR_PREV,  # noqa: F401
                                    N_STATE, RPM, SOC, STATE_COMPONENTS, TWIST_DRIVE_SHAFT, V_TERMINAL, W_DIFF,
                                    W_ENGINE, W_INPUT, W_WHEEL, DrivelineParams, StorageParams, compile_storage,
                                    NO_COUPLING, gear_index, mechanics_step, motor_at_input, overall_ratios, roll, state_status, status_error,
@@ -53,18 +53,23 @@ class ParallelPlant(NamedTuple):
     motor: MotorMaps
 
 
-def compile_parallel(ps, *, ress: str = "battery", capacitor_soc: str = "voltage",
-                     fluid_coupling: bool = False) -> ParallelPlant:
+def compile_parallel(ps, *, ress: str = "battery", capacitor_soc: str = "voltage", fluid_coupling: bool = False,
+                     clutch_spring: bool = True) -> ParallelPlant:
     """The kernel-ready records of a parallel parameter set (Attached Sheet 1 layout), with the
-    battery or the capacitor (``RESS_change``, :func:`hdhils.plant.driveline.compile_storage`) and
-    with or without the fluid coupling (``F_coup_ON``, :mod:`hdhils.plant.fluid_coupling`)."""
+    battery or the capacitor (``RESS_change``, :func:`hdhils.plant.driveline.compile_storage`), with
+    or without the fluid coupling (``F_coup_ON``, :mod:`hdhils.plant.fluid_coupling`) and the clutch
+    torsion spring (see :func:`compile_driveline`)."""
     if ps.model != "parallel":
         raise ValueError("compile_parallel needs a parallel parameter set")
-    return ParallelPlant(compile_driveline(ps, fluid_coupling), compile_storage(ps, ress, capacitor_soc),
+    return ParallelPlant(compile_driveline(ps, fluid_coupling, clutch_spring), compile_storage(ps, ress, capacitor_soc),
                          compile_motor_maps(ps, 1.0))  # power maps in W
 
 
-def compile_driveline(ps, fluid_coupling: bool = False) -> DrivelineParams:
+def compile_driveline(ps, fluid_coupling: bool = False, clutch_spring: bool = True) -> DrivelineParams:
+    """The power train's record. ``clutch_spring``: the locked clutch joins engine and input shaft
+    through the clutch torsion spring ``k4``, ``c4`` (with the fluid coupling, the lock-up clutch's
+    ``k_Lc``, ``c_Lc``; Ch.1 §10-8), the reading the replay of Attached Sheet 3 supports (every
+    item's r2 rises, docs/parallel_model_notes.md); False: rigid while locked."""
     a = lambda name: np.ascontiguousarray(ps[name], dtype=np.float64)  # noqa: E731
     motor_ratio = ps["tm_gear_ratio"] * ps["mo_gear_ratio"] * ps["mo_gear_ratio_in"]
     return DrivelineParams(
@@ -77,9 +82,11 @@ def compile_driveline(ps, fluid_coupling: bool = False) -> DrivelineParams:
         gear_j=a("gear_j"), tm_eff=a("tm_efficiency"),
         motor_ratio=motor_ratio, reduce_eff=ps["reduce_efficiency"], clutch_max_nm=ps["cl_TQ_MAX"],
         sync_nm=ps["Sync_yoryo"],
-        **(dict(coupling=True, lockup_max_nm=float(ps["Lock_Up_TQ_MAX"]), coupling_e=a("tq_y_e"),
-                coupling_capacity=a("tq_y_y"), torque_ratio_e=a("tq_t_e"), torque_ratio=a("tq_t_t"))
-           if fluid_coupling else NO_COUPLING))
+        **{**NO_COUPLING, **(dict(coupling=True, lockup_max_nm=float(ps["Lock_Up_TQ_MAX"]), coupling_e=a("tq_y_e"),
+                                  coupling_capacity=a("tq_y_y"), torque_ratio_e=a("tq_t_e"), torque_ratio=a("tq_t_t"))
+                             if fluid_coupling else {}),
+           **(dict(k_clutch_spring=float(ps["k_Lc" if fluid_coupling else "k4"]),
+                   c_clutch_spring=float(ps["c_Lc" if fluid_coupling else "c4"])) if clutch_spring else {})})
 
 
 # ---- inputs: held or ramped over a chunk
