@@ -99,3 +99,19 @@ def test_cli_simulate_on_the_capacitor(tmp_path):
     assert r.returncode == 0 and "capacitor" in r.stdout, r.stderr
     header, first = out.read_text().splitlines()[:2]
     assert float(first.split(",")[header.split(",").index("RESS_SOC")]) == 93.0
+
+
+@pytest.mark.parametrize("soc, ress, message", [
+    ("150", "battery", "initial SOC: expected 0-100 %, found 150"),
+    ("-5", "capacitor", "initial SOC: expected 0-100 %, found -5"),
+    ("0", "capacitor", "the storage's terminal voltage fell to 0 V"),  # an empty capacitor: 0 V
+])
+def test_an_impossible_initial_charge_is_a_clear_error(tmp_path, soc, ress, message):
+    from test_cli import assert_user_error, hdhils
+
+    cycle = tmp_path / "c.csv"
+    cycle.write_text("time_s,speed_kmh\n0,0\n1,2\n2,4\n")
+    out = tmp_path / "run.csv"
+    assert_user_error(hdhils("simulate", "parallel", "--cycle", str(cycle), "--soc", soc, "--ress", ress, "-o", str(out)),
+                      message)
+    assert not out.exists()

@@ -46,6 +46,7 @@ def test_battery_power_limit_and_charge_and_zero_resistance():
     i, _ = current_for_power_a(-30000.0, 300.0, 0.01)  # charging: negative power, negative current
     assert i < 0 and (300.0 - 0.01 * i) * i == pytest.approx(-30000.0, rel=1e-12)
     assert current_for_power_a(3000.0, 300.0, 0.0) == (10.0, False)
+    assert current_for_power_a(0.0, 0.0, 0.1) == (0.0, False)  # an empty capacitor at rest
 
 
 def test_soc_is_the_coulomb_count_of_attached_sheet_3():

@@ -27,8 +27,10 @@ def current_for_power_a(power_w, open_voltage_v, resistance_ohm):
     disc = open_voltage_v * open_voltage_v - 4.0 * resistance_ohm * power_w
     if disc < 0.0:
         return open_voltage_v / (2.0 * resistance_ohm), True
-    # written as 2P / (Vo + sqrt(disc)) to keep precision when Ri*P << Vo^2
-    return 2.0 * power_w / (open_voltage_v + math.sqrt(disc)), False
+    # written as 2P / (Vo + sqrt(disc)) to keep precision when Ri*P << Vo^2; no power, no current (an
+    # empty capacitor at rest: Vo = 0)
+    den = open_voltage_v + math.sqrt(disc)
+    return (2.0 * power_w / den if den > 0.0 else 0.0), False
 
 
 @njit(cache=True, inline="always")

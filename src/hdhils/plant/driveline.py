@@ -10,7 +10,10 @@ Four bodies:
 * D, the transmission output and differential, at wheel speed;
 * W, the wheels and vehicle body: ``j_wheel``.
 
-The clutch joins A and B with a capacity ``clutch_pct / 100 * clutch_max_nm``; the gear joins B
+The clutch joins A and B with a capacity ``clutch_pct / 100 * clutch_max_nm``, rigidly while it
+is locked or, with the clutch torsion spring (``k4``, ``c4``, §10-8), through the spring; with a
+fluid coupling the pump and turbine torques act between A and B and the friction coupling is the
+lock-up clutch (:mod:`hdhils.plant.fluid_coupling`). The gear joins B
 and D with the ratio n x nf (n = 1 / ``gear_rate``), efficiency ``tm_eff * diff_eff`` (applied to
 the torque the gear carries, divided when the wheel drives the input side), and synchronises a
 new gear with the capacity ``sync_nm``. Each friction coupling is locked or slips (friction
@@ -21,7 +24,8 @@ brake. Running resistance: the Attached Sheets' load formula (la + lb V + lc V^2
 m g sin(theta) (§6-4 (1); :mod:`hdhils.plant.vehicle`).
 
 Storage (§6-3): the battery current is the one that gives the electric load at the terminals
-(P = (Vo - Ri I) I, accessories included), SOC by coulomb count (:mod:`hdhils.plant.battery`).
+(P = (Vo - Ri I) I, accessories included), SOC by coulomb count (:mod:`hdhils.plant.battery`);
+or the capacitor (:mod:`hdhils.plant.capacitor`).
 """
 from __future__ import annotations
 
@@ -31,11 +35,11 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from hdhils.maps import CLAMP, along, bracket
 from hdhils.errors import HdhilsError
+from hdhils.maps import CLAMP, along, bracket
 from hdhils.plant.battery import current_for_power_a, soc_step_pct, terminal_voltage_v
-from hdhils.plant.fluid_coupling import coupling_torques_nm
 from hdhils.plant.capacitor import SOC_READINGS, capacitor_maps, energy_soc_pct, open_voltage_by_energy_v
+from hdhils.plant.fluid_coupling import coupling_torques_nm
 from hdhils.plant.shaft import shaft_torque_nm
 from hdhils.plant.vehicle import gradient_sine, sheet_load_n
 
@@ -70,10 +74,10 @@ class DrivelineParams(NamedTuple):
     reduce_eff: float
     clutch_max_nm: float
     sync_nm: float
-    # fluid coupling (F_coup_on, :mod:`hdhils.plant.fluid_coupling`): the coupling between A and B is
-    # then the pump and turbine plus the lock-up clutch (capacity lockup_max_nm at a 100 % stroke)
     k_clutch_spring: float  # clutch torsion spring k4, c4 (Ch.1 §10-8); 0: A and B rigid while locked
     c_clutch_spring: float
+    # fluid coupling (F_coup_on, :mod:`hdhils.plant.fluid_coupling`): the coupling between A and B is
+    # then the pump and turbine plus the lock-up clutch (capacity lockup_max_nm at a 100 % stroke)
     coupling: bool
     lockup_max_nm: float
     coupling_e: np.ndarray
@@ -82,8 +86,10 @@ class DrivelineParams(NamedTuple):
     torque_ratio: np.ndarray
 
 
-NO_COUPLING = dict(k_clutch_spring=0.0, c_clutch_spring=0.0, coupling=False, lockup_max_nm=0.0, coupling_e=np.array([0.0, 1.0]), coupling_capacity=np.zeros(2),
-                   torque_ratio_e=np.array([0.0, 1.0]), torque_ratio=np.ones(2))
+# the fields above for a rigid clutch and no fluid coupling
+NO_COUPLING = dict(k_clutch_spring=0.0, c_clutch_spring=0.0, coupling=False, lockup_max_nm=0.0,
+                   coupling_e=np.array([0.0, 1.0]), coupling_capacity=np.zeros(2), torque_ratio_e=np.array([0.0, 1.0]),
+                   torque_ratio=np.ones(2))
 
 
 class StorageParams(NamedTuple):
@@ -129,13 +135,19 @@ def compile_storage(ps, ress: str = "battery", capacitor_soc: str = "voltage",
         return StorageParams(ps["stepsize"], c["soc_axis"], c["ov_dis"], c["ov_ch"], c["r_dis"], c["r_ch"],
                              c["capacity_ah"], a("vol_accessory"), acc, float(ps["cap_max_vol_ch"]),
                              capacitor_soc == "energy", float(ps["capacity"]), float(ps["cap_max_vol"]))
-    return StorageParams(ps["stepsize"], a("SOC"), a("disch_open_voltage"), a("ch_open_voltage"), a("disch_inside_resi"),
-                         a("ch_inside_resi"), ps["batt_capacity"], a("vol_accessory"), acc, math.inf, False, 0.0, 0.0)
+    return StorageParams(ps["stepsize"], a("SOC"), a("disch_open_voltage"), a("ch_open_voltage"),
+                         a("disch_inside_resi"), a("ch_inside_resi"), ps["batt_capacity"], a("vol_accessory"), acc,
+                         math.inf, False, 0.0, 0.0)
 
 
 def initial_soc_pct(ps, ress: str = "battery") -> float:
     """The set's initial SOC of the storage device: ``initial_batt_capacity`` or ``initial_capa_capacity``."""
     return float(ps["initial_capa_capacity"] if ress == "capacitor" else ps["initial_batt_capacity"])
+
+
+def check_initial_soc(soc_pct: float) -> None:
+    if not 0.0 <= soc_pct <= 100.0:
+        raise HdhilsError(f"initial SOC: expected 0-100 %, found {soc_pct:g}")
 
 
 def open_voltage_v(b: StorageParams, soc_pct: float) -> float:
@@ -358,13 +370,16 @@ def storage_step(b, x, load_w):
 
 @njit(cache=True, inline="always")
 def state_status(x, n):
-    """0, or 1 + the index of the first of ``x[:n]`` that is NaN or Inf, or ``n + 1`` when the SOC
-    left 0-100 % (a run beyond it means nothing)."""
+    """0, or 1 + the index of the first of ``x[:n]`` that is NaN or Inf, ``n + 1`` when the SOC
+    left 0-100 %, ``n + 2`` when the terminal voltage fell to 0 V (an empty capacitor; a run beyond
+    either means nothing)."""
     for j in range(n):
         if not math.isfinite(x[j]):
             return j + 1
     if x[SOC] < 0.0 or x[SOC] > 100.0:
         return 1 + n
+    if x[V_TERMINAL] <= 0.0:
+        return 2 + n
     return 0
 
 
@@ -374,5 +389,7 @@ def status_error(status: int, time_s: float, components: tuple[str, ...]):
         return None
     if status == 1 + len(components):
         return HdhilsError(f"simulation stopped at t = {time_s:.4f} s: the storage SOC left 0-100 %")
+    if status == 2 + len(components):
+        return HdhilsError(f"simulation stopped at t = {time_s:.4f} s: the storage's terminal voltage fell to 0 V")
     return HdhilsError(f"simulation stopped at t = {time_s:.4f} s: the {components[status - 1]} state "
                        f"became NaN or Inf")

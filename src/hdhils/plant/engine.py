@@ -59,7 +59,8 @@ def compile_engine(ps) -> EngineParams:
     on_speed = lambda name, axis: on_axis(a(name), a(axis), speed)  # noqa: E731
     delay_s = float(ps["eg_m_SIM"][0])  # §10-9: 0.01 s (the schedule of the sheets is constant)
     return EngineParams(speed, a("eg_tq"), on_speed("eg_tq_map", "eg_rev_acc"), on_speed("eg_max_trq", "eg_rev"),
-                        on_speed("accessory_loss", "eg_rev"), a("eg_fuel_tq"), on_speed("fuel_consumption", "eg_fuel_rev"),
+                        on_speed("accessory_loss", "eg_rev"), a("eg_fuel_tq"),
+                        on_speed("fuel_consumption", "eg_fuel_rev"),
                         max(1, int(round(delay_s / ps["stepsize"]))), float(ps["eg_j_SIM"][0]), float(ps["ST_TQ"]),
                         float(ps["Rev_limit"]), float(ps["adj_EngASR_PID_P"]), float(ps["adj_EngASR_PID_I"]),
                         float(ps["adj_EngASR_PID_D"]), on_speed("eg_loss", "eg_rev"))

@@ -58,8 +58,11 @@ def compile_motor_limits(ps) -> MotorLimits:
     a = lambda name: np.ascontiguousarray(ps[name], dtype=np.float64)  # noqa: E731
     speed = common_axis(a("motor_speed_max"), a("motor_speed"))
     command = a("motor_ref")
-    at_full = lambda name: on_axis(np.apply_along_axis(lambda line: np.interp(100.0, command, line), 1, a(name)),  # noqa: E731
-                                   a("motor_speed"), speed)
+
+    def at_full(name):  # the torque map at a 100 % command, on the merged speed axis
+        return on_axis(np.apply_along_axis(lambda line: np.interp(100.0, command, line), 1, a(name)),
+                       a("motor_speed"), speed)
+
     return MotorLimits(speed, a("motor_vol"), on_axis(a("motor_max_mtr_tq_lim"), a("motor_speed_max"), speed),
                        on_axis(a("motor_max_reg_tq"), a("motor_speed_max"), speed), at_full("motor_tq_drive"),
                        at_full("motor_tq_reduction"), float(ps["tcm1"]))

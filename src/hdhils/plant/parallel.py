@@ -1,11 +1,10 @@
 """Parallel HEV model for approval: the power train and the electric storage, stepped at a fixed
 ``stepsize`` (Kokujikan No. 281, Ch.1 §6; parameters of Attached Sheet 1).
 
-This first version of the plant is the part the operation check in *replay* needs: it is driven
-by the engine and motor output torques, the gear position, the clutch stroke and the mechanical
-brake force, and computes the speeds, the running resistance and the battery. The engine and
-motor command models (§6-1, §6-2 dynamics), the torsional shafts, the fluid coupling and the
-reference ECU come next (see the open issue); their inputs are already named here.
+The plant is driven by the engine and motor output torques, the gear position, the clutch stroke
+and the mechanical brake force, and computes the speeds, the running resistance and the storage;
+the engine and motor command models (:mod:`hdhils.plant.engine`, :mod:`hdhils.plant.motor_control`),
+the reference ECU and the driver close the loop in :mod:`hdhils.sim.parallel_sils`.
 
 Power train (§6-4 (2), (3)): the four bodies of :mod:`hdhils.plant.driveline` with these
 parallel-model inertias:
@@ -22,8 +21,8 @@ parallel-model inertias:
 
 The clutch capacity is ``CL_q_1 / 100 * cl_TQ_MAX``, the gear ratios ``gear_rate`` with
 ``tm_efficiency * diff_efficiency``, synchronising with ``Sync_yoryo``; the drive shaft ``k1``,
-``c1``. The propeller shaft and the clutch torsion spring (``k2``, ``k4``) are not in this
-version.
+``c1`` and the clutch torsion spring ``k4``, ``c4`` (:func:`compile_driveline`); the fluid coupling
+on request. The propeller shaft (``k2``) is not in this version.
 
 Electric (§6-2, §6-3): the motor's command is found from its torque on the torque map at the
 present speed and voltage, the electric power read from the power map there, and the battery
@@ -37,14 +36,15 @@ from numba import njit
 
 from typing import NamedTuple
 
-from hdhils.plant.driveline import (ACC_WHEEL, AH_OUT, CLUTCH_NM, RESIST_N, STORAGE_LIMITED_S, TWIST_CLUTCH, CLUTCH_LOCKED, DISTANCE_M, GEAR_LOCKED, GEAR_PREV,  # noqa: F401
-                                   N_STATE, RPM, SOC, STATE_COMPONENTS, TWIST_DRIVE_SHAFT, V_TERMINAL, W_DIFF,
-                                   W_ENGINE, W_INPUT, W_WHEEL, DrivelineParams, StorageParams, compile_storage,
-                                   NO_COUPLING, gear_index, mechanics_step, motor_at_input, overall_ratios, roll, state_status, status_error,
+from hdhils.kernel import check_log_room, kernel, ramp
+from hdhils.plant.driveline import (ACC_WHEEL, AH_OUT, CLUTCH_LOCKED, CLUTCH_NM, DISTANCE_M,  # noqa: F401
+                                   GEAR_LOCKED, GEAR_PREV, N_STATE, NO_COUPLING, RESIST_N, RPM, SOC, STATE_COMPONENTS,
+                                   STORAGE_LIMITED_S, TWIST_CLUTCH, TWIST_DRIVE_SHAFT, V_TERMINAL, W_DIFF, W_ENGINE,
+                                   W_INPUT, W_WHEEL, DrivelineParams, StorageParams, compile_storage, gear_index,
+                                   mechanics_step, motor_at_input, overall_ratios, roll, state_status, status_error,
                                    storage_step, through_gear)
 from hdhils.plant.driveline import initial_state as at_rest
 from hdhils.plant.motor import MotorMaps, compile_motor_maps, motor_power_w
-from hdhils.kernel import check_log_room, kernel, ramp
 
 
 class ParallelPlant(NamedTuple):
@@ -164,6 +164,9 @@ def powertrain_step(p, b, mm, x, t_e, t_m, motor_on, shift, clutch_pct, brake_n,
     current = storage_step(b, x, p_motor)
     volt = x[V_TERMINAL]
 
+    status = state_status(x, N_STATE)
+    if status:
+        return status
     if write:
         out_row[0] = x[W_WHEEL] * p.rd * 3.6
         out_row[1] = x[W_ENGINE] * RPM
@@ -184,7 +187,7 @@ def powertrain_step(p, b, mm, x, t_e, t_m, motor_on, shift, clutch_pct, brake_n,
         out_row[16] = brake_n
         out_row[17] = clutch_pct
         out_row[18] = x[CLUTCH_NM]
-    return state_status(x, N_STATE)
+    return 0
 
 
 @kernel

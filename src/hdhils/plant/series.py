@@ -31,11 +31,11 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from hdhils.plant.driveline import (ACC_WHEEL, AH_OUT, DISTANCE_M, N_STATE, RESIST_N, RPM, SOC, STORAGE_LIMITED_S,  # noqa: F401
-                                    STATE_COMPONENTS, V_TERMINAL, W_DIFF, W_ENGINE, W_INPUT, W_WHEEL, DrivelineParams,
-                                    NO_COUPLING, StorageParams, compile_storage, initial_state, mechanics_step, overall_ratios,
-                                    roll,
-                                    state_status, status_error, storage_step, through_gear)
+from hdhils.plant.driveline import (ACC_WHEEL, AH_OUT, DISTANCE_M, N_STATE, RESIST_N, RPM, SOC,  # noqa: F401
+                                    STORAGE_LIMITED_S, STATE_COMPONENTS, V_TERMINAL, W_DIFF, W_ENGINE, W_INPUT, W_WHEEL,
+                                    NO_COUPLING, DrivelineParams, StorageParams, compile_storage, initial_state,
+                                    mechanics_step, overall_ratios, roll, state_status, status_error, storage_step,
+                                    through_gear)
 from hdhils.plant.generator import KW, GeneratorParams, compile_generator, generator_power_w
 from hdhils.kernel import check_log_room, kernel, ramp
 from hdhils.plant.motor import MotorMaps, compile_motor_maps, motor_power_w
@@ -115,6 +115,9 @@ def series_step(p, b, mm, g, motor_num, x, t_engine, t_gen, t_m, motor_on, brake
     gen_rpm = x[W_ENGINE] * g.ratio * RPM
     p_gen = generator_power_w(g, gen_rpm, t_gen, volt)
     current = storage_step(b, x, p_motor + p_gen)
+    status = state_status(x, N_STATE)
+    if status:
+        return status
     if write:
         out_row[0] = x[W_WHEEL] * p.rd * 3.6
         out_row[1] = motor_rpm
@@ -135,7 +138,7 @@ def series_step(p, b, mm, g, motor_num, x, t_engine, t_gen, t_m, motor_on, brake
         out_row[16] = p_gen / KW
         out_row[17] = p_gen / volt
         out_row[18] = brake_n
-    return state_status(x, N_STATE)
+    return 0
 
 
 @kernel

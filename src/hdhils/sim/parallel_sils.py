@@ -14,7 +14,7 @@ from hdhils.control.ecu_parallel import (C_GEAR, choose_gear, ecu_params, ecu_st
                                         scheduled_gear)
 from hdhils.errors import HdhilsError
 from hdhils.kernel import check_log_room, kernel
-from hdhils.plant.driveline import initial_soc_pct
+from hdhils.plant.driveline import check_initial_soc, initial_soc_pct
 from hdhils.plant import parallel as P
 from hdhils.plant.engine import (E_FUEL_L, E_LAG, E_THROTTLE, ENGINE_OUTPUTS, compile_engine, engine_outputs,
                                  engine_state, engine_step, speed_interval)
@@ -62,7 +62,8 @@ def run_closed_loop(plant, e, m, mc, q, d, x, es, cs, ms, aux, ref_t0, ref_step,
             q, e, cs, force, v_kmh, v_ref, ne, ne_b, ni, x[P.W_DIFF] - x[P.W_WHEEL], engine_now, max_drive, max_regen,
             p.rd, ratio, eff, p.motor_ratio, p.reduce_eff, x[P.SOC], p.dt)
         t_e = engine_step(e, es, ne, ne_b, throttle, firing, starter, rev_control, rev_ref, p.dt)
-        command = motor_command_nm(mc, ms, motor_cmd, 0.0, motor_rpm, p.dt)  # Table 2: the mode and switches
+        # Table 2: the mode and switches (the reference ECU gives no Ref_Rev: 0 r/min in mode 3)
+        command = motor_command_nm(mc, ms, motor_cmd, 0.0, motor_rpm, p.dt)
         motor_tq += (command - motor_tq) * p.dt / max(m.tau_s, p.dt)  # §6-2: time constant tcm1
         aux[1] = motor_tq
         write = (s + 1) % log_every == 0
@@ -91,8 +92,7 @@ def run_closed_loop(plant, e, m, mc, q, d, x, es, cs, ms, aux, ref_t0, ref_step,
 def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | None = None,
              log_rate_hz: float = 10.0, chunk_s: float = 10.0, ress: str = "battery",
              capacitor_soc: str = "voltage", fluid_coupling: bool = False, motor_switches: dict | None = None,
-             matched_shifts: bool = True,
-             gear_schedule=None, progress=None) -> Run:
+             matched_shifts: bool = True, gear_schedule=None, progress=None) -> Run:
     """Follow the speed trace (and the road's ``grade_pct``, the ``koubai`` input, on the same time
     base) with the reference ECU and the driver model (``matched_shifts``: see
     :mod:`hdhils.control.ecu_parallel`). A trace that starts above 0 km/h starts rolling at that
@@ -110,6 +110,7 @@ def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | 
     q = ecu_params(ps, matched_shifts=matched_shifts)
     mc, ms = motor_control(ps, **(motor_switches or {})), motor_control_state()
     soc = initial_soc_pct(ps, ress) if soc_pct is None else soc_pct
+    check_initial_soc(soc)
     es, cs, aux = engine_state(e), ecu_state(2.0), np.zeros(2)
     gears = np.zeros(0) if gear_schedule is None else np.ascontiguousarray(gear_schedule, dtype=float)
     if gears.size and gears.shape != trace.time_s.shape:
@@ -129,4 +130,5 @@ def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | 
     rows = run_chunks(trace, p.dt, chunk_s, advance, P.check_status, progress)
     channels = {name: log[:rows, j] for j, name in enumerate(CHANNELS)}
     channels.update(P.derived_outputs(ps, channels))
-    return Run(log_time_s(trace, p.dt, rows), channels, float(es[E_FUEL_L]), float(x[P.AH_OUT]), float(x[P.STORAGE_LIMITED_S]))
+    return Run(log_time_s(trace, p.dt, rows), channels, float(es[E_FUEL_L]), float(x[P.AH_OUT]),
+               float(x[P.STORAGE_LIMITED_S]))

@@ -18,7 +18,7 @@ from hdhils.plant.engine import (E_FUEL_L, ENGINE_OUTPUTS, compile_engine, engin
 from hdhils.plant.generator import (N_GENERATOR_STATE, generator_step, generator_torque_nm, power_command_nm,
                                     speed_control_nm)
 from hdhils.kernel import check_log_room, kernel
-from hdhils.plant.driveline import initial_soc_pct
+from hdhils.plant.driveline import check_initial_soc, initial_soc_pct
 from hdhils.plant.motor import compile_motor_limits, motor_limits_nm
 from hdhils.plant.motor_control import MODE_OFF, motor_command_nm, motor_control, motor_control_state
 from hdhils.sim.trace import Run, checked_trace, log_time_s, run_chunks
@@ -61,7 +61,8 @@ def run_closed_loop(sp, e, m, mc, q, d, x, es, gs, cs, ms, aux, ref_t0, ref_step
             gen_cmd = power_command_nm(power_kw, gen_rpm)
         gen_tq = generator_torque_nm(g, gen_rpm, gen_cmd, volt)
         t_gen = generator_step(g, gs, gen_tq, p.dt)
-        command = motor_command_nm(mc, ms, motor_cmd, 0.0, motor_rpm, p.dt)  # Table 3: the mode and switches
+        # Table 3: the mode and switches (the reference ECU gives no Ref_Rev: 0 r/min in mode 3)
+        command = motor_command_nm(mc, ms, motor_cmd, 0.0, motor_rpm, p.dt)
         aux[1] += (command - aux[1]) * p.dt / max(m.tau_s, p.dt)  # §6-2: time constant tcm1
         write = (s + 1) % log_every == 0
         row = log[pos]  # read only if written
@@ -104,6 +105,7 @@ def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | 
     mass_eq = (p.j_wheel + p.j_diff + p.gear_j[0] * p.nf ** 2 + p.j_input * ratio ** 2) / p.rd ** 2
     d = driver_params(ps, mass_eq_kg=mass_eq)
     soc = initial_soc_pct(ps, ress) if soc_pct is None else soc_pct
+    check_initial_soc(soc)
     es, aux = engine_state(e), np.zeros(2)
     gs, cs = np.zeros(N_GENERATOR_STATE), series_ecu_state()
     x = S.series_initial_state(sp, soc, trace.speed_kmh[0], trace.grade_pct[0])
