@@ -7,7 +7,7 @@ from hdhils.errors import HdhilsError
 from hdhils.maps import Table
 from hdhils.params import reference
 from hdhils.plant.motor import compile_motor_maps, motor_power_w
-from hdhils.plant.motor_control import motor_command_nm, motor_control, motor_control_state
+from hdhils.plant.motor_control import motor_command_nm, motor_control, motor_control_state, motor_torque_nm
 
 PS = reference("parallel")
 DT = 0.0005
@@ -43,6 +43,13 @@ def test_revolution_control_by_hand():
     motor_command_nm(c, s, 0.0, 1100.0, 1000.0, DT)  # 100 r/min for one step: integral 0.05 r/min s
     assert s[0] == pytest.approx(100.0 * DT)
     assert motor_command_nm(c, s, 0.0, 9000.0, 1000.0, DT) == 100.0 and s[0] == pytest.approx(100.0 * DT)  # held
+
+
+def test_the_generated_torque_follows_the_command_behind_tcm1():
+    # tcm1 = 0.01 s at a 0.5 ms step: each step closes 5 % of the gap, 50 (1 - 0.95^k) Nm after k steps
+    c, s = motor_control(PS), motor_control_state()
+    torques = [motor_torque_nm(c, s, 50.0, 0.0, 1000.0, DT) for _ in range(20)]
+    assert torques[0] == pytest.approx(2.5) and torques[-1] == pytest.approx(50.0 * (1.0 - 0.95 ** 20), rel=1e-12)
 
 
 def test_the_motor_off_draws_its_excitation_current():

@@ -50,11 +50,10 @@ class MotorLimits(NamedTuple):
     regen_nm: np.ndarray
     full_drive_nm: np.ndarray
     full_regen_nm: np.ndarray
-    tau_s: float
 
 
 def compile_motor_limits(ps) -> MotorLimits:
-    """Maximum drive and regenerative torque maps and the time constant ``tcm1`` (§6-2)."""
+    """Maximum drive and regenerative torque maps (§6-2)."""
     a = lambda name: np.ascontiguousarray(ps[name], dtype=np.float64)  # noqa: E731
     speed = common_axis(a("motor_speed_max"), a("motor_speed"))
     command = a("motor_ref")
@@ -65,7 +64,7 @@ def compile_motor_limits(ps) -> MotorLimits:
 
     return MotorLimits(speed, a("motor_vol"), on_axis(a("motor_max_mtr_tq_lim"), a("motor_speed_max"), speed),
                        on_axis(a("motor_max_reg_tq"), a("motor_speed_max"), speed), at_full("motor_tq_drive"),
-                       at_full("motor_tq_reduction"), float(ps["tcm1"]))
+                       at_full("motor_tq_reduction"))
 
 
 @njit(cache=True, inline="always")

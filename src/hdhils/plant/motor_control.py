@@ -29,7 +29,8 @@ from numba import njit
 from hdhils.errors import HdhilsError
 
 MODE_OFF, MODE_DRIVE, MODE_REGEN, MODE_REVOLUTION = range(4)
-M_INT, M_ERR, N_MOTOR_CONTROL_STATE = range(3)  # revolution control: integral, last error
+# state: revolution control's integral and last error, the torque behind the time constant tcm1
+M_INT, M_ERR, M_TORQUE, N_MOTOR_CONTROL_STATE = range(4)
 
 
 class MotorControl(NamedTuple):
@@ -40,6 +41,7 @@ class MotorControl(NamedTuple):
     asr_i: float
     asr_d: float
     tq_max_nm: float
+    tau_s: float  # tcm1, the time constant of the generated torque (§6-2)
 
 
 def motor_control(ps, mode: int = MODE_REGEN, command_change: int = 0, reduction_switch: int = 1) -> MotorControl:
@@ -54,7 +56,7 @@ def motor_control(ps, mode: int = MODE_REGEN, command_change: int = 0, reduction
         raise HdhilsError("Motor_cont_mode 3 (revolution control) needs adj_MotorASR_PID_P, adj_MotorASR_PID_I and "
                           f"Motor_Tq_Max, which the {ps.model} set does not have")
     p, i, d, tq_max = (g or 0.0 for g in gains)
-    return MotorControl(mode, command_change == 1, reduction_switch == 1, p, i, d, tq_max)
+    return MotorControl(mode, command_change == 1, reduction_switch == 1, p, i, d, tq_max, float(ps["tcm1"]))
 
 
 def motor_control_state() -> np.ndarray:
@@ -78,3 +80,12 @@ def motor_command_nm(c, s, tq_ref_nm, ref_rpm, speed_rpm, dt):
     if c.auto_direction and not c.unsigned:
         return tq_ref_nm
     return abs(tq_ref_nm) if c.mode == MODE_DRIVE else -abs(tq_ref_nm)
+
+
+@njit(cache=True, inline="always")
+def motor_torque_nm(c, s, tq_ref_nm, ref_rpm, speed_rpm, dt):
+    """The motor's generated torque for one step: the command of :func:`motor_command_nm` behind
+    the time constant ``tcm1`` (§6-2)."""
+    command = motor_command_nm(c, s, tq_ref_nm, ref_rpm, speed_rpm, dt)
+    s[M_TORQUE] += (command - s[M_TORQUE]) * dt / max(c.tau_s, dt)
+    return s[M_TORQUE]

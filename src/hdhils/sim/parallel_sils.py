@@ -19,7 +19,7 @@ from hdhils.plant import parallel as P
 from hdhils.plant.engine import (E_FUEL_L, E_LAG, E_THROTTLE, ENGINE_OUTPUTS, compile_engine, engine_outputs,
                                  engine_state, engine_step, speed_interval)
 from hdhils.plant.motor import compile_motor_limits, motor_limits_nm
-from hdhils.plant.motor_control import MODE_OFF, motor_command_nm, motor_control, motor_control_state
+from hdhils.plant.motor_control import MODE_OFF, motor_control, motor_control_state, motor_torque_nm
 from hdhils.sim.trace import Run, checked_trace, log_time_s, run_chunks  # noqa: F401 (Run: the result type)
 
 EXTRA = ("Fuel_Consumption", "driver_force_N", "throttle_pct", "v_ref_kmh", "Motor_Tq_ref", "EgDriveTq", "Motor_Current",
@@ -29,17 +29,15 @@ MOTOR_POWER = P.OUTPUTS.index("Motor_Power")
 
 
 @kernel
-def run_closed_loop(plant, e, m, mc, q, d, x, es, cs, ms, aux, ref_t0, ref_step, ref_v, ref_grade, ref_gear, t0, n_steps,
+def run_closed_loop(plant, e, m, mc, q, d, x, es, cs, ms, integral, ref_t0, ref_step, ref_v, ref_grade, ref_gear, t0, n_steps,
                     log_every, log, pos):
     """Advance the closed loop ``n_steps`` from time ``t0``; returns (next log row, status, steps).
 
-    ``aux`` holds the driver's integral and the motor torque behind its time constant, ``ms`` the
-    state of the motor's input block (``mc``, :mod:`hdhils.plant.motor_control`);
+    ``integral`` (1 element) is the driver's integral, ``ms`` the state of the motor's input block
+    and torque lag (``mc``, :mod:`hdhils.plant.motor_control`);
     ``ref_gear`` the gear positions on the trace's time base, or nothing (the ECU shifts)."""
     p, b, mm = plant.drive, plant.storage, plant.motor
     check_log_room(log, pos, n_steps, log_every)
-    integral = aux[0:1]
-    motor_tq = aux[1]
     for s in range(n_steps):
         t = t0 + (s + 1) * p.dt
         v_kmh = x[P.W_WHEEL] * p.rd * 3.6
@@ -63,9 +61,7 @@ def run_closed_loop(plant, e, m, mc, q, d, x, es, cs, ms, aux, ref_t0, ref_step,
             p.rd, ratio, eff, p.motor_ratio, p.reduce_eff, x[P.SOC], p.dt)
         t_e = engine_step(e, es, ne, ne_b, throttle, firing, starter, rev_control, rev_ref, p.dt)
         # Table 2: the mode and switches (the reference ECU gives no Ref_Rev: 0 r/min in mode 3)
-        command = motor_command_nm(mc, ms, motor_cmd, 0.0, motor_rpm, p.dt)
-        motor_tq += (command - motor_tq) * p.dt / max(m.tau_s, p.dt)  # §6-2: time constant tcm1
-        aux[1] = motor_tq
+        motor_tq = motor_torque_nm(mc, ms, motor_cmd, 0.0, motor_rpm, p.dt)
         write = (s + 1) % log_every == 0
         row = log[pos]  # read only if written
         grade = interp_uniform(ref_t0, ref_step, ref_grade, t)
@@ -111,7 +107,7 @@ def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | 
     mc, ms = motor_control(ps, **(motor_switches or {})), motor_control_state()
     soc = initial_soc_pct(ps, ress) if soc_pct is None else soc_pct
     check_initial_soc(soc)
-    es, cs, aux = engine_state(e), ecu_state(2.0), np.zeros(2)
+    es, cs, integral = engine_state(e), ecu_state(2.0), np.zeros(1)
     gears = np.zeros(0) if gear_schedule is None else np.ascontiguousarray(gear_schedule, dtype=float)
     if gears.size and gears.shape != trace.time_s.shape:
         raise HdhilsError("the gear schedule must give a gear for every sample of the reference speed")
@@ -124,7 +120,7 @@ def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | 
     P.initial_outputs(log[0], plant, x, cs[C_GEAR])
 
     def advance(t0, n, pos):
-        return run_closed_loop(plant, e, m, mc, q, d, x, es, cs, ms, aux, trace.time_s[0], trace.step_s, trace.speed_kmh,
+        return run_closed_loop(plant, e, m, mc, q, d, x, es, cs, ms, integral, trace.time_s[0], trace.step_s, trace.speed_kmh,
                                trace.grade_pct, gears, t0, n, trace.steps_per_log, log, pos)
 
     rows = run_chunks(trace, p.dt, chunk_s, advance, P.check_status, progress)

@@ -20,7 +20,7 @@ from hdhils.plant.generator import (N_GENERATOR_STATE, generator_step, generator
 from hdhils.kernel import check_log_room, kernel
 from hdhils.plant.driveline import check_initial_soc, initial_soc_pct
 from hdhils.plant.motor import compile_motor_limits, motor_limits_nm
-from hdhils.plant.motor_control import MODE_OFF, motor_command_nm, motor_control, motor_control_state
+from hdhils.plant.motor_control import MODE_OFF, motor_control, motor_control_state, motor_torque_nm
 from hdhils.sim.trace import Run, checked_trace, log_time_s, run_chunks
 
 EXTRA = ("Fuel_Consumption", "driver_force_N", "v_ref_kmh", "Motor_Tq_ref", "MotorDriveTqMax", "MotorRegenTqMax",
@@ -29,15 +29,14 @@ CHANNELS = S.OUTPUTS + EXTRA
 
 
 @kernel
-def run_closed_loop(sp, e, m, mc, q, d, x, es, gs, cs, ms, aux, ref_t0, ref_step, ref_v, ref_grade, t0, n_steps, log_every, log,
+def run_closed_loop(sp, e, m, mc, q, d, x, es, gs, cs, ms, integral, ref_t0, ref_step, ref_v, ref_grade, t0, n_steps, log_every, log,
                     pos):
     """Advance the closed loop ``n_steps`` from time ``t0``; returns (next log row, status, steps).
 
-    ``aux`` holds the driver's integral and the motor torque behind its time constant, ``ms`` the
-    state of the motor's input block (``mc``, :mod:`hdhils.plant.motor_control`)."""
+    ``integral`` (1 element) is the driver's integral, ``ms`` the state of the motor's input block
+    and torque lag (``mc``, :mod:`hdhils.plant.motor_control`)."""
     p, b, mm, g, motor_num = sp.drive, sp.storage, sp.motor, sp.gen, sp.motor_num
     check_log_room(log, pos, n_steps, log_every)
-    integral = aux[0:1]
     ratio = p.ratio[0]
     eff = p.tm_eff[0] * p.diff_eff
     for s in range(n_steps):
@@ -62,12 +61,11 @@ def run_closed_loop(sp, e, m, mc, q, d, x, es, gs, cs, ms, aux, ref_t0, ref_step
         gen_tq = generator_torque_nm(g, gen_rpm, gen_cmd, volt)
         t_gen = generator_step(g, gs, gen_tq, p.dt)
         # Table 3: the mode and switches (the reference ECU gives no Ref_Rev: 0 r/min in mode 3)
-        command = motor_command_nm(mc, ms, motor_cmd, 0.0, motor_rpm, p.dt)
-        aux[1] += (command - aux[1]) * p.dt / max(m.tau_s, p.dt)  # §6-2: time constant tcm1
+        motor_tq = motor_torque_nm(mc, ms, motor_cmd, 0.0, motor_rpm, p.dt)
         write = (s + 1) % log_every == 0
         row = log[pos]  # read only if written
         grade = interp_uniform(ref_t0, ref_step, ref_grade, t)
-        status = S.series_step(p, b, mm, g, motor_num, x, t_e, t_gen, aux[1], mc.mode != MODE_OFF, brake, grade, row,
+        status = S.series_step(p, b, mm, g, motor_num, x, t_e, t_gen, motor_tq, mc.mode != MODE_OFF, brake, grade, row,
                                write)
         if status:
             return pos, status, s + 1
@@ -106,16 +104,17 @@ def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | 
     d = driver_params(ps, mass_eq_kg=mass_eq)
     soc = initial_soc_pct(ps, ress) if soc_pct is None else soc_pct
     check_initial_soc(soc)
-    es, aux = engine_state(e), np.zeros(2)
+    es, integral = engine_state(e), np.zeros(1)
     gs, cs = np.zeros(N_GENERATOR_STATE), series_ecu_state()
     x = S.series_initial_state(sp, soc, trace.speed_kmh[0], trace.grade_pct[0])
     log = trace.new_log(len(CHANNELS))
     S.initial_outputs(log[0], sp, x)
 
     def advance(t0, n, pos):
-        return run_closed_loop(sp, e, m, mc, q, d, x, es, gs, cs, ms, aux, trace.time_s[0], trace.step_s, trace.speed_kmh,
+        return run_closed_loop(sp, e, m, mc, q, d, x, es, gs, cs, ms, integral, trace.time_s[0], trace.step_s, trace.speed_kmh,
                                trace.grade_pct, t0, n, trace.steps_per_log, log, pos)
 
     rows = run_chunks(trace, p.dt, chunk_s, advance, S.check_status, progress)
     channels = {name: log[:rows, j] for j, name in enumerate(CHANNELS)}
-    return Run(log_time_s(trace, p.dt, rows), channels, float(es[E_FUEL_L]), float(x[S.AH_OUT]), float(x[S.STORAGE_LIMITED_S]))
+    return Run(log_time_s(trace, p.dt, rows), channels, float(es[E_FUEL_L]), float(x[S.AH_OUT]),
+               float(x[S.STORAGE_LIMITED_S]))
