@@ -53,18 +53,11 @@ def parallel_replay_inputs(p: P.DrivelineParams, ref) -> np.ndarray:
     ni = ref["Motor Rev"] / (p.motor_ratio)
     engaged = (ref["Ne_rpm Out"] > 0) & (np.abs(ref["Ne_rpm Out"] - ni) <= CLUTCH_SLIP_RPM)
     u[:, P.IN_CLUTCH_PCT] = np.where(engaged, 100.0, 0.0)
-    v = ref["Speed Out"] / 3.6
-    for k in range(n - 1):
-        a = (v[k + 1] - v[k]) / (ref.time_s[k + 1] - ref.time_s[k])
-        if a >= 0.0 or ref["Motor Tq"][k] > 0.0:
-            continue
-        idx = int(np.flatnonzero(p.shift_axis == ref["shift_p"][k])[0])
-        drive = (ref["Eng Tq"][k] if engaged[k] else 0.0) + P.motor_at_input(ref["Motor Tq"][k], p.motor_ratio,
-                                                                              p.reduce_eff)
-        j_in = p.j_input + (p.j_engine if engaged[k] else 0.0)
-        u[k, P.IN_BRAKE_N] = brake_for_deceleration_n(p, idx, drive, j_in, ref["Speed Out"][k], a)
-    stopped = ref["Speed Out"] <= 0.0
-    u[stopped & (ref.time_s > 10.0), P.IN_BRAKE_N] = 5000.0  # holding at the end
+    drive = np.where(engaged, ref["Eng Tq"], 0.0) + np.array([P.motor_at_input(t, p.motor_ratio, p.reduce_eff)
+                                                              for t in ref["Motor Tq"]])
+    gears = np.array([int(np.flatnonzero(p.shift_axis == s)[0]) for s in ref["shift_p"]])
+    u[:, P.IN_BRAKE_N] = reconstructed_brake_n(p, ref.time_s, ref["Speed Out"], ref["Motor Tq"] > 0.0, gears, drive,
+                                               p.j_input + np.where(engaged, p.j_engine, 0.0))
     return u
 
 
@@ -81,6 +74,23 @@ def run_parallel_replay(ps=None):
     P.initial_outputs(log[0], plant, x, ref["shift_p"][0])
     _replay(P, plant, p.dt, x, u, ref, log)
     return ref.time_s, {sheet: log[:, P.OUTPUTS.index(name)] for sheet, name in SHEET_COLUMNS.items()}
+
+
+def reconstructed_brake_n(p: P.DrivelineParams, time_s, speed_kmh, motor_drives, gear_index, drive_nm,
+                          j_input) -> np.ndarray:
+    """The brake of both replays at each row (the rule of the module docstring): where the sheet
+    decelerates while the motor does not drive, the force :func:`brake_for_deceleration_n` gives
+    for the row's gear index, drive torque at the transmission input and input-side inertia;
+    5000 N holding the vehicle at rest after 10 s."""
+    v = speed_kmh / 3.6
+    brake = np.zeros(time_s.size)
+    for k in range(time_s.size - 1):
+        a = (v[k + 1] - v[k]) / (time_s[k + 1] - time_s[k])
+        if a >= 0.0 or motor_drives[k]:
+            continue
+        brake[k] = brake_for_deceleration_n(p, int(gear_index[k]), drive_nm[k], j_input[k], speed_kmh[k], a)
+    brake[(speed_kmh <= 0.0) & (time_s > 10.0)] = 5000.0  # holding at the end
+    return brake
 
 
 def _replay(model, plant, dt: float, x: np.ndarray, u: np.ndarray, ref, log: np.ndarray) -> None:
@@ -106,15 +116,9 @@ def series_replay_inputs(sp, ref) -> np.ndarray:
     u[:, S.IN_ENGINE_TQ] = ref["EgDrive Tq"]
     u[:, S.IN_GEN_TQ] = ref["Gen_Tq Nm"]
     u[:, S.IN_MOTOR_TQ] = ref["Motor Tq"]
-    v = ref["Vehicle Speed"] / 3.6
-    for k in range(n - 1):
-        a = (v[k + 1] - v[k]) / (ref.time_s[k + 1] - ref.time_s[k])
-        t_m = ref["Motor Tq"][k] * sp.motor_num
-        if a >= 0.0 or t_m > 0.0:
-            continue
-        u[k, S.IN_BRAKE_N] = brake_for_deceleration_n(p, 0, t_m, p.j_input, ref["Vehicle Speed"][k], a)
-    stopped = ref["Vehicle Speed"] <= 0.0
-    u[stopped & (ref.time_s > 10.0), S.IN_BRAKE_N] = 5000.0  # holding at the end
+    t_m = ref["Motor Tq"] * sp.motor_num
+    u[:, S.IN_BRAKE_N] = reconstructed_brake_n(p, ref.time_s, ref["Vehicle Speed"], t_m > 0.0, np.zeros(n, dtype=int),
+                                               t_m, np.full(n, p.j_input))
     return u
 
 
