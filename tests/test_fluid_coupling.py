@@ -15,10 +15,10 @@ RPM = 60.0 / (2.0 * np.pi)
 
 def test_pump_and_turbine_torques_by_hand():
     # 1000 r/min pump, 500 r/min turbine: e = 0.5, C = 2e-5, T_pump = 2e-5 x 1000^2 = 20 Nm, t(0.5) = 1.5
-    t_pump, t_turbine = coupling_torques_nm(E, CAPACITY, E, RATIO, 1000.0 / RPM, 500.0 / RPM)
+    t_pump, t_turbine = coupling_torques_nm(E, CAPACITY, E, RATIO, 1000.0, 500.0)
     assert t_pump == pytest.approx(20.0) and t_turbine == pytest.approx(30.0)
     # coasting: 1200 r/min turbine, 600 pump: e = 0.5 the other way, both -2e-5 x 1200^2 = -28.8 Nm
-    assert coupling_torques_nm(E, CAPACITY, E, RATIO, 600.0 / RPM, 1200.0 / RPM) == pytest.approx((-28.8, -28.8))
+    assert coupling_torques_nm(E, CAPACITY, E, RATIO, 600.0, 1200.0) == pytest.approx((-28.8, -28.8))
     assert coupling_torques_nm(E, CAPACITY, E, RATIO, 0.0, 0.0) == (0.0, 0.0)
 
 

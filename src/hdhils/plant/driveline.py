@@ -237,7 +237,7 @@ def mechanics_step(p, x, t_e, t_m, k, clutch_pct, brake_n, slope_pct):
     t_pump = 0.0
     if p.coupling:  # the pump loads the engine, the turbine drives the input side
         t_pump, t_turbine = coupling_torques_nm(p.coupling_e, p.coupling_capacity, p.torque_ratio_e, p.torque_ratio,
-                                                w_a, w_b)
+                                                w_a * RPM, w_b * RPM)
         ta -= t_pump
         tb += t_turbine
     t_shaft = shaft_torque_nm(x[TWIST_DRIVE_SHAFT], w_d, w_w, p.k_drive_shaft, p.c_drive_shaft)

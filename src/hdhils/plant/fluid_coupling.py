@@ -21,13 +21,11 @@ from numba import njit
 
 from hdhils.maps import CLAMP, along, bracket
 
-RPM = 30.0 / 3.141592653589793  # (r/min) / (rad/s)
-
 
 @njit(cache=True, inline="always")
-def coupling_torques_nm(e_axis, capacity, ratio_axis, torque_ratio, w_pump_rad_s, w_turbine_rad_s):
-    """(torque the pump takes from the engine, torque the turbine gives the input side) [Nm]."""
-    n_p, n_t = w_pump_rad_s * RPM, w_turbine_rad_s * RPM
+def coupling_torques_nm(e_axis, capacity, ratio_axis, torque_ratio, n_p, n_t):
+    """(torque the pump takes from the engine, torque the turbine gives the input side) [Nm] at the
+    pump's and the turbine's speeds ``n_p``, ``n_t`` [r/min]."""
     if n_p >= n_t:
         if n_p <= 0.0:
             return 0.0, 0.0
