@@ -33,20 +33,18 @@ def test_cli_json_lists_every_signal():
     r = hdhils("signals", "parallel", "--json")
     doc = json.loads(r.stdout)
     assert r.returncode == 0 and len(doc) == 66
-    assert set(doc[0]) == {"block", "direction", "number", "name", "key", "designation", "unit", "remarks", "logged"}
-    outputs = [d for d in doc if d["direction"] == "output"]
-    assert sum(d["logged"] for d in outputs) == 29 and all(d["logged"] is None for d in doc if d["direction"] == "input")
+    assert set(doc[0]) == {"block", "direction", "number", "name", "key", "designation", "unit", "remarks"}
+    assert sum(d["direction"] == "output" for d in doc) == 36
     r = hdhils("signals", "series")
     assert "29 inputs, 33 outputs" in r.stdout
 
 
 @pytest.mark.parametrize("model", ["parallel", "series"])
-def test_a_run_logs_every_output_but_the_undefined_ones(model):
+def test_a_run_logs_every_output(model):
     from hdhils.params import reference
     from hdhils.sim import simulator
-    from hdhils.sim.signals import NOT_YET_LOGGED
 
     run = simulator(model)(reference(model), [0.0, 1.0, 2.0], [0.0, 2.0, 4.0])
     outputs = {s.key for s in signals(model) if s.direction == "output"}
-    assert outputs - set(run.channels) == set(NOT_YET_LOGGED)
+    assert outputs <= set(run.channels)
     assert all(len(v) == len(run.time_s) for v in run.channels.values())

@@ -108,19 +108,18 @@ def cmd_hermite(args) -> int:
 
 
 def cmd_signals(args) -> int:
-    from hdhils.sim.signals import NOT_YET_LOGGED, signals
+    from hdhils.sim.signals import signals
 
     table = signals(args.model)
-    if args.json:  # "logged": whether a run's output files hold the output (null for the inputs)
-        print(json.dumps([{**s.to_dict(), "logged": s.key not in NOT_YET_LOGGED if s.direction == "output" else None}
-                          for s in table], indent=1, ensure_ascii=False))
+    if args.json:
+        print(json.dumps([s.to_dict() for s in table], indent=1, ensure_ascii=False))
         return 0
     n_in = sum(s.direction == "input" for s in table)
     print(f"{args.model} HEV model interface (Ch.1 §9, Table {2 if args.model == 'parallel' else 3}): "
           f"{n_in} inputs, {len(table) - n_in} outputs")
     for s in table:
         print(f"  {s.block:<17} {s.direction:<6} {s.number:>2}  {s.name:<22} {s.unit or '-':<7} {s.designation}"
-              + (f" ({s.remarks})" if s.remarks else "") + (" [not logged yet]" if s.key in NOT_YET_LOGGED else ""))
+              + (f" ({s.remarks})" if s.remarks else ""))
     return 0
 
 

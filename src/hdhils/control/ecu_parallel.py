@@ -41,8 +41,9 @@ Sheet 3 and checked against it numerically (docs/parallel_model_notes.md):
   minus the wheel's), ``ANTI_JERK_NMS`` at the wheel. The drive shaft of §10-8 (5000 Nm/rad,
   300 Nms/rad) against the vehicle is a mode of 0.6 Hz damped 11 % in 2nd gear; a driver
   following a real cycle excites it into speed swings of several km/h (docs/parallel_model_notes.md);
-* at rest: clutch open, the engine idling (the engine model's revolution control to the lowest
-  non-zero speed of ``eg_rev``, 570 r/min in Attached Sheet 1), the brake holding the vehicle.
+* at rest: clutch open, the engine idling (the engine model's idle-speed control, to the lowest
+  non-zero speed of ``eg_rev``, 570 r/min in Attached Sheet 1, plus ``Idl_rpm_adjust``), the brake
+  holding the vehicle.
 """
 from __future__ import annotations
 
@@ -51,7 +52,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from hdhils.plant.engine import map_torque_nm, throttle_for_torque_pct
+from hdhils.plant.engine import idle_speed_rpm, map_torque_nm, throttle_for_torque_pct
 
 
 # Not from Attached Sheet 3 (45 s never leave 45-60 %): on long cycles the motor assists only above
@@ -85,9 +86,12 @@ class EcuParams(NamedTuple):
     matched_shifts: bool
 
 
-def ecu_params(ps, *, matched_shifts: bool = True) -> EcuParams:
+def ecu_params(ps, *, matched_shifts: bool = True, idle_rpm: float | None = None) -> EcuParams:
+    """The ECU's constants; ``idle_rpm``: the engine's idle speed (by default the set's,
+    :func:`hdhils.plant.engine.idle_speed_rpm`; with an ``Idl_rpm_adjust``, the engine record's)."""
     return EcuParams(np.array([20.0, 30.0, 40.0, 50.0]), np.array([2.0, 3.0, 4.0, 5.0, 6.0]), 15.0, 50.0, 85.0,
-                     float(ps["ch_time_tm_MT"]), 30.0, 500.0, 0.5, 3000.0, float(ps["eg_rev"][1]),
+                     float(ps["ch_time_tm_MT"]), 30.0, 500.0, 0.5, 3000.0,
+                     idle_speed_rpm(ps) if idle_rpm is None else float(idle_rpm),
                      SOC_WINDOW_PCT[0], SOC_WINDOW_PCT[1], GEAR_DWELL_S,
                      ANTI_JERK_NMS, CHARGE_BELOW_PCT, CHARGE_NM_PER_PCT, CHARGE_MAX_NM, matched_shifts)
 
@@ -154,10 +158,11 @@ def ecu_step(q, e, c, force_n, v_kmh, v_ref_kmh, ne_rpm, ne_b, ni_rpm, twist_rat
     engine_at_input = engine_nm if engaged else 0.0
     throttle, firing, brake = 0.0, engine_on, 0.0
     motor_nm = 0.0
-    # declutched, the engine model's revolution control (§6-1) holds the idle speed, or brings the
-    # engine to the input speed for the clutch to close after a downshift
-    rev_control = engine_on and not engaged and c[C_CRANKING] < 0.5
-    rev_ref_rpm = q.idle_rpm if at_rest else max(ni_rpm, q.idle_rpm)
+    # declutched and rolling, the engine model's revolution control (§6-1) brings the engine to the
+    # input speed for the clutch to close after a downshift (not below idle); at rest the engine
+    # model's idle-speed control holds the idle
+    rev_control = engine_on and not engaged and c[C_CRANKING] < 0.5 and not at_rest
+    rev_ref_rpm = max(ni_rpm, q.idle_rpm)
     if at_rest:
         brake = q.hold_brake_n if v_ref_kmh <= q.stop_kmh else 0.0
     elif force_n > 0.0:

@@ -88,7 +88,7 @@ def run_closed_loop(plant, e, m, mc, q, d, x, es, cs, ms, integral, ref_t0, ref_
 def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | None = None,
              log_rate_hz: float = 10.0, chunk_s: float = 10.0, ress: str = "battery",
              capacitor_soc: str = "voltage", fluid_coupling: bool = False, motor_switches: dict | None = None,
-             matched_shifts: bool = True, gear_schedule=None, progress=None) -> Run:
+             engine_switches: dict | None = None, matched_shifts: bool = True, gear_schedule=None, progress=None) -> Run:
     """Follow the speed trace (and the road's ``grade_pct``, the ``koubai`` input, on the same time
     base) with the reference ECU and the driver model (``matched_shifts``: see
     :mod:`hdhils.control.ecu_parallel`). A trace that starts above 0 km/h starts rolling at that
@@ -97,13 +97,15 @@ def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | 
     engine drives through the set's fluid coupling, the ECU's clutch command working its lock-up
     clutch (:mod:`hdhils.plant.fluid_coupling`). ``motor_switches``: the motor's mode and
     switches (keywords of :func:`hdhils.plant.motor_control.motor_control`; Table 4's sample by
-    default, the settings the reference ECU is made for). ``progress(fraction)`` is called after
+    default, the settings the reference ECU is made for); ``engine_switches`` the engine's
+    (keywords of :func:`hdhils.plant.engine.compile_engine`: exhaust brake, torque limit, revolution
+    limit, idle adjustment). ``progress(fraction)`` is called after
     every chunk."""
     plant = P.compile_parallel(ps, ress=ress, capacitor_soc=capacitor_soc, fluid_coupling=fluid_coupling)
     p = plant.drive
     trace = checked_trace(p.dt, ref_time_s, ref_speed_kmh, grade_pct, log_rate_hz)
-    e, m, d = compile_engine(ps), compile_motor_limits(ps), driver_params(ps)
-    q = ecu_params(ps, matched_shifts=matched_shifts)
+    e, m, d = compile_engine(ps, **(engine_switches or {})), compile_motor_limits(ps), driver_params(ps)
+    q = ecu_params(ps, matched_shifts=matched_shifts, idle_rpm=e.idle_rpm)
     mc, ms = motor_control(ps, **(motor_switches or {})), motor_control_state()
     soc = initial_soc_pct(ps, ress) if soc_pct is None else soc_pct
     check_initial_soc(soc)

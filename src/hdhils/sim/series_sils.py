@@ -88,16 +88,17 @@ def run_closed_loop(sp, e, m, mc, q, d, x, es, gs, cs, ms, integral, ref_t0, ref
 
 def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | None = None,
              log_rate_hz: float = 10.0, chunk_s: float = 10.0, ress: str = "battery",
-             capacitor_soc: str = "voltage", motor_switches: dict | None = None, progress=None) -> Run:
+             capacitor_soc: str = "voltage", motor_switches: dict | None = None, engine_switches: dict | None = None,
+             progress=None) -> Run:
     """Follow the speed trace (and the road's ``grade_pct``, the ``koubai`` input, on the same time
     base) with the reference ECU and the driver model. A trace that starts above 0 km/h starts
-    rolling at that speed. ``motor_switches``: as for the parallel model
-    (:func:`hdhils.plant.motor_control.motor_control`). ``progress(fraction)`` is called after every
+    rolling at that speed. ``motor_switches``, ``engine_switches``: as for the parallel model
+    (:func:`hdhils.plant.motor_control.motor_control`, :func:`hdhils.plant.engine.compile_engine`). ``progress(fraction)`` is called after every
     chunk."""
     sp = S.compile_series(ps, ress=ress, capacitor_soc=capacitor_soc)
     p = sp.drive
     trace = checked_trace(p.dt, ref_time_s, ref_speed_kmh, grade_pct, log_rate_hz)
-    e, m, q = compile_engine(ps), compile_motor_limits(ps), series_ecu_params(ps)
+    e, m, q = compile_engine(ps, **(engine_switches or {})), compile_motor_limits(ps), series_ecu_params(ps)
     mc, ms = motor_control(ps, **(motor_switches or {})), motor_control_state()
     ratio = p.ratio[0]
     mass_eq = (p.j_wheel + p.j_diff + p.gear_j[0] * p.nf ** 2 + p.j_input * ratio ** 2) / p.rd ** 2

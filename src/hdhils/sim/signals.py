@@ -43,9 +43,3 @@ def signals(model: str) -> tuple[Signal, ...]:
     return tuple(Signal(r["block"], r["direction"], int(r["number"]), r["name"], r["designation"], r["unit"],
                         r["remarks"]) for r in csv.DictReader(text.splitlines()))
 
-
-# Outputs of Tables 2 and 3 that the runs do not log yet: the rates of the torque-limit function
-# (eg_tq_limit_map, Tq_limit_rate) and the injection-command mode (acc_rev_map, idle_rev_map, all
-# zeros in the Attached Sheets), which the document names but does not define further.
-NOT_YET_LOGGED = ("Eng_Tq_rate", "Eng_Tq_rate2", "Loss_Tq_rate", "Loss_Tq_rate2", "Driver_demand_rate",
-                  "DRV_demand_Inj", "ISC")
