@@ -75,14 +75,16 @@ def test_driver_feed_forward_at_constant_speed_is_the_running_resistance():
 
 def test_sils_check_figures_do_not_regress():
     """Achieved with the reference ECU rules of this version (docs/parallel_model_notes.md): vehicle
-    speed slope 0.99896 r2 0.99806, SOC r2 0.99647, engine torque r2 0.8591 (0.921 before the
+    speed slope 1.00000 r2 0.99775, SOC r2 0.99690, engine torque r2 0.8556 (0.921 before the
     load following, revolution control and active damping that real cycles need; 0.8705 before the
-    clutch torsion spring, which the replay's figures support)."""
+    clutch torsion spring, which the replay's figures support; vehicle speed slope 0.99896 r2
+    0.99806, SOC r2 0.99647 before the gear's efficiency was applied the right way round in
+    regeneration and the propeller shaft came in, session 5)."""
     t, ch = run_parallel_sils()
     items = {i.item: i for i in check_results("parallel", t, ch).items}
-    assert abs(items["vehicle speed"].regression.slope - 1.0) <= 0.0015
-    assert items["vehicle speed"].regression.r2 >= 0.998
-    assert items["RESS SOC"].regression.r2 >= 0.996 and items["engine torque"].regression.r2 >= 0.858
+    assert abs(items["vehicle speed"].regression.slope - 1.0) <= 0.0005  # Table 1's slope band
+    assert items["vehicle speed"].regression.r2 >= 0.9977
+    assert items["RESS SOC"].regression.r2 >= 0.9968 and items["engine torque"].regression.r2 >= 0.855
 
 
 def test_simulate_cli_on_a_short_cycle(tmp_path):

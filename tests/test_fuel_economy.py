@@ -85,8 +85,9 @@ def test_fuel_economy_of_the_embedded_parallel_vehicle(tmp_path):
         assert 20.0 <= m["initial_soc_pct"] <= 90.0
     assert doc["modes"]["city"]["distance_km"] == pytest.approx(13.89, abs=0.02)
     assert doc["modes"]["intercity"]["distance_km"] == pytest.approx(20.0, abs=0.01)
-    # km/L of this version (6.90 city, 7.57 intercity): a regression of 2 % or more fails
-    assert doc["modes"]["city"]["km_per_l"] >= 6.76 and doc["modes"]["intercity"]["km_per_l"] >= 7.42
+    # km/L of this version (6.749 city, 7.574 intercity; city 6.885 before the gear's efficiency was
+    # applied the right way round in regeneration, session 5): a regression of 2 % or more fails
+    assert doc["modes"]["city"]["km_per_l"] >= 6.61 and doc["modes"]["intercity"]["km_per_l"] >= 7.42
     e_u, e_h = doc["modes"]["city"]["km_per_l"], doc["modes"]["intercity"]["km_per_l"]
     assert doc["combined_km_per_l"] == pytest.approx(1 / (0.9 / e_u + 0.1 / e_h))
     assert "provisional" in r.stdout and "overall: PASS" in r.stdout

@@ -8,7 +8,10 @@ Four bodies:
   reaction arrives as part of the torque on A);
 * B, the transmission input side, turning with the motor (x ``motor_ratio``);
 * D, the transmission output and differential, at wheel speed;
-* W, the wheels and vehicle body: ``j_wheel``.
+* W, the wheels and vehicle body: ``j_wheel``;
+* with the propeller shaft (``k_propeller``, ``c_propeller``: ``k2``, ``c2`` of §10-8), D splits into
+  G, the transmission's output (``gear_j``), and D, the differential (``j_diff``), joined by the
+  shaft at the propeller's speed; the differential's efficiency then acts at that joint.
 
 The clutch joins A and B with a capacity ``clutch_pct / 100 * clutch_max_nm``, rigidly while it
 is locked or, with the clutch torsion spring (``k4``, ``c4``, §10-8), through the spring; with a
@@ -84,6 +87,10 @@ class DrivelineParams(NamedTuple):
     coupling_capacity: np.ndarray
     torque_ratio_e: np.ndarray
     torque_ratio: np.ndarray
+    # the propeller shaft (k2, c2 at the propeller's speed, Ch.1 §10-8) between the transmission's
+    # output and the differential; 0: the two turn as one body
+    k_propeller: float = 0.0
+    c_propeller: float = 0.0
 
 
 # the fields above for a rigid clutch and no fluid coupling
@@ -169,11 +176,13 @@ def open_voltage_v(b: StorageParams, soc_pct: float) -> float:
 # STORAGE_LIMITED_S counts the time the storage spent at a limit (the battery's maximum power, the
 # capacitor's charging voltage)
 W_ENGINE, W_INPUT, W_WHEEL, SOC, V_TERMINAL, CLUTCH_LOCKED, GEAR_LOCKED, GEAR_PREV, DISTANCE_M, AH_OUT, \
-    W_DIFF, TWIST_DRIVE_SHAFT, ACC_WHEEL, RESIST_N, CLUTCH_NM, STORAGE_LIMITED_S, TWIST_CLUTCH, N_STATE = range(18)
+    W_DIFF, TWIST_DRIVE_SHAFT, ACC_WHEEL, RESIST_N, CLUTCH_NM, STORAGE_LIMITED_S, TWIST_CLUTCH, W_GEAR_OUT, \
+    TWIST_PROPELLER, N_STATE = range(20)
 STATE_COMPONENTS = ("engine speed", "transmission input speed", "vehicle (wheel) speed", "storage SOC",
                     "storage voltage", "clutch", "gear", "gear", "vehicle distance", "storage coulomb count",
                     "differential speed", "drive shaft twist", "vehicle acceleration", "running resistance",
-                    "clutch torque", "storage limit time", "clutch spring twist")
+                    "clutch torque", "storage limit time", "clutch spring twist", "transmission output speed",
+                    "propeller shaft twist")
 
 
 def initial_state(b: StorageParams, soc_pct: float, shift_p: float) -> np.ndarray:
@@ -188,13 +197,15 @@ def initial_state(b: StorageParams, soc_pct: float, shift_p: float) -> np.ndarra
 
 def roll(p: DrivelineParams, x: np.ndarray, k: int, speed_kmh: float, grade_pct: float) -> None:
     """Set ``x`` rolling at ``speed_kmh`` in gear index ``k``: wheel, differential and input at
-    their speeds, the drive shaft twisted by the running resistance there."""
+    their speeds, the drive shaft (and the propeller shaft) twisted by the running resistance there."""
     w_wheel = speed_kmh / 3.6 / p.rd
-    x[W_WHEEL] = x[W_DIFF] = w_wheel
+    x[W_WHEEL] = x[W_DIFF] = x[W_GEAR_OUT] = w_wheel
     x[W_INPUT] = w_wheel * p.ratio[k]
     resist_nm = sheet_load_n(speed_kmh, p.la, p.lb, p.lc, p.mass_kg, gradient_sine(grade_pct), p.g) * p.rd \
         + p.cf1 * w_wheel
     x[TWIST_DRIVE_SHAFT] = resist_nm / p.k_drive_shaft
+    if p.k_propeller > 0.0:  # the propeller's torque is the wheel's over nf and the differential's efficiency
+        x[TWIST_PROPELLER] = resist_nm / p.diff_eff / (p.k_propeller * p.nf * p.nf)
 
 
 @njit(cache=True, inline="always")
@@ -227,9 +238,16 @@ def mechanics_step(p, x, t_e, t_m, k, clutch_pct, brake_n, slope_pct):
     is the lock-up clutch's stroke and the transmission clutch behind the turbine stays closed."""
     dt = p.dt
     ratio = p.ratio[k]
-    eff = p.tm_eff[k] * p.diff_eff
     w_a, w_b, w_d, w_w = x[W_ENGINE], x[W_INPUT], x[W_DIFF], x[W_WHEEL]
-    j_a, j_b, j_d, j_w = p.j_engine, p.j_input, p.j_diff + p.gear_j[k] * p.nf * p.nf, p.j_wheel
+    j_a, j_b, j_w = p.j_engine, p.j_input, p.j_wheel
+    nf2 = p.nf * p.nf
+    # G, the body the gear drives: the transmission's output with the differential, or (with the
+    # propeller shaft, in a gear with an output inertia) the output alone; all at wheel speed
+    propeller = p.k_propeller > 0.0 and p.gear_j[k] > 0.0
+    if propeller:
+        w_g, j_g, eff = x[W_GEAR_OUT], p.gear_j[k] * nf2, p.tm_eff[k]
+    else:
+        w_g, j_g, eff = w_d, p.j_diff + p.gear_j[k] * nf2, p.tm_eff[k] * p.diff_eff
 
     # external torques on each body; the drive shaft (Ch.1 §10-8) joins the differential D and the wheel W
     ta = t_e - p.cf5 * w_a
@@ -241,6 +259,24 @@ def mechanics_step(p, x, t_e, t_m, k, clutch_pct, brake_n, slope_pct):
         ta -= t_pump
         tb += t_turbine
     t_shaft = shaft_torque_nm(x[TWIST_DRIVE_SHAFT], w_d, w_w, p.k_drive_shaft, p.c_drive_shaft)
+    # the torque leaving G at the wheel's speed: the propeller's (x nf; its twist at wheel speed is
+    # the propeller's / nf, so k and c scale by nf^2), or the drive shaft's
+    t_out = t_shaft
+    acc_d = 0.0
+    if propeller:
+        # the light differential (j2) between the two shafts is stepped implicitly (backward Euler):
+        # the shafts' torques on it are those at the step's end, with their twists advanced by its
+        # new speed, and both shafts pass those torques on to G and W. Explicit, its mode is unstable
+        # at 0.5 ms (~300 Hz with Attached Sheet 1's k2, c2, c1: the replay of Attached Sheet 3
+        # diverged within 2 s of 6th gear; ~1 kHz with Attached Sheet 2's k2).
+        k_out, c_out = p.k_propeller * nf2, p.c_propeller * nf2
+        t_out = shaft_torque_nm(x[TWIST_PROPELLER], w_g, w_d, k_out, c_out) + k_out * dt * (w_g - w_d)
+        t_shaft += p.k_drive_shaft * dt * (w_d - w_w)
+        e_d = p.diff_eff if t_out >= 0.0 else 1.0 / p.diff_eff
+        stiff_out, stiff_shaft = c_out + k_out * dt, p.c_drive_shaft + p.k_drive_shaft * dt
+        acc_d = (e_d * t_out - t_shaft) / (p.j_diff + dt * (e_d * stiff_out + stiff_shaft))
+        t_out -= stiff_out * acc_d * dt
+        t_shaft += stiff_shaft * acc_d * dt
     v_kmh = w_w * p.rd * 3.6
     resist_n = sheet_load_n(v_kmh, p.la, p.lb, p.lc, p.mass_kg, gradient_sine(slope_pct), p.g)
     t_resist = resist_n * p.rd + p.cf1 * w_w
@@ -252,7 +288,7 @@ def mechanics_step(p, x, t_e, t_m, k, clutch_pct, brake_n, slope_pct):
     gear_locked = x[GEAR_LOCKED] > 0.5 and not gear_open
     # torques the friction couplings carry while slipping (against the slip)
     t_cl = cap_cl * (1.0 if w_a > w_b else -1.0 if w_a < w_b else 0.0)
-    slip_g = w_b - ratio * w_d
+    slip_g = w_b - ratio * w_g
     t_g = 0.0 if gear_open else p.sync_nm * (1.0 if slip_g > 0.0 else -1.0 if slip_g < 0.0 else 0.0)
     # with the clutch torsion spring (k4, c4) a locked clutch joins A and B through the spring; it
     # slips when the spring's torque exceeds its capacity
@@ -269,15 +305,17 @@ def mechanics_step(p, x, t_e, t_m, k, clutch_pct, brake_n, slope_pct):
             drive = (ta if clutch_locked else t_cl) + tb  # torque into the input side from A and the motor
             j_in = j_b + (j_a if clutch_locked else 0.0)
         if gear_locked:
+            # the gear carries drive - j_in acc_b from the input side; G gets ratio e times that,
+            # e = eff when it is positive, 1 / eff when the wheel drives the input side
             e = eff
-            acc_d = (through_gear(drive, ratio, e) - t_shaft) / (j_d + ratio * ratio * e * j_in)
-            if drive - j_in * ratio * acc_d < 0.0:  # the wheel drives the input side: losses act the other way
+            acc_g = (ratio * e * drive - t_out) / (j_g + ratio * ratio * e * j_in)
+            if drive - j_in * ratio * acc_g < 0.0:
                 e = 1.0 / eff
-                acc_d = (through_gear(drive, ratio, e) - t_shaft) / (j_d + ratio * ratio * e * j_in)
-            acc_b = ratio * acc_d
+                acc_g = (ratio * e * drive - t_out) / (j_g + ratio * ratio * e * j_in)
+            acc_b = ratio * acc_g
         else:
             acc_b = (drive - t_g) / j_in
-            acc_d = (through_gear(t_g, ratio, eff) - t_shaft) / j_d
+            acc_g = (through_gear(t_g, ratio, eff) - t_out) / j_g
         if spring:
             acc_a = (ta - t_ab) / j_a
             break
@@ -287,6 +325,7 @@ def mechanics_step(p, x, t_e, t_m, k, clutch_pct, brake_n, slope_pct):
             continue
         break
     clutch_was_locked = clutch_locked  # during this step (for the clutch torque)
+    acc_d = acc_g if not propeller else acc_d
 
     # the wheel: the shaft drives it against the running resistance and the brake; at rest it is held
     # while the shaft torque is within the static friction plus the brake
@@ -296,10 +335,11 @@ def mechanics_step(p, x, t_e, t_m, k, clutch_pct, brake_n, slope_pct):
 
     w_a_new = max(w_a + acc_a * dt, 0.0)
     w_b_new = w_b + acc_b * dt
-    w_d_new = w_d + acc_d * dt
+    w_g_new = w_g + acc_g * dt
+    w_d_new = w_d + acc_d * dt if propeller else w_g_new
     w_w_new = max(w_w + acc_w * dt, 0.0)
     if gear_locked:
-        w_b_new = ratio * w_d_new
+        w_b_new = ratio * w_g_new
     if clutch_locked and not spring:
         if w_b_new < 0.0:  # the engine cannot turn backwards: the clutch slips instead
             clutch_locked = False
@@ -315,19 +355,22 @@ def mechanics_step(p, x, t_e, t_m, k, clutch_pct, brake_n, slope_pct):
         else:
             w_a_new = w_b_new = (j_a * w_a_new + j_b * w_b_new) / (j_a + j_b)
         clutch_locked = True
-    if not gear_locked and not gear_open and (w_b - ratio * w_d) * (w_b_new - ratio * w_d_new) <= 0.0:
-        w_b_new = ratio * w_d_new
+    if not gear_locked and not gear_open and (w_b - ratio * w_g) * (w_b_new - ratio * w_g_new) <= 0.0:
+        w_b_new = ratio * w_g_new
         if clutch_locked and not spring:
             w_a_new = w_b_new
         gear_locked = True
     if spring:  # locked, the spring winds by the slip; slipping, it carries the friction torque
         x[TWIST_CLUTCH] = x[TWIST_CLUTCH] + (w_a_new - w_b_new) * dt if clutch_was_locked else \
             t_cl / p.k_clutch_spring
-    for j, w_new in ((W_ENGINE, w_a_new), (W_INPUT, w_b_new), (W_DIFF, w_d_new), (W_WHEEL, w_w_new)):
+    for j, w_new in ((W_ENGINE, w_a_new), (W_INPUT, w_b_new), (W_GEAR_OUT, w_g_new), (W_DIFF, w_d_new),
+                     (W_WHEEL, w_w_new)):
         if not math.isfinite(w_new):
             return 1 + j
     x[TWIST_DRIVE_SHAFT] += (w_d_new - w_w_new) * dt
-    x[W_ENGINE], x[W_INPUT], x[W_DIFF], x[W_WHEEL] = w_a_new, w_b_new, w_d_new, w_w_new
+    # in neutral (no output inertia) the output turns with the differential and the shaft unwinds
+    x[TWIST_PROPELLER] = x[TWIST_PROPELLER] + (w_g_new - w_d_new) * dt if propeller else 0.0
+    x[W_ENGINE], x[W_INPUT], x[W_GEAR_OUT], x[W_DIFF], x[W_WHEEL] = w_a_new, w_b_new, w_g_new, w_d_new, w_w_new
     x[CLUTCH_LOCKED] = 1.0 if clutch_locked else 0.0
     x[GEAR_LOCKED] = 1.0 if gear_locked else 0.0
     x[DISTANCE_M] += w_w_new * p.rd * dt

@@ -21,8 +21,8 @@ parallel-model inertias:
 
 The clutch capacity is ``CL_q_1 / 100 * cl_TQ_MAX``, the gear ratios ``gear_rate`` with
 ``tm_efficiency * diff_efficiency``, synchronising with ``Sync_yoryo``; the drive shaft ``k1``,
-``c1`` and the clutch torsion spring ``k4``, ``c4`` (:func:`compile_driveline`); the fluid coupling
-on request. The propeller shaft (``k2``) is not in this version.
+``c1``, the propeller shaft ``k2``, ``c2`` and the clutch torsion spring ``k4``, ``c4``
+(:func:`compile_driveline`); the fluid coupling on request.
 
 Electric (§6-2, §6-3): the motor's command is found from its torque on the torque map at the
 present speed and voltage, the electric power read from the power map there, and the battery
@@ -39,12 +39,18 @@ from typing import NamedTuple
 from hdhils.kernel import check_log_room, kernel, ramp
 from hdhils.plant.driveline import (ACC_WHEEL, AH_OUT, CLUTCH_LOCKED, CLUTCH_NM, DISTANCE_M,  # noqa: F401
                                    GEAR_LOCKED, GEAR_PREV, N_STATE, NO_COUPLING, RESIST_N, RPM, SOC, STATE_COMPONENTS,
-                                   STORAGE_LIMITED_S, TWIST_CLUTCH, TWIST_DRIVE_SHAFT, V_TERMINAL, W_DIFF, W_ENGINE,
+                                   STORAGE_LIMITED_S, TWIST_CLUTCH, TWIST_DRIVE_SHAFT, TWIST_PROPELLER, V_TERMINAL,
+                                   W_DIFF, W_ENGINE, W_GEAR_OUT,
                                    W_INPUT, W_WHEEL, DrivelineParams, StorageParams, compile_storage, gear_index,
                                    mechanics_step, motor_at_input, overall_ratios, roll, state_status, status_error,
                                    storage_step, through_gear)
 from hdhils.plant.driveline import initial_state as at_rest
 from hdhils.plant.motor import MotorMaps, compile_motor_maps, motor_power_w
+
+
+# the propeller shaft (k2, c2) of Ch.1 §10-8 between the transmission and the differential: on, as the
+# paragraph prescribes; the replay of Attached Sheet 3 moves by < 0.003 either way (docs/parallel_model_notes.md)
+PROPELLER_SHAFT = True
 
 
 class ParallelPlant(NamedTuple):
@@ -54,18 +60,20 @@ class ParallelPlant(NamedTuple):
 
 
 def compile_parallel(ps, *, ress: str = "battery", capacitor_soc: str = "voltage", fluid_coupling: bool = False,
-                     clutch_spring: bool = True) -> ParallelPlant:
+                     clutch_spring: bool = True, propeller_shaft: bool = PROPELLER_SHAFT) -> ParallelPlant:
     """The kernel-ready records of a parallel parameter set (Attached Sheet 1 layout), with the
     battery or the capacitor (``RESS_change``, :func:`hdhils.plant.driveline.compile_storage`), with
     or without the fluid coupling (``F_coup_ON``, :mod:`hdhils.plant.fluid_coupling`) and the clutch
-    torsion spring (see :func:`compile_driveline`)."""
+    torsion spring (see :func:`compile_driveline`) and the propeller shaft (``k2``, ``c2``)."""
     if ps.model != "parallel":
         raise ValueError("compile_parallel needs a parallel parameter set")
-    return ParallelPlant(compile_driveline(ps, fluid_coupling, clutch_spring), compile_storage(ps, ress, capacitor_soc),
+    return ParallelPlant(compile_driveline(ps, fluid_coupling, clutch_spring, propeller_shaft),
+                         compile_storage(ps, ress, capacitor_soc),
                          compile_motor_maps(ps, 1.0))  # power maps in W
 
 
-def compile_driveline(ps, fluid_coupling: bool = False, clutch_spring: bool = True) -> DrivelineParams:
+def compile_driveline(ps, fluid_coupling: bool = False, clutch_spring: bool = True,
+                      propeller_shaft: bool = PROPELLER_SHAFT) -> DrivelineParams:
     """The power train's record. ``clutch_spring``: the locked clutch joins engine and input shaft
     through the clutch torsion spring ``k4``, ``c4`` (with the fluid coupling, the lock-up clutch's
     ``k_Lc``, ``c_Lc``; Ch.1 §10-8), the reading the replay of Attached Sheet 3 supports (every
@@ -86,7 +94,8 @@ def compile_driveline(ps, fluid_coupling: bool = False, clutch_spring: bool = Tr
                                   coupling_capacity=a("tq_y_y"), torque_ratio_e=a("tq_t_e"), torque_ratio=a("tq_t_t"))
                              if fluid_coupling else {}),
            **(dict(k_clutch_spring=float(ps["k_Lc" if fluid_coupling else "k4"]),
-                   c_clutch_spring=float(ps["c_Lc" if fluid_coupling else "c4"])) if clutch_spring else {})})
+                   c_clutch_spring=float(ps["c_Lc" if fluid_coupling else "c4"])) if clutch_spring else {}),
+           **(dict(k_propeller=float(ps["k2"]), c_propeller=float(ps["c2"])) if propeller_shaft else {})})
 
 
 # ---- inputs: held or ramped over a chunk
@@ -135,7 +144,7 @@ def initial_outputs(row: np.ndarray, plant: ParallelPlant, x: np.ndarray, shift_
     """The outputs known before the first step: speeds, SOC, terminal voltage, gear."""
     p = plant.drive
     for name, value in (("Speed_Out", x[W_WHEEL] * p.rd * 3.6), ("Ne_rpm_Out", x[W_ENGINE] * RPM),
-                        ("Ni_rpm", x[W_INPUT] * RPM), ("No_rpm", x[W_DIFF] * p.nf * RPM),
+                        ("Ni_rpm", x[W_INPUT] * RPM), ("No_rpm", x[W_GEAR_OUT] * p.nf * RPM),
                         ("Motor_Rev", x[W_INPUT] * p.motor_ratio * RPM), ("RESS_SOC", x[SOC]),
                         ("RESS_Voltage", x[V_TERMINAL]), ("shift_p", shift_p)):
         row[OUTPUTS.index(name)] = value
@@ -171,7 +180,7 @@ def powertrain_step(p, b, mm, x, t_e, t_m, motor_on, shift, clutch_pct, brake_n,
         out_row[0] = x[W_WHEEL] * p.rd * 3.6
         out_row[1] = x[W_ENGINE] * RPM
         out_row[2] = x[W_INPUT] * RPM
-        out_row[3] = x[W_DIFF] * p.nf * RPM
+        out_row[3] = x[W_GEAR_OUT] * p.nf * RPM
         out_row[4] = motor_rpm
         out_row[5] = t_m
         out_row[6] = t_e

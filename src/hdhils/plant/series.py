@@ -15,7 +15,10 @@ parallel model) with these series-model parts:
 * the gear between B and D: ``reduction_gear_ratio`` with ``reduce_efficiency``, then the final
   gear ``nf`` with ``diff_efficiency`` (motor speed / wheel speed = 6.2 x 6.1 = 37.82, as Sheet 4
   shows);
-* D, the differential: ``j2`` and, at the propeller shaft's speed (x ``nf``), ``j3``;
+* G, the reduction gear's output at the propeller shaft's speed (x ``nf``): ``j3``, joined to D by
+  the propeller shaft ``k2``, ``c2`` (600000 Nm/rad in Sheet 2, ten times §10-8's value: its
+  ~1 kHz mode needs the differential's implicit step, :func:`hdhils.plant.driveline.mechanics_step`);
+* D, the differential: ``j2``;
 * W, the wheels and vehicle body: ``j1`` + ``tire_j`` (the same reading of ``j1`` as in the
   parallel model, where Sheet 1 defines it as (ms + 150) rd^2). Attached Sheet 4 accelerates
   as an equivalent mass of about 6400 kg would, where Sheet 2 gives 4144 kg this way (16145 kg if
@@ -53,9 +56,10 @@ class SeriesPlant(NamedTuple):
 
 
 def compile_series(ps, *, generator_inertia: bool = False, ress: str = "battery",
-                   capacitor_soc: str = "voltage") -> SeriesPlant:
+                   capacitor_soc: str = "voltage", propeller_shaft: bool = True) -> SeriesPlant:
     """The kernel-ready records of a series parameter set (Attached Sheet 2 layout), with the
-    battery or the capacitor (``RESS_change``, :func:`hdhils.plant.driveline.compile_storage`)."""
+    battery or the capacitor (``RESS_change``, :func:`hdhils.plant.driveline.compile_storage`) and
+    the propeller shaft ``k2``, ``c2`` between the reduction gear and the differential (Ch.1 §10-8)."""
     if ps.model != "series":
         raise ValueError("compile_series needs a series parameter set")
     j_engine = ps["j5"] + (ps["generator_j"] * ps["gen_gear_ratio"] ** 2 if generator_inertia else 0.0)
@@ -68,7 +72,7 @@ def compile_series(ps, *, generator_inertia: bool = False, ress: str = "battery"
         shift_axis=one, gear_rate=one / ps["reduction_gear_ratio"],
         ratio=overall_ratios(ps["nf"], one / ps["reduction_gear_ratio"]), gear_j=one * ps["j3"],
         tm_eff=one * ps["reduce_efficiency"], motor_ratio=1.0, reduce_eff=1.0, clutch_max_nm=0.0, sync_nm=0.0,
-        **NO_COUPLING)
+        **NO_COUPLING, **(dict(k_propeller=float(ps["k2"]), c_propeller=float(ps["c2"])) if propeller_shaft else {}))
     return SeriesPlant(drive, compile_storage(ps, ress, capacitor_soc), compile_motor_maps(ps, KW), compile_generator(ps),
                        float(ps["motor_num"]))
 

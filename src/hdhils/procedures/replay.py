@@ -11,7 +11,12 @@ clutch stroke or the brake force; they are reconstructed by these rules:
 * brake: where the sheet decelerates while the motor does not drive, the brake force is what
   the plant's own equation of motion needs besides the recorded torques and the running
   resistance to follow the recorded deceleration (never negative); at rest it holds the vehicle.
-  Vehicle speed in those intervals is therefore not an independent check of the plant.
+  Vehicle speed in those intervals is therefore not an independent check of the plant. Not
+  within ``SHIFT_WINDOW_S`` (1 s) of a gear change (from the row before the new gear shows): that
+  equation takes the input side at the new gear's speed already, so on a downshift it would brake
+  again for what the synchronizer takes from the vehicle to speed the input side up. 1 s is the
+  time around a gear change that Ch.5 §6-1 lets a correlation omit; the replay's figures for other
+  windows are in docs/parallel_model_notes.md (0.5 s and more fit nearly alike).
 
 The initial state is the sheet's first row after the initialisation row (0.1 s): at rest,
 SOC 60 %, gear 2.
@@ -26,6 +31,7 @@ from hdhils.procedures.reference_results import reference_results
 from hdhils.procedures.sils import SERIES_SHEET_COLUMNS, SHEET_COLUMNS
 
 CLUTCH_SLIP_RPM = 30.0
+SHIFT_WINDOW_S = 1.0  # no brake reconstructed this long after a gear change
 
 
 def brake_for_deceleration_n(p: P.DrivelineParams, k: int, drive_nm: float, j_input: float, speed_kmh: float,
@@ -80,13 +86,14 @@ def reconstructed_brake_n(p: P.DrivelineParams, time_s, speed_kmh, motor_drives,
                           j_input) -> np.ndarray:
     """The brake of both replays at each row (the rule of the module docstring): where the sheet
     decelerates while the motor does not drive, the force :func:`brake_for_deceleration_n` gives
-    for the row's gear index, drive torque at the transmission input and input-side inertia;
-    5000 N holding the vehicle at rest after 10 s."""
+    for the row's gear index, drive torque at the transmission input and input-side inertia, but
+    none within ``SHIFT_WINDOW_S`` after a gear change; 5000 N holding the vehicle at rest after 10 s."""
     v = speed_kmh / 3.6
     brake = np.zeros(time_s.size)
+    changes = time_s[np.flatnonzero(np.diff(gear_index) != 0)]  # the row before the new gear shows
     for k in range(time_s.size - 1):
         a = (v[k + 1] - v[k]) / (time_s[k + 1] - time_s[k])
-        if a >= 0.0 or motor_drives[k]:
+        if a >= 0.0 or motor_drives[k] or np.any((changes <= time_s[k]) & (time_s[k] < changes + SHIFT_WINDOW_S)):
             continue
         brake[k] = brake_for_deceleration_n(p, int(gear_index[k]), drive_nm[k], j_input[k], speed_kmh[k], a)
     brake[(speed_kmh <= 0.0) & (time_s > 10.0)] = 5000.0  # holding at the end
