@@ -206,21 +206,31 @@ def cmd_simulate(args) -> int:
     out = Path(args.output)
     if out.suffix.lower() not in (".csv", ".parquet"):
         raise HdhilsError(f"{out}: expected a .csv or .parquet output file")
-    cycle = load_cycle(args.cycle)
     options = {"fluid_coupling": True} if args.fluid_coupling else {}
     if args.fluid_coupling and args.model != "parallel":
         raise HdhilsError("--fluid-coupling: the series model has no clutch or coupling between engine and wheels")
-    run = simulate(ps, cycle.time_s, cycle.speed_kmh, soc_pct=args.soc, log_rate_hz=args.log_rate, ress=args.ress,
-                   capacitor_soc=args.capacitor_soc, **options)
+    options.update(soc_pct=args.soc, log_rate_hz=args.log_rate, ress=args.ress, capacitor_soc=args.capacitor_soc)
+    if args.driver_file:
+        from hdhils.control.pedals import load_driver_commands
+        from hdhils.sim import drive
+
+        commands = load_driver_commands(args.driver_file, args.model,
+                                        ps["shift_p"] if args.model == "parallel" else None)
+        name, source = Path(args.driver_file).stem, commands.source
+        run = drive(args.model, ps, commands, **options)
+    else:
+        cycle = load_cycle(args.cycle)
+        name, source = cycle.name, cycle.source
+        run = simulate(ps, cycle.time_s, cycle.speed_kmh, **options)
     if out.suffix.lower() == ".parquet":
         content = columns_parquet("time_s", run.time_s, run.channels,
-                                  {"hdhils_model": args.model, "hdhils_vehicle": ps.source, "hdhils_cycle": cycle.source})
+                                  {"hdhils_model": args.model, "hdhils_vehicle": ps.source, "hdhils_cycle": source})
     else:
         content = columns_csv("time_s", run.time_s, run.channels)
     write_files_atomically({out: content})
     distance = run.channels["Distance"][-1]
     limited = f" ({run.storage_limited_s:.1f} s at its limit)" if run.storage_limited_s > 0.0 else ""
-    print(f"{cycle.name}: {run.time_s[-1] - run.time_s[0]:.1f} s, {distance:.3f} km, fuel {run.fuel_l:.4f} L, "
+    print(f"{name}: {run.time_s[-1] - run.time_s[0]:.1f} s, {distance:.3f} km, fuel {run.fuel_l:.4f} L, "
           f"{args.ress} {run.delta_ah:+.4f} Ah{limited}; wrote {out} ({len(run.time_s)} rows at {args.log_rate:g} Hz)")
     return 0
 
@@ -480,7 +490,11 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("simulate", help="run a model over a speed trace with the reference ECU and the driver "
                                         "model (Ch.1 §5-§7)")
     p.add_argument("model", choices=["parallel", "series"])
-    p.add_argument("--cycle", required=True, help="je05, whvc, hd-udds, urban, or a CSV with time_s, speed_kmh")
+    source = p.add_mutually_exclusive_group(required=True)
+    source.add_argument("--cycle", help="je05, whvc, hd-udds, urban, or a CSV with time_s, speed_kmh")
+    source.add_argument("--driver-file", help="dot-sequential driver commands in place of the driver model (Ch.1 §5): "
+                                              "a CSV with time_s, accelerator_pct, brake_pct and, for the parallel "
+                                              "model, optionally shift_p, clutch_pct; grade_pct")
     p.add_argument("--vehicle", help="parameter set (default: the embedded reference set)")
     p.add_argument("--soc", type=float, help="initial SOC [%%] (default: initial_batt_capacity, or "
                                              "initial_capa_capacity with --ress capacitor)")

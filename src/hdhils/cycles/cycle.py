@@ -66,6 +66,13 @@ def _parse(text: str, where: str, name: str, source: str) -> Cycle:
         raise HdhilsError(f"{where}: a cycle needs two or more rows")
     for k in np.flatnonzero(speed < 0)[:1]:
         raise HdhilsError(f"{table.where(k)}: negative speed {speed[k]:g} km/h")
+    check_time_base(table, time)
+    return Cycle(name, time, speed, grade, source)
+
+
+def check_time_base(table, time) -> None:
+    """A trace's ``time_s`` column (of the :class:`hdhils.csvio.CsvTable` ``table``): increasing in equal
+    steps (no gaps), from 0 s or later; the error names the line."""
     for k in np.flatnonzero(np.diff(time) <= 0)[:1]:
         raise HdhilsError(f"{table.where(k + 1)}: time {time[k + 1]:g} s does not follow {time[k]:g} s "
                           "(it must increase)")
@@ -75,7 +82,6 @@ def _parse(text: str, where: str, name: str, source: str) -> Cycle:
                           f"step of the file is {steps[0]:g} s")
     if time[0] < 0:
         raise HdhilsError(f"{table.where(0)}: time starts at {time[0]:g} s; it must not be negative")
-    return Cycle(name, time, speed, grade, source)
 
 
 def load_cycle(spec: str | Path) -> Cycle:

@@ -11,3 +11,12 @@ def simulator(model: str):
     else:
         raise ValueError(f"no closed-loop simulation for a {model!r} model")
     return simulate
+
+
+def drive(model: str, ps, commands, **options):
+    """Run a model on dot-sequential driver commands (:mod:`hdhils.control.pedals`) in place of the
+    driver model, on the commands' time base and gradient; ``options`` as for ``simulate``."""
+    import numpy as np
+
+    return simulator(model)(ps, commands.time_s, np.zeros_like(commands.time_s), grade_pct=commands.grade_pct,
+                            driver_commands=commands, **options)

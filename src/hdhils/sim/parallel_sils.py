@@ -9,9 +9,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from hdhils.control.driver import driver_force_n, driver_params, held_uniform, interp_uniform
+from hdhils.control.driver import driver_params, held_uniform, interp_uniform
 from hdhils.control.ecu_parallel import (C_GEAR, choose_gear, ecu_params, ecu_state, ecu_step, rolling_start,
                                         scheduled_gear)
+from hdhils.control.pedals import demand_n, full_drive_force_n, pedal_inputs
 from hdhils.errors import HdhilsError
 from hdhils.kernel import check_log_room, kernel
 from hdhils.plant.driveline import check_initial_soc, initial_soc_pct
@@ -29,19 +30,21 @@ MOTOR_POWER = P.OUTPUTS.index("Motor_Power")
 
 
 @kernel
-def run_closed_loop(plant, e, m, mc, q, d, x, es, cs, ms, integral, ref_t0, ref_step, ref_v, ref_grade, ref_gear, t0, n_steps,
-                    log_every, log, pos):
+def run_closed_loop(plant, e, m, mc, q, d, pd, x, es, cs, ms, integral, ref_t0, ref_step, ref_v, ref_grade, ref_gear, t0,
+                    n_steps, log_every, log, pos):
     """Advance the closed loop ``n_steps`` from time ``t0``; returns (next log row, status, steps).
 
     ``integral`` (1 element) is the driver's integral, ``ms`` the state of the motor's input block
     and torque lag (``mc``, :mod:`hdhils.plant.motor_control`);
-    ``ref_gear`` the gear positions on the trace's time base, or nothing (the ECU shifts)."""
+    ``ref_gear`` the gear positions on the trace's time base, or nothing (the ECU shifts); ``pd`` the
+    dot-sequential pedals and clutch (:class:`hdhils.control.pedals.PedalInputs`) in place of the driver
+    model and the ECU's clutch, or empty."""
     p, b, mm = plant.drive, plant.storage, plant.motor
     check_log_room(log, pos, n_steps, log_every)
     for s in range(n_steps):
         t = t0 + (s + 1) * p.dt
         v_kmh = x[P.W_WHEEL] * p.rd * 3.6
-        force, v_ref = driver_force_n(d, integral, t, x[P.W_WHEEL] * p.rd, ref_t0, ref_step, ref_v, p.dt)
+        force, v_ref = demand_n(pd, d, integral, t, x[P.W_WHEEL] * p.rd, ref_t0, ref_step, ref_v, p.dt)
         if ref_gear.shape[0]:
             gear = scheduled_gear(q, cs, held_uniform(ref_t0, ref_step, ref_gear, t))
         else:
@@ -59,6 +62,8 @@ def run_closed_loop(plant, e, m, mc, q, d, x, es, cs, ms, integral, ref_t0, ref_
         throttle, firing, starter, rev_control, rev_ref, motor_cmd, clutch_pct, brake = ecu_step(
             q, e, cs, force, v_kmh, v_ref, ne, ne_b, ni, x[P.W_DIFF] - x[P.W_WHEEL], engine_now, max_drive, max_regen,
             p.rd, ratio, eff, p.motor_ratio, p.reduce_eff, x[P.SOC], p.dt)
+        if pd.clutch_pct.shape[0]:
+            clutch_pct = interp_uniform(ref_t0, ref_step, pd.clutch_pct, t)
         t_e = engine_step(e, es, ne, ne_b, throttle, firing, starter, rev_control, rev_ref, p.dt)
         # Table 2: the mode and switches (the reference ECU gives no Ref_Rev: 0 r/min in mode 3)
         motor_tq = motor_torque_nm(mc, ms, motor_cmd, 0.0, motor_rpm, p.dt)
@@ -88,7 +93,8 @@ def run_closed_loop(plant, e, m, mc, q, d, x, es, cs, ms, integral, ref_t0, ref_
 def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | None = None,
              log_rate_hz: float = 10.0, chunk_s: float = 10.0, ress: str = "battery",
              capacitor_soc: str = "voltage", fluid_coupling: bool = False, motor_switches: dict | None = None,
-             engine_switches: dict | None = None, matched_shifts: bool = True, gear_schedule=None, progress=None) -> Run:
+             engine_switches: dict | None = None, matched_shifts: bool = True, gear_schedule=None,
+             driver_commands=None, progress=None) -> Run:
     """Follow the speed trace (and the road's ``grade_pct``, the ``koubai`` input, on the same time
     base) with the reference ECU and the driver model (``matched_shifts``: see
     :mod:`hdhils.control.ecu_parallel`). A trace that starts above 0 km/h starts rolling at that
@@ -99,8 +105,9 @@ def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | 
     switches (keywords of :func:`hdhils.plant.motor_control.motor_control`; Table 4's sample by
     default, the settings the reference ECU is made for); ``engine_switches`` the engine's
     (keywords of :func:`hdhils.plant.engine.compile_engine`: exhaust brake, torque limit, revolution
-    limit, idle adjustment). ``progress(fraction)`` is called after
-    every chunk."""
+    limit, idle adjustment). ``driver_commands`` (:mod:`hdhils.control.pedals`; on the trace's time
+    base, whose speeds are then unused, :func:`hdhils.sim.drive`): the pedals, and the gear and
+    clutch if it has them, in place of the driver model and the ECU's choices. ``progress(fraction)`` is called after every chunk."""
     plant = P.compile_parallel(ps, ress=ress, capacitor_soc=capacitor_soc, fluid_coupling=fluid_coupling)
     p = plant.drive
     trace = checked_trace(p.dt, ref_time_s, ref_speed_kmh, grade_pct, log_rate_hz)
@@ -110,6 +117,11 @@ def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | 
     soc = initial_soc_pct(ps, ress) if soc_pct is None else soc_pct
     check_initial_soc(soc)
     es, cs, integral = engine_state(e), ecu_state(2.0), np.zeros(1)
+    if driver_commands is not None and driver_commands.shift_p is not None:
+        gear_schedule = driver_commands.shift_p
+    k_low = P.gear_index(p.shift_axis, q.gears[0])  # the accelerator's full scale in the lowest gear used
+    pd = pedal_inputs(driver_commands, full_drive_force_n(ps, p.ratio[k_low], p.tm_eff[k_low] * p.diff_eff,
+                                                          p.motor_ratio, p.reduce_eff), ps["ms"] * ps["g"])
     gears = np.zeros(0) if gear_schedule is None else np.ascontiguousarray(gear_schedule, dtype=float)
     if gears.size and gears.shape != trace.time_s.shape:
         raise HdhilsError("the gear schedule must give a gear for every sample of the reference speed")
@@ -122,11 +134,13 @@ def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | 
     P.initial_outputs(log[0], plant, x, cs[C_GEAR])
 
     def advance(t0, n, pos):
-        return run_closed_loop(plant, e, m, mc, q, d, x, es, cs, ms, integral, trace.time_s[0], trace.step_s, trace.speed_kmh,
-                               trace.grade_pct, gears, t0, n, trace.steps_per_log, log, pos)
+        return run_closed_loop(plant, e, m, mc, q, d, pd, x, es, cs, ms, integral, trace.time_s[0], trace.step_s,
+                               trace.speed_kmh, trace.grade_pct, gears, t0, n, trace.steps_per_log, log, pos)
 
     rows = run_chunks(trace, p.dt, chunk_s, advance, P.check_status, progress)
     channels = {name: log[:rows, j] for j, name in enumerate(CHANNELS)}
     channels.update(P.derived_outputs(ps, channels))
+    if driver_commands is not None:
+        del channels["v_ref_kmh"]  # no reference speed: the pedals drive
     return Run(log_time_s(trace, p.dt, rows), channels, float(es[E_FUEL_L]), float(x[P.AH_OUT]),
                float(x[P.STORAGE_LIMITED_S]))

@@ -10,8 +10,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from hdhils.control.driver import driver_force_n, driver_params, interp_uniform
+from hdhils.control.driver import driver_params, interp_uniform
 from hdhils.control.ecu_series import series_ecu_params, series_ecu_state, series_ecu_step
+from hdhils.control.pedals import demand_n, full_drive_force_n, pedal_inputs
 from hdhils.plant import series as S
 from hdhils.plant.engine import (E_FUEL_L, ENGINE_OUTPUTS, compile_engine, engine_outputs, engine_state, engine_step,
                                  speed_interval)
@@ -29,12 +30,13 @@ CHANNELS = S.OUTPUTS + EXTRA
 
 
 @kernel
-def run_closed_loop(sp, e, m, mc, q, d, x, es, gs, cs, ms, integral, ref_t0, ref_step, ref_v, ref_grade, t0, n_steps, log_every, log,
-                    pos):
+def run_closed_loop(sp, e, m, mc, q, d, pd, x, es, gs, cs, ms, integral, ref_t0, ref_step, ref_v, ref_grade, t0, n_steps,
+                    log_every, log, pos):
     """Advance the closed loop ``n_steps`` from time ``t0``; returns (next log row, status, steps).
 
     ``integral`` (1 element) is the driver's integral, ``ms`` the state of the motor's input block
-    and torque lag (``mc``, :mod:`hdhils.plant.motor_control`)."""
+    and torque lag (``mc``, :mod:`hdhils.plant.motor_control`); ``pd`` the dot-sequential pedals in
+    place of the driver model, or empty (:class:`hdhils.control.pedals.PedalInputs`)."""
     p, b, mm, g, motor_num = sp.drive, sp.storage, sp.motor, sp.gen, sp.motor_num
     check_log_room(log, pos, n_steps, log_every)
     ratio = p.ratio[0]
@@ -42,7 +44,7 @@ def run_closed_loop(sp, e, m, mc, q, d, x, es, gs, cs, ms, integral, ref_t0, ref
     for s in range(n_steps):
         t = t0 + (s + 1) * p.dt
         v_kmh = x[S.W_WHEEL] * p.rd * 3.6
-        force, v_ref = driver_force_n(d, integral, t, x[S.W_WHEEL] * p.rd, ref_t0, ref_step, ref_v, p.dt)
+        force, v_ref = demand_n(pd, d, integral, t, x[S.W_WHEEL] * p.rd, ref_t0, ref_step, ref_v, p.dt)
         ne = x[S.W_ENGINE] * S.RPM
         gen_rpm = ne * g.ratio
         motor_rpm = x[S.W_INPUT] * S.RPM
@@ -89,11 +91,13 @@ def run_closed_loop(sp, e, m, mc, q, d, x, es, gs, cs, ms, integral, ref_t0, ref
 def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | None = None,
              log_rate_hz: float = 10.0, chunk_s: float = 10.0, ress: str = "battery",
              capacitor_soc: str = "voltage", motor_switches: dict | None = None, engine_switches: dict | None = None,
-             progress=None) -> Run:
+             driver_commands=None, progress=None) -> Run:
     """Follow the speed trace (and the road's ``grade_pct``, the ``koubai`` input, on the same time
     base) with the reference ECU and the driver model. A trace that starts above 0 km/h starts
     rolling at that speed. ``motor_switches``, ``engine_switches``: as for the parallel model
-    (:func:`hdhils.plant.motor_control.motor_control`, :func:`hdhils.plant.engine.compile_engine`). ``progress(fraction)`` is called after every
+    (:func:`hdhils.plant.motor_control.motor_control`, :func:`hdhils.plant.engine.compile_engine`);
+    ``driver_commands``: the pedals in place of the driver model (as for the parallel model, no gear
+    or clutch). ``progress(fraction)`` is called after every
     chunk."""
     sp = S.compile_series(ps, ress=ress, capacitor_soc=capacitor_soc)
     p = sp.drive
@@ -107,15 +111,19 @@ def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | 
     check_initial_soc(soc)
     es, integral = engine_state(e), np.zeros(1)
     gs, cs = np.zeros(N_GENERATOR_STATE), series_ecu_state()
+    pd = pedal_inputs(driver_commands, full_drive_force_n(ps, ratio, p.tm_eff[0] * p.diff_eff, 1.0, 1.0, sp.motor_num),
+                      ps["ms"] * ps["g"])
     x = S.series_initial_state(sp, soc, trace.speed_kmh[0], trace.grade_pct[0])
     log = trace.new_log(len(CHANNELS))
     S.initial_outputs(log[0], sp, x)
 
     def advance(t0, n, pos):
-        return run_closed_loop(sp, e, m, mc, q, d, x, es, gs, cs, ms, integral, trace.time_s[0], trace.step_s, trace.speed_kmh,
-                               trace.grade_pct, t0, n, trace.steps_per_log, log, pos)
+        return run_closed_loop(sp, e, m, mc, q, d, pd, x, es, gs, cs, ms, integral, trace.time_s[0], trace.step_s,
+                               trace.speed_kmh, trace.grade_pct, t0, n, trace.steps_per_log, log, pos)
 
     rows = run_chunks(trace, p.dt, chunk_s, advance, S.check_status, progress)
     channels = {name: log[:rows, j] for j, name in enumerate(CHANNELS)}
+    if driver_commands is not None:
+        del channels["v_ref_kmh"]  # no reference speed: the pedals drive
     return Run(log_time_s(trace, p.dt, rows), channels, float(es[E_FUEL_L]), float(x[S.AH_OUT]),
                float(x[S.STORAGE_LIMITED_S]))
