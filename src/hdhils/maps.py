@@ -93,6 +93,25 @@ def column(v, bx, j):
 
 
 @njit(cache=True, inline="always")
+def inverse_along(v, bx, axis, target):
+    """The point of ``axis`` (the second axis of the 2-D table ``v``) at which ``v`` on the interval
+    ``bx`` of its first axis first reaches ``target``, for a table that rises along ``axis``;
+    a target beyond its range gives the end of the axis. Exact: on a fixed interval the bilinear
+    table is piecewise linear along ``axis``."""
+    n = axis.shape[0]
+    prev = column(v, bx, 0)
+    if target <= prev:
+        return axis[0]
+    for j in range(1, n):
+        cur = column(v, bx, j)
+        if cur >= target:
+            w = (target - prev) / (cur - prev) if cur > prev else 1.0
+            return axis[j - 1] + w * (axis[j] - axis[j - 1])
+        prev = cur
+    return axis[n - 1]
+
+
+@njit(cache=True, inline="always")
 def interp1(x, v, qx, policy):
     """v(qx) on axis x; returns (value, outside)."""
     b = bracket(x, qx, policy)

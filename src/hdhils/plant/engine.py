@@ -42,7 +42,7 @@ import numpy as np
 from numba import njit
 
 from hdhils.errors import HdhilsError
-from hdhils.maps import CLAMP, along, along2, bracket, column, common_axis, on_axis
+from hdhils.maps import CLAMP, along, along2, bracket, common_axis, inverse_along, on_axis
 
 STARTER_RISE_S = 1.5  # Attached Sheet 3: the starter torque rises to ST_TQ in 1.5 s
 # Sireikaido's units (Table 2: "Torque command value Nm, also %, mm3/st, etc."), for command_throttle_pct
@@ -139,22 +139,9 @@ def map_torque_nm(e, sb, throttle_pct):
 @njit(cache=True, inline="always")
 def throttle_for_torque_pct(e, sb, torque_nm):
     """The throttle [%] at which the torque map gives ``torque_nm`` at the speed interval ``sb``
-    (the map rises with the throttle; a torque beyond its range gives the end of the throttle axis).
-
-    For a fixed speed the bilinear map is piecewise linear along the throttle axis, so the
-    inverse is exact between the axis points.
-    """
-    n = e.cmd_axis.shape[0]
-    prev = column(e.torque_map, sb, 0)
-    if torque_nm <= prev:
-        return e.cmd_axis[0]
-    for j in range(1, n):
-        cur = column(e.torque_map, sb, j)
-        if cur >= torque_nm:
-            w = (torque_nm - prev) / (cur - prev) if cur > prev else 1.0
-            return e.cmd_axis[j - 1] + w * (e.cmd_axis[j] - e.cmd_axis[j - 1])
-        prev = cur
-    return e.cmd_axis[n - 1]
+    (the map rises with the throttle; a torque beyond its range gives the end of the throttle axis;
+    exact between the axis points, :func:`hdhils.maps.inverse_along`)."""
+    return inverse_along(e.torque_map, sb, e.cmd_axis, torque_nm)
 
 
 @njit(cache=True, inline="always")
@@ -173,19 +160,7 @@ def command_throttle_pct(e, sb, speed_rpm, command, unit):
     if e.strokes_per_rev <= 0.0:
         raise ValueError("an injection command needs the parameter set's cylinder count (cylinder)")
     flow_l_h = command * speed_rpm / 60.0 * e.strokes_per_rev * 3600.0 / 1e6
-    n = e.fuel_tq.shape[0]
-    prev = column(e.fuel_map_l_h, sb, 0)
-    torque = e.fuel_tq[0]
-    if flow_l_h > prev:
-        torque = e.fuel_tq[n - 1]
-        for j in range(1, n):
-            cur = column(e.fuel_map_l_h, sb, j)
-            if cur >= flow_l_h:
-                w = (flow_l_h - prev) / (cur - prev) if cur > prev else 1.0
-                torque = e.fuel_tq[j - 1] + w * (e.fuel_tq[j] - e.fuel_tq[j - 1])
-                break
-            prev = cur
-    return throttle_for_torque_pct(e, sb, torque)
+    return throttle_for_torque_pct(e, sb, inverse_along(e.fuel_map_l_h, sb, e.fuel_tq, flow_l_h))
 
 
 @njit(cache=True, inline="always")
