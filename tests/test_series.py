@@ -79,6 +79,23 @@ def test_series_ecu_starts_generates_and_stops_on_the_soc_thresholds():
     assert modes[-1] == OFF and c[S_GEN_NM] == 0.0
 
 
+def test_a_starter_rev_limit_below_the_firing_speed_ends_the_start_there():
+    """Sheet 2's starter_rev_limit (1500 r/min) is above the 500 r/min the engine fires at; a set
+    whose limit is lower ends the generator's cranking at that limit."""
+    from hdhils.params.io import merge
+    from hdhils.params.paramset import RawValue
+
+    assert series_ecu_params(PS).fire_rpm == 500.0
+    ps, _ = merge(PS, {"starter_rev_limit": RawValue(400.0, "test")}, "test")
+    q = series_ecu_params(ps)
+    assert q.fire_rpm == 400.0
+    c = series_ecu_state()
+    n = 300
+    ne = np.concatenate([np.full(100, 0.0), np.full(100, 450.0), np.full(100, 450.0)])
+    modes = _ecu_run(q, c, np.full(n, 51.0), ne, n, 0.0005)
+    assert modes[99] == CRANKING and modes[100] == GENERATING  # at 450 r/min: above 400, below 500
+
+
 def test_replay_of_sheet_4_engine_generator_follows_the_recorded_speed():
     time_s, channels = run_series_replay()
     check = {i.item: i for i in check_results("series", time_s, channels).items}

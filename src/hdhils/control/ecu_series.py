@@ -11,7 +11,10 @@ Sheet 4 (docs/series_model_notes.md has the numbers):
 * start: the generator, in speed control (``Engine_Start_active``, torque up to ``ST_Tq``),
   follows a ``Gen_ref_rev`` ramp of ``CRANK_RAMP_RPM_S`` (1513 r/min/s at the generator, the
   sheet's 151 r/min per 0.1 s from 17.4 s); the engine fires at ``FIRE_RPM`` (500 r/min: the
-  sheet fires between 480.7 and 519.0 r/min);
+  sheet fires between 480.7 and 519.0 r/min) or at ``starter_rev_limit`` if that is lower — the
+  speed up to which Sheet 2 lets the starter torque act (1500 r/min there; the sheet's generator
+  motors the engine only until it fires, 33-63 Nm, and generates from the next row on, so the limit
+  is read as where the start ends at the latest, not as a speed the starter must reach);
 * generation: the engine's revolution control holds ``GENERATION_RPM`` (1500 r/min, the sheet's
   settled speed) while the generator's torque command ramps at ``GEN_RAMP_NM_S`` (120 Nm/s, the
   sheet's 12 Nm per 0.1 s) to ``GEN_TORQUE_NM`` (120 Nm generating), sent as the power command
@@ -46,7 +49,7 @@ class SeriesEcuParams(NamedTuple):
     soc_stop_pct: float
     soc_max_pct: float
     crank_ramp_rpm_s: float
-    fire_rpm: float
+    fire_rpm: float  # the lower of FIRE_RPM and starter_rev_limit
     generation_rpm: float
     gen_torque_nm: float
     gen_ramp_nm_s: float
@@ -58,7 +61,8 @@ class SeriesEcuParams(NamedTuple):
 
 
 def series_ecu_params(ps) -> SeriesEcuParams:
-    return SeriesEcuParams(SOC_START_PCT, SOC_STOP_PCT, SOC_WINDOW_PCT[1], CRANK_RAMP_RPM_S, FIRE_RPM,
+    return SeriesEcuParams(SOC_START_PCT, SOC_STOP_PCT, SOC_WINDOW_PCT[1], CRANK_RAMP_RPM_S,
+                           min(FIRE_RPM, float(ps["starter_rev_limit"])),
                            GENERATION_RPM, GEN_TORQUE_NM, GEN_RAMP_NM_S, float(ps["ST_TQ"]), float(ps["upper_rev"]),
                            STOP_KMH, HOLD_BRAKE_N, ANTI_JERK_NMS)
 
