@@ -35,6 +35,21 @@ def test_generator_map_extrapolates_the_torque_axis_as_sheet_4_needs():
     assert (49.80e3 + 3.0 * 308.84 + power_w) / 308.84 == pytest.approx(-113.49, abs=0.5)
 
 
+def test_generator_maps_are_read_at_zero_torque_only_where_they_are_not_zero():
+    """Sheet 2's generator maps are 0 at a 0 Nm command, so a step without torque skips them; a set
+    whose map has a no-load power there reads it."""
+    from hdhils.params.io import merge
+    from hdhils.params.paramset import RawValue
+    from hdhils.plant.generator import compile_generator
+
+    assert SP.gen.zero_without_torque and generator_power_w(SP.gen, 3000.0, 0.0, 310.0) == 0.0
+    losses = np.array(PS["gen_elepower_drive"], dtype=float)
+    losses[:, 0, :] = 0.5  # 0.5 kW drawn at no torque
+    ps, _ = merge(PS, {"gen_elepower_drive": RawValue(losses, "test")}, "test")
+    g = compile_generator(ps)
+    assert not g.zero_without_torque and generator_power_w(g, 3000.0, 0.0, 310.0) == pytest.approx(500.0)
+
+
 def test_engine_generator_balance_at_sheet_4_generation_point():
     # 282.47 Nm at 1500 r/min (EgDrive Tq) holds the engine against 120 Nm at the generator through
     # 2.23 with 0.95 and the drag cf5: 120 x 2.23 / 0.95 + 0.005 x 157.08 = 282.47

@@ -42,15 +42,20 @@ class GeneratorParams(NamedTuple):
     pid_i: float
     pid_d: float
     denormal: float  # |torque| below it is zero (denormalNumber: denormal numbers slow the calculation)
+    # the maps are 0 at a 0 Nm command at every speed and voltage (Attached Sheet 2's are), so a step
+    # without torque need not read them (the engine-generator is off two thirds of JE05)
+    zero_without_torque: bool
 
 
 def compile_generator(ps) -> GeneratorParams:
     a = lambda name: np.ascontiguousarray(ps[name], dtype=np.float64)  # noqa: E731
-    return GeneratorParams(a("gen_rpm"), a("gen_trq"), a("gen_vol"), a("gen_tq_drive"), a("gen_tq_reduction"),
-                           a("gen_elepower_drive") * KW, a("gen_elepower_reduction") * KW,
+    maps = [a(n) for n in ("gen_tq_drive", "gen_tq_reduction", "gen_elepower_drive", "gen_elepower_reduction")]
+    torque_axis = a("gen_trq")
+    zero = bool(torque_axis[0] == 0.0 and all(np.all(m[:, 0, :] == 0.0) for m in maps))
+    return GeneratorParams(a("gen_rpm"), torque_axis, a("gen_vol"), maps[0], maps[1], maps[2] * KW, maps[3] * KW,
                            float(ps["gen_gear_ratio"]), float(ps["gen_gear_efficiency"]), float(ps["tcg1"]),
                            float(ps["adj_GenASR_PID_P"]), float(ps["adj_GenASR_PID_I"]), float(ps["adj_GenASR_PID_D"]),
-                           float(ps["denormalNumber"]))
+                           float(ps["denormalNumber"]), zero)
 
 
 # generator state: torque behind its time constant, speed-control integral and last error
@@ -79,12 +84,16 @@ def _read(g, table, speed_rpm, torque_cmd_nm, voltage_v):
 def generator_torque_nm(g, speed_rpm, torque_cmd_nm, voltage_v):
     """The torque [Nm] for the torque command at speed and voltage: the drive map for a positive
     command (motoring), the regeneration map for a negative one."""
+    if torque_cmd_nm == 0.0 and g.zero_without_torque:
+        return 0.0
     return _read(g, g.tq_drive if torque_cmd_nm >= 0.0 else g.tq_regen, speed_rpm, torque_cmd_nm, voltage_v)
 
 
 @njit(cache=True, inline="always")
 def generator_power_w(g, speed_rpm, torque_cmd_nm, voltage_v):
     """The electric power [W] for the torque command, as :func:`generator_torque_nm`."""
+    if torque_cmd_nm == 0.0 and g.zero_without_torque:
+        return 0.0
     return _read(g, g.p_drive_w if torque_cmd_nm >= 0.0 else g.p_regen_w, speed_rpm, torque_cmd_nm, voltage_v)
 
 
