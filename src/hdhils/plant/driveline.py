@@ -1,7 +1,7 @@
 """Power train and electric storage shared by the parallel and series HEV models for approval
 (Kokujikan No. 281, Ch.1 §6-3, §6-4), stepped at a fixed ``stepsize``.
 
-Four bodies:
+The bodies:
 
 * A, the engine: inertia ``j_engine``, drag ``cf5``. In the parallel model the clutch joins it
   to B; in the series model the clutch stays open and A is the engine-generator (the generator's
@@ -91,6 +91,11 @@ class DrivelineParams(NamedTuple):
     # output and the differential; 0: the two turn as one body
     k_propeller: float = 0.0
     c_propeller: float = 0.0
+
+
+def propeller_shaft_fields(ps, propeller_shaft: bool) -> dict:
+    """The record's propeller-shaft fields: the set's ``k2``, ``c2``, or none (one body)."""
+    return dict(k_propeller=float(ps["k2"]), c_propeller=float(ps["c2"])) if propeller_shaft else {}
 
 
 # the fields above for a rigid clutch and no fluid coupling
@@ -325,7 +330,6 @@ def mechanics_step(p, x, t_e, t_m, k, clutch_pct, brake_n, slope_pct):
             continue
         break
     clutch_was_locked = clutch_locked  # during this step (for the clutch torque)
-    acc_d = acc_g if not propeller else acc_d
 
     # the wheel: the shaft drives it against the running resistance and the brake; at rest it is held
     # while the shaft torque is within the static friction plus the brake

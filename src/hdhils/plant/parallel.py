@@ -42,8 +42,8 @@ from hdhils.plant.driveline import (ACC_WHEEL, AH_OUT, CLUTCH_LOCKED, CLUTCH_NM,
                                    STORAGE_LIMITED_S, TWIST_CLUTCH, TWIST_DRIVE_SHAFT, TWIST_PROPELLER, V_TERMINAL,
                                    W_DIFF, W_ENGINE, W_GEAR_OUT,
                                    W_INPUT, W_WHEEL, DrivelineParams, StorageParams, compile_storage, gear_index,
-                                   mechanics_step, motor_at_input, overall_ratios, roll, state_status, status_error,
-                                   storage_step, through_gear)
+                                   mechanics_step, motor_at_input, overall_ratios, propeller_shaft_fields, roll,
+                                   state_status, status_error, storage_step, through_gear)
 from hdhils.plant.driveline import initial_state as at_rest
 from hdhils.plant.motor import MotorMaps, compile_motor_maps, motor_power_w
 
@@ -95,7 +95,7 @@ def compile_driveline(ps, fluid_coupling: bool = False, clutch_spring: bool = Tr
                              if fluid_coupling else {}),
            **(dict(k_clutch_spring=float(ps["k_Lc" if fluid_coupling else "k4"]),
                    c_clutch_spring=float(ps["c_Lc" if fluid_coupling else "c4"])) if clutch_spring else {}),
-           **(dict(k_propeller=float(ps["k2"]), c_propeller=float(ps["c2"])) if propeller_shaft else {})})
+           **propeller_shaft_fields(ps, propeller_shaft)})
 
 
 # ---- inputs: held or ramped over a chunk

@@ -37,8 +37,8 @@ from numba import njit
 from hdhils.plant.driveline import (ACC_WHEEL, AH_OUT, DISTANCE_M, N_STATE, RESIST_N, RPM, SOC,  # noqa: F401
                                     STORAGE_LIMITED_S, STATE_COMPONENTS, V_TERMINAL, W_DIFF, W_ENGINE, W_INPUT, W_WHEEL,
                                     NO_COUPLING, DrivelineParams, StorageParams, compile_storage, initial_state,
-                                    mechanics_step, overall_ratios, roll, state_status, status_error, storage_step,
-                                    through_gear)
+                                    mechanics_step, overall_ratios, propeller_shaft_fields, roll, state_status,
+                                    status_error, storage_step, through_gear)
 from hdhils.plant.generator import KW, GeneratorParams, compile_generator, generator_power_w
 from hdhils.kernel import check_log_room, kernel, ramp
 from hdhils.plant.motor import MotorMaps, compile_motor_maps, motor_power_w
@@ -72,7 +72,7 @@ def compile_series(ps, *, generator_inertia: bool = False, ress: str = "battery"
         shift_axis=one, gear_rate=one / ps["reduction_gear_ratio"],
         ratio=overall_ratios(ps["nf"], one / ps["reduction_gear_ratio"]), gear_j=one * ps["j3"],
         tm_eff=one * ps["reduce_efficiency"], motor_ratio=1.0, reduce_eff=1.0, clutch_max_nm=0.0, sync_nm=0.0,
-        **NO_COUPLING, **(dict(k_propeller=float(ps["k2"]), c_propeller=float(ps["c2"])) if propeller_shaft else {}))
+        **NO_COUPLING, **propeller_shaft_fields(ps, propeller_shaft))
     return SeriesPlant(drive, compile_storage(ps, ress, capacitor_soc), compile_motor_maps(ps, KW), compile_generator(ps),
                        float(ps["motor_num"]))
 

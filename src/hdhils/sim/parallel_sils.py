@@ -107,7 +107,8 @@ def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | 
     (keywords of :func:`hdhils.plant.engine.compile_engine`: exhaust brake, torque limit, revolution
     limit, idle adjustment). ``driver_commands`` (:mod:`hdhils.control.pedals`; on the trace's time
     base, whose speeds are then unused, :func:`hdhils.sim.drive`): the pedals, and the gear and
-    clutch if it has them, in place of the driver model and the ECU's choices. ``progress(fraction)`` is called after every chunk."""
+    clutch if it has them, in place of the driver model and the ECU's choices. ``progress(fraction)``
+    is called after every chunk."""
     plant = P.compile_parallel(ps, ress=ress, capacitor_soc=capacitor_soc, fluid_coupling=fluid_coupling)
     p = plant.drive
     trace = checked_trace(p.dt, ref_time_s, ref_speed_kmh, grade_pct, log_rate_hz)

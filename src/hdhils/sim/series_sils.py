@@ -97,8 +97,7 @@ def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | 
     rolling at that speed. ``motor_switches``, ``engine_switches``: as for the parallel model
     (:func:`hdhils.plant.motor_control.motor_control`, :func:`hdhils.plant.engine.compile_engine`);
     ``driver_commands``: the pedals in place of the driver model (as for the parallel model, no gear
-    or clutch). ``progress(fraction)`` is called after every
-    chunk."""
+    or clutch). ``progress(fraction)`` is called after every chunk."""
     sp = S.compile_series(ps, ress=ress, capacitor_soc=capacitor_soc)
     p = sp.drive
     trace = checked_trace(p.dt, ref_time_s, ref_speed_kmh, grade_pct, log_rate_hz)
