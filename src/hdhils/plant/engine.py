@@ -74,10 +74,10 @@ class EngineParams(NamedTuple):
     idle_rpm: float  # the idle-speed control's target: the lowest non-zero eg_rev + Idl_rpm_adjust
     rev_limited: bool  # Rev_limit_demand
     reference_nm: float  # the largest eg_max_trq, the "rate" outputs' reference
-    idle_axis: np.ndarray  # eg_idle_ref
     isc_axis: np.ndarray  # isc
-    demand_injection: np.ndarray  # acc_rev_map [mm3/st]
-    idle_injection: np.ndarray  # idle_rev_map [mm3/st]
+    # acc_rev_map, idle_rev_map [mm3/st] over eg_idle_ref x isc, read at the idle speed (fixed for a run)
+    demand_injection: np.ndarray
+    idle_injection: np.ndarray
     strokes_per_rev: float  # cylinder / 2 (four-stroke), 0 when the set has no cylinder count
 
 
@@ -108,6 +108,8 @@ def compile_engine(ps, *, exhaust_brake: bool = False, torque_limit_switch: bool
     limit = on_speed("eg_tq_limit_map", "eg_rev")
     rate = torque_limit_rate_pct / 100.0
     limit_curve = np.array([np.interp(rate, a("eg_tq_lim_rate"), row) for row in limit])
+    idle_rpm = idle_speed_rpm(ps, idle_adjust_rpm)
+    at_idle = lambda name: np.array([np.interp(idle_rpm, a("eg_idle_ref"), col) for col in a(name).T])  # noqa: E731
     return EngineParams(speed, a("eg_tq"), on_speed("eg_tq_exbr_map" if exhaust_brake else "eg_tq_map", "eg_rev_acc"),
                         on_speed("eg_max_trq", "eg_rev"), on_speed("accessory_loss", "eg_rev"), a("eg_fuel_tq"),
                         on_speed("fuel_consumption", "eg_fuel_rev"),
@@ -115,9 +117,9 @@ def compile_engine(ps, *, exhaust_brake: bool = False, torque_limit_switch: bool
                         float(ps["Rev_limit"]), float(ps["adj_EngASR_PID_P"]), float(ps["adj_EngASR_PID_I"]),
                         float(ps["adj_EngASR_PID_D"]), on_speed("eg_loss", "eg_rev"), bool(exhaust_brake),
                         bool(torque_limit_switch and torque_limit_demand), limit_curve,
-                        idle_speed_rpm(ps, idle_adjust_rpm), bool(rev_limit_demand),
-                        float(np.max(a("eg_max_trq"))), a("eg_idle_ref"), a("isc"), a("acc_rev_map"),
-                        a("idle_rev_map"), float(ps["cylinder"]) / 2.0 if "cylinder" in ps else 0.0)
+                        idle_rpm, bool(rev_limit_demand),
+                        float(np.max(a("eg_max_trq"))), a("isc"), at_idle("acc_rev_map"), at_idle("idle_rev_map"),
+                        float(ps["cylinder"]) / 2.0 if "cylinder" in ps else 0.0)
 
 
 def engine_state(e: EngineParams) -> np.ndarray:
@@ -271,6 +273,5 @@ def engine_outputs(e, s, speed_rpm, row, k):
     row[k + 7] = _share(friction, e.reference_nm)
     demand = min(map_torque_nm(e, sb, min(max(s[E_COMMAND], 0.0), 100.0)), max_nm)
     row[k + 8] = min(max(_share(demand, max_nm), 0.0), 1.0)
-    ib = bracket(e.idle_axis, e.idle_rpm, CLAMP)
-    row[k + 9] = along2(e.demand_injection, ib, bracket(e.isc_axis, s[E_COMMAND], CLAMP))
-    row[k + 10] = along2(e.idle_injection, ib, bracket(e.isc_axis, s[E_ISC], CLAMP))
+    row[k + 9] = along(e.demand_injection, bracket(e.isc_axis, s[E_COMMAND], CLAMP))
+    row[k + 10] = along(e.idle_injection, bracket(e.isc_axis, s[E_ISC], CLAMP))
