@@ -70,6 +70,20 @@ def test_load_torque_on_the_engine_by_hand():
     assert np.all(log[:, P.OUTPUTS.index("Eg_Fuka_Nm")] == 0.0)
 
 
+@pytest.mark.parametrize("clutch_spring", [False, True])
+def test_a_clutch_breaks_loose_at_its_capacity(clutch_spring):
+    """Locked and rolling under 150 Nm of engine torque, the clutch's stroke falls to 10 %
+    (0.1 x cl_TQ_MAX = 100 Nm): from that step it carries 100 Nm from the engine to the input
+    shaft, rigid or through the torsion spring, and the engine runs away from the input shaft."""
+    plant = P.compile_parallel(PS, clutch_spring=clutch_spring)
+    x = P.initial_state(plant, 60.0, 2.0, speed_kmh=20.0)
+    _run(plant, x, _inputs(engine_nm=150.0, clutch_pct=100.0), 1.0)
+    log = _run(plant, x, _inputs(engine_nm=150.0, clutch_pct=10.0), 0.05, log_every=1)
+    assert log[:, P.OUTPUTS.index("Eg_Fuka_Nm")] == pytest.approx(np.full(len(log), 0.1 * PS["cl_TQ_MAX"]), rel=1e-12)
+    slip = log[:, P.OUTPUTS.index("Ne_rpm_Out")] - log[:, P.OUTPUTS.index("Ni_rpm")]
+    assert np.all(np.diff(slip) > 0.0)
+
+
 def test_derived_outputs_by_hand():
     ch = {"Ne_rpm_Out": np.array([800.0]), "Ni_rpm": np.array([1100.0]), "Motor_Tq": np.array([50.0, -50.0])}
     d = P.derived_outputs(PS, ch)
@@ -116,15 +130,20 @@ def test_replay_figures_do_not_regress():
     round in regeneration, the brake not reconstructed within 1 s of a gear change) raised every r2
     (vehicle 0.99755 -> 0.99995, motor speed 0.902 -> 0.965, current 0.977 -> 0.992, SOC 0.99939 ->
     0.99993, engine speed 0.880 -> 0.976) and shrank the slopes' margins but the current's (0.016 ->
-    0.031) and the SOC's (0.0251 -> 0.0253)."""
+    0.031) and the SOC's (0.0251 -> 0.0253). Session 6: a clutch breaking loose slips the way the
+    torque it could not carry turns (it had slipped by the sign of the clutch spring's winding
+    speed, reversing 2000 Nm in one step; test_a_clutch_breaks_loose_at_its_capacity): from the
+    shift at 9.6 s the engine and motor speeds move by up to 50 and 180 r/min for 0.3 s; motor speed
+    r2 0.96549 -> 0.96438, the current's slope 1.03085 -> 1.03223, the engine speed's 1.01265 ->
+    1.01553 (its r2 0.97565 -> 0.97660), vehicle speed 1.01056 -> 1.01023."""
     t, ch = run_parallel_replay()
     items = {i.item: i for i in check_results("parallel", t, ch).items}
     assert items["motor torque"].passed and items["engine torque"].passed and items["vehicle speed"].intercept_ok
-    worst_slope = {"vehicle speed": 0.011, "motor speed": 0.009, "RESS voltage": 0.025, "RESS current": 0.031,
-                   "RESS SOC": 0.026, "engine speed": 0.013}
+    worst_slope = {"vehicle speed": 0.011, "motor speed": 0.009, "RESS voltage": 0.025, "RESS current": 0.033,
+                   "RESS SOC": 0.026, "engine speed": 0.016}
     for item, bound in worst_slope.items():
         assert abs(items[item].regression.slope - 1.0) <= bound, item
-    least_r2 = {"vehicle speed": 0.9999, "motor speed": 0.965, "RESS voltage": 0.9997, "RESS current": 0.9915,
+    least_r2 = {"vehicle speed": 0.9999, "motor speed": 0.964, "RESS voltage": 0.9997, "RESS current": 0.9915,
                 "RESS SOC": 0.9999, "engine speed": 0.975}
     for item, bound in least_r2.items():
         assert items[item].regression.r2 >= bound, item

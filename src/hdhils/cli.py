@@ -209,6 +209,10 @@ def cmd_simulate(args) -> int:
     options = {"fluid_coupling": True} if args.fluid_coupling else {}
     if args.fluid_coupling and args.model != "parallel":
         raise HdhilsError("--fluid-coupling: the series model has no clutch or coupling between engine and wheels")
+    if args.motor_clutch_nm is not None:
+        if args.model != "parallel":
+            raise HdhilsError("--motor-clutch-nm: the series model has no motor clutch")
+        options["motor_clutch_nm"] = args.motor_clutch_nm
     options.update(soc_pct=args.soc, log_rate_hz=args.log_rate, ress=args.ress, capacitor_soc=args.capacitor_soc)
     if args.driver_file:
         from hdhils.control.pedals import load_driver_commands
@@ -494,7 +498,7 @@ def build_parser() -> argparse.ArgumentParser:
     source.add_argument("--cycle", help="je05, whvc, hd-udds, urban, or a CSV with time_s, speed_kmh")
     source.add_argument("--driver-file", help="dot-sequential driver commands in place of the driver model (Ch.1 §5): "
                                               "a CSV with time_s, accelerator_pct, brake_pct and, for the parallel "
-                                              "model, optionally shift_p, clutch_pct; grade_pct")
+                                              "model, optionally shift_p, clutch_pct, motor_clutch_pct; grade_pct")
     p.add_argument("--vehicle", help="parameter set (default: the embedded reference set)")
     p.add_argument("--soc", type=float, help="initial SOC [%%] (default: initial_batt_capacity, or "
                                              "initial_capa_capacity with --ress capacitor)")
@@ -505,6 +509,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--fluid-coupling", action="store_true",
                    help="parallel model: drive through the set's fluid coupling / torque converter (switch F_coup_ON; "
                         "the ECU's clutch command works the lock-up clutch)")
+    p.add_argument("--motor-clutch-nm", type=float, metavar="NM",
+                   help="parallel model: a motor clutch between the motor's speed-up gear and the input shaft "
+                        "(Clutch_position 1) of this capacity at the input shaft (the design value; the sets have "
+                        "none); engaged, or worked by the driver file's motor_clutch_pct")
     p.add_argument("--log-rate", type=float, default=10.0, help="logging rate [Hz], a whole number of steps")
     p.add_argument("-o", "--output", required=True, help="file of the logged channels: .csv, or .parquet (needs the "
                                                          "parquet extra: pip install 'hdhils[parquet]')")

@@ -5,8 +5,9 @@ A commands file is a CSV sampled at equal steps from ``time_s`` >= 0 with the co
 ``accelerator_pct`` and ``brake_pct`` (0-100 %) and, for the parallel model, optionally
 ``shift_p`` (a gear position of the set's ``shift_p``, held from its row, in place of the reference
 ECU's choice) and ``clutch_pct`` (the clutch stroke, 0 % open to 100 % engaged, in place of the
-ECU's clutch command), and ``grade_pct`` (the road's gradient). Values between rows are
-interpolated linearly (the gear is held).
+ECU's clutch command) and ``motor_clutch_pct`` (the motor clutch's stroke, ``Motor_CL``, for a run
+with a motor clutch; engaged without the column), and ``grade_pct`` (the road's gradient). Values
+between rows are interpolated linearly (the gear is held).
 
 The reference ECU takes the driver's demand as a force at the tyres (:mod:`hdhils.control.driver`),
 so the pedals are read as fractions of full-scale forces (decisions, the document being silent):
@@ -34,7 +35,7 @@ from hdhils.csvio import parse_csv, read_text
 from hdhils.cycles.cycle import check_time_base
 from hdhils.errors import HdhilsError
 
-PARALLEL_ONLY = ("shift_p", "clutch_pct")
+PARALLEL_ONLY = ("shift_p", "clutch_pct", "motor_clutch_pct")
 
 
 @dataclass(frozen=True)
@@ -46,6 +47,7 @@ class DriverCommands:
     shift_p: np.ndarray | None  # None: the ECU chooses the gear
     clutch_pct: np.ndarray | None  # None: the ECU works the clutch
     source: str
+    motor_clutch_pct: np.ndarray | None = None  # None: the motor clutch (if any) stays engaged
 
 
 def load_driver_commands(path: Path | str, model: str, shift_axis=None) -> DriverCommands:
@@ -65,7 +67,7 @@ def load_driver_commands(path: Path | str, model: str, shift_axis=None) -> Drive
     if time.size < 2:
         raise HdhilsError(f"{where}: a commands file needs two or more rows")
     check_time_base(table, time)
-    for name in ("accelerator_pct", "brake_pct", "clutch_pct"):
+    for name in ("accelerator_pct", "brake_pct", "clutch_pct", "motor_clutch_pct"):
         if name in c:
             for k in np.flatnonzero((c[name] < 0.0) | (c[name] > 100.0))[:1]:
                 raise HdhilsError(f"{table.where(k)}: column {name!r}: expected 0-100 %, found {c[name][k]:g}")
@@ -75,7 +77,7 @@ def load_driver_commands(path: Path | str, model: str, shift_axis=None) -> Drive
             raise HdhilsError(f"{table.where(k)}: column 'shift_p': gear position {c['shift_p'][k]:g} is not on the "
                               f"set's shift_p axis ({', '.join(f'{g:g}' for g in axis)})")
     return DriverCommands(time, c["accelerator_pct"], c["brake_pct"], c.get("grade_pct", np.zeros(time.size)),
-                          c.get("shift_p"), c.get("clutch_pct"), where)
+                          c.get("shift_p"), c.get("clutch_pct"), where, c.get("motor_clutch_pct"))
 
 
 def full_drive_force_n(ps, ratio: float, eff: float, motor_ratio: float, reduce_eff: float,
@@ -106,19 +108,24 @@ def demand_n(pd, d, integral, t, v_m_s, ref_t0, ref_step, ref_v_kmh, dt):
 
 class PedalInputs(NamedTuple):
     """The commands on the closed loop's time base, for the kernel: empty arrays where the driver
-    model drives (no accelerator) or the ECU works the clutch (no clutch)."""
+    model drives (no accelerator), the ECU works the clutch (no clutch) or the motor clutch stays
+    engaged."""
     accelerator_pct: np.ndarray
     brake_pct: np.ndarray
     clutch_pct: np.ndarray
     full_drive_n: float
     full_brake_n: float
+    motor_clutch_pct: np.ndarray
 
 
 def pedal_inputs(commands: DriverCommands | None, full_drive_n: float, full_brake_n: float) -> PedalInputs:
     none = np.zeros(0)
     if commands is None:
-        return PedalInputs(none, none, none, 0.0, 0.0)
-    clutch = none if commands.clutch_pct is None else np.ascontiguousarray(commands.clutch_pct, dtype=float)
+        return PedalInputs(none, none, none, 0.0, 0.0, none)
+
+    def optional(values):
+        return none if values is None else np.ascontiguousarray(values, dtype=float)
+
     return PedalInputs(np.ascontiguousarray(commands.accelerator_pct, dtype=float),
-                       np.ascontiguousarray(commands.brake_pct, dtype=float), clutch, float(full_drive_n),
-                       float(full_brake_n))
+                       np.ascontiguousarray(commands.brake_pct, dtype=float), optional(commands.clutch_pct),
+                       float(full_drive_n), float(full_brake_n), optional(commands.motor_clutch_pct))

@@ -7,6 +7,9 @@ The bodies:
   to B; in the series model the clutch stays open and A is the engine-generator (the generator's
   reaction arrives as part of the torque on A);
 * B, the transmission input side, turning with the motor (x ``motor_ratio``);
+* with a motor clutch (``motor_clutch``, Table 2's ``Clutch_position`` 1), M, the motor with its
+  speed-up gear (``j_motor`` at the input shaft's speed), joined to B by that clutch and part of B
+  while it is locked;
 * D, the transmission output and differential, at wheel speed;
 * W, the wheels and vehicle body: ``j_wheel``;
 * with the propeller shaft (``k_propeller``, ``c_propeller``: ``k2``, ``c2`` of §10-8), D splits into
@@ -16,7 +19,8 @@ The bodies:
 The clutch joins A and B with a capacity ``clutch_pct / 100 * clutch_max_nm``, rigidly while it
 is locked or, with the clutch torsion spring (``k4``, ``c4``, §10-8), through the spring; with a
 fluid coupling the pump and turbine torques act between A and B and the friction coupling is the
-lock-up clutch (:mod:`hdhils.plant.fluid_coupling`). The gear joins B
+lock-up clutch (:mod:`hdhils.plant.fluid_coupling`). The motor clutch joins M and B with a
+capacity ``motor_clutch_pct / 100 * motor_clutch_max_nm`` at the input shaft. The gear joins B
 and D with the ratio n x nf (n = 1 / ``gear_rate``), efficiency ``tm_eff * diff_eff`` (applied to
 the torque the gear carries, divided when the wheel drives the input side), and synchronises a
 new gear with the capacity ``sync_nm``. Each friction coupling is locked or slips (friction
@@ -91,6 +95,12 @@ class DrivelineParams(NamedTuple):
     # output and the differential; 0: the two turn as one body
     k_propeller: float = 0.0
     c_propeller: float = 0.0
+    # the motor clutch between the motor's speed-up gear and the input shaft (Table 2 Motor_CL,
+    # Clutch_position): capacity at the input shaft at a 100 % stroke, and the inertia it separates
+    # from B (part of j_input); no clutch: the motor is always part of B
+    motor_clutch: bool = False
+    motor_clutch_max_nm: float = 0.0
+    j_motor: float = 0.0
 
 
 def propeller_shaft_fields(ps, propeller_shaft: bool) -> dict:
@@ -182,12 +192,12 @@ def open_voltage_v(b: StorageParams, soc_pct: float) -> float:
 # capacitor's charging voltage)
 W_ENGINE, W_INPUT, W_WHEEL, SOC, V_TERMINAL, CLUTCH_LOCKED, GEAR_LOCKED, GEAR_PREV, DISTANCE_M, AH_OUT, \
     W_DIFF, TWIST_DRIVE_SHAFT, ACC_WHEEL, RESIST_N, CLUTCH_NM, STORAGE_LIMITED_S, TWIST_CLUTCH, W_GEAR_OUT, \
-    TWIST_PROPELLER, N_STATE = range(20)
+    TWIST_PROPELLER, W_MOTOR, MOTOR_CLUTCH_LOCKED, N_STATE = range(22)
 STATE_COMPONENTS = ("engine speed", "transmission input speed", "vehicle (wheel) speed", "storage SOC",
                     "storage voltage", "clutch", "gear", "gear", "vehicle distance", "storage coulomb count",
                     "differential speed", "drive shaft twist", "vehicle acceleration", "running resistance",
                     "clutch torque", "storage limit time", "clutch spring twist", "transmission output speed",
-                    "propeller shaft twist")
+                    "propeller shaft twist", "motor speed", "motor clutch")
 
 
 def initial_state(b: StorageParams, soc_pct: float, shift_p: float) -> np.ndarray:
@@ -197,6 +207,7 @@ def initial_state(b: StorageParams, soc_pct: float, shift_p: float) -> np.ndarra
     x[V_TERMINAL] = open_voltage_v(b, soc_pct)
     x[GEAR_PREV] = shift_p
     x[GEAR_LOCKED] = 1.0
+    x[MOTOR_CLUTCH_LOCKED] = 1.0
     return x
 
 
@@ -205,7 +216,7 @@ def roll(p: DrivelineParams, x: np.ndarray, k: int, speed_kmh: float, grade_pct:
     their speeds, the drive shaft (and the propeller shaft) twisted by the running resistance there."""
     w_wheel = speed_kmh / 3.6 / p.rd
     x[W_WHEEL] = x[W_DIFF] = x[W_GEAR_OUT] = w_wheel
-    x[W_INPUT] = w_wheel * p.ratio[k]
+    x[W_INPUT] = x[W_MOTOR] = w_wheel * p.ratio[k]
     resist_nm = sheet_load_n(speed_kmh, p.la, p.lb, p.lc, p.mass_kg, gradient_sine(grade_pct), p.g) * p.rd \
         + p.cf1 * w_wheel
     x[TWIST_DRIVE_SHAFT] = resist_nm / p.k_drive_shaft
@@ -234,17 +245,17 @@ def gear_index(axis, shift):
 
 
 @njit(cache=True, inline="always")
-def mechanics_step(p, x, t_e, t_m, k, clutch_pct, brake_n, slope_pct):
-    """One step of the four bodies for the torque ``t_e`` on A and the motor torque ``t_m`` in gear
-    index ``k``; the wheel acceleration [rad/s2] and the running resistance [N] go to
+def mechanics_step(p, x, t_e, t_m, k, clutch_pct, brake_n, slope_pct, motor_clutch_pct):
+    """One step of the bodies for the torque ``t_e`` on A and the motor torque ``t_m`` in gear
+    index ``k`` (``motor_clutch_pct``: the motor clutch's stroke, unread without one); the wheel acceleration [rad/s2] and the running resistance [N] go to
     ``x[ACC_WHEEL]``, ``x[RESIST_N]``. Returns 0, or 1 + the index of the first speed that became
     NaN or Inf (the step is then void). The torque the clutch (and the fluid coupling's pump) takes
     from the engine goes to ``x[CLUTCH_NM]``. With a fluid coupling (``p.coupling``) ``clutch_pct``
     is the lock-up clutch's stroke and the transmission clutch behind the turbine stays closed."""
     dt = p.dt
     ratio = p.ratio[k]
-    w_a, w_b, w_d, w_w = x[W_ENGINE], x[W_INPUT], x[W_DIFF], x[W_WHEEL]
-    j_a, j_b, j_w = p.j_engine, p.j_input, p.j_wheel
+    w_a, w_b, w_d, w_w, w_m = x[W_ENGINE], x[W_INPUT], x[W_DIFF], x[W_WHEEL], x[W_MOTOR]
+    j_a, j_w = p.j_engine, p.j_wheel
     nf2 = p.nf * p.nf
     # G, the body the gear drives: the transmission's output with the differential, or (with the
     # propeller shaft, in a gear with an output inertia) the output alone; all at wheel speed
@@ -256,13 +267,12 @@ def mechanics_step(p, x, t_e, t_m, k, clutch_pct, brake_n, slope_pct):
 
     # external torques on each body; the drive shaft (Ch.1 §10-8) joins the differential D and the wheel W
     ta = t_e - p.cf5 * w_a
-    tb = motor_at_input(t_m, p.motor_ratio, p.reduce_eff)
-    t_pump = 0.0
+    t_motor = motor_at_input(t_m, p.motor_ratio, p.reduce_eff)
+    t_pump = t_turbine = 0.0
     if p.coupling:  # the pump loads the engine, the turbine drives the input side
         t_pump, t_turbine = coupling_torques_nm(p.coupling_e, p.coupling_capacity, p.torque_ratio_e, p.torque_ratio,
                                                 w_a * RPM, w_b * RPM)
         ta -= t_pump
-        tb += t_turbine
     t_shaft = shaft_torque_nm(x[TWIST_DRIVE_SHAFT], w_d, w_w, p.k_drive_shaft, p.c_drive_shaft)
     # the torque leaving G at the wheel's speed: the propeller's (x nf; its twist at wheel speed is
     # the propeller's / nf, so k and c scale by nf^2), or the drive shaft's
@@ -290,6 +300,10 @@ def mechanics_step(p, x, t_e, t_m, k, clutch_pct, brake_n, slope_pct):
     gear_open = ratio == 0.0
 
     clutch_locked = x[CLUTCH_LOCKED] > 0.5 and cap_cl > 0.0
+    # the motor clutch: without one, or locked, M is part of B; slipping, it carries its capacity
+    cap_mc = motor_clutch_pct / 100.0 * p.motor_clutch_max_nm
+    motor_locked = not p.motor_clutch or (x[MOTOR_CLUTCH_LOCKED] > 0.5 and cap_mc > 0.0)
+    t_mc = cap_mc * (1.0 if w_m > w_b else -1.0 if w_m < w_b else 0.0)
     gear_locked = x[GEAR_LOCKED] > 0.5 and not gear_open
     # torques the friction couplings carry while slipping (against the slip)
     t_cl = cap_cl * (1.0 if w_a > w_b else -1.0 if w_a < w_b else 0.0)
@@ -300,10 +314,13 @@ def mechanics_step(p, x, t_e, t_m, k, clutch_pct, brake_n, slope_pct):
     spring = p.k_clutch_spring > 0.0
     t_spring = shaft_torque_nm(x[TWIST_CLUTCH], w_a, w_b, p.k_clutch_spring, p.c_clutch_spring)
     if spring and clutch_locked and abs(t_spring) > cap_cl:
-        clutch_locked = False
+        clutch_locked = False  # it breaks loose the way the spring pulls
+        t_cl = cap_cl if t_spring > 0.0 else -cap_cl
     t_ab = t_spring if clutch_locked else t_cl  # (with the spring) the torque from A into B
 
-    for _ in range(2):  # a locked clutch that cannot hold is re-solved slipping
+    for _ in range(3):  # a locked clutch that cannot hold is re-solved slipping (each clutch once)
+        tb = (t_motor if motor_locked else t_mc) + t_turbine
+        j_b = p.j_input if motor_locked else p.j_input - p.j_motor
         if spring:
             drive, j_in = t_ab + tb, j_b
         else:
@@ -321,12 +338,17 @@ def mechanics_step(p, x, t_e, t_m, k, clutch_pct, brake_n, slope_pct):
         else:
             acc_b = (drive - t_g) / j_in
             acc_g = (through_gear(t_g, ratio, eff) - t_out) / j_g
+        if p.motor_clutch and motor_locked and abs(t_motor - p.j_motor * acc_b) > cap_mc:
+            motor_locked = False  # it breaks loose, slipping the way the torque it could not carry turns
+            t_mc = cap_mc if t_motor - p.j_motor * acc_b > 0.0 else -cap_mc
+            continue
         if spring:
             acc_a = (ta - t_ab) / j_a
             break
         acc_a = acc_b if clutch_locked else (ta - t_cl) / j_a
         if clutch_locked and abs(ta - j_a * acc_a) > cap_cl:
-            clutch_locked = False
+            clutch_locked = False  # it breaks loose the way the torque it could not carry turns
+            t_cl = cap_cl if ta - j_a * acc_a > 0.0 else -cap_cl
             continue
         break
     clutch_was_locked = clutch_locked  # during this step (for the clutch torque)
@@ -339,6 +361,7 @@ def mechanics_step(p, x, t_e, t_m, k, clutch_pct, brake_n, slope_pct):
 
     w_a_new = max(w_a + acc_a * dt, 0.0)
     w_b_new = w_b + acc_b * dt
+    w_m_new = w_m if motor_locked else w_m + (t_motor - t_mc) / p.j_motor * dt
     w_g_new = w_g + acc_g * dt
     w_d_new = w_d + acc_d * dt if propeller else w_g_new
     w_w_new = max(w_w + acc_w * dt, 0.0)
@@ -350,8 +373,9 @@ def mechanics_step(p, x, t_e, t_m, k, clutch_pct, brake_n, slope_pct):
             w_a_new = 0.0
         else:
             w_a_new = w_b_new
-    # slipping couplings lock when their slip changes sign
-    if not clutch_locked and cap_cl > 0.0 and (w_a - w_b) * (w_a_new - w_b_new) <= 0.0:
+    # slipping couplings lock when their slip ends: it turns against the friction torque (at a
+    # breakaway the slip starts from 0, the way the friction torque turns)
+    if not clutch_locked and cap_cl > 0.0 and t_cl * (w_a_new - w_b_new) <= 0.0:
         if spring:
             pass  # the spring takes up the slip's end
         elif gear_locked:
@@ -364,18 +388,25 @@ def mechanics_step(p, x, t_e, t_m, k, clutch_pct, brake_n, slope_pct):
         if clutch_locked and not spring:
             w_a_new = w_b_new
         gear_locked = True
+    if motor_locked:
+        w_m_new = w_b_new
+    elif cap_mc > 0.0 and t_mc * (w_m_new - w_b_new) <= 0.0:  # the slip ended (or turned against the friction)
+        w_m_new = w_b_new  # the slip ended within the step: M takes B's speed (a change of one step's slip)
+        motor_locked = True
     if spring:  # locked, the spring winds by the slip; slipping, it carries the friction torque
         x[TWIST_CLUTCH] = x[TWIST_CLUTCH] + (w_a_new - w_b_new) * dt if clutch_was_locked else \
             t_cl / p.k_clutch_spring
     for j, w_new in ((W_ENGINE, w_a_new), (W_INPUT, w_b_new), (W_GEAR_OUT, w_g_new), (W_DIFF, w_d_new),
-                     (W_WHEEL, w_w_new)):
+                     (W_WHEEL, w_w_new), (W_MOTOR, w_m_new)):
         if not math.isfinite(w_new):
             return 1 + j
     x[TWIST_DRIVE_SHAFT] += (w_d_new - w_w_new) * dt
     # in neutral (no output inertia) the output turns with the differential and the shaft unwinds
     x[TWIST_PROPELLER] = x[TWIST_PROPELLER] + (w_g_new - w_d_new) * dt if propeller else 0.0
     x[W_ENGINE], x[W_INPUT], x[W_GEAR_OUT], x[W_DIFF], x[W_WHEEL] = w_a_new, w_b_new, w_g_new, w_d_new, w_w_new
+    x[W_MOTOR] = w_m_new
     x[CLUTCH_LOCKED] = 1.0 if clutch_locked else 0.0
+    x[MOTOR_CLUTCH_LOCKED] = 1.0 if motor_locked else 0.0
     x[GEAR_LOCKED] = 1.0 if gear_locked else 0.0
     x[DISTANCE_M] += w_w_new * p.rd * dt
     x[ACC_WHEEL] = acc_w

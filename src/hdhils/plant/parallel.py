@@ -22,7 +22,7 @@ parallel-model inertias:
 The clutch capacity is ``CL_q_1 / 100 * cl_TQ_MAX``, the gear ratios ``gear_rate`` with
 ``tm_efficiency * diff_efficiency``, synchronising with ``Sync_yoryo``; the drive shaft ``k1``,
 ``c1``, the propeller shaft ``k2``, ``c2`` and the clutch torsion spring ``k4``, ``c4``
-(:func:`compile_driveline`); the fluid coupling on request.
+(:func:`compile_driveline`); the fluid coupling and the motor clutch on request.
 
 Electric (§6-2, §6-3): the motor's command is found from its torque on the torque map at the
 present speed and voltage, the electric power read from the power map there, and the battery
@@ -31,17 +31,20 @@ coulomb count. The voltage used for the maps is the previous step's terminal vol
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 
 from typing import NamedTuple
 
+from hdhils.errors import HdhilsError
 from hdhils.kernel import check_log_room, kernel, ramp
 from hdhils.plant.driveline import (ACC_WHEEL, AH_OUT, CLUTCH_LOCKED, CLUTCH_NM, DISTANCE_M,  # noqa: F401
-                                   GEAR_LOCKED, GEAR_PREV, N_STATE, NO_COUPLING, RESIST_N, RPM, SOC, STATE_COMPONENTS,
-                                   STORAGE_LIMITED_S, TWIST_CLUTCH, TWIST_DRIVE_SHAFT, TWIST_PROPELLER, V_TERMINAL,
-                                   W_DIFF, W_ENGINE, W_GEAR_OUT,
-                                   W_INPUT, W_WHEEL, DrivelineParams, StorageParams, compile_storage, gear_index,
+                                   GEAR_LOCKED, GEAR_PREV, MOTOR_CLUTCH_LOCKED, N_STATE, NO_COUPLING, RESIST_N, RPM,
+                                   SOC, STATE_COMPONENTS, STORAGE_LIMITED_S, TWIST_CLUTCH, TWIST_DRIVE_SHAFT,
+                                   TWIST_PROPELLER, V_TERMINAL, W_DIFF, W_ENGINE, W_GEAR_OUT, W_INPUT, W_MOTOR,
+                                   W_WHEEL, DrivelineParams, StorageParams, compile_storage, gear_index,
                                    mechanics_step, motor_at_input, overall_ratios, propeller_shaft_fields, roll,
                                    state_status, status_error, storage_step, through_gear)
 from hdhils.plant.driveline import initial_state as at_rest
@@ -60,30 +63,42 @@ class ParallelPlant(NamedTuple):
 
 
 def compile_parallel(ps, *, ress: str = "battery", capacitor_soc: str = "voltage", fluid_coupling: bool = False,
-                     clutch_spring: bool = True, propeller_shaft: bool = PROPELLER_SHAFT) -> ParallelPlant:
+                     clutch_spring: bool = True, propeller_shaft: bool = PROPELLER_SHAFT,
+                     motor_clutch_nm: float | None = None) -> ParallelPlant:
     """The kernel-ready records of a parallel parameter set (Attached Sheet 1 layout), with the
     battery or the capacitor (``RESS_change``, :func:`hdhils.plant.driveline.compile_storage`), with
     or without the fluid coupling (``F_coup_ON``, :mod:`hdhils.plant.fluid_coupling`) and the clutch
-    torsion spring (see :func:`compile_driveline`) and the propeller shaft (``k2``, ``c2``)."""
+    torsion spring (see :func:`compile_driveline`) and the propeller shaft (``k2``, ``c2``), and
+    with a motor clutch of ``motor_clutch_nm`` (see :func:`compile_driveline`) or none."""
     if ps.model != "parallel":
         raise ValueError("compile_parallel needs a parallel parameter set")
-    return ParallelPlant(compile_driveline(ps, fluid_coupling, clutch_spring, propeller_shaft),
+    return ParallelPlant(compile_driveline(ps, fluid_coupling, clutch_spring, propeller_shaft, motor_clutch_nm),
                          compile_storage(ps, ress, capacitor_soc),
                          compile_motor_maps(ps, 1.0))  # power maps in W
 
 
 def compile_driveline(ps, fluid_coupling: bool = False, clutch_spring: bool = True,
-                      propeller_shaft: bool = PROPELLER_SHAFT) -> DrivelineParams:
+                      propeller_shaft: bool = PROPELLER_SHAFT, motor_clutch_nm: float | None = None) -> DrivelineParams:
     """The power train's record. ``clutch_spring``: the locked clutch joins engine and input shaft
     through the clutch torsion spring ``k4``, ``c4`` (with the fluid coupling, the lock-up clutch's
     ``k_Lc``, ``c_Lc``; Ch.1 §10-8), the reading the replay of Attached Sheet 3 supports (every
-    item's r2 rises, docs/parallel_model_notes.md); False: rigid while locked."""
+    item's r2 rises, docs/parallel_model_notes.md); False: rigid while locked.
+
+    ``motor_clutch_nm``: Table 2's ``Clutch_position`` 1, a motor clutch between the speed-up gear
+    and the input shaft whose capacity at the input shaft is ``motor_clutch_nm`` at a 100 %
+    ``Motor_CL`` stroke; it separates the motor and the speed-up gear (``motor_j``, ``reduce_j``)
+    from the input side while it slips. The sets have no parameter for it (Attached Sheet 1 has
+    none; Ch.1 §10-7 asks for the design value of a clutch's capacity), so the run gives it.
+    None: ``Clutch_position`` 0, the motor always on the input shaft."""
     a = lambda name: np.ascontiguousarray(ps[name], dtype=np.float64)  # noqa: E731
     motor_ratio = ps["tm_gear_ratio"] * ps["mo_gear_ratio"] * ps["mo_gear_ratio_in"]
+    j_motor = (ps["reduce_j"] + ps["motor_j"]) * motor_ratio ** 2
+    if motor_clutch_nm is not None and not (math.isfinite(motor_clutch_nm) and motor_clutch_nm > 0.0):
+        raise HdhilsError(f"motor clutch capacity: expected a torque > 0 Nm, found {motor_clutch_nm:g}")
     return DrivelineParams(
         dt=ps["stepsize"], g=ps["g"], mass_kg=ps["ms"], rd=ps["rd"], la=ps["la"], lb=ps["lb"], lc=ps["lc"],
         static_friction_nm=ps["SEISHI_masatu_tq"], cf1=ps["cf1"], j_engine=ps["j5"], cf5=ps["cf5"],
-        j_input=ps["j4"] + ps["jt"] + ps["reduce_j"] * motor_ratio ** 2 + ps["motor_j"] * motor_ratio ** 2,
+        j_input=ps["j4"] + ps["jt"] + j_motor,
         j_wheel=ps["j1"], j_diff=ps["j2"], k_drive_shaft=ps["k1"], c_drive_shaft=ps["c1"], nf=ps["nf"],
         diff_eff=ps["diff_efficiency"],
         shift_axis=a("shift_p"), gear_rate=a("gear_rate"), ratio=overall_ratios(ps["nf"], a("gear_rate")),
@@ -95,15 +110,17 @@ def compile_driveline(ps, fluid_coupling: bool = False, clutch_spring: bool = Tr
                              if fluid_coupling else {}),
            **(dict(k_clutch_spring=float(ps["k_Lc" if fluid_coupling else "k4"]),
                    c_clutch_spring=float(ps["c_Lc" if fluid_coupling else "c4"])) if clutch_spring else {}),
-           **propeller_shaft_fields(ps, propeller_shaft)})
+           **propeller_shaft_fields(ps, propeller_shaft),
+           **(dict(motor_clutch=True, motor_clutch_max_nm=float(motor_clutch_nm), j_motor=j_motor)
+              if motor_clutch_nm is not None else {})})
 
 
 # ---- inputs: held or ramped over a chunk
-IN_ENGINE_TQ, IN_MOTOR_TQ, IN_SHIFT, IN_CLUTCH_PCT, IN_BRAKE_N, IN_SLOPE_PCT, N_INPUT = range(7)
+IN_ENGINE_TQ, IN_MOTOR_TQ, IN_SHIFT, IN_CLUTCH_PCT, IN_BRAKE_N, IN_SLOPE_PCT, IN_MOTOR_CLUTCH_PCT, N_INPUT = range(8)
 # ---- logged outputs (Table 2 names where the table has them)
 OUTPUTS = ("Speed_Out", "Ne_rpm_Out", "Ni_rpm", "No_rpm", "Motor_Rev", "Motor_Tq", "Eng_Tq", "RESS_Current",
            "RESS_Voltage", "RESS_SOC", "RESS_Power", "Motor_Power", "Distance", "KASOKUDO", "RL_N_Out", "shift_p",
-           "BR_TQ_N", "CL_q_1", "Eg_Fuka_Nm")
+           "BR_TQ_N", "CL_q_1", "Eg_Fuka_Nm", "Motor_CL")
 N_OUTPUT = len(OUTPUTS)
 # Table 2 outputs that follow from the logged ones (:func:`derived_outputs`)
 DERIVED = ("Ne_out", "Nc_rpm", "Nt_rpm", "Motor_Tq_fb")
@@ -145,15 +162,17 @@ def initial_outputs(row: np.ndarray, plant: ParallelPlant, x: np.ndarray, shift_
     p = plant.drive
     for name, value in (("Speed_Out", x[W_WHEEL] * p.rd * 3.6), ("Ne_rpm_Out", x[W_ENGINE] * RPM),
                         ("Ni_rpm", x[W_INPUT] * RPM), ("No_rpm", x[W_GEAR_OUT] * p.nf * RPM),
-                        ("Motor_Rev", x[W_INPUT] * p.motor_ratio * RPM), ("RESS_SOC", x[SOC]),
+                        ("Motor_Rev", x[W_MOTOR] * p.motor_ratio * RPM), ("RESS_SOC", x[SOC]),
                         ("RESS_Voltage", x[V_TERMINAL]), ("shift_p", shift_p)):
         row[OUTPUTS.index(name)] = value
 
 
 @njit(cache=True, inline="always")
-def powertrain_step(p, b, mm, x, t_e, t_m, motor_on, shift, clutch_pct, brake_n, slope_pct, out_row, write):
+def powertrain_step(p, b, mm, x, t_e, t_m, motor_on, shift, clutch_pct, brake_n, slope_pct, motor_clutch_pct, out_row,
+                    write):
     """One fixed step of the power train (``p``), the battery (``b``) and the motor's maps (``mm``)
-    for given engine and motor output torques (``motor_on`` False: the motor's mode 0);
+    for given engine and motor output torques (``motor_on`` False: the motor's mode 0) and the
+    motor clutch's stroke ``motor_clutch_pct`` (read only with a motor clutch);
     ``out_row`` gets the outputs if ``write``. Returns 0, or 1 + the index of the first state that
     became NaN or Inf (the step is then void)."""
     k = gear_index(p.shift_axis, shift)
@@ -162,12 +181,12 @@ def powertrain_step(p, b, mm, x, t_e, t_m, motor_on, shift, clutch_pct, brake_n,
     if shift != x[GEAR_PREV]:
         x[GEAR_LOCKED] = 0.0  # a new gear is synchronised first
         x[GEAR_PREV] = shift
-    status = mechanics_step(p, x, t_e, t_m, k, clutch_pct, brake_n, slope_pct)
+    status = mechanics_step(p, x, t_e, t_m, k, clutch_pct, brake_n, slope_pct, motor_clutch_pct)
     if status:
         return status
 
     # motor and battery
-    motor_rpm = x[W_INPUT] * p.motor_ratio * RPM
+    motor_rpm = x[W_MOTOR] * p.motor_ratio * RPM
     volt = x[V_TERMINAL]
     p_motor = motor_power_w(mm, motor_rpm, volt, t_m, motor_on)
     current = storage_step(b, x, p_motor)
@@ -196,6 +215,7 @@ def powertrain_step(p, b, mm, x, t_e, t_m, motor_on, shift, clutch_pct, brake_n,
         out_row[16] = brake_n
         out_row[17] = clutch_pct
         out_row[18] = x[CLUTCH_NM]
+        out_row[19] = motor_clutch_pct
     return 0
 
 
@@ -215,7 +235,8 @@ def advance(plant, x, u0, u1, n_steps, log_every, log, log_pos):
         write = (s + 1) % log_every == 0
         status = powertrain_step(p, b, mm, x, ramp(u0, u1, IN_ENGINE_TQ, w), ramp(u0, u1, IN_MOTOR_TQ, w), True, shift,
                                  ramp(u0, u1, IN_CLUTCH_PCT, w), ramp(u0, u1, IN_BRAKE_N, w),
-                                 ramp(u0, u1, IN_SLOPE_PCT, w), log[log_pos], write)  # a row is read only if written
+                                 ramp(u0, u1, IN_SLOPE_PCT, w), ramp(u0, u1, IN_MOTOR_CLUTCH_PCT, w), log[log_pos],
+                                 write)  # a row is read only if written
         if status:
             return log_pos, status, s + 1
         log_pos += write

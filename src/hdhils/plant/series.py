@@ -110,7 +110,7 @@ def series_step(p, b, mm, g, motor_num, x, t_engine, t_gen, t_m, motor_on, brake
     generator's torque (positive motoring the engine) and each motor's torque (``motor_on`` False:
     mode 0); ``out_row`` gets the outputs if ``write``. Returns 0 or the status of :func:`hdhils.plant.driveline.state_status`."""
     t_a = t_engine + through_gear(t_gen, g.ratio, g.eff)  # the generator's torque on the engine shaft
-    status = mechanics_step(p, x, t_a, t_m * motor_num, 0, 0.0, brake_n, slope_pct)
+    status = mechanics_step(p, x, t_a, t_m * motor_num, 0, 0.0, brake_n, slope_pct, 0.0)
     if status:
         return status
     volt = x[V_TERMINAL]

@@ -59,6 +59,7 @@ def parallel_replay_inputs(p: P.DrivelineParams, ref) -> np.ndarray:
     ni = ref["Motor Rev"] / (p.motor_ratio)
     engaged = (ref["Ne_rpm Out"] > 0) & (np.abs(ref["Ne_rpm Out"] - ni) <= CLUTCH_SLIP_RPM)
     u[:, P.IN_CLUTCH_PCT] = np.where(engaged, 100.0, 0.0)
+    u[:, P.IN_MOTOR_CLUTCH_PCT] = 100.0  # Sheet 1 has no motor clutch (Table 4's Clutch_position 0)
     drive = np.where(engaged, ref["Eng Tq"], 0.0) + np.array([P.motor_at_input(t, p.motor_ratio, p.reduce_eff)
                                                               for t in ref["Motor Tq"]])
     gears = np.array([int(np.flatnonzero(p.shift_axis == s)[0]) for s in ref["shift_p"]])

@@ -54,7 +54,7 @@ def run_closed_loop(plant, e, m, mc, q, d, pd, x, es, cs, ms, integral, ref_t0, 
         eff = p.tm_eff[k] * p.diff_eff
         ne = x[P.W_ENGINE] * P.RPM
         ni = x[P.W_INPUT] * P.RPM
-        motor_rpm = ni * p.motor_ratio
+        motor_rpm = x[P.W_MOTOR] * P.RPM * p.motor_ratio
         volt = x[P.V_TERMINAL]
         max_drive, max_regen = motor_limits_nm(m, motor_rpm, volt)
         ne_b = speed_interval(e, ne)
@@ -64,14 +64,17 @@ def run_closed_loop(plant, e, m, mc, q, d, pd, x, es, cs, ms, integral, ref_t0, 
             p.rd, ratio, eff, p.motor_ratio, p.reduce_eff, x[P.SOC], p.dt)
         if pd.clutch_pct.shape[0]:
             clutch_pct = interp_uniform(ref_t0, ref_step, pd.clutch_pct, t)
+        # the reference ECU is made for a motor that is always connected: its motor clutch engaged
+        motor_clutch_pct = interp_uniform(ref_t0, ref_step, pd.motor_clutch_pct, t) if pd.motor_clutch_pct.shape[0] \
+            else 100.0
         t_e = engine_step(e, es, ne, ne_b, throttle, firing, starter, rev_control, rev_ref, p.dt)
         # Table 2: the mode and switches (the reference ECU gives no Ref_Rev: 0 r/min in mode 3)
         motor_tq = motor_torque_nm(mc, ms, motor_cmd, 0.0, motor_rpm, p.dt)
         write = (s + 1) % log_every == 0
         row = log[pos]  # read only if written
         grade = interp_uniform(ref_t0, ref_step, ref_grade, t)
-        status = P.powertrain_step(p, b, mm, x, t_e, motor_tq, mc.mode != MODE_OFF, gear, clutch_pct, brake, grade, row,
-                                   write)
+        status = P.powertrain_step(p, b, mm, x, t_e, motor_tq, mc.mode != MODE_OFF, gear, clutch_pct, brake, grade,
+                                   motor_clutch_pct, row, write)
         if status:
             return pos, status, s + 1
         if write:
@@ -94,7 +97,7 @@ def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | 
              log_rate_hz: float = 10.0, chunk_s: float = 10.0, ress: str = "battery",
              capacitor_soc: str = "voltage", fluid_coupling: bool = False, motor_switches: dict | None = None,
              engine_switches: dict | None = None, matched_shifts: bool = True, gear_schedule=None,
-             driver_commands=None, progress=None) -> Run:
+             driver_commands=None, motor_clutch_nm: float | None = None, progress=None) -> Run:
     """Follow the speed trace (and the road's ``grade_pct``, the ``koubai`` input, on the same time
     base) with the reference ECU and the driver model (``matched_shifts``: see
     :mod:`hdhils.control.ecu_parallel`). A trace that starts above 0 km/h starts rolling at that
@@ -107,9 +110,15 @@ def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | 
     (keywords of :func:`hdhils.plant.engine.compile_engine`: exhaust brake, torque limit, revolution
     limit, idle adjustment). ``driver_commands`` (:mod:`hdhils.control.pedals`; on the trace's time
     base, whose speeds are then unused, :func:`hdhils.sim.drive`): the pedals, and the gear and
-    clutch if it has them, in place of the driver model and the ECU's choices. ``progress(fraction)``
-    is called after every chunk."""
-    plant = P.compile_parallel(ps, ress=ress, capacitor_soc=capacitor_soc, fluid_coupling=fluid_coupling)
+    clutch if it has them, in place of the driver model and the ECU's choices. ``motor_clutch_nm``:
+    a motor clutch of that capacity (Table 2 ``Clutch_position`` 1,
+    :func:`hdhils.plant.parallel.compile_driveline`), engaged unless ``driver_commands`` work it
+    (``motor_clutch_pct``). ``progress(fraction)`` is called after every chunk."""
+    if driver_commands is not None and driver_commands.motor_clutch_pct is not None and motor_clutch_nm is None:
+        raise HdhilsError(f"{driver_commands.source}: column 'motor_clutch_pct': the run has no motor clutch "
+                          f"(Clutch_position 0); give its capacity (--motor-clutch-nm)")
+    plant = P.compile_parallel(ps, ress=ress, capacitor_soc=capacitor_soc, fluid_coupling=fluid_coupling,
+                               motor_clutch_nm=motor_clutch_nm)
     p = plant.drive
     trace = checked_trace(p.dt, ref_time_s, ref_speed_kmh, grade_pct, log_rate_hz)
     e, m, d = compile_engine(ps, **(engine_switches or {})), compile_motor_limits(ps), driver_params(ps)
