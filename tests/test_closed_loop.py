@@ -109,3 +109,24 @@ def test_uniform_interpolation_equals_numpy_interp():
     t = 3.0 + 0.5 * np.arange(50)
     for q in rng.uniform(0.0, 35.0, 200):
         assert interp_uniform(3.0, 0.5, v, q) == pytest.approx(np.interp(q, t, v), abs=1e-12)
+
+
+def test_a_set_that_selects_the_actual_ecu_runs_only_on_request(tmp_path, reference_toml_text):
+    """ECU = 1 (Ch.1 §7: the actual ECU) is refused by the offline runs unless --ecu reference
+    asks for the reference ECU model; the run is then the reference set's."""
+    text = reference_toml_text("parallel")
+    assert text.count("\nECU = 0 ") == 1
+    vehicle = tmp_path / "actual_ecu.toml"
+    vehicle.write_text(text.replace("\nECU = 0 ", "\nECU = 1 "))
+    cycle = tmp_path / "short.csv"
+    cycle.write_text("time_s,speed_kmh\n" + "\n".join(f"{k},{min(k, 5) * 4}" for k in range(8)) + "\n")
+    out = tmp_path / "run.csv"
+    assert_user_error(hdhils("simulate", "parallel", "--vehicle", vehicle, "--cycle", cycle, "-o", out),
+                      "ECU = 1 selects the actual ECU", "--ecu reference")
+    assert not out.exists()
+    assert_user_error(hdhils("fuel-economy", vehicle, "--category", "T5"), "ECU = 1", "--ecu reference")
+    r = hdhils("simulate", "parallel", "--vehicle", vehicle, "--ecu", "reference", "--cycle", cycle, "-o", out)
+    assert r.returncode == 0, r.stderr
+    reference_run = tmp_path / "reference.csv"
+    assert hdhils("simulate", "parallel", "--cycle", cycle, "-o", reference_run).returncode == 0
+    assert out.read_text() == reference_run.read_text()

@@ -195,6 +195,16 @@ def cmd_fuel_calc(args) -> int:
     return 0
 
 
+def _check_ecu(ps, ecu: str | None) -> None:
+    """The set's ECU switch (Ch.1 §7: 0 the reference ECU model for SILS, 1 the actual ECU): the
+    offline runs are made with the reference ECU model; a set that selects the actual ECU runs only
+    when ``--ecu reference`` says so (the real-time link to an actual ECU, Ch.1 §3-4, is not part of
+    this version)."""
+    if ecu is None and int(ps["ECU"]) == 1:
+        raise HdhilsError(f"{ps.source}: ECU = 1 selects the actual ECU (Ch.1 §7), which this version does not link "
+                          "in real time (Ch.1 §3-4); run the reference ECU model for SILS with --ecu reference")
+
+
 def cmd_simulate(args) -> int:
     from hdhils.cycles import load_cycle
     from hdhils.params import load
@@ -203,6 +213,7 @@ def cmd_simulate(args) -> int:
 
     simulate = simulator(args.model)
     ps = load(args.vehicle or args.model, args.model)
+    _check_ecu(ps, args.ecu)
     out = Path(args.output)
     if out.suffix.lower() not in (".csv", ".parquet"):
         raise HdhilsError(f"{out}: expected a .csv or .parquet output file")
@@ -266,6 +277,7 @@ def cmd_fuel_economy(args) -> int:
     if args.jobs is not None and args.jobs < 1:
         raise HdhilsError(f"--jobs: expected a number of processes of 1 or more, found {args.jobs}")
     ps = load(args.vehicle)
+    _check_ecu(ps, args.ecu)
     transmission = args.transmission or default_transmission(ps.model)
     category = args.category or DEFAULT_CATEGORY.get(args.vehicle)
     if category is None:
@@ -388,6 +400,11 @@ def _add_component_outputs(p) -> None:
     p.add_argument("--report", metavar="DIR", help="write an HTML report with plots and the rules checked")
 
 
+# the ECU of the closed-loop runs (Ch.1 §7; the set's switch ECU, checked by _check_ecu)
+ECU_OPTION = (["--ecu"], dict(choices=["reference"], help="run with the reference ECU model for SILS (Ch.1 §7), also "
+                                                          "when the set's switch ECU = 1 selects the actual ECU"))
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="hdhils", description="Heavy-duty HEV HILS procedure "
                                      "(Kokujikan No. 281, 2007)")
@@ -500,6 +517,7 @@ def build_parser() -> argparse.ArgumentParser:
                                               "a CSV with time_s, accelerator_pct, brake_pct and, for the parallel "
                                               "model, optionally shift_p, clutch_pct, motor_clutch_pct; grade_pct")
     p.add_argument("--vehicle", help="parameter set (default: the embedded reference set)")
+    p.add_argument(*ECU_OPTION[0], **ECU_OPTION[1])
     p.add_argument("--soc", type=float, help="initial SOC [%%] (default: initial_batt_capacity, or "
                                              "initial_capa_capacity with --ress capacitor)")
     p.add_argument("--ress", choices=["battery", "capacitor"], default="battery",
@@ -524,6 +542,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="'parallel' (embedded, category T5), 'series' (embedded, category BR5), or a parameter file "
                         "(default: parallel)")
     p.add_argument("--category", help="fuel-economy category T1..T11, TT1, TT2, BR1..BR5, B1..B7 (Ch.3 Attached Sheet 1)")
+    p.add_argument(*ECU_OPTION[0], **ECU_OPTION[1])
     p.add_argument("--transmission", choices=["MT", "AT", "AMT"],
                    help="AMT: the ECU shifts (Ch.1 §11 (2)); MT, AT: gear positions from --shift-schedule or "
                         "hdhils's full-load strategy (§11 (1); TRIAS 5-8-2006 is not public); default AMT for a "
