@@ -130,6 +130,7 @@ class StorageParams(NamedTuple):
     energy_soc: bool  # the capacitor's "energy" SOC reading: Vo = cap_max_v sqrt(SOC / 100)
     cap_f: float
     cap_max_v: float
+    any_accessory_current: bool = True  # False: the accessories draw 0 A at every voltage (not read)
 
 
 RESS = ("battery", "capacitor")  # RESS_change 0 / 1 (Table 4)
@@ -152,14 +153,15 @@ def compile_storage(ps, ress: str = "battery", capacitor_soc: str = "voltage",
         raise HdhilsError(f"capacitor SOC reading: expected one of {', '.join(SOC_READINGS)}, found {capacitor_soc!r}")
     a = lambda name: np.ascontiguousarray(ps[name], dtype=np.float64)  # noqa: E731
     acc = a("curr_accessory1") * accessories[0] + a("curr_accessory2") * accessories[1]
+    drawn = bool(np.any(acc != 0.0))  # Attached Sheet 1's are 0 A: the step skips their look-up
     if ress == "capacitor":
         c = capacitor_maps(ps)
         return StorageParams(ps["stepsize"], c["soc_axis"], c["ov_dis"], c["ov_ch"], c["r_dis"], c["r_ch"],
                              c["capacity_ah"], a("vol_accessory"), acc, float(ps["cap_max_vol_ch"]),
-                             capacitor_soc == "energy", float(ps["capacity"]), float(ps["cap_max_vol"]))
+                             capacitor_soc == "energy", float(ps["capacity"]), float(ps["cap_max_vol"]), drawn)
     return StorageParams(ps["stepsize"], a("SOC"), a("disch_open_voltage"), a("ch_open_voltage"),
                          a("disch_inside_resi"), a("ch_inside_resi"), ps["batt_capacity"], a("vol_accessory"), acc,
-                         math.inf, False, 0.0, 0.0)
+                         math.inf, False, 0.0, 0.0, drawn)
 
 
 def initial_soc_pct(ps, ress: str = "battery") -> float:
@@ -422,7 +424,8 @@ def storage_step(b, x, load_w):
     largest power, or above the capacitor's charging voltage, the current is limited and the step
     counted in ``x[STORAGE_LIMITED_S]``."""
     volt = x[V_TERMINAL]
-    p_batt = load_w + along(b.acc_current_a, bracket(b.acc_v_axis, volt, CLAMP)) * volt
+    p_batt = load_w + along(b.acc_current_a, bracket(b.acc_v_axis, volt, CLAMP)) * volt if b.any_accessory_current \
+        else load_w
     soc = x[SOC]
     sb = bracket(b.soc_axis, soc, CLAMP)  # one interval for the open voltage and the resistance
     if p_batt >= 0.0:
