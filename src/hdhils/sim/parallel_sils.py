@@ -21,7 +21,7 @@ from hdhils.plant.engine import (E_FUEL_L, E_LAG, E_THROTTLE, ENGINE_OUTPUTS, co
                                  engine_state, engine_step, speed_interval)
 from hdhils.plant.motor import compile_motor_limits, motor_limits_nm
 from hdhils.plant.motor_control import MODE_OFF, motor_control, motor_control_state, motor_torque_nm
-from hdhils.sim.trace import Run, checked_trace, log_time_s, run_chunks  # noqa: F401 (Run: the result type)
+from hdhils.sim.trace import CHUNK_S, Run, checked_trace, log_time_s, run_chunks  # noqa: F401 (Run: the result type)
 
 EXTRA = ("Fuel_Consumption", "driver_force_N", "throttle_pct", "v_ref_kmh", "Motor_Tq_ref", "EgDriveTq", "Motor_Current",
          "MotorDriveTqMax", "MotorRegenTqMax") + ENGINE_OUTPUTS
@@ -94,7 +94,7 @@ def run_closed_loop(plant, e, m, mc, q, d, pd, x, es, cs, ms, integral, ref_t0, 
 
 
 def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | None = None,
-             log_rate_hz: float = 10.0, chunk_s: float = 10.0, ress: str = "battery",
+             log_rate_hz: float = 10.0, chunk_s: float = CHUNK_S, ress: str = "battery",
              capacitor_soc: str = "voltage", fluid_coupling: bool = False, motor_switches: dict | None = None,
              engine_switches: dict | None = None, matched_shifts: bool = True, gear_schedule=None,
              driver_commands=None, motor_clutch_nm: float | None = None, progress=None) -> Run:

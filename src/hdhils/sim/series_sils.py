@@ -22,7 +22,7 @@ from hdhils.kernel import check_log_room, kernel
 from hdhils.plant.driveline import check_initial_soc, initial_soc_pct
 from hdhils.plant.motor import compile_motor_limits, motor_limits_nm
 from hdhils.plant.motor_control import MODE_OFF, motor_control, motor_control_state, motor_torque_nm
-from hdhils.sim.trace import Run, checked_trace, log_time_s, run_chunks
+from hdhils.sim.trace import CHUNK_S, Run, checked_trace, log_time_s, run_chunks
 
 EXTRA = ("Fuel_Consumption", "driver_force_N", "v_ref_kmh", "Motor_Tq_ref", "MotorDriveTqMax", "MotorRegenTqMax",
          "ECU_ref_Power", "Gen_ref_rev", "Engine_Start_active", "full_demand") + ENGINE_OUTPUTS
@@ -89,7 +89,7 @@ def run_closed_loop(sp, e, m, mc, q, d, pd, x, es, gs, cs, ms, integral, ref_t0,
 
 
 def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | None = None,
-             log_rate_hz: float = 10.0, chunk_s: float = 10.0, ress: str = "battery",
+             log_rate_hz: float = 10.0, chunk_s: float = CHUNK_S, ress: str = "battery",
              capacitor_soc: str = "voltage", motor_switches: dict | None = None, engine_switches: dict | None = None,
              driver_commands=None, progress=None) -> Run:
     """Follow the speed trace (and the road's ``grade_pct``, the ``koubai`` input, on the same time

@@ -54,6 +54,11 @@ def checked_trace(dt: float, ref_time_s, ref_speed_kmh, grade_pct, log_rate_hz: 
     return Trace(ref_t, ref_v, grade, float(steps[0]), steps_per_log, n_total)
 
 
+# the closed loops' chunk: each call into a compiled loop unpacks its records (~70 us for the parallel
+# model's), 2 % of JE05's run time in 10 s chunks; a progress display needs no finer steps
+CHUNK_S = 60.0
+
+
 def run_chunks(trace: Trace, dt: float, chunk_s: float, advance, check_status, progress=None) -> int:
     """Call ``advance(t0, n_steps, log_pos) -> (log_pos, status, steps_done)`` chunk by chunk over
     the trace; ``check_status(status, time_s)`` raises on a failed step. Returns the log rows."""
