@@ -7,8 +7,10 @@ and regenerating by turns (40 Nm / -40 Nm every 10 s, so that the SOC stays in r
 in 0.1 s like the replay, and prints JSON {"steps", "wall_s", "realtime_factor", "ns_per_step",
 "compile_s"}; compile (or cache load) time is excluded from the factor and reported. The target
 of the open issue, >= 3000x with ECU and driver, needs about 160 ns per step.
-Measured here (2 cores, 2026-12-14): about 115-145 ns per step, 3500x real time (550-610 ns
-before the loops were compiled without numba's reference counting, hdhils.kernel).
+Measured here (2 cores, 2026-12-14): about 105-145 ns per step, 3500x real time (550-610 ns
+before the loops were compiled without numba's reference counting, hdhils.kernel). About 35 ns of
+that is the call into the compiled loop for each 0.1 s chunk (~7 us); in 10 s chunks the same
+steps take ~28 ns: with steady inputs the plant is a small part of the closed loop's ~185 ns.
 """
 import json
 import time
