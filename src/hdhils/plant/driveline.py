@@ -249,11 +249,12 @@ def gear_index(axis, shift):
 @njit(cache=True, inline="always")
 def mechanics_step(p, x, t_e, t_m, k, clutch_pct, brake_n, slope_pct, motor_clutch_pct):
     """One step of the bodies for the torque ``t_e`` on A and the motor torque ``t_m`` in gear
-    index ``k`` (``motor_clutch_pct``: the motor clutch's stroke, unread without one); the wheel acceleration [rad/s2] and the running resistance [N] go to
-    ``x[ACC_WHEEL]``, ``x[RESIST_N]``. Returns 0, or 1 + the index of the first speed that became
-    NaN or Inf (the step is then void). The torque the clutch (and the fluid coupling's pump) takes
-    from the engine goes to ``x[CLUTCH_NM]``. With a fluid coupling (``p.coupling``) ``clutch_pct``
-    is the lock-up clutch's stroke and the transmission clutch behind the turbine stays closed."""
+    index ``k`` (``motor_clutch_pct``: the motor clutch's stroke, unread without one); the wheel
+    acceleration [rad/s2] and the running resistance [N] go to ``x[ACC_WHEEL]``, ``x[RESIST_N]``.
+    Returns 0, or 1 + the index of the first speed that became NaN or Inf (the step is then void).
+    The torque the clutch (and the fluid coupling's pump) takes from the engine goes to
+    ``x[CLUTCH_NM]``. With a fluid coupling (``p.coupling``) ``clutch_pct`` is the lock-up
+    clutch's stroke and the transmission clutch behind the turbine stays closed."""
     dt = p.dt
     ratio = p.ratio[k]
     w_a, w_b, w_d, w_w, w_m = x[W_ENGINE], x[W_INPUT], x[W_DIFF], x[W_WHEEL], x[W_MOTOR]
@@ -392,8 +393,8 @@ def mechanics_step(p, x, t_e, t_m, k, clutch_pct, brake_n, slope_pct, motor_clut
         gear_locked = True
     if motor_locked:
         w_m_new = w_b_new
-    elif cap_mc > 0.0 and t_mc * (w_m_new - w_b_new) <= 0.0:  # the slip ended (or turned against the friction)
-        w_m_new = w_b_new  # the slip ended within the step: M takes B's speed (a change of one step's slip)
+    elif cap_mc > 0.0 and t_mc * (w_m_new - w_b_new) <= 0.0:  # its slip ended within the step
+        w_m_new = w_b_new
         motor_locked = True
     if spring:  # locked, the spring winds by the slip; slipping, it carries the friction torque
         x[TWIST_CLUTCH] = x[TWIST_CLUTCH] + (w_a_new - w_b_new) * dt if clutch_was_locked else \
