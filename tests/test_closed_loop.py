@@ -10,6 +10,7 @@ from hdhils.plant.engine import E_FUEL_L, compile_engine, engine_state, engine_s
 from hdhils.plant.vehicle import sheet_load_n
 from hdhils.procedures.operation_check import check_results
 from hdhils.procedures.sils import run_parallel_sils
+from hdhils.sim.parallel_sils import simulate
 from test_cli import assert_user_error, hdhils
 
 PS = reference("parallel")
@@ -74,17 +75,19 @@ def test_driver_feed_forward_at_constant_speed_is_the_running_resistance():
 
 
 def test_sils_check_figures_do_not_regress():
-    """Achieved with the reference ECU rules of this version (docs/parallel_model_notes.md): vehicle
-    speed slope 1.00000 r2 0.99775, SOC r2 0.99690, engine torque r2 0.8556 (0.921 before the
-    load following, revolution control and active damping that real cycles need; 0.8705 before the
-    clutch torsion spring, which the replay's figures support; vehicle speed slope 0.99896 r2
-    0.99806, SOC r2 0.99647 before the gear's efficiency was applied the right way round in
-    regeneration and the propeller shaft came in, session 5)."""
+    """Achieved with the reference ECU rules and the driver of this version
+    (docs/parallel_model_notes.md): Table 1's vehicle-speed item passes (slope 1.00011, intercept
+    0.0084 of 0.0321, r2 0.99872) since the driver follows with a 0.5 s response and a 0.2 s
+    preview (session 6; 1.00000 / 0.0646 / 0.99775 with 1.0 s and 0.3 s); SOC r2 0.99837 (0.99690),
+    engine torque r2 0.8859 (0.8556), motor torque slope 0.92980 (0.94816). Earlier: engine torque
+    r2 0.921 before the load following, revolution control and active damping that real cycles
+    need; 0.8705 before the clutch torsion spring, which the replay's figures support."""
     t, ch = run_parallel_sils()
     items = {i.item: i for i in check_results("parallel", t, ch).items}
-    assert abs(items["vehicle speed"].regression.slope - 1.0) <= 0.0005  # Table 1's slope band
-    assert items["vehicle speed"].regression.r2 >= 0.9977
-    assert items["RESS SOC"].regression.r2 >= 0.9968 and items["engine torque"].regression.r2 >= 0.855
+    assert items["vehicle speed"].passed  # slope within 0.9995-1.0005, intercept, r2 >= 0.995
+    assert items["vehicle speed"].regression.r2 >= 0.9987 and abs(items["vehicle speed"].regression.intercept) <= 0.01
+    assert items["RESS SOC"].regression.r2 >= 0.9983 and items["engine torque"].regression.r2 >= 0.885
+    assert items["motor torque"].regression.slope >= 0.929 and items["RESS SOC"].regression.slope >= 0.965
 
 
 def test_simulate_cli_on_a_short_cycle(tmp_path):
@@ -130,3 +133,28 @@ def test_a_set_that_selects_the_actual_ecu_runs_only_on_request(tmp_path, refere
     reference_run = tmp_path / "reference.csv"
     assert hdhils("simulate", "parallel", "--cycle", cycle, "-o", reference_run).returncode == 0
     assert out.read_text() == reference_run.read_text()
+
+
+def test_the_driver_models_tuning_from_the_command_line(tmp_path):
+    """--driver-response-s / --driver-preview-s reach the driver model (the run equals simulate with
+    those driver_options); bad values and a driver file with them exit 1."""
+    cycle = tmp_path / "short.csv"
+    cycle.write_text("time_s,speed_kmh\n" + "\n".join(f"{k},{min(k, 5) * 4}" for k in range(8)) + "\n")
+    out = tmp_path / "run.csv"
+    r = hdhils("simulate", "parallel", "--cycle", cycle, "--driver-response-s", "1.0", "--driver-preview-s", "0.3",
+               "-o", out)
+    assert r.returncode == 0, r.stderr
+    data = np.genfromtxt(out, delimiter=",", names=True)
+    t = np.arange(8.0)
+    run = simulate(PS, t, np.minimum(t, 5) * 4, driver_options={"response_s": 1.0, "preview_s": 0.3})
+    default = simulate(PS, t, np.minimum(t, 5) * 4)
+    assert data["Speed_Out"] == pytest.approx(run.channels["Speed_Out"], abs=1e-4)  # the CSV's 4 decimals
+    assert np.abs(run.channels["driver_force_N"] - default.channels["driver_force_N"]).max() > 100.0
+    for args, words in ((["--driver-response-s", "0"], ["--driver-response-s", "> 0 s", "found 0"]),
+                        (["--driver-preview-s", "-1"], ["--driver-preview-s", "0-5 s"])):
+        assert_user_error(hdhils("simulate", "parallel", "--cycle", cycle, *args, "-o", tmp_path / "bad.csv"), *words)
+    commands = tmp_path / "c.csv"
+    commands.write_text("time_s,accelerator_pct,brake_pct\n0,10,0\n1,10,0\n")
+    assert_user_error(hdhils("simulate", "parallel", "--driver-file", commands, "--driver-preview-s", "0.3", "-o",
+                             tmp_path / "bad.csv"), "the driver file replaces the driver model")
+    assert not (tmp_path / "bad.csv").exists()

@@ -126,10 +126,11 @@ def test_sils_follows_sheet_4_speed_and_keeps_the_coulomb_count():
     time_s, channels = run_series_sils()
     check = {i.item: i for i in check_results("series", time_s, channels).items}
     speed = check["vehicle speed"].regression
-    # slope 0.99939 r2 0.99799, motor speed r2 0.99796 (0.99886, 0.99833, 0.99830 before the reduction
-    # gear's efficiency was applied the right way round in regeneration, session 5)
-    assert speed.r2 >= 0.9979 and abs(speed.slope - 1.0) <= 0.001
-    assert check["motor speed"].regression.r2 >= 0.9979
+    # Table 1's vehicle-speed item passes: slope 0.99977, intercept 0.0052 of 0.0212, r2 0.99909;
+    # motor speed r2 0.99907 (0.99939, 0.0170, 0.99799, 0.99796 with the driver's 1.0 s response and
+    # 0.3 s preview before session 6)
+    assert check["vehicle speed"].passed and speed.r2 >= 0.9990
+    assert check["motor speed"].regression.r2 >= 0.9990
     ref = reference_results("series")
     run = simulate(PS, ref.time_s, ref["Vehicle Speed"], soc_pct=60.0)
     soc = run.channels["RESS_SOC"]

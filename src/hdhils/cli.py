@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -205,6 +206,22 @@ def _check_ecu(ps, ecu: str | None) -> None:
                           "in real time (Ch.1 §3-4); run the reference ECU model for SILS with --ecu reference")
 
 
+def _driver_options(args) -> dict:
+    """The driver model's tuning from ``--driver-response-s`` / ``--driver-preview-s``, checked."""
+    driver = {}
+    if args.driver_response_s is not None:
+        if not (math.isfinite(args.driver_response_s) and args.driver_response_s > 0.0):
+            raise HdhilsError(f"--driver-response-s: expected a time > 0 s, found {args.driver_response_s:g}")
+        driver["response_s"] = args.driver_response_s
+    if args.driver_preview_s is not None:
+        if not 0.0 <= args.driver_preview_s <= 5.0:
+            raise HdhilsError(f"--driver-preview-s: expected 0-5 s, found {args.driver_preview_s:g}")
+        driver["preview_s"] = args.driver_preview_s
+    if driver and args.driver_file:
+        raise HdhilsError("--driver-response-s, --driver-preview-s: the driver file replaces the driver model")
+    return driver
+
+
 def cmd_simulate(args) -> int:
     from hdhils.cycles import load_cycle
     from hdhils.params import load
@@ -225,6 +242,9 @@ def cmd_simulate(args) -> int:
             raise HdhilsError("--motor-clutch-nm: the series model has no motor clutch")
         options["motor_clutch_nm"] = args.motor_clutch_nm
     options.update(soc_pct=args.soc, log_rate_hz=args.log_rate, ress=args.ress, capacitor_soc=args.capacitor_soc)
+    driver = _driver_options(args)
+    if driver:
+        options["driver_options"] = driver
     if args.driver_file:
         from hdhils.control.pedals import load_driver_commands
         from hdhils.sim import drive
@@ -531,6 +551,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="parallel model: a motor clutch between the motor's speed-up gear and the input shaft "
                         "(Clutch_position 1) of this capacity at the input shaft (the design value; the sets have "
                         "none); engaged, or worked by the driver file's motor_clutch_pct")
+    p.add_argument("--driver-response-s", type=float, metavar="S",
+                   help="the driver model's speed response (default 0.5 s; hdhils.control.driver.driver_params)")
+    p.add_argument("--driver-preview-s", type=float, metavar="S",
+                   help="how far the driver model looks ahead on the reference speed (default 0.2 s)")
     p.add_argument("--log-rate", type=float, default=10.0, help="logging rate [Hz], a whole number of steps")
     p.add_argument("-o", "--output", required=True, help="file of the logged channels: .csv, or .parquet (needs the "
                                                          "parquet extra: pip install 'hdhils[parquet]')")

@@ -30,11 +30,17 @@ class DriverParams(NamedTuple):
     g: float
 
 
-def driver_params(ps, *, response_s: float = 1.0, preview_s: float = 0.3,
+def driver_params(ps, *, response_s: float = 0.5, preview_s: float = 0.2,
                   mass_eq_kg: float | None = None) -> DriverParams:
     """Gains for a closed-loop speed response of about ``response_s`` (proportional) and twice that
     (integral), on the mass of the vehicle and its rotating parts (``mass_eq_kg``; by default the
-    larger of ``ms`` and ``j1 / rd^2``)."""
+    larger of ``ms`` and ``j1 / rd^2``), looking ``preview_s`` ahead on the reference speed.
+
+    The defaults, 0.5 s and 0.2 s, are the reading Attached Sheets 3 and 4 support: the driver of the
+    document's runs followed its speed closely enough for Table 1's vehicle-speed item to pass in
+    SILS with both reference vehicles, which it does from a response of 0.4-0.6 s with a preview of
+    0.1-0.25 s and not with the 1.0 s / 0.3 s used before (docs/parallel_model_notes.md, "The
+    driver's tuning")."""
     m_eq = max(ps["ms"], ps["j1"] / ps["rd"] ** 2) if mass_eq_kg is None else mass_eq_kg
     kp = m_eq / response_s
     return DriverParams(m_eq, kp, kp / (2.0 * response_s), preview_s, ps["ms"], ps["la"], ps["lb"], ps["lc"], ps["g"])

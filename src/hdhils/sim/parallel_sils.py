@@ -97,9 +97,11 @@ def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | 
              log_rate_hz: float = 10.0, chunk_s: float = CHUNK_S, ress: str = "battery",
              capacitor_soc: str = "voltage", fluid_coupling: bool = False, motor_switches: dict | None = None,
              engine_switches: dict | None = None, matched_shifts: bool = True, gear_schedule=None,
-             driver_commands=None, motor_clutch_nm: float | None = None, progress=None) -> Run:
+             driver_commands=None, motor_clutch_nm: float | None = None, driver_options: dict | None = None,
+             progress=None) -> Run:
     """Follow the speed trace (and the road's ``grade_pct``, the ``koubai`` input, on the same time
-    base) with the reference ECU and the driver model (``matched_shifts``: see
+    base) with the reference ECU and the driver model (``driver_options``: its ``response_s`` and
+    ``preview_s``, :func:`hdhils.control.driver.driver_params`; ``matched_shifts``: see
     :mod:`hdhils.control.ecu_parallel`). A trace that starts above 0 km/h starts rolling at that
     speed, engine running, clutch closed. ``gear_schedule``: a gear position for every sample of the
     trace (Ch.1 §11 (1)) in place of the ECU's choice. ``fluid_coupling`` (``F_coup_ON``): the
@@ -121,7 +123,8 @@ def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | 
                                motor_clutch_nm=motor_clutch_nm)
     p = plant.drive
     trace = checked_trace(p.dt, ref_time_s, ref_speed_kmh, grade_pct, log_rate_hz)
-    e, m, d = compile_engine(ps, **(engine_switches or {})), compile_motor_limits(ps), driver_params(ps)
+    e, m, d = compile_engine(ps, **(engine_switches or {})), compile_motor_limits(ps), \
+        driver_params(ps, **(driver_options or {}))
     q = ecu_params(ps, matched_shifts=matched_shifts, idle_rpm=e.idle_rpm)
     mc, ms = motor_control(ps, **(motor_switches or {})), motor_control_state()
     soc = initial_soc_pct(ps, ress) if soc_pct is None else soc_pct

@@ -91,9 +91,10 @@ def run_closed_loop(sp, e, m, mc, q, d, pd, x, es, gs, cs, ms, integral, ref_t0,
 def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | None = None,
              log_rate_hz: float = 10.0, chunk_s: float = CHUNK_S, ress: str = "battery",
              capacitor_soc: str = "voltage", motor_switches: dict | None = None, engine_switches: dict | None = None,
-             driver_commands=None, progress=None) -> Run:
+             driver_commands=None, driver_options: dict | None = None, progress=None) -> Run:
     """Follow the speed trace (and the road's ``grade_pct``, the ``koubai`` input, on the same time
-    base) with the reference ECU and the driver model. A trace that starts above 0 km/h starts
+    base) with the reference ECU and the driver model (``driver_options``: its ``response_s`` and
+    ``preview_s``, :func:`hdhils.control.driver.driver_params`). A trace that starts above 0 km/h starts
     rolling at that speed. ``motor_switches``, ``engine_switches``: as for the parallel model
     (:func:`hdhils.plant.motor_control.motor_control`, :func:`hdhils.plant.engine.compile_engine`);
     ``driver_commands``: the pedals in place of the driver model (as for the parallel model, no gear
@@ -105,7 +106,7 @@ def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | 
     mc, ms = motor_control(ps, **(motor_switches or {})), motor_control_state()
     ratio = p.ratio[0]
     mass_eq = (p.j_wheel + p.j_diff + p.gear_j[0] * p.nf ** 2 + p.j_input * ratio ** 2) / p.rd ** 2
-    d = driver_params(ps, mass_eq_kg=mass_eq)
+    d = driver_params(ps, mass_eq_kg=mass_eq, **(driver_options or {}))
     soc = initial_soc_pct(ps, ress) if soc_pct is None else soc_pct
     check_initial_soc(soc)
     es, integral = engine_state(e), np.zeros(1)
