@@ -125,3 +125,13 @@ def test_bad_motor_clutch_options(tmp_path, args, words):
     out = tmp_path / "run.csv"
     assert_user_error(hdhils("simulate", *args, "-o", out), *words)
     assert not out.exists()
+
+
+def test_a_motor_clutch_needs_the_motors_inertia(tmp_path, reference_toml_text):
+    text = reference_toml_text("parallel")
+    vehicle = tmp_path / "no_inertia.toml"
+    vehicle.write_text(text.replace("\nmotor_j = 7e-05 ", "\nmotor_j = 0.0 ").replace("\nreduce_j = 0.04 ", "\nreduce_j = 0.0 "))
+    out = tmp_path / "run.csv"
+    assert_user_error(hdhils("simulate", "parallel", "--vehicle", vehicle, "--cycle", "je05", "--motor-clutch-nm", "300",
+                             "-o", out), "motor_j, reduce_j", "found 0 and 0")
+    assert not out.exists()

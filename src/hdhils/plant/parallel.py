@@ -95,6 +95,9 @@ def compile_driveline(ps, fluid_coupling: bool = False, clutch_spring: bool = Tr
     j_motor = (ps["reduce_j"] + ps["motor_j"]) * motor_ratio ** 2
     if motor_clutch_nm is not None and not (math.isfinite(motor_clutch_nm) and motor_clutch_nm > 0.0):
         raise HdhilsError(f"motor clutch capacity: expected a torque > 0 Nm, found {motor_clutch_nm:g}")
+    if motor_clutch_nm is not None and not j_motor > 0.0:
+        raise HdhilsError(f"{ps.source}: motor_j, reduce_j: a motor clutch needs the motor and speed-up gear to have an "
+                          f"inertia to turn apart from the input shaft, found {ps['motor_j']:g} and {ps['reduce_j']:g}")
     return DrivelineParams(
         dt=ps["stepsize"], g=ps["g"], mass_kg=ps["ms"], rd=ps["rd"], la=ps["la"], lb=ps["lb"], lc=ps["lc"],
         static_friction_nm=ps["SEISHI_masatu_tq"], cf1=ps["cf1"], j_engine=ps["j5"], cf5=ps["cf5"],
