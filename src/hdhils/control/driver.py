@@ -38,9 +38,9 @@ def driver_params(ps, *, response_s: float = 0.5, preview_s: float = 0.2,
 
     The defaults, 0.5 s and 0.2 s, are the reading Attached Sheets 3 and 4 support: the driver of the
     document's runs followed its speed closely enough for Table 1's vehicle-speed item to pass in
-    SILS with both reference vehicles, which it does from a response of 0.4-0.6 s with a preview of
-    0.1-0.25 s and not with the 1.0 s / 0.3 s used before (docs/parallel_model_notes.md, "The
-    driver's tuning")."""
+    SILS with both reference vehicles, which it does around them (responses of 0.4-0.7 s with
+    previews of 0.1-0.25 s, the scan in docs/parallel_model_notes.md, "The driver's tuning") and not
+    with the 1.0 s / 0.3 s used before."""
     m_eq = max(ps["ms"], ps["j1"] / ps["rd"] ** 2) if mass_eq_kg is None else mass_eq_kg
     kp = m_eq / response_s
     return DriverParams(m_eq, kp, kp / (2.0 * response_s), preview_s, ps["ms"], ps["la"], ps["lb"], ps["lc"], ps["g"])
