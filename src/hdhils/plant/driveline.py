@@ -103,6 +103,12 @@ class DrivelineParams(NamedTuple):
     j_motor: float = 0.0
 
 
+# the propeller shaft (k2, c2) of Ch.1 §10-8 between the transmission and the differential, in both
+# models: on, as the paragraph prescribes; the replay of Attached Sheet 3 moves by < 0.003 either way
+# (docs/parallel_model_notes.md)
+PROPELLER_SHAFT = True
+
+
 def propeller_shaft_fields(ps, propeller_shaft: bool) -> dict:
     """The record's propeller-shaft fields: the set's ``k2``, ``c2``, or none (one body)."""
     return dict(k_propeller=float(ps["k2"]), c_propeller=float(ps["c2"])) if propeller_shaft else {}
@@ -239,6 +245,13 @@ def motor_at_input(t_m, motor_ratio, reduce_eff):
 
 
 @njit(cache=True, inline="always")
+def friction_nm(capacity_nm, way):
+    """A slipping coupling's friction torque: its capacity, turned the way ``way`` (its slip, or at a
+    breakaway the torque it could not carry) points; none without a direction."""
+    return capacity_nm if way > 0.0 else -capacity_nm if way < 0.0 else 0.0
+
+
+@njit(cache=True, inline="always")
 def gear_index(axis, shift):
     for k in range(axis.shape[0]):
         if axis[k] == shift:
@@ -306,19 +319,19 @@ def mechanics_step(p, x, t_e, t_m, k, clutch_pct, brake_n, slope_pct, motor_clut
     # the motor clutch: without one, or locked, M is part of B; slipping, it carries its capacity
     cap_mc = motor_clutch_pct / 100.0 * p.motor_clutch_max_nm
     motor_locked = not p.motor_clutch or (x[MOTOR_CLUTCH_LOCKED] > 0.5 and cap_mc > 0.0)
-    t_mc = cap_mc * (1.0 if w_m > w_b else -1.0 if w_m < w_b else 0.0)
+    t_mc = friction_nm(cap_mc, w_m - w_b)
     gear_locked = x[GEAR_LOCKED] > 0.5 and not gear_open
     # torques the friction couplings carry while slipping (against the slip)
-    t_cl = cap_cl * (1.0 if w_a > w_b else -1.0 if w_a < w_b else 0.0)
+    t_cl = friction_nm(cap_cl, w_a - w_b)
     slip_g = w_b - ratio * w_g
-    t_g = 0.0 if gear_open else p.sync_nm * (1.0 if slip_g > 0.0 else -1.0 if slip_g < 0.0 else 0.0)
+    t_g = 0.0 if gear_open else friction_nm(p.sync_nm, slip_g)
     # with the clutch torsion spring (k4, c4) a locked clutch joins A and B through the spring; it
     # slips when the spring's torque exceeds its capacity
     spring = p.k_clutch_spring > 0.0
     t_spring = shaft_torque_nm(x[TWIST_CLUTCH], w_a, w_b, p.k_clutch_spring, p.c_clutch_spring)
     if spring and clutch_locked and abs(t_spring) > cap_cl:
         clutch_locked = False  # it breaks loose the way the spring pulls
-        t_cl = cap_cl if t_spring > 0.0 else -cap_cl
+        t_cl = friction_nm(cap_cl, t_spring)
     t_ab = t_spring if clutch_locked else t_cl  # (with the spring) the torque from A into B
 
     for _ in range(3):  # a locked clutch that cannot hold is re-solved slipping (each clutch once)
@@ -343,7 +356,7 @@ def mechanics_step(p, x, t_e, t_m, k, clutch_pct, brake_n, slope_pct, motor_clut
             acc_g = (through_gear(t_g, ratio, eff) - t_out) / j_g
         if p.motor_clutch and motor_locked and abs(t_motor - p.j_motor * acc_b) > cap_mc:
             motor_locked = False  # it breaks loose, slipping the way the torque it could not carry turns
-            t_mc = cap_mc if t_motor - p.j_motor * acc_b > 0.0 else -cap_mc
+            t_mc = friction_nm(cap_mc, t_motor - p.j_motor * acc_b)
             continue
         if spring:
             acc_a = (ta - t_ab) / j_a
@@ -351,7 +364,7 @@ def mechanics_step(p, x, t_e, t_m, k, clutch_pct, brake_n, slope_pct, motor_clut
         acc_a = acc_b if clutch_locked else (ta - t_cl) / j_a
         if clutch_locked and abs(ta - j_a * acc_a) > cap_cl:
             clutch_locked = False  # it breaks loose the way the torque it could not carry turns
-            t_cl = cap_cl if ta - j_a * acc_a > 0.0 else -cap_cl
+            t_cl = friction_nm(cap_cl, ta - j_a * acc_a)
             continue
         break
     clutch_was_locked = clutch_locked  # during this step (for the clutch torque)

@@ -41,19 +41,15 @@ from typing import NamedTuple
 from hdhils.errors import HdhilsError
 from hdhils.kernel import check_log_room, kernel, ramp
 from hdhils.plant.driveline import (ACC_WHEEL, AH_OUT, CLUTCH_LOCKED, CLUTCH_NM, DISTANCE_M,  # noqa: F401
-                                   GEAR_LOCKED, GEAR_PREV, MOTOR_CLUTCH_LOCKED, N_STATE, NO_COUPLING, RESIST_N, RPM,
-                                   SOC, STATE_COMPONENTS, STORAGE_LIMITED_S, TWIST_CLUTCH, TWIST_DRIVE_SHAFT,
-                                   TWIST_PROPELLER, V_TERMINAL, W_DIFF, W_ENGINE, W_GEAR_OUT, W_INPUT, W_MOTOR,
-                                   W_WHEEL, DrivelineParams, StorageParams, compile_storage, gear_index,
-                                   mechanics_step, motor_at_input, overall_ratios, propeller_shaft_fields, roll,
-                                   state_status, status_error, storage_step, through_gear)
+                                   GEAR_LOCKED, GEAR_PREV, MOTOR_CLUTCH_LOCKED, N_STATE, NO_COUPLING, PROPELLER_SHAFT,
+                                   RESIST_N, RPM, SOC, STATE_COMPONENTS, STORAGE_LIMITED_S, TWIST_CLUTCH,
+                                   TWIST_DRIVE_SHAFT, TWIST_PROPELLER, V_TERMINAL, W_DIFF, W_ENGINE, W_GEAR_OUT,
+                                   W_INPUT, W_MOTOR, W_WHEEL, DrivelineParams, StorageParams, compile_storage,
+                                   gear_index, mechanics_step, motor_at_input, overall_ratios, propeller_shaft_fields,
+                                   roll, state_status, status_error, storage_step, through_gear)
 from hdhils.plant.driveline import initial_state as at_rest
 from hdhils.plant.motor import MotorMaps, compile_motor_maps, motor_power_w
 
-
-# the propeller shaft (k2, c2) of Ch.1 §10-8 between the transmission and the differential: on, as the
-# paragraph prescribes; the replay of Attached Sheet 3 moves by < 0.003 either way (docs/parallel_model_notes.md)
-PROPELLER_SHAFT = True
 
 
 class ParallelPlant(NamedTuple):
@@ -96,8 +92,9 @@ def compile_driveline(ps, fluid_coupling: bool = False, clutch_spring: bool = Tr
     if motor_clutch_nm is not None and not (math.isfinite(motor_clutch_nm) and motor_clutch_nm > 0.0):
         raise HdhilsError(f"motor clutch capacity: expected a torque > 0 Nm, found {motor_clutch_nm:g}")
     if motor_clutch_nm is not None and not j_motor > 0.0:
-        raise HdhilsError(f"{ps.source}: motor_j, reduce_j: a motor clutch needs the motor and speed-up gear to have an "
-                          f"inertia to turn apart from the input shaft, found {ps['motor_j']:g} and {ps['reduce_j']:g}")
+        raise HdhilsError(f"{ps.source}: motor_j, reduce_j: a motor clutch needs the motor and speed-up gear to "
+                          f"have an inertia to turn apart from the input shaft, found {ps['motor_j']:g} and "
+                          f"{ps['reduce_j']:g}")
     return DrivelineParams(
         dt=ps["stepsize"], g=ps["g"], mass_kg=ps["ms"], rd=ps["rd"], la=ps["la"], lb=ps["lb"], lc=ps["lc"],
         static_friction_nm=ps["SEISHI_masatu_tq"], cf1=ps["cf1"], j_engine=ps["j5"], cf5=ps["cf5"],

@@ -36,9 +36,9 @@ from numba import njit
 
 from hdhils.plant.driveline import (ACC_WHEEL, AH_OUT, DISTANCE_M, N_STATE, RESIST_N, RPM, SOC,  # noqa: F401
                                     STORAGE_LIMITED_S, STATE_COMPONENTS, V_TERMINAL, W_DIFF, W_ENGINE, W_INPUT, W_WHEEL,
-                                    NO_COUPLING, DrivelineParams, StorageParams, compile_storage, initial_state,
-                                    mechanics_step, overall_ratios, propeller_shaft_fields, roll, state_status,
-                                    status_error, storage_step, through_gear)
+                                    NO_COUPLING, PROPELLER_SHAFT, DrivelineParams, StorageParams, compile_storage,
+                                    initial_state, mechanics_step, overall_ratios, propeller_shaft_fields, roll,
+                                    state_status, status_error, storage_step, through_gear)
 from hdhils.plant.generator import KW, GeneratorParams, compile_generator, generator_power_w
 from hdhils.kernel import check_log_room, kernel, ramp
 from hdhils.plant.motor import MotorMaps, compile_motor_maps, motor_power_w
@@ -56,7 +56,7 @@ class SeriesPlant(NamedTuple):
 
 
 def compile_series(ps, *, generator_inertia: bool = False, ress: str = "battery",
-                   capacitor_soc: str = "voltage", propeller_shaft: bool = True) -> SeriesPlant:
+                   capacitor_soc: str = "voltage", propeller_shaft: bool = PROPELLER_SHAFT) -> SeriesPlant:
     """The kernel-ready records of a series parameter set (Attached Sheet 2 layout), with the
     battery or the capacitor (``RESS_change``, :func:`hdhils.plant.driveline.compile_storage`) and
     the propeller shaft ``k2``, ``c2`` between the reduction gear and the differential (Ch.1 §10-8)."""
