@@ -178,3 +178,24 @@ def test_a_table_on_a_common_axis_is_the_same_function(dim, seed):
     qs = _queries(rng, axes)
     np.testing.assert_allclose(Table("t", new_axes, on_axis(values, axes[dim], merged, dim)).lookup(*qs).values,
                                Table("t", axes, values).lookup(*qs).values, rtol=0, atol=RTOL * np.abs(values).max() * 10)
+
+
+def test_a_flat_last_axis_is_dropped_with_the_same_look_ups():
+    """without_flat_axis: tables that do not vary along their last axis keep its first point only,
+    and bilinear reads give the same numbers to the bit (2-D along2 and 1-point brackets); a table
+    that varies keeps the axis."""
+    from hdhils.maps import along2, bracket, without_flat_axis
+
+    rng = np.random.default_rng(7)
+    x, volt = np.array([0.0, 1000.0, 2500.0, 4000.0]), np.array([210.0, 290.0, 350.0])
+    flat = np.repeat(rng.normal(size=(4, 1)) * 100, 3, axis=1)
+    axis, (reduced,) = without_flat_axis(volt, flat)
+    assert axis.tolist() == [210.0] and reduced.shape == (4, 1)
+    read = njit(lambda v, ax, ay, q, r: along2(v, bracket(ax, q, CLAMP), bracket(ay, r, CLAMP)))
+    for q, r in zip(rng.uniform(-500, 4500, 200), rng.uniform(150, 400, 200)):
+        assert read(reduced, x, axis, q, r) == read(flat, x, volt, q, r)
+    varying = flat + np.array([0.0, 1.0, 2.0])
+    axis, (kept, same) = without_flat_axis(volt, varying, flat)
+    assert axis.tolist() == volt.tolist() and kept is varying and same is flat
+    # mid-grid by hand: half-way between 210 and 290 V is the mean of the two columns
+    assert read(varying, x, volt, 1000.0, 250.0) == pytest.approx(flat[1, 0] + 0.5)

@@ -90,3 +90,39 @@ def test_motor_fast_operating_point_matches_the_readable_pair():
             speed, volt, torque = rng.uniform(-500, 9500), rng.uniform(200, 360), sign * rng.uniform(0, 130)
             cmd, p, fast_cmd, fast_p = both(*args, tq, pw, speed, volt, torque)
             assert fast_cmd == pytest.approx(cmd, abs=1e-9) and fast_p == pytest.approx(p, abs=1e-6)
+
+
+def test_the_reference_motor_maps_are_read_without_their_flat_voltage_axis():
+    """Attached Sheet 1's motor maps do not vary with the voltage: the kernel's records keep one
+    voltage point (hdhils.maps.without_flat_axis) and read the same numbers, to the bit, as the
+    maps on their three voltages; a set whose maps do vary keeps the axis and reads between the
+    voltages (by hand: half-way between 210 and 290 V, the mean of the two power columns)."""
+    import numpy as np
+    from hdhils.params.paramset import ParameterSet
+    from hdhils.plant.motor import (MotorLimits, MotorMaps, compile_motor_limits, compile_motor_maps, motor_limits_nm,
+                                    motor_power_w)
+
+    ps = reference("parallel")
+    a = lambda name: np.ascontiguousarray(ps[name], dtype=float)  # noqa: E731
+    mm, m = compile_motor_maps(ps, 1.0), compile_motor_limits(ps)
+    assert mm.voltage_axis.tolist() == [210.0] and m.voltage_axis.tolist() == [210.0]
+    full = MotorMaps(a("motor_speed"), a("motor_ref"), a("motor_vol"), a("motor_tq_drive"), a("motor_tq_reduction"),
+                     a("motor_elepower_drive"), a("motor_elepower_reduction"), a("reiji"))
+    rep = lambda t: np.ascontiguousarray(np.repeat(t, 3, axis=-1))  # noqa: E731
+    full_limits = MotorLimits(m.speed_axis, a("motor_vol"), *(rep(t) for t in m[2:]))
+    power, limits = motor_power_w, motor_limits_nm
+    rng = np.random.default_rng(11)
+    for _ in range(300):
+        speed, volt, torque = rng.uniform(-500, 9500), rng.uniform(200, 360), rng.uniform(-130, 130)
+        assert power(mm, speed, volt, torque, True) == power(full, speed, volt, torque, True)
+        assert limits(m, speed, volt) == limits(full_limits, speed, volt)
+
+    volts = a("motor_vol")
+    values = dict(ps.items())
+    values["motor_elepower_drive"] = a("motor_elepower_drive") * volts / 290.0
+    varying = compile_motor_maps(ParameterSet("parallel", values, "varying.toml"), 1.0)
+    assert varying.voltage_axis.tolist() == volts.tolist()
+    i, j = 2, 5  # 2000 r/min, a 50 % command: the torque there gives that command exactly
+    torque = float(varying.tq_drive[i, j, 0])
+    by_hand = 0.5 * (varying.p_drive_w[i, j, 0] + varying.p_drive_w[i, j, 1])
+    assert power(varying, 2000.0, 250.0, torque, True) == pytest.approx(by_hand, rel=1e-12)

@@ -13,7 +13,9 @@ reads belong to the caller, which holds them for the whole call.
 """
 from numba import njit
 
-kernel = njit(cache=True, _nrt=False)
+# error_model "numpy": a float division by zero gives Inf or NaN, which the plants' state checks stop
+# at with the time and the component, instead of numba's test of every divisor (~1.5 % of a step)
+kernel = njit(cache=True, _nrt=False, error_model="numpy")
 
 
 @njit(cache=True, inline="always")

@@ -80,6 +80,8 @@ def along2(v, bx, by):
     """Bilinear ``v[i, j]`` on the intervals ``bx``, ``by`` of :func:`bracket`."""
     i0, i1, t, _ = bx
     j0, j1, u, _ = by
+    if j0 == j1:  # a one-point second axis (:func:`without_flat_axis`): linear along the first
+        return v[i0, j0] + t * (v[i1, j0] - v[i0, j0])
     a = v[i0, j0] + u * (v[i0, j1] - v[i0, j0])
     b = v[i1, j0] + u * (v[i1, j1] - v[i1, j0])
     return a + t * (b - a)
@@ -143,6 +145,17 @@ def interp3(x, y, z, v, qx, qy, qz, policy):
 def common_axis(*axes) -> np.ndarray:
     """The union of the points of several axes (for :func:`on_axis`)."""
     return np.unique(np.concatenate([np.asarray(a, dtype=np.float64) for a in axes]))
+
+
+def without_flat_axis(axis, *tables):
+    """``axis`` and the ``tables`` tabulated along it as their last dimension, reduced to its first
+    point when no table varies along it, else unchanged. The look-ups give the same numbers (a
+    value interpolated between equal ones is that value) with one interval fewer to find per
+    read: the reference sets' motor and generator maps do not depend on the voltage."""
+    axis = np.ascontiguousarray(axis, dtype=np.float64)
+    if all(np.all(t == t[..., :1]) for t in tables):
+        return axis[:1].copy(), tuple(np.ascontiguousarray(t[..., :1]) for t in tables)
+    return axis, tables
 
 
 def on_axis(values, axis, new_axis, dim: int = 0) -> np.ndarray:

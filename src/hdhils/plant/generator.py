@@ -22,7 +22,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from hdhils.maps import CLAMP, EXTRAPOLATE, bracket
+from hdhils.maps import CLAMP, EXTRAPOLATE, bracket, without_flat_axis
 
 KW = 1000.0
 
@@ -49,10 +49,11 @@ class GeneratorParams(NamedTuple):
 
 def compile_generator(ps) -> GeneratorParams:
     a = lambda name: np.ascontiguousarray(ps[name], dtype=np.float64)  # noqa: E731
-    maps = [a(n) for n in ("gen_tq_drive", "gen_tq_reduction", "gen_elepower_drive", "gen_elepower_reduction")]
+    voltage, maps = without_flat_axis(a("gen_vol"), *(a(n) for n in ("gen_tq_drive", "gen_tq_reduction",
+                                                                      "gen_elepower_drive", "gen_elepower_reduction")))
     torque_axis = a("gen_trq")
     zero = bool(torque_axis[0] == 0.0 and all(np.all(m[:, 0, :] == 0.0) for m in maps))
-    return GeneratorParams(a("gen_rpm"), torque_axis, a("gen_vol"), maps[0], maps[1], maps[2] * KW, maps[3] * KW,
+    return GeneratorParams(a("gen_rpm"), torque_axis, voltage, maps[0], maps[1], maps[2] * KW, maps[3] * KW,
                            float(ps["gen_gear_ratio"]), float(ps["gen_gear_efficiency"]), float(ps["tcg1"]),
                            float(ps["adj_GenASR_PID_P"]), float(ps["adj_GenASR_PID_I"]), float(ps["adj_GenASR_PID_D"]),
                            float(ps["denormalNumber"]), zero)

@@ -14,7 +14,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from hdhils.maps import CLAMP, along, along2, bracket, common_axis, interp3, on_axis
+from hdhils.maps import CLAMP, along, along2, bracket, common_axis, interp3, on_axis, without_flat_axis
 
 
 class MotorMaps(NamedTuple):
@@ -35,8 +35,10 @@ def compile_motor_maps(ps, power_unit_w: float) -> MotorMaps:
     ``power_unit_w`` 1 or 1000."""
     a = lambda name: np.ascontiguousarray(ps[name], dtype=np.float64)  # noqa: E731
     excitation = a("reiji") if "reiji" in ps else np.zeros_like(a("motor_speed"))  # Sheet 2 has none
-    return MotorMaps(a("motor_speed"), a("motor_ref"), a("motor_vol"), a("motor_tq_drive"), a("motor_tq_reduction"),
-                     a("motor_elepower_drive") * power_unit_w, a("motor_elepower_reduction") * power_unit_w, excitation)
+    voltage, maps = without_flat_axis(a("motor_vol"), a("motor_tq_drive"), a("motor_tq_reduction"),
+                                      a("motor_elepower_drive") * power_unit_w,
+                                      a("motor_elepower_reduction") * power_unit_w)
+    return MotorMaps(a("motor_speed"), a("motor_ref"), voltage, *maps, excitation)
 
 
 class MotorLimits(NamedTuple):
@@ -62,9 +64,10 @@ def compile_motor_limits(ps) -> MotorLimits:
         return on_axis(np.apply_along_axis(lambda line: np.interp(100.0, command, line), 1, a(name)),
                        a("motor_speed"), speed)
 
-    return MotorLimits(speed, a("motor_vol"), on_axis(a("motor_max_mtr_tq_lim"), a("motor_speed_max"), speed),
-                       on_axis(a("motor_max_reg_tq"), a("motor_speed_max"), speed), at_full("motor_tq_drive"),
-                       at_full("motor_tq_reduction"))
+    voltage, maps = without_flat_axis(a("motor_vol"), on_axis(a("motor_max_mtr_tq_lim"), a("motor_speed_max"), speed),
+                                      on_axis(a("motor_max_reg_tq"), a("motor_speed_max"), speed),
+                                      at_full("motor_tq_drive"), at_full("motor_tq_reduction"))
+    return MotorLimits(speed, voltage, *maps)
 
 
 @njit(cache=True, inline="always")
@@ -135,6 +138,8 @@ def operating_point(speed_axis, command_axis, voltage_axis, torque_map, power_ma
 @njit(cache=True, inline="always")
 def _bilinear(table, i0, i1, t, j, k0, k1, w):
     """table[i, j, k] interpolated at (i0..i1, t) and (k0..k1, w) for a fixed command column j."""
+    if k0 == k1:  # a one-point voltage axis (:func:`hdhils.maps.without_flat_axis`)
+        return table[i0, j, k0] + t * (table[i1, j, k0] - table[i0, j, k0])
     a = table[i0, j, k0] + w * (table[i0, j, k1] - table[i0, j, k0])
     b = table[i1, j, k0] + w * (table[i1, j, k1] - table[i1, j, k0])
     return a + t * (b - a)
