@@ -127,3 +127,22 @@ def test_an_injection_command_needs_the_cylinder_count():
     assert e.strokes_per_rev == 0.0  # Attached Sheet 2 has no cylinder
     with pytest.raises(ValueError, match="cylinder count"):
         command_throttle_pct(e, speed_interval(e, 1400.0), 1400.0, 40.0, COMMAND_MM3_ST)
+
+
+def test_a_torque_column_reads_the_map_at_its_throttle_to_the_bit():
+    """torque_column (the reference ECU's reads of the map at 0 %, 50 %, 100 %) gives map_torque_nm's
+    numbers exactly, at grid and mid-grid speeds and beyond the axis; by hand: Attached Sheet 1 at
+    1400 r/min, 50 % is 208 Nm (the exhaust-brake map's 63 Nm with the exhaust brake)."""
+    from hdhils.maps import along
+    from hdhils.plant.engine import map_torque_nm, torque_column
+
+    for e in (compile_engine(PS), compile_engine(PS, exhaust_brake=True)):
+        rng = np.random.default_rng(3)
+        for pct in (0.0, 35.0, 50.0, 100.0):
+            column = torque_column(e, pct)
+            for speed in np.concatenate([e.speed_axis, rng.uniform(-200.0, 4000.0, 200)]):
+                sb = speed_interval(e, speed)
+                assert along(column, sb) == map_torque_nm(e, sb, pct)
+    assert along(torque_column(compile_engine(PS), 50.0), speed_interval(compile_engine(PS), 1400.0)) == 208.0
+    e = compile_engine(PS, exhaust_brake=True)
+    assert along(torque_column(e, 50.0), speed_interval(e, 1400.0)) == 63.0

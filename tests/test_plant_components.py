@@ -25,6 +25,7 @@ def test_running_resistance_by_hand():
     assert running_resistance_n(0.0, 6000.0, 0.0, 0.0, theta, G) == pytest.approx(1176.563, rel=1e-6)
     # the kernel's form takes sin(theta) = s / sqrt(1 + s^2) for the slope s = 0.02
     assert gradient_sine(2.0) == pytest.approx(math.sin(math.atan(0.02)), rel=1e-15)
+    assert gradient_sine(0.0) == 0.0 and gradient_sine(-2.0) == -gradient_sine(2.0)
     assert sheet_load_n(0.0, 0.0, 0.0, 0.0, 6000.0, gradient_sine(2.0), G) == pytest.approx(1176.563, rel=1e-6)
 
 

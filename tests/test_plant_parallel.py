@@ -235,3 +235,20 @@ def test_propeller_shaft_carries_the_drive_at_its_twist_by_hand():
     propeller_nm = d.k_propeller * x[P.TWIST_PROPELLER] * d.nf  # the twist is kept at wheel speed
     assert propeller_nm == pytest.approx(resist_nm / d.nf / d.diff_eff, rel=1e-6)
     assert x[P.W_DIFF] == pytest.approx(x[P.W_WHEEL], rel=1e-9) and x[P.W_GEAR_OUT] == pytest.approx(x[P.W_WHEEL])
+
+
+def test_the_plant_remembers_the_gear_index_and_refuses_a_gear_off_the_axis():
+    """The step keeps the gear's index on shift_p (x[GEAR_INDEX]) and looks it up again at a change:
+    the ratio follows the new gear (3rd at 40 km/h: the input turns at 40 / 3.6 / rd x nf / gear_rate),
+    and a shift position that is not on the axis stops the kernel."""
+    p = P.compile_parallel(PS)
+    x = P.initial_state(p, 60.0, 2.0, speed_kmh=40.0)
+    assert x[P.GEAR_INDEX] == -1.0
+    _run(p, x, _inputs(shift=2.0), 0.01, log_every=1)
+    assert p.drive.shift_axis[int(x[P.GEAR_INDEX])] == 2.0
+    _run(p, x, _inputs(shift=3.0), 0.5, log_every=1)
+    k = int(x[P.GEAR_INDEX])
+    assert p.drive.shift_axis[k] == 3.0 and x[P.GEAR_LOCKED] == 1.0
+    assert x[P.W_INPUT] == pytest.approx(x[P.W_GEAR_OUT] * PS["nf"] / PS["gear_rate"][k], rel=1e-12)
+    with pytest.raises(ValueError, match="not on the shift_p axis"):
+        _run(p, x, _inputs(shift=7.5), 0.01, log_every=1)

@@ -52,7 +52,8 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from hdhils.plant.engine import idle_speed_rpm, map_torque_nm, throttle_for_torque_pct
+from hdhils.maps import along
+from hdhils.plant.engine import EngineParams, compile_engine, throttle_for_torque_pct, torque_column
 
 
 # Not from Attached Sheet 3 (45 s never leave 45-60 %): on long cycles the motor assists only above
@@ -84,16 +85,26 @@ class EcuParams(NamedTuple):
     charge_nm_per_pct: float
     charge_max_nm: float
     matched_shifts: bool
+    # the engine's torque map at 0 %, at throttle_pct and at 100 % on the engine record's speed axis
+    # (:func:`hdhils.plant.engine.torque_column`): the map's reads at fixed throttles every step
+    engine_at_zero_nm: np.ndarray
+    engine_at_set_nm: np.ndarray
+    engine_at_full_nm: np.ndarray
 
 
-def ecu_params(ps, *, matched_shifts: bool = True, idle_rpm: float | None = None) -> EcuParams:
-    """The ECU's constants; ``idle_rpm``: the engine's idle speed (by default the set's,
-    :func:`hdhils.plant.engine.idle_speed_rpm`; with an ``Idl_rpm_adjust``, the engine record's)."""
-    return EcuParams(np.array([20.0, 30.0, 40.0, 50.0]), np.array([2.0, 3.0, 4.0, 5.0, 6.0]), 15.0, 50.0, 85.0,
+THROTTLE_PCT = 50.0  # Attached Sheet 3: the engine runs at 50 % while driving
+
+
+def ecu_params(ps, *, matched_shifts: bool = True, engine: EngineParams | None = None) -> EcuParams:
+    """The ECU's constants for the compiled ``engine`` (by default the set's engine with Table 4's
+    switches, :func:`hdhils.plant.engine.compile_engine`): its idle speed and torque map."""
+    e = compile_engine(ps) if engine is None else engine
+    return EcuParams(np.array([20.0, 30.0, 40.0, 50.0]), np.array([2.0, 3.0, 4.0, 5.0, 6.0]), 15.0, THROTTLE_PCT, 85.0,
                      float(ps["ch_time_tm_MT"]), 30.0, 500.0, 0.5, 3000.0,
-                     idle_speed_rpm(ps) if idle_rpm is None else float(idle_rpm),
+                     e.idle_rpm,
                      SOC_WINDOW_PCT[0], SOC_WINDOW_PCT[1], GEAR_DWELL_S,
-                     ANTI_JERK_NMS, CHARGE_BELOW_PCT, CHARGE_NM_PER_PCT, CHARGE_MAX_NM, matched_shifts)
+                     ANTI_JERK_NMS, CHARGE_BELOW_PCT, CHARGE_NM_PER_PCT, CHARGE_MAX_NM, matched_shifts,
+                     torque_column(e, 0.0), torque_column(e, THROTTLE_PCT), torque_column(e, 100.0))
 
 
 # ECU state
@@ -137,7 +148,7 @@ def ecu_step(q, e, c, force_n, v_kmh, v_ref_kmh, ne_rpm, ne_b, ni_rpm, twist_rat
         need_input = wheel_nm * eff / ratio if ratio > 0.0 else 0.0  # the wheel drives the input side
     hard_braking = False
     if force_n <= 0.0:
-        hard_braking = need_input <= map_torque_nm(e, ne_b, 0.0)  # the friction
+        hard_braking = need_input <= along(q.engine_at_zero_nm, ne_b)  # the friction
     # clutch
     if c[C_SHIFT_TIMER] > 0.0:
         c[C_SHIFT_TIMER] -= dt
@@ -176,12 +187,12 @@ def ecu_step(q, e, c, force_n, v_kmh, v_ref_kmh, ne_rpm, ne_b, ni_rpm, twist_rat
                 charge_nm = min(q.charge_nm_per_pct * max(q.charge_below_pct - soc_pct, 0.0), q.charge_max_nm,
                                 motor_max_regen_nm)
                 need_engine = need_input + charge_nm * motor_ratio / reduce_eff
-                at_set = map_torque_nm(e, ne_b, q.throttle_pct)
+                at_set = along(q.engine_at_set_nm, ne_b)
                 shortfall = need_input - engine_at_input - assist_max * motor_ratio * reduce_eff
                 if need_engine < at_set:
                     throttle = throttle_for_torque_pct(e, ne_b, need_engine)  # load following
                 elif shortfall > 0.0:
-                    full = map_torque_nm(e, ne_b, 100.0)
+                    full = along(q.engine_at_full_nm, ne_b)
                     if full > engine_at_input:
                         throttle += (100.0 - q.throttle_pct) * min(shortfall / (full - engine_at_input), 1.0)
         motor_nm = (need_input - engine_at_input) / (motor_ratio * reduce_eff)

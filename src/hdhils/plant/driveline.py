@@ -200,12 +200,12 @@ def open_voltage_v(b: StorageParams, soc_pct: float) -> float:
 # capacitor's charging voltage)
 W_ENGINE, W_INPUT, W_WHEEL, SOC, V_TERMINAL, CLUTCH_LOCKED, GEAR_LOCKED, GEAR_PREV, DISTANCE_M, AH_OUT, \
     W_DIFF, TWIST_DRIVE_SHAFT, ACC_WHEEL, RESIST_N, CLUTCH_NM, STORAGE_LIMITED_S, TWIST_CLUTCH, W_GEAR_OUT, \
-    TWIST_PROPELLER, W_MOTOR, MOTOR_CLUTCH_LOCKED, N_STATE = range(22)
+    TWIST_PROPELLER, W_MOTOR, MOTOR_CLUTCH_LOCKED, GEAR_INDEX, N_STATE = range(23)
 STATE_COMPONENTS = ("engine speed", "transmission input speed", "vehicle (wheel) speed", "storage SOC",
                     "storage voltage", "clutch", "gear", "gear", "vehicle distance", "storage coulomb count",
                     "differential speed", "drive shaft twist", "vehicle acceleration", "running resistance",
                     "clutch torque", "storage limit time", "clutch spring twist", "transmission output speed",
-                    "propeller shaft twist", "motor speed", "motor clutch")
+                    "propeller shaft twist", "motor speed", "motor clutch", "gear")
 
 
 def initial_state(b: StorageParams, soc_pct: float, shift_p: float) -> np.ndarray:
@@ -214,6 +214,7 @@ def initial_state(b: StorageParams, soc_pct: float, shift_p: float) -> np.ndarra
     x[SOC] = soc_pct
     x[V_TERMINAL] = open_voltage_v(b, soc_pct)
     x[GEAR_PREV] = shift_p
+    x[GEAR_INDEX] = -1.0  # not yet looked up
     x[GEAR_LOCKED] = 1.0
     x[MOTOR_CLUTCH_LOCKED] = 1.0
     return x
@@ -257,6 +258,15 @@ def gear_index(axis, shift):
         if axis[k] == shift:
             return k
     return -1
+
+
+@njit(cache=True, inline="always")
+def gear_of(axis, x, shift):
+    """:func:`gear_index` of ``shift``, the last step's while the gear stays (``x[GEAR_INDEX]``, kept
+    by the plant's step): the search of the axis, twice a step, was ~2 % of a closed-loop step."""
+    if shift == x[GEAR_PREV] and x[GEAR_INDEX] >= 0.0:
+        return int(x[GEAR_INDEX])
+    return gear_index(axis, shift)
 
 
 @njit(cache=True, inline="always")

@@ -138,6 +138,15 @@ def map_torque_nm(e, sb, throttle_pct):
     return along2(e.torque_map, sb, bracket(e.cmd_axis, throttle_pct, CLAMP))
 
 
+def torque_column(e: EngineParams, throttle_pct: float) -> np.ndarray:
+    """The torque map at a fixed throttle along the speed axis: ``along(column, sb)`` is
+    :func:`map_torque_nm` at that throttle to the bit (the same operations, the throttle's interval
+    found once), for a controller that reads the map at fixed throttles every step."""
+    j0, j1, u, _ = bracket(e.cmd_axis, throttle_pct, CLAMP)
+    v = e.torque_map
+    return np.ascontiguousarray(v[:, j0] + u * (v[:, j1] - v[:, j0]))
+
+
 @njit(cache=True, inline="always")
 def throttle_for_torque_pct(e, sb, torque_nm):
     """The throttle [%] at which the torque map gives ``torque_nm`` at the speed interval ``sb``

@@ -41,11 +41,11 @@ from typing import NamedTuple
 from hdhils.errors import HdhilsError
 from hdhils.kernel import check_log_room, kernel, ramp
 from hdhils.plant.driveline import (ACC_WHEEL, AH_OUT, CLUTCH_LOCKED, CLUTCH_NM, DISTANCE_M,  # noqa: F401
-                                   GEAR_LOCKED, GEAR_PREV, MOTOR_CLUTCH_LOCKED, N_STATE, NO_COUPLING, PROPELLER_SHAFT,
+                                   GEAR_INDEX, GEAR_LOCKED, GEAR_PREV, MOTOR_CLUTCH_LOCKED, N_STATE, NO_COUPLING, PROPELLER_SHAFT,
                                    RESIST_N, RPM, SOC, STATE_COMPONENTS, STORAGE_LIMITED_S, TWIST_CLUTCH,
                                    TWIST_DRIVE_SHAFT, TWIST_PROPELLER, V_TERMINAL, W_DIFF, W_ENGINE, W_GEAR_OUT,
                                    W_INPUT, W_MOTOR, W_WHEEL, DrivelineParams, StorageParams, compile_storage,
-                                   gear_index, mechanics_step, motor_at_input, overall_ratios, propeller_shaft_fields,
+                                   gear_index, gear_of, mechanics_step, motor_at_input, overall_ratios, propeller_shaft_fields,
                                    roll, state_status, status_error, storage_step, through_gear)
 from hdhils.plant.driveline import initial_state as at_rest
 from hdhils.plant.motor import MotorMaps, compile_motor_maps, motor_power_w
@@ -175,12 +175,13 @@ def powertrain_step(p, b, mm, x, t_e, t_m, motor_on, shift, clutch_pct, brake_n,
     motor clutch's stroke ``motor_clutch_pct`` (read only with a motor clutch);
     ``out_row`` gets the outputs if ``write``. Returns 0, or 1 + the index of the first state that
     became NaN or Inf (the step is then void)."""
-    k = gear_index(p.shift_axis, shift)
+    k = gear_of(p.shift_axis, x, shift)
     if k < 0:
         raise ValueError("shift position not on the shift_p axis")
     if shift != x[GEAR_PREV]:
         x[GEAR_LOCKED] = 0.0  # a new gear is synchronised first
         x[GEAR_PREV] = shift
+    x[GEAR_INDEX] = k
     status = mechanics_step(p, x, t_e, t_m, k, clutch_pct, brake_n, slope_pct, motor_clutch_pct)
     if status:
         return status

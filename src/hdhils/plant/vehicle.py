@@ -26,6 +26,8 @@ def gradient_sine(koubai_pct):
     """sin(theta) of the slope input ``koubai`` [%]: sin(atan(s)) = s / sqrt(1 + s^2), s = koubai / 100
     (the same number as ``math.sin(gradient_rad(koubai_pct))`` to rounding, without the two
     transcendental calls, a tenth of the power train's step)."""
+    if koubai_pct == 0.0:  # a level road (the cycles'): no division and root every step
+        return 0.0
     slope = koubai_pct / 100.0
     return slope / math.sqrt(1.0 + slope * slope)
 

@@ -49,7 +49,7 @@ def run_closed_loop(plant, e, m, mc, q, d, pd, x, es, cs, ms, integral, ref_t0, 
             gear = scheduled_gear(q, cs, held_uniform(ref_t0, ref_step, ref_gear, t))
         else:
             gear = choose_gear(q, cs, v_kmh, p.dt)
-        k = P.gear_index(p.shift_axis, gear)
+        k = P.gear_of(p.shift_axis, x, gear)
         ratio = p.ratio[k]
         eff = p.tm_eff[k] * p.diff_eff
         ne = x[P.W_ENGINE] * P.RPM
@@ -125,7 +125,7 @@ def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | 
     trace = checked_trace(p.dt, ref_time_s, ref_speed_kmh, grade_pct, log_rate_hz)
     e, m, d = compile_engine(ps, **(engine_switches or {})), compile_motor_limits(ps), \
         driver_params(ps, **(driver_options or {}))
-    q = ecu_params(ps, matched_shifts=matched_shifts, idle_rpm=e.idle_rpm)
+    q = ecu_params(ps, matched_shifts=matched_shifts, engine=e)
     mc, ms = motor_control(ps, **(motor_switches or {})), motor_control_state()
     soc = initial_soc_pct(ps, ress) if soc_pct is None else soc_pct
     check_initial_soc(soc)
