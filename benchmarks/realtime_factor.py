@@ -9,7 +9,10 @@ timings on a shared machine, whose single runs here vary by up to 40 %), compile
 first short run (compiling, or loading the compiled cache), excluded from the factor. The target
 of the model issues is >= 3000x on one core of this machine.
 
-Measured here (2 cores, 2026-12-14, --repeat 10): parallel best 2806-2814x, median 2799-2808x (the
+Measured here (2 cores, 2026-12-15, --repeat 10, three runs): parallel best 3075-3144x, median
+3025-3128x, series best 4500x, median 4469x since the motor's maps are read without their flat
+voltage axis, the gear's index is kept and the ECU's fixed-throttle reads are precomputed
+(docs/parallel_model_notes.md, session 7); 2026-12-14: parallel best 2806-2814x, median 2799-2808x (the
 same run varies by 5 % from one minute to the next); series best 4152x, median 4145x with the driver
 tuning of session 6 (3490x / 3456x in the same process with the one before: the closer driver leaves
 the loop less work), 3442-3514x / 3350-3455x of session 5 since the generator's maps are skipped at no torque

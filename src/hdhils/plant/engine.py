@@ -141,8 +141,13 @@ def map_torque_nm(e, sb, throttle_pct):
 def torque_column(e: EngineParams, throttle_pct: float) -> np.ndarray:
     """The torque map at a fixed throttle along the speed axis: ``along(column, sb)`` is
     :func:`map_torque_nm` at that throttle to the bit (the same operations, the throttle's interval
-    found once), for a controller that reads the map at fixed throttles every step."""
-    j0, j1, u, _ = bracket(e.cmd_axis, throttle_pct, CLAMP)
+    found once), for a controller that reads the map at fixed throttles every step. The interval is
+    :func:`hdhils.maps.bracket`'s, found here without calling compiled code (loading it from the
+    cache would cost a run ~0.5 s)."""
+    axis = e.cmd_axis
+    j0 = int(min(max(np.searchsorted(axis, throttle_pct, side="right") - 1, 0), max(axis.size - 2, 0)))
+    j1 = min(j0 + 1, axis.size - 1)
+    u = 0.0 if j1 == j0 else min(max((throttle_pct - axis[j0]) / (axis[j1] - axis[j0]), 0.0), 1.0)
     v = e.torque_map
     return np.ascontiguousarray(v[:, j0] + u * (v[:, j1] - v[:, j0]))
 
