@@ -41,12 +41,13 @@ from typing import NamedTuple
 from hdhils.errors import HdhilsError
 from hdhils.kernel import check_log_room, kernel, ramp
 from hdhils.plant.driveline import (ACC_WHEEL, AH_OUT, CLUTCH_LOCKED, CLUTCH_NM, DISTANCE_M,  # noqa: F401
-                                   GEAR_INDEX, GEAR_LOCKED, GEAR_PREV, MOTOR_CLUTCH_LOCKED, N_STATE, NO_COUPLING, PROPELLER_SHAFT,
-                                   RESIST_N, RPM, SOC, STATE_COMPONENTS, STORAGE_LIMITED_S, TWIST_CLUTCH,
-                                   TWIST_DRIVE_SHAFT, TWIST_PROPELLER, V_TERMINAL, W_DIFF, W_ENGINE, W_GEAR_OUT,
-                                   W_INPUT, W_MOTOR, W_WHEEL, DrivelineParams, StorageParams, compile_storage,
-                                   gear_index, gear_of, mechanics_step, motor_at_input, overall_ratios, propeller_shaft_fields,
-                                   roll, state_status, status_error, storage_step, through_gear)
+                                   GEAR_INDEX, GEAR_LOCKED, GEAR_PREV, MOTOR_CLUTCH_LOCKED, N_STATE, NO_COUPLING,
+                                   PROPELLER_SHAFT, RESIST_N, RPM, SOC, STATE_COMPONENTS, STORAGE_LIMITED_S,
+                                   TWIST_CLUTCH, TWIST_DRIVE_SHAFT, TWIST_PROPELLER, V_TERMINAL, W_DIFF, W_ENGINE,
+                                   W_GEAR_OUT, W_INPUT, W_MOTOR, W_WHEEL, DrivelineParams, StorageParams,
+                                   compile_storage, gear_index, gear_of, mechanics_step, motor_at_input,
+                                   overall_ratios, propeller_shaft_fields, roll, state_status, status_error,
+                                   storage_step, through_gear)
 from hdhils.plant.driveline import initial_state as at_rest
 from hdhils.plant.motor import MotorMaps, compile_motor_maps, motor_power_w
 
