@@ -102,8 +102,8 @@ def test_cli_simulate_on_the_capacitor(tmp_path):
 
 
 @pytest.mark.parametrize("soc, ress, message", [
-    ("150", "battery", "initial SOC: expected 0-100 %, found 150"),
-    ("-5", "capacitor", "initial SOC: expected 0-100 %, found -5"),
+    ("150", "battery", "argument --soc: expected a number >= 0 and <= 100, found '150'"),
+    ("-5", "capacitor", "argument --soc: expected a number >= 0 and <= 100, found '-5'"),
     ("0", "capacitor", "the storage's terminal voltage fell to 0 V"),  # an empty capacitor: 0 V
 ])
 def test_an_impossible_initial_charge_is_a_clear_error(tmp_path, soc, ress, message):

@@ -85,7 +85,8 @@ def test_import_m_error_leaves_no_output(tmp_path):
 
 def test_unknown_set_name_and_missing_folder():
     assert_user_error(hdhils("params", "show", "hybrid"), "hybrid: no such file")
-    assert_user_error(hdhils("params", "export-m", "parallel", "-o", "/nonexistent/dir"), "no such folder")
+    assert_user_error(hdhils("params", "export-m", "parallel", "-o", "/nonexistent/dir"),
+                      "the folder /nonexistent does not exist")
 
 
 def test_hermite_cli_writes_table_and_refuses_bad_data(tmp_path):

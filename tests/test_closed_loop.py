@@ -150,8 +150,8 @@ def test_the_driver_models_tuning_from_the_command_line(tmp_path):
     default = simulate(PS, t, np.minimum(t, 5) * 4)
     assert data["Speed_Out"] == pytest.approx(run.channels["Speed_Out"], abs=1e-4)  # the CSV's 4 decimals
     assert np.abs(run.channels["driver_force_N"] - default.channels["driver_force_N"]).max() > 100.0
-    for args, words in ((["--driver-response-s", "0"], ["--driver-response-s", "> 0 s", "found 0"]),
-                        (["--driver-preview-s", "-1"], ["--driver-preview-s", "0-5 s"])):
+    for args, words in ((["--driver-response-s", "0"], ["--driver-response-s", "> 0", "found '0'"]),
+                        (["--driver-preview-s", "-1"], ["--driver-preview-s", ">= 0 and <= 5"])):
         assert_user_error(hdhils("simulate", "parallel", "--cycle", cycle, *args, "-o", tmp_path / "bad.csv"), *words)
     commands = tmp_path / "c.csv"
     commands.write_text("time_s,accelerator_pct,brake_pct\n0,10,0\n1,10,0\n")

@@ -111,7 +111,7 @@ def test_fuel_economy_bad_input(tmp_path):
     wrong.write_text(user_file.read_text().replace('model = "parallel"', 'model = "mild-hybrid"', 1))
     assert_user_error(hdhils("fuel-economy", wrong, "--category", "T5", "--report", report),
                       "wrong.toml:3: meta.model: expected one of 'parallel', 'series', found 'mild-hybrid'")
-    assert_user_error(hdhils("fuel-economy", "--jobs", "0", "--report", report), "--jobs: expected")
+    assert_user_error(hdhils("fuel-economy", "--jobs", "0", "--report", report), "--jobs: expected a whole number >= 1")
     assert not report.exists()
 
 

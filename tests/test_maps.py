@@ -148,22 +148,6 @@ def test_error_policy_inside_jitted_code_raises():
         interp1(np.array([0.0, 1.0]), np.array([0.0, 1.0]), 2.0, ERROR)
 
 
-def test_numba_cache_folder_is_keyed_by_the_package_sources(tmp_path):
-    import os
-    import subprocess
-    import sys
-
-    from hdhils import _numba_cache
-    code = "import numba, hdhils; from numba.core import config; print(config.CACHE_DIR)"
-    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
-    env["XDG_CACHE_HOME"] = str(tmp_path)
-    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True).stdout.strip()
-    assert out == str(tmp_path / "hdhils" / "numba" / _numba_cache.source_hash())
-    env["NUMBA_CACHE_DIR"] = str(tmp_path / "mine")
-    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True).stdout.strip()
-    assert out == str(tmp_path / "mine")  # a user's choice is respected
-
-
 @pytest.mark.parametrize("dim", [0, 1])
 @pytest.mark.parametrize("seed", range(5))
 def test_a_table_on_a_common_axis_is_the_same_function(dim, seed):

@@ -119,7 +119,7 @@ def test_motor_clutch_from_the_driver_file(tmp_path):
 
 @pytest.mark.parametrize("args, words", [
     (["series", "--cycle", "je05", "--motor-clutch-nm", "300"], ["series model has no motor clutch"]),
-    (["parallel", "--cycle", "je05", "--motor-clutch-nm", "0"], ["motor clutch capacity", "> 0 Nm", "found 0"]),
+    (["parallel", "--cycle", "je05", "--motor-clutch-nm", "0"], ["argument --motor-clutch-nm", "> 0", "found '0'"]),
 ])
 def test_bad_motor_clutch_options(tmp_path, args, words):
     out = tmp_path / "run.csv"

@@ -9,13 +9,14 @@ import argparse
 import json
 import math
 import sys
+import textwrap
 from pathlib import Path
 
 import numpy as np
 
 from hdhils import __version__
 from hdhils.errors import HdhilsError, ValidationError
-from hdhils.fileio import write_files_atomically
+from hdhils.fileio import check_outputs, write_files_atomically
 
 
 def _summary(ps, name: str) -> str:
@@ -63,6 +64,7 @@ def cmd_params_validate(args) -> int:
 def cmd_params_import_m(args) -> int:
     from hdhils.params import dumps_toml, import_m
 
+    check_outputs([args.output])
     ps, notes = import_m(args.file, args.model)
     for note in notes:
         print(f"note: {note}", file=sys.stderr)
@@ -74,6 +76,7 @@ def cmd_params_import_m(args) -> int:
 def cmd_params_export_m(args) -> int:
     from hdhils.params import export_m, load
 
+    check_outputs(folders=[args.output])
     ps = load(args.set, args.model)
     for path in export_m(ps, args.output):
         print(f"wrote {path}")
@@ -95,6 +98,7 @@ def cmd_params_diff(args) -> int:
 def cmd_hermite(args) -> int:
     from hdhils.hermite import RECOMMENDED_GRID, hermite_table, parse_grid, read_points, table_csv
 
+    check_outputs([args.output])
     x, y, z, rows = read_points(args.points, args.x, args.y, args.z)
     x_grid, y_grid = parse_grid(args.x_grid, "--x-grid"), parse_grid(args.y_grid, "--y-grid")
     table = hermite_table(x, y, z, x_grid, y_grid, extrapolate=args.extrapolate,
@@ -126,17 +130,24 @@ def cmd_signals(args) -> int:
 
 def cmd_check(args) -> int:
     from hdhils.procedures import operation_check as oc
+    from hdhils.progress import Progress
 
+    check_outputs([args.csv, args.json])
+    progress = Progress()
     if args.results is not None:
-        time_s, channels = oc.read_results_csv(args.results)
+        time_s, channels = oc.read_results(args.results, args.model)
     elif args.mode == "replay":
         from hdhils.procedures import replay
 
+        progress.update(f"running the {args.model} model on Attached Sheet {3 if args.model == 'parallel' else 4}'s "
+                        "recorded torques (replay)")
         time_s, channels = (replay.run_parallel_replay if args.model == "parallel" else replay.run_series_replay)()
     else:
         from hdhils.procedures import sils
 
+        progress.update(f"running the {args.model} model with its reference ECU and the driver (SILS)")
         time_s, channels = (sils.run_parallel_sils if args.model == "parallel" else sils.run_series_sils)()
+    progress.clear()
     check = oc.check_results(args.model, time_s, channels, include_initial_row=args.include_initial_row)
     files = {}
     if args.csv:
@@ -165,35 +176,43 @@ def cmd_category(args) -> int:
 def cmd_fuel_calc(args) -> int:
     from hdhils.params import load
     from hdhils.procedures.fuel import fuel_from_operating_points
-    from hdhils.procedures.operation_check import read_results_csv
+    from hdhils.procedures.reference_results import TIME
+    from hdhils.records import read_record
 
     ps = load(args.vehicle)
-    time_s, cols = read_results_csv(args.run)
-
-    def column(label, option, wanted, candidates, required=True):
-        names = [wanted] if wanted else candidates
-        for name in names:
-            if name in cols:
-                return cols[name]
-        if required:
-            raise HdhilsError(f"{args.run}:1: no {label} column ({' or '.join(names)}); give {option}")
-        return None
-
+    run = read_record(args.run, time_names=("time_s", TIME))
+    names = lambda wanted, candidates: [wanted] if wanted else candidates  # noqa: E731
+    speed = run.column("vehicle speed", names(args.vehicle_speed_col, ["Speed_Out", "Vehicle_Speed", "Speed Out",
+                                                                       "Vehicle Speed", "speed_kmh"]),
+                       "--vehicle-speed-col", required=False)
     result = fuel_from_operating_points(
-        ps, time_s, column("engine speed", "--speed-col", args.speed_col,
-                           ["Ne_rpm_Out", "Ne_out", "Ne out", "Eng_Ne", "Ne_rpm Out"]),
-        column("engine torque", "--torque-col", args.torque_col, ["Eng_Tq", "EgDriveTq", "Eng Tq", "EgDrive Tq"]),
-        column("vehicle speed", "--vehicle-speed-col", args.vehicle_speed_col,
-               ["Speed_Out", "Vehicle_Speed", "Speed Out", "Vehicle Speed", "speed_kmh"], required=False))
-    doc = {"fuel_l": result.fuel_l, "distance_km": result.distance_km, "km_per_l": result.km_per_l,
-           "duration_s": result.duration_s, "points": result.points, "points_outside_map": result.points_outside_map}
+        ps, run.time_s,
+        run.column("engine speed", names(args.speed_col, ["Ne_rpm_Out", "Ne_out", "Ne out", "Eng_Ne", "Ne_rpm Out"]),
+                   "--speed-col"),
+        run.column("engine torque", names(args.torque_col, ["Eng_Tq", "EgDriveTq", "Eng Tq", "EgDrive Tq"]),
+                   "--torque-col"),
+        speed)
+    known = speed is not None  # without a vehicle speed the distance, and so km/L, is unknown: no number
+    doc = {"fuel_l": result.fuel_l, "distance_km": result.distance_km if known else None,
+           "km_per_l": result.km_per_l if known else None, "duration_s": result.duration_s,
+           "points": result.points, "points_outside_map": result.points_outside_map, "method": FUEL_CALC_METHOD}
     if args.json:
         print(json.dumps(doc, indent=1))
     else:
         print(f"fuel efficiency calculation (Ch.1 §2, Ch.3 §3-5) on {args.run} with the fuel map of {ps.source}")
         for key, value in doc.items():
-            print(f"  {key:<20} {value:.6g}" if isinstance(value, float) else f"  {key:<20} {value}")
+            if value is None:
+                value = "unknown: the run has no vehicle speed column (give --vehicle-speed-col)"
+            if key != "method":
+                print(f"  {key:<20} {value:.6g}" if isinstance(value, float) else f"  {key:<20} {value}")
+        print(textwrap.fill(f"note: {FUEL_CALC_METHOD}", 100, subsequent_indent="  "))
     return 0
+
+
+# what fuel-calc's figure is, beside simulate's (docs/fuel_economy.md, "Two fuel figures of one run")
+FUEL_CALC_METHOD = ("the fuel efficiency calculation-assisting program (Ch.1 §2): the fuel map read at the "
+                    "engine speed and torque logged every 0.1 s, the procedure's figure; hdhils simulate's "
+                    "'fuel' integrates the engine model's fuel flow at every 0.5 ms step")
 
 
 def _check_ecu(ps, ecu: str | None) -> None:
@@ -207,15 +226,12 @@ def _check_ecu(ps, ecu: str | None) -> None:
 
 
 def _driver_options(args) -> dict:
-    """The driver model's tuning from ``--driver-response-s`` / ``--driver-preview-s``, checked."""
+    """The driver model's tuning from ``--driver-response-s`` / ``--driver-preview-s`` (their ranges
+    checked when the command line is read)."""
     driver = {}
     if args.driver_response_s is not None:
-        if not (math.isfinite(args.driver_response_s) and args.driver_response_s > 0.0):
-            raise HdhilsError(f"--driver-response-s: expected a time > 0 s, found {args.driver_response_s:g}")
         driver["response_s"] = args.driver_response_s
     if args.driver_preview_s is not None:
-        if not 0.0 <= args.driver_preview_s <= 5.0:
-            raise HdhilsError(f"--driver-preview-s: expected 0-5 s, found {args.driver_preview_s:g}")
         driver["preview_s"] = args.driver_preview_s
     if driver and args.driver_file:
         raise HdhilsError("--driver-response-s, --driver-preview-s: the driver file replaces the driver model")
@@ -225,15 +241,19 @@ def _driver_options(args) -> dict:
 def cmd_simulate(args) -> int:
     from hdhils.cycles import load_cycle
     from hdhils.params import load
-    from hdhils.csvio import columns_csv, columns_parquet
+    from hdhils.csvio import columns_csv, columns_parquet, parquet_writer
+    from hdhils.progress import Progress
     from hdhils.sim import simulator
 
-    simulate = simulator(args.model)
-    ps = load(args.vehicle or args.model, args.model)
-    _check_ecu(ps, args.ecu)
     out = Path(args.output)
     if out.suffix.lower() not in (".csv", ".parquet"):
         raise HdhilsError(f"{out}: expected a .csv or .parquet output file")
+    check_outputs([out])
+    if out.suffix.lower() == ".parquet":
+        parquet_writer()  # refused now if pyarrow is missing, not after the run
+    simulate = simulator(args.model)
+    ps = load(args.vehicle or args.model, args.model)
+    _check_ecu(ps, args.ecu)
     options = {"fluid_coupling": True} if args.fluid_coupling else {}
     if args.fluid_coupling and args.model != "parallel":
         raise HdhilsError("--fluid-coupling: the series model has no clutch or coupling between engine and wheels")
@@ -256,7 +276,13 @@ def cmd_simulate(args) -> int:
     else:
         cycle = load_cycle(args.cycle)
         name, source = cycle.name, cycle.source
-        run = simulate(ps, cycle.time_s, cycle.speed_kmh, **options)
+        progress = Progress()
+        stage = f"simulating {cycle.name} ({cycle.duration_s:g} s) with the {args.model} model"
+        try:
+            run = simulate(ps, cycle.time_s, cycle.speed_kmh, **options,
+                           progress=lambda f: progress.update(stage, "", f"{cycle.name}: {f * 100:3.0f} %"))
+        finally:
+            progress.clear()
     if out.suffix.lower() == ".parquet":
         content = columns_parquet("time_s", run.time_s, run.channels,
                                   {"hdhils_model": args.model, "hdhils_vehicle": ps.source, "hdhils_cycle": source})
@@ -265,23 +291,22 @@ def cmd_simulate(args) -> int:
     write_files_atomically({out: content})
     distance = run.channels["Distance"][-1]
     limited = f" ({run.storage_limited_s:.1f} s at its limit)" if run.storage_limited_s > 0.0 else ""
-    print(f"{name}: {run.time_s[-1] - run.time_s[0]:.1f} s, {distance:.3f} km, fuel {run.fuel_l:.4f} L, "
-          f"{args.ress} {run.delta_ah:+.4f} Ah{limited}; wrote {out} ({len(run.time_s)} rows at {args.log_rate:g} Hz)")
+    print(f"{name}: {run.time_s[-1] - run.time_s[0]:.1f} s, {distance:.3f} km, fuel {run.fuel_l:.4f} L "
+          f"(the engine model's flow; the procedure's figure: hdhils fuel-calc), {args.ress} "
+          f"{run.delta_ah:+.4f} Ah{limited}; wrote {out} ({len(run.time_s)} rows at {args.log_rate:g} Hz)")
     return 0
 
 
-def _progress_printer():
-    """A one-line progress display on a terminal (stderr), silent when stderr is not one."""
-    if not sys.stderr.isatty():
-        return None, lambda: None
+def _soc_search_progress():
+    """The fuel-economy display: every mode's SOC-search run and its share done."""
+    from hdhils.progress import Progress
 
-    status = {}  # the modes run side by side: one entry each
+    progress = Progress()
 
     def show(mode, run, fraction):
-        status[mode] = f"{mode} run {run + 1} {fraction * 100:3.0f} %"
-        print("\r  SOC search: " + ", ".join(status.values()) + "   ", end="", file=sys.stderr, flush=True)
+        progress.update(f"{mode} mode: SOC search run {run + 1}", mode, f"{mode} run {run + 1} {fraction * 100:3.0f} %")
 
-    return show, lambda: print("\r" + " " * 79 + "\r", end="", file=sys.stderr, flush=True)
+    return show, progress.clear
 
 
 def cmd_fuel_economy(args) -> int:
@@ -294,8 +319,7 @@ def cmd_fuel_economy(args) -> int:
     from hdhils.report.fuel_economy import build_report, table_text
     from hdhils.report.html import render
 
-    if args.jobs is not None and args.jobs < 1:
-        raise HdhilsError(f"--jobs: expected a number of processes of 1 or more, found {args.jobs}")
+    check_outputs([args.json], [args.report])
     ps = load(args.vehicle)
     _check_ecu(ps, args.ecu)
     transmission = args.transmission or default_transmission(ps.model)
@@ -304,7 +328,7 @@ def cmd_fuel_economy(args) -> int:
         raise HdhilsError(f"{args.vehicle}: give the vehicle's fuel-economy category with --category (T1..T11, "
                           "TT1, TT2, BR1..BR5, B1..B7; Ch.3 Attached Sheet 1)")
     spec = category_spec(category, intercity_ratio_pct=args.intercity_ratio)
-    show, clear = _progress_printer()
+    show, clear = _soc_search_progress()
     try:
         result = fuel_economy(ps, spec, transmission, intercity_file=args.intercity,
                               nominal_v=args.nominal_voltage, density_kg_l=args.density,
@@ -319,12 +343,12 @@ def cmd_fuel_economy(args) -> int:
         vehicle_file = resources.files("hdhils.params.data") / f"{args.vehicle}.toml" if args.vehicle in MODELS \
             else Path(args.vehicle)
         inputs = [Path(str(vehicle_file))] + [Path(p) for p in (args.intercity, args.shift_schedule) if p]
-        report = build_report(result, ps, inputs)
+        name = f"the embedded {args.vehicle} vehicle" if args.vehicle in MODELS else Path(args.vehicle).name
+        report = build_report(result, ps, inputs, name)
         report.outputs = [str(p) for p in files]
         for name, text in render(report).items():
             files[Path(args.report) / name] = text
-        Path(args.report).mkdir(parents=True, exist_ok=True)
-    write_files_atomically(files)
+    write_files_atomically(files, [args.report])
     print(table_text(result), end="")
     return 0 if result.passed else 3
 
@@ -362,6 +386,7 @@ def _component_model(args) -> str:
 def cmd_components_engine(args) -> int:
     from hdhils.components import process_engine
 
+    check_outputs([args.output], [args.report])
     result = process_engine(args.torque, args.friction, args.fuel, idle_rpm=args.idle_rpm, governor=args.governor,
                             unloaded_max_rpm=args.unloaded_max_rpm, loaded_max_rpm=args.loaded_max_rpm,
                             gear_ratio=args.gear_ratio, gear_efficiency=args.gear_efficiency,
@@ -375,6 +400,7 @@ def cmd_components_engine(args) -> int:
 def cmd_components_motor(args) -> int:
     from hdhils.components import process_motor
 
+    check_outputs([args.output], [args.report])
     result = process_motor(args.inputs, max_speed_rpm=args.max_speed_rpm, min_speed_rpm=args.min_speed_rpm,
                            model=_component_model(args), kind=args.kind,
                            command_grid=_grid(args.command_grid, "--command-grid"))
@@ -384,6 +410,7 @@ def cmd_components_motor(args) -> int:
 def cmd_components_battery(args) -> int:
     from hdhils.components import process_battery
 
+    check_outputs([args.output], [args.report])
     result = process_battery(args.input, capacity_ah=args.capacity_ah, hour_rate_h=args.hour_rate,
                              chemistry=args.chemistry, v_min=args.v_min, v_max=args.v_max, units=args.units,
                              connection_ohm=args.connection_resistance_ohm, model=_component_model(args))
@@ -394,6 +421,7 @@ def cmd_params_merge(args) -> int:
     from hdhils.params import load
     from hdhils.params.io import dumps_toml, merge, read_toml
 
+    check_outputs([args.output])
     base = load(args.base)
     updates = {}
     for fragment in args.fragments:
@@ -425,8 +453,41 @@ ECU_OPTION = (["--ecu"], dict(choices=["reference"], help="run with the referenc
                                                           "when the set's switch ECU = 1 selects the actual ECU"))
 
 
+class _Parser(argparse.ArgumentParser):
+    """Usage mistakes are user errors like any other: one ``hdhils: error:`` line, exit 1 (argparse's
+    own is 2)."""
+
+    def error(self, message):
+        self.exit(1, f"hdhils: error: {self.prog.removeprefix('hdhils ')}: {message}\n"
+                     f"(the options: {self.prog} --help)\n")
+
+
+def _number(low: float | None = None, high: float | None = None, *, above: bool = False, integer: bool = False):
+    """An option's converter: a finite number (whole with ``integer``) of at least ``low`` (more than
+    it with ``above``) and at most ``high``, checked when the command line is read."""
+    bounds = " and ".join(b for b in ((f"> {low:g}" if above else f">= {low:g}") if low is not None else "",
+                                      f"<= {high:g}" if high is not None else "") if b)
+    wanted = ("a whole number" if integer else "a number") + (f" {bounds}" if bounds else "")
+
+    def convert(text: str):
+        try:
+            value = int(text) if integer else float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected {wanted}, found {text!r}") from None
+        if not math.isfinite(value) or (low is not None and (value <= low if above else value < low)) \
+                or (high is not None and value > high):
+            raise argparse.ArgumentTypeError(f"expected {wanted}, found {text!r}")
+        return value
+
+    return convert
+
+
+POSITIVE, NON_NEGATIVE, PERCENT = _number(0.0, above=True), _number(0.0), _number(0.0, 100.0)
+FRACTION, COUNT = _number(0.0, 1.0, above=True), _number(1, integer=True)
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="hdhils", description="Heavy-duty HEV HILS procedure "
+    parser = _Parser(prog="hdhils", description="Heavy-duty HEV HILS procedure "
                                      "(Kokujikan No. 281, 2007)")
     parser.add_argument("--version", action="version", version=f"hdhils {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -477,39 +538,39 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--friction", help="CSV: speed_target_rpm, speed_rpm, torque_nm [, exhaust_brake_torque_nm]")
     p.add_argument("--fuel", help="CSV: speed_target_rpm, speed_rpm, torque_nm, duration_s, volume_l and "
                                   "temperature_c, or mass_kg")
-    p.add_argument("--idle-rpm", type=float, required=True, help="warm idle speed (Ch.2 §3-5-1 (1))")
+    p.add_argument("--idle-rpm", type=POSITIVE, required=True, help="warm idle speed (Ch.2 §3-5-1 (1))")
     p.add_argument("--governor", action="store_true", help="the engine has a governor (Ch.2 §3-5-1 (2) 2)")
-    p.add_argument("--unloaded-max-rpm", type=float, help="unloaded maximum speed (with --governor)")
-    p.add_argument("--loaded-max-rpm", type=float, help="loaded maximum speed (fuel map with --governor)")
-    p.add_argument("--gear-ratio", type=float, default=1.0, help="transmission between engine and "
+    p.add_argument("--unloaded-max-rpm", type=POSITIVE, help="unloaded maximum speed (with --governor)")
+    p.add_argument("--loaded-max-rpm", type=POSITIVE, help="loaded maximum speed (fuel map with --governor)")
+    p.add_argument("--gear-ratio", type=POSITIVE, default=1.0, help="transmission between engine and "
                                                                  "dynamometer (Ch.2 §3-5-2 (1))")
-    p.add_argument("--gear-efficiency", type=float, default=1.0)
+    p.add_argument("--gear-efficiency", type=FRACTION, default=1.0)
     p.add_argument("--command-grid", help="command values of eg_tq (default: those measured, or 0,10,..,100)")
     p.add_argument("--fuel-torque-grid", help="torques of eg_fuel_tq (default: 0 to the largest, 11 values)")
     p.add_argument("--zero-speed-row", action="store_true", help="add a 0 r/min row of zeros (Ch.1 §10-1)")
-    p.add_argument("--density-15", type=float, help="fuel density at 15 degC [kg/L] (volume correction or mass)")
-    p.add_argument("--volume-coefficient", type=float, help="V15/Vt to use instead of the Table 54B formula")
+    p.add_argument("--density-15", type=POSITIVE, help="fuel density at 15 degC [kg/L] (volume correction or mass)")
+    p.add_argument("--volume-coefficient", type=POSITIVE, help="V15/Vt to use instead of the Table 54B formula")
     _add_component_outputs(p)
     p.set_defaults(func=cmd_components_engine)
     for kind in ("motor", "generator"):
         p = csub.add_parser(kind, help=f"{kind} torque and electric power maps (Ch.2 §4)")
         p.add_argument("inputs", nargs="+", help="CSV: voltage_v, mode, command_pct, speed_target_rpm, speed_rpm, "
                                                  "torque_nm, power_kw (or power_w, or current_a)")
-        p.add_argument("--max-speed-rpm", type=float, required=True, help="maximum design speed (Ch.2 §4-4-1 (2))")
-        p.add_argument("--min-speed-rpm", type=float, default=0.0,
+        p.add_argument("--max-speed-rpm", type=POSITIVE, required=True, help="maximum design speed (Ch.2 §4-4-1 (2))")
+        p.add_argument("--min-speed-rpm", type=NON_NEGATIVE, default=0.0,
                        help="lowest target speed if 0 r/min cannot be measured (Ch.2 §4-4-1 (2))")
         p.add_argument("--command-grid", help="command values of the maps (default: the drive levels measured)")
         _add_component_outputs(p)
         p.set_defaults(func=cmd_components_motor, kind=kind)
     p = csub.add_parser("battery", help="internal resistance and open voltage maps (Ch.2 §5)")
     p.add_argument("input", help="CSV: depth_pct, current_a (discharge > 0), voltage_v (at the 10th second)")
-    p.add_argument("--capacity-ah", type=float, required=True, help="rated capacity C_n")
-    p.add_argument("--hour-rate", type=float, required=True, help="n of C_n (3 for Ni-MH; 1 or 3 for Li-ion)")
+    p.add_argument("--capacity-ah", type=POSITIVE, required=True, help="rated capacity C_n")
+    p.add_argument("--hour-rate", type=POSITIVE, required=True, help="n of C_n (3 for Ni-MH; 1 or 3 for Li-ion)")
     p.add_argument("--chemistry", choices=["nimh", "li-ion"], required=True)
-    p.add_argument("--v-min", type=float, required=True, help="lower limit of the discharging voltage")
-    p.add_argument("--v-max", type=float, required=True, help="upper limit of the charging voltage")
-    p.add_argument("--units", type=int, default=1, help="number of unit batteries in the vehicle pack")
-    p.add_argument("--connection-resistance-ohm", type=float, default=0.0)
+    p.add_argument("--v-min", type=POSITIVE, required=True, help="lower limit of the discharging voltage")
+    p.add_argument("--v-max", type=POSITIVE, required=True, help="upper limit of the charging voltage")
+    p.add_argument("--units", type=COUNT, default=1, help="number of unit batteries in the vehicle pack")
+    p.add_argument("--connection-resistance-ohm", type=NON_NEGATIVE, default=0.0)
     _add_component_outputs(p)
     p.set_defaults(func=cmd_components_battery)
 
@@ -538,7 +599,7 @@ def build_parser() -> argparse.ArgumentParser:
                                               "model, optionally shift_p, clutch_pct, motor_clutch_pct; grade_pct")
     p.add_argument("--vehicle", help="parameter set (default: the embedded reference set)")
     p.add_argument(*ECU_OPTION[0], **ECU_OPTION[1])
-    p.add_argument("--soc", type=float, help="initial SOC [%%] (default: initial_batt_capacity, or "
+    p.add_argument("--soc", type=PERCENT, help="initial SOC [%%] (default: initial_batt_capacity, or "
                                              "initial_capa_capacity with --ress capacitor)")
     p.add_argument("--ress", choices=["battery", "capacitor"], default="battery",
                    help="electric storage device, the switch RESS_change of Table 4 (default: battery)")
@@ -547,15 +608,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--fluid-coupling", action="store_true",
                    help="parallel model: drive through the set's fluid coupling / torque converter (switch F_coup_ON; "
                         "the ECU's clutch command works the lock-up clutch)")
-    p.add_argument("--motor-clutch-nm", type=float, metavar="NM",
+    p.add_argument("--motor-clutch-nm", type=POSITIVE, metavar="NM",
                    help="parallel model: a motor clutch between the motor's speed-up gear and the input shaft "
                         "(Clutch_position 1) of this capacity at the input shaft (the design value; the sets have "
                         "none); engaged, or worked by the driver file's motor_clutch_pct")
-    p.add_argument("--driver-response-s", type=float, metavar="S",
+    p.add_argument("--driver-response-s", type=POSITIVE, metavar="S",
                    help="the driver model's speed response (default 0.5 s; hdhils.control.driver.driver_params)")
-    p.add_argument("--driver-preview-s", type=float, metavar="S",
+    p.add_argument("--driver-preview-s", type=_number(0.0, 5.0), metavar="S",
                    help="how far the driver model looks ahead on the reference speed (default 0.2 s)")
-    p.add_argument("--log-rate", type=float, default=10.0, help="logging rate [Hz], a whole number of steps")
+    p.add_argument("--log-rate", type=POSITIVE, default=10.0, help="logging rate [Hz], a whole number of steps")
     p.add_argument("-o", "--output", required=True, help="file of the logged channels: .csv, or .parquet (needs the "
                                                          "parquet extra: pip install 'hdhils[parquet]')")
     p.set_defaults(func=cmd_simulate)
@@ -575,11 +636,11 @@ def build_parser() -> argparse.ArgumentParser:
                                        "a stand-in, marked provisional")
     p.add_argument("--shift-schedule", help="CSV of gear positions vs time (time_s, gear) for JE05: the city mode "
                                              "and its urban segment (the intercity mode takes the full-load strategy)")
-    p.add_argument("--intercity-ratio", type=float, help="intercity running ratio [%%] instead of the category's")
-    p.add_argument("--nominal-voltage", type=float, help="V_nominal of §3-4 [V] (default: open voltage at 50 %% SOC)")
-    p.add_argument("--density", type=float, default=0.835, help="fuel density [kg/L] (default 0.835, diesel)")
-    p.add_argument("--lhv", type=float, default=43.0, help="fuel lower heating value [MJ/kg] (default 43.0, diesel)")
-    p.add_argument("--jobs", type=int, help="processes for the running modes (default: the machine's cores)")
+    p.add_argument("--intercity-ratio", type=PERCENT, help="intercity running ratio [%%] instead of the category's")
+    p.add_argument("--nominal-voltage", type=POSITIVE, help="V_nominal of §3-4 [V] (default: open voltage at 50 %% SOC)")
+    p.add_argument("--density", type=POSITIVE, default=0.835, help="fuel density [kg/L] (default 0.835, diesel)")
+    p.add_argument("--lhv", type=POSITIVE, default=43.0, help="fuel lower heating value [MJ/kg] (default 43.0, diesel)")
+    p.add_argument("--jobs", type=COUNT, help="processes for the running modes (default: the machine's cores)")
     p.add_argument("--json", metavar="OUT.json", help="write the results as JSON")
     p.add_argument("--report", metavar="DIR", help="write an HTML report with plots and a manifest")
     p.set_defaults(func=cmd_fuel_economy)
@@ -588,8 +649,8 @@ def build_parser() -> argparse.ArgumentParser:
                                         "(Ch.3 Attached Sheet 1, Ch.1 §10-5)")
     p.add_argument("category", help="T1..T11, TT1, TT2, BR1..BR5, B1..B7")
     p.add_argument("--json", action="store_true")
-    p.add_argument("--width-m", type=float, help="overall width (Table 2 prints none for tractors)")
-    p.add_argument("--intercity-ratio", type=float, help="intercity running ratio [%%] instead of the table's")
+    p.add_argument("--width-m", type=POSITIVE, help="overall width (Table 2 prints none for tractors)")
+    p.add_argument("--intercity-ratio", type=PERCENT, help="intercity running ratio [%%] instead of the table's")
     p.set_defaults(func=cmd_category)
 
     p = sub.add_parser("fuel-calc", help="the fuel efficiency calculation program on a run's engine operating "
@@ -622,7 +683,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from hdhils import _numba_cache
+
     args = build_parser().parse_args(argv)
+    _numba_cache.announce_compiles(lambda text: print(f"hdhils: {text}", file=sys.stderr, flush=True))
     try:
         return args.func(args)
     except ValidationError as e:

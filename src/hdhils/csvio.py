@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from hdhils.errors import HdhilsError
+from hdhils.fileio import read_text
 
 
 @dataclass(frozen=True)
@@ -66,35 +67,33 @@ def parse_csv(text: str, where: str, numeric=None, text_columns=(), optional=())
     return CsvTable(where, header, {n: np.array(v) for n, v in values.items()}, cells, np.array(lines))
 
 
-def read_text(path: Path | str) -> str:
-    try:
-        return Path(path).read_text(encoding="utf-8-sig")
-    except OSError as e:
-        raise HdhilsError(f"{path}: cannot read ({e.strerror})") from None
-
-
 def read_csv(path: Path | str, numeric=None, text_columns=(), optional=()) -> CsvTable:
-    return parse_csv(read_text(path), str(path), numeric, text_columns, optional)
+    return parse_csv(read_text(path, "CSV text"), str(path), numeric, text_columns, optional)
 
 
 def columns_csv(time_name: str, time_s, columns: dict, time_format: str = ".4f") -> str:
     """A time column and named columns as CSV text (values to 6 significant digits)."""
     names = list(columns)
-    lines = [",".join([time_name] + names)]
-    for k, t in enumerate(time_s):
-        lines.append(",".join([format(t, time_format)] + [f"{columns[n][k]:.6g}" for n in names]))
-    return "\n".join(lines) + "\n"
+    rows = np.column_stack([np.asarray(time_s, dtype=float)] + [np.asarray(columns[n], dtype=float) for n in names])
+    row_format = ",".join(["%" + time_format] + ["%.6g"] * len(names))  # %-format on a tuple: 2x f-strings
+    return "\n".join([",".join([time_name] + names)] + [row_format % tuple(row) for row in rows.tolist()]) + "\n"
 
 
-def columns_parquet(time_name: str, time_s, columns: dict, metadata: dict[str, str] | None = None) -> bytes:
-    """A time column and named columns as a Parquet file (float64 columns, ``metadata`` in the
-    schema); needs pyarrow (``pip install 'hdhils[parquet]'``)."""
+def parquet_writer():
+    """pyarrow and its parquet module, or the error that says how to install them."""
     try:
         import pyarrow as pa
         import pyarrow.parquet as pq
     except ImportError:
         raise HdhilsError("writing .parquet needs pyarrow: python -m pip install 'hdhils[parquet]' "
                           "(or write .csv)") from None
+    return pa, pq
+
+
+def columns_parquet(time_name: str, time_s, columns: dict, metadata: dict[str, str] | None = None) -> bytes:
+    """A time column and named columns as a Parquet file (float64 columns, ``metadata`` in the
+    schema); needs pyarrow (``pip install 'hdhils[parquet]'``)."""
+    pa, pq = parquet_writer()
     table = pa.table({time_name: np.asarray(time_s, dtype=float),
                       **{n: np.asarray(v, dtype=float) for n, v in columns.items()}})
     table = table.replace_schema_metadata({k.encode(): v.encode() for k, v in (metadata or {}).items()})

@@ -1,4 +1,4 @@
-"""Writing output files so that a failure never leaves a half-written one behind."""
+"""Reading input text, and writing output files so that a failure never leaves a half-written one behind."""
 from __future__ import annotations
 
 import os
@@ -8,20 +8,61 @@ from pathlib import Path
 from hdhils.errors import HdhilsError
 
 
-def write_files_atomically(files: dict[Path, str | bytes]) -> None:
+def read_text(path: Path | str, expected: str = "a text file") -> str:
+    """A UTF-8 text file (a byte-order mark allowed), or a clear error: a binary file or another
+    encoding is named with the offending byte's line."""
+    path = Path(path)
+    try:
+        data = path.read_bytes()
+    except OSError as e:
+        raise HdhilsError(f"{path}: cannot read ({e.strerror})") from None
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as e:
+        line = data.count(b"\n", 0, e.start) + 1
+        kind = "binary data" if b"\0" in data[:4096] else f"byte 0x{data[e.start]:02x}, not UTF-8"
+        raise HdhilsError(f"{path}:{line}: expected {expected} in UTF-8, found {kind}") from None
+
+
+def check_outputs(files=(), folders=()) -> None:
+    """Refuse, before any work, outputs that could not be written. The one rule for every command:
+    an output file's folder must exist (and the file must not be a folder); an output folder (a
+    report, ``params export-m``'s) may be new, one level deep: its parent must exist, and it must
+    not be a file. ``None`` entries (options not given) are skipped."""
+    for path in (Path(f) for f in files if f is not None):
+        if path.is_dir():
+            raise HdhilsError(f"{path}: is a folder; expected the name of an output file")
+        if not path.parent.is_dir():
+            raise HdhilsError(f"{path}: the folder {path.parent} does not exist")
+    for path in (Path(f) for f in folders if f is not None):
+        if path.exists() and not path.is_dir():
+            raise HdhilsError(f"{path}: is a file; expected an output folder (new or existing)")
+        if not path.parent.is_dir():
+            raise HdhilsError(f"{path}: the folder {path.parent} does not exist (an output folder is made one "
+                              "level deep)")
+
+
+def write_files_atomically(files: dict[Path, str | bytes], folders=()) -> None:
     """Write every file (text, or bytes as they are) to a temporary beside it, then move all into
     place with the permissions a new file gets (the umask's, not the temporary's 0600).
 
-    Nothing is written unless every temporary was written; a file that exists is replaced.
+    ``folders`` (output folders, :func:`check_outputs`) are made if missing. Nothing is written
+    unless every temporary was written, and a folder made for a write that failed is removed; a
+    file that exists is replaced.
     """
+    check_outputs((), folders)
     staged: list[tuple[str, Path]] = []
+    made: list[Path] = []
     umask = os.umask(0)
     os.umask(umask)
     try:
+        for folder in (Path(f) for f in folders if f is not None):
+            if not folder.is_dir():
+                folder.mkdir()
+                made.append(folder)
         for path, content in files.items():
             path = Path(path)
-            if not path.parent.is_dir():
-                raise HdhilsError(f"{path}: the folder {path.parent} does not exist")
+            check_outputs([path])
             fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
             staged.append((tmp, path))
             if isinstance(content, bytes):
@@ -34,9 +75,12 @@ def write_files_atomically(files: dict[Path, str | bytes]) -> None:
         for tmp, path in staged:
             os.replace(tmp, path)
         staged.clear()
+        made.clear()
     except OSError as e:
         raise HdhilsError(f"{e.filename or 'output'}: cannot write ({e.strerror})") from None
     finally:
         for tmp, _ in staged:
             if os.path.exists(tmp):
                 os.unlink(tmp)
+        for folder in reversed(made):
+            folder.rmdir()

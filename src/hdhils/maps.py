@@ -30,17 +30,19 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
+from hdhils.kernel import inlined
+
 from hdhils.errors import HdhilsError
 
 CLAMP, EXTRAPOLATE, ERROR = 0, 1, 2
 POLICIES = {"clamp": CLAMP, "extrapolate": EXTRAPOLATE, "error": ERROR}
 
-# The scalar look-ups are inlined into their callers at numba's IR level: LLVM does not inline
-# across numba function boundaries, and a call costs ~25 ns here against ~5 ns for the look-up
-# itself (benchmarks/lookups.py), which the 0.5 ms kernel cannot afford.
+# The scalar look-ups are inlined into their callers by LLVM (hdhils.kernel.inlined): a call costs
+# ~25 ns here against ~5 ns for the look-up itself (benchmarks/lookups.py), which the 0.5 ms kernel
+# cannot afford.
 
 
-@njit(cache=True, inline="always")
+@inlined
 def bracket(axis, q, policy):
     """Interval of ``q`` on a strictly increasing ``axis``: (i0, i1, weight of i1, outside).
 
@@ -68,14 +70,14 @@ def bracket(axis, q, policy):
     return lo, hi, t, outside
 
 
-@njit(cache=True, inline="always")
+@inlined
 def along(v, b):
     """v on the interval ``b`` of :func:`bracket` (a 1-D table)."""
     i0, i1, t, _ = b
     return v[i0] + t * (v[i1] - v[i0])
 
 
-@njit(cache=True, inline="always")
+@inlined
 def along2(v, bx, by):
     """Bilinear ``v[i, j]`` on the intervals ``bx``, ``by`` of :func:`bracket`."""
     i0, i1, t, _ = bx
@@ -87,14 +89,14 @@ def along2(v, bx, by):
     return a + t * (b - a)
 
 
-@njit(cache=True, inline="always")
+@inlined
 def column(v, bx, j):
     """``v[:, j]`` of a 2-D table on the interval ``bx`` of its first axis."""
     i0, i1, t, _ = bx
     return v[i0, j] + t * (v[i1, j] - v[i0, j])
 
 
-@njit(cache=True, inline="always")
+@inlined
 def inverse_along(v, bx, axis, target):
     """The point of ``axis`` (the second axis of the 2-D table ``v``) at which ``v`` on the interval
     ``bx`` of its first axis first reaches ``target``, for a table that rises along ``axis``;
@@ -113,21 +115,21 @@ def inverse_along(v, bx, axis, target):
     return axis[n - 1]
 
 
-@njit(cache=True, inline="always")
+@inlined
 def interp1(x, v, qx, policy):
     """v(qx) on axis x; returns (value, outside)."""
     b = bracket(x, qx, policy)
     return along(v, b), b[3]
 
 
-@njit(cache=True, inline="always")
+@inlined
 def interp2(x, y, v, qx, qy, policy):
     """Bilinear v(qx, qy), ``v[i, j]`` at ``(x[i], y[j])``; returns (value, outside)."""
     bx, by = bracket(x, qx, policy), bracket(y, qy, policy)
     return along2(v, bx, by), bx[3] or by[3]
 
 
-@njit(cache=True, inline="always")
+@inlined
 def interp3(x, y, z, v, qx, qy, qz, policy):
     """Trilinear v(qx, qy, qz), ``v[i, j, k]`` at ``(x[i], y[j], z[k])``; returns (value, outside)."""
     i0, i1, t, ox = bracket(x, qx, policy)

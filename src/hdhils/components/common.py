@@ -116,7 +116,7 @@ def read_measurements(path: Path | str, required: dict[str, str], optional: dict
     columns are read as they are (lower case). Every problem names the file, the line and the column.
     """
     path = Path(path)
-    text = read_text(path)
+    text = read_text(path, "CSV text")
     header = header_of(text, str(path))
     found: dict[str, tuple[str, float]] = {}
     for base, quantity in {**required, **(optional or {})}.items():

@@ -38,7 +38,6 @@ def finish(result: ComponentResult, output: Path | str, merge_into: str | None =
     files = {output: text}
     if report_dir is not None:
         report_dir = Path(report_dir)
-        report_dir.mkdir(parents=True, exist_ok=True)
         report = Report(f"Component test processing: {result.component} ({CLAUSES[result.component]})",
                         rows=[(c.rule, c.clause, c.found, c.passed) for c in result.checks], notes=notes,
                         figures=result.plots, inputs=result.inputs, outputs=[str(output)])
@@ -47,6 +46,6 @@ def finish(result: ComponentResult, output: Path | str, merge_into: str | None =
                                 f"{np.max(v):g}"] for name, v in result.parameters.items()]))
         for name, text_ in render(report).items():
             files[report_dir / name] = text_
-    write_files_atomically(files)
+    write_files_atomically(files, [report_dir])
     return list(files), notes
 

@@ -11,7 +11,8 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
-from numba import njit
+
+from hdhils.kernel import inlined, record
 
 from hdhils.plant.vehicle import sheet_load_n
 
@@ -43,10 +44,10 @@ def driver_params(ps, *, response_s: float = 0.5, preview_s: float = 0.2,
     with the 1.0 s / 0.3 s used before."""
     m_eq = max(ps["ms"], ps["j1"] / ps["rd"] ** 2) if mass_eq_kg is None else mass_eq_kg
     kp = m_eq / response_s
-    return DriverParams(m_eq, kp, kp / (2.0 * response_s), preview_s, ps["ms"], ps["la"], ps["lb"], ps["lc"], ps["g"])
+    return record(DriverParams, m_eq, kp, kp / (2.0 * response_s), preview_s, ps["ms"], ps["la"], ps["lb"], ps["lc"], ps["g"])
 
 
-@njit(cache=True, inline="always")
+@inlined
 def interp_uniform(t0, step, values, t):
     """Linear interpolation in a trace sampled every ``step`` from ``t0``, held at its ends
     (the same as ``numpy.interp`` on that time base, without its search)."""
@@ -60,7 +61,7 @@ def interp_uniform(t0, step, values, t):
     return values[i] + (u - i) * (values[i + 1] - values[i])
 
 
-@njit(cache=True, inline="always")
+@inlined
 def held_uniform(t0, step, values, t):
     """The value of a trace sampled every ``step`` from ``t0`` at its last sample at or before ``t``
     (a gear position is held, not interpolated)."""
@@ -68,7 +69,7 @@ def held_uniform(t0, step, values, t):
     return values[min(max(i, 0), values.shape[0] - 1)]
 
 
-@njit(cache=True, inline="always")
+@inlined
 def driver_force_n(d, integral, t, v_m_s, ref_t0, ref_step, ref_v_kmh, dt):
     """Demanded tyre force at time ``t``; ``integral`` (a 1-element array) is the PI state. The
     reference speed is sampled every ``ref_step`` seconds from ``ref_t0`` (cycles are, see

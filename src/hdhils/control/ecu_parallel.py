@@ -50,7 +50,8 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
+
+from hdhils.kernel import inlined, record
 
 from hdhils.maps import along
 from hdhils.plant.engine import EngineParams, compile_engine, throttle_for_torque_pct, torque_column
@@ -99,7 +100,7 @@ def ecu_params(ps, *, matched_shifts: bool = True, engine: EngineParams | None =
     """The ECU's constants for the compiled ``engine`` (by default the set's engine with Table 4's
     switches, :func:`hdhils.plant.engine.compile_engine`): its idle speed and torque map."""
     e = compile_engine(ps) if engine is None else engine
-    return EcuParams(np.array([20.0, 30.0, 40.0, 50.0]), np.array([2.0, 3.0, 4.0, 5.0, 6.0]), 15.0, THROTTLE_PCT, 85.0,
+    return record(EcuParams, np.array([20.0, 30.0, 40.0, 50.0]), np.array([2.0, 3.0, 4.0, 5.0, 6.0]), 15.0, THROTTLE_PCT, 85.0,
                      float(ps["ch_time_tm_MT"]), 30.0, 500.0, 0.5, 3000.0,
                      e.idle_rpm,
                      SOC_WINDOW_PCT[0], SOC_WINDOW_PCT[1], GEAR_DWELL_S,
@@ -117,7 +118,7 @@ def ecu_state(first_gear: float = 2.0) -> np.ndarray:
     return c
 
 
-@njit(cache=True, inline="always")
+@inlined
 def ecu_step(q, e, c, force_n, v_kmh, v_ref_kmh, ne_rpm, ne_b, ni_rpm, twist_rate_rad_s, engine_nm, motor_max_drive_nm,
              motor_max_regen_nm, rd, ratio_of_gear, eff_of_gear, motor_ratio, reduce_eff, soc_pct, dt):
     """Commands for one step: (throttle %, firing, starter, revolution control, its speed r/min,
@@ -216,7 +217,7 @@ def ecu_step(q, e, c, force_n, v_kmh, v_ref_kmh, ne_rpm, ne_b, ni_rpm, twist_rat
     return throttle, firing, starter, rev_control, rev_ref_rpm, motor_nm, clutch_pct, brake
 
 
-@njit(cache=True, inline="always")
+@inlined
 def choose_gear(q, c, v_kmh, dt):
     """The gear for the vehicle speed (thresholds up and down are the same); a change opens the
     clutch for the shift time and holds the new gear ``gear_dwell_s`` (a stop ends the hold)."""
@@ -233,7 +234,7 @@ def choose_gear(q, c, v_kmh, dt):
     return c[C_GEAR]
 
 
-@njit(cache=True, inline="always")
+@inlined
 def scheduled_gear(q, c, target):
     """The gear of a schedule (Ch.1 §11 (1), :mod:`hdhils.procedures.gears`): a change opens the
     clutch for the shift time, as :func:`choose_gear` does."""

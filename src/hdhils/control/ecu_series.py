@@ -32,7 +32,8 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
+
+from hdhils.kernel import inlined, record
 
 from hdhils.control.ecu_parallel import ANTI_JERK_NMS, SOC_WINDOW_PCT
 
@@ -61,7 +62,7 @@ class SeriesEcuParams(NamedTuple):
 
 
 def series_ecu_params(ps) -> SeriesEcuParams:
-    return SeriesEcuParams(SOC_START_PCT, SOC_STOP_PCT, SOC_WINDOW_PCT[1], CRANK_RAMP_RPM_S,
+    return record(SeriesEcuParams, SOC_START_PCT, SOC_STOP_PCT, SOC_WINDOW_PCT[1], CRANK_RAMP_RPM_S,
                            min(FIRE_RPM, float(ps["starter_rev_limit"])),
                            GENERATION_RPM, GEN_TORQUE_NM, GEN_RAMP_NM_S, float(ps["ST_TQ"]), float(ps["upper_rev"]),
                            STOP_KMH, HOLD_BRAKE_N, ANTI_JERK_NMS)
@@ -76,7 +77,7 @@ def series_ecu_state() -> np.ndarray:
     return np.zeros(N_SERIES_ECU_STATE)
 
 
-@njit(cache=True, inline="always")
+@inlined
 def series_ecu_step(q, c, force_n, v_kmh, v_ref_kmh, ne_rpm, gen_rpm, twist_rate_rad_s, max_drive_nm, max_regen_nm,
                     rd, ratio, eff, motor_num, soc_pct, dt):
     """Commands for one step: (motor torque Nm per motor, brake N, firing, revolution control,

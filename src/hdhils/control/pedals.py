@@ -28,7 +28,8 @@ from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
+
+from hdhils.kernel import inlined, record
 
 from hdhils.control.driver import driver_force_n, interp_uniform
 from hdhils.csvio import parse_csv, read_text
@@ -56,7 +57,7 @@ def load_driver_commands(path: Path | str, model: str, shift_axis=None) -> Drive
     where = str(path)
     if not Path(path).is_file():
         raise HdhilsError(f"{where}: no such file")
-    table = parse_csv(read_text(path), where, numeric=["time_s", "accelerator_pct", "brake_pct"],
+    table = parse_csv(read_text(path, "CSV text"), where, numeric=["time_s", "accelerator_pct", "brake_pct"],
                       optional=["grade_pct", *PARALLEL_ONLY])
     c = table.columns
     if model != "parallel":
@@ -89,13 +90,13 @@ def full_drive_force_n(ps, ratio: float, eff: float, motor_ratio: float, reduce_
     return (engine_nm + motor_nm) * ratio * eff / ps["rd"]
 
 
-@njit(cache=True, inline="always")
+@inlined
 def pedal_force_n(accelerator_pct, brake_pct, full_drive_n, full_brake_n):
     """The driver's demand at the tyres for the pedals' positions (traction positive)."""
     return accelerator_pct / 100.0 * full_drive_n - brake_pct / 100.0 * full_brake_n
 
 
-@njit(cache=True, inline="always")
+@inlined
 def demand_n(pd, d, integral, t, v_m_s, ref_t0, ref_step, ref_v_kmh, dt):
     """(demand at the tyres [N], reference speed [km/h]) at ``t``: the pedals of ``pd`` (a reference
     speed of 0) or, without them, the driver model ``d`` following ``ref_v_kmh``
@@ -121,11 +122,11 @@ class PedalInputs(NamedTuple):
 def pedal_inputs(commands: DriverCommands | None, full_drive_n: float, full_brake_n: float) -> PedalInputs:
     none = np.zeros(0)
     if commands is None:
-        return PedalInputs(none, none, none, 0.0, 0.0, none)
+        return record(PedalInputs, none, none, none, 0.0, 0.0, none)
 
     def optional(values):
         return none if values is None else np.ascontiguousarray(values, dtype=float)
 
-    return PedalInputs(np.ascontiguousarray(commands.accelerator_pct, dtype=float),
+    return record(PedalInputs, np.ascontiguousarray(commands.accelerator_pct, dtype=float),
                        np.ascontiguousarray(commands.brake_pct, dtype=float), optional(commands.clutch_pct),
                        float(full_drive_n), float(full_brake_n), optional(commands.motor_clutch_pct))

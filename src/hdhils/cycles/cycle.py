@@ -95,7 +95,7 @@ def load_cycle(spec: str | Path) -> Cycle:
     path = Path(text)
     if not path.is_file():
         raise HdhilsError(f"{path}: no such file (shipped cycles: {', '.join([*SHIPPED, 'urban'])})")
-    return _parse(read_text(path), str(path), path.stem, str(path))
+    return _parse(read_text(path, "CSV text"), str(path), path.stem, str(path))
 
 
 def _parse_distance(text: str, where: str, name: str, source: str) -> Cycle:

@@ -25,7 +25,7 @@ import numpy as np
 import tomli_w
 
 from hdhils.errors import HdhilsError, Problem, ValidationError
-from hdhils.fileio import write_files_atomically
+from hdhils.fileio import read_text, write_files_atomically
 from hdhils.params import matlab
 from hdhils.params.paramset import ParameterSet, RawValue, build
 from hdhils.params.schema import ALIASES, GROUPS, MATLAB_FILES, MODELS, SCHEMAS, is_map_file_parameter
@@ -66,10 +66,7 @@ def _where(path: Path, lines: dict, table: str, key: str) -> str:
 def read_toml(path: Path | str) -> tuple[str, str, bool, dict[str, RawValue], list[Problem]]:
     """A TOML parameter file's model, source, fragment flag, raw values and structural problems."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as e:
-        raise HdhilsError(f"{path}: cannot read ({e.strerror})") from None
+    text = read_text(path, "a TOML parameter file")
     try:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
@@ -265,10 +262,8 @@ def dumps_m(ps: ParameterSet) -> dict[str, str]:
 
 def export_m(ps: ParameterSet, directory: Path | str) -> list[Path]:
     directory = Path(directory)
-    if not directory.is_dir():
-        raise HdhilsError(f"{directory}: no such folder")
     files = {directory / f"{stem}.m": text for stem, text in dumps_m(ps).items()}
-    write_files_atomically(files)
+    write_files_atomically(files, [directory])
     return list(files)
 
 

@@ -11,10 +11,11 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
+
+from hdhils.kernel import inlined
 
 
-@njit(cache=True, inline="always")
+@inlined
 def current_for_power_a(power_w, open_voltage_v, resistance_ohm):
     """The current I that delivers ``power_w`` at the terminals: the root of
     Ri*I^2 - Vo*I + P = 0 nearer zero, (Vo - sqrt(Vo^2 - 4*Ri*P)) / (2*Ri).
@@ -33,13 +34,13 @@ def current_for_power_a(power_w, open_voltage_v, resistance_ohm):
     return (2.0 * power_w / den if den > 0.0 else 0.0), False
 
 
-@njit(cache=True, inline="always")
+@inlined
 def terminal_voltage_v(open_voltage_v, resistance_ohm, current_a):
     """Vs = Vo - Ri * I."""
     return open_voltage_v - resistance_ohm * current_a
 
 
-@njit(cache=True, inline="always")
+@inlined
 def soc_step_pct(soc_pct, current_a, dt_s, capacity_ah):
     """One step of the coulomb count: SOC - I * dt / (C * 3600) * 100."""
     return soc_pct - current_a * dt_s / (capacity_ah * 3600.0) * 100.0

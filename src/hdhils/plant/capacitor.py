@@ -29,18 +29,19 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+
+from hdhils.kernel import inlined
 
 SOC_READINGS = ("voltage", "energy")
 
 
-@njit(cache=True, inline="always")
+@inlined
 def open_voltage_by_energy_v(soc_pct, max_v):
     """Vo for an energy SOC: max_v x sqrt(SOC / 100)."""
     return max_v * math.sqrt(max(soc_pct, 0.0) / 100.0)
 
 
-@njit(cache=True, inline="always")
+@inlined
 def energy_soc_pct(open_voltage_v, max_v):
     """SOC = (Vo / max_v)^2 x 100."""
     r = open_voltage_v / max_v

@@ -40,7 +40,8 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
+
+from hdhils.kernel import inlined, record
 
 from hdhils.errors import HdhilsError
 from hdhils.maps import CLAMP, along, bracket
@@ -162,10 +163,10 @@ def compile_storage(ps, ress: str = "battery", capacitor_soc: str = "voltage",
     drawn = bool(np.any(acc != 0.0))  # Attached Sheet 1's are 0 A: the step skips their look-up
     if ress == "capacitor":
         c = capacitor_maps(ps)
-        return StorageParams(ps["stepsize"], c["soc_axis"], c["ov_dis"], c["ov_ch"], c["r_dis"], c["r_ch"],
+        return record(StorageParams, ps["stepsize"], c["soc_axis"], c["ov_dis"], c["ov_ch"], c["r_dis"], c["r_ch"],
                              c["capacity_ah"], a("vol_accessory"), acc, float(ps["cap_max_vol_ch"]),
                              capacitor_soc == "energy", float(ps["capacity"]), float(ps["cap_max_vol"]), drawn)
-    return StorageParams(ps["stepsize"], a("SOC"), a("disch_open_voltage"), a("ch_open_voltage"),
+    return record(StorageParams, ps["stepsize"], a("SOC"), a("disch_open_voltage"), a("ch_open_voltage"),
                          a("disch_inside_resi"), a("ch_inside_resi"), ps["batt_capacity"], a("vol_accessory"), acc,
                          math.inf, False, 0.0, 0.0, drawn)
 
@@ -233,26 +234,26 @@ def roll(p: DrivelineParams, x: np.ndarray, k: int, speed_kmh: float, grade_pct:
         x[TWIST_PROPELLER] = resist_nm / p.diff_eff / (p.k_propeller * p.nf * p.nf)
 
 
-@njit(cache=True, inline="always")
+@inlined
 def through_gear(torque, ratio, eff):
     """Torque at the wheel side of a gear carrying ``torque`` on its input side."""
     return ratio * torque * (eff if torque >= 0.0 else 1.0 / eff)
 
 
-@njit(cache=True, inline="always")
+@inlined
 def motor_at_input(t_m, motor_ratio, reduce_eff):
     """Motor torque as the transmission input sees it, through the speed-up gear and its losses."""
     return t_m * motor_ratio * (reduce_eff if t_m >= 0.0 else 1.0 / reduce_eff)
 
 
-@njit(cache=True, inline="always")
+@inlined
 def friction_nm(capacity_nm, way):
     """A slipping coupling's friction torque: its capacity, turned the way ``way`` (its slip, or at a
     breakaway the torque it could not carry) points; none without a direction."""
     return capacity_nm if way > 0.0 else -capacity_nm if way < 0.0 else 0.0
 
 
-@njit(cache=True, inline="always")
+@inlined
 def gear_index(axis, shift):
     for k in range(axis.shape[0]):
         if axis[k] == shift:
@@ -260,7 +261,7 @@ def gear_index(axis, shift):
     return -1
 
 
-@njit(cache=True, inline="always")
+@inlined
 def gear_of(axis, x, shift):
     """:func:`gear_index` of ``shift``, the last step's while the gear stays (``x[GEAR_INDEX]``, kept
     by the plant's step): the search of the axis, twice a step, was ~2 % of a closed-loop step."""
@@ -269,7 +270,7 @@ def gear_of(axis, x, shift):
     return gear_index(axis, shift)
 
 
-@njit(cache=True, inline="always")
+@inlined
 def mechanics_step(p, x, t_e, t_m, k, clutch_pct, brake_n, slope_pct, motor_clutch_pct):
     """One step of the bodies for the torque ``t_e`` on A and the motor torque ``t_m`` in gear
     index ``k`` (``motor_clutch_pct``: the motor clutch's stroke, unread without one); the wheel
@@ -441,7 +442,7 @@ def mechanics_step(p, x, t_e, t_m, k, clutch_pct, brake_n, slope_pct, motor_clut
     return 0
 
 
-@njit(cache=True, inline="always")
+@inlined
 def storage_step(b, x, load_w):
     """One step of the storage device for the electric load ``load_w`` [W, discharge > 0] plus the
     accessories at the present voltage (Ch.1 §6-3); returns the current [A]. Beyond the battery's
@@ -473,7 +474,7 @@ def storage_step(b, x, load_w):
     return current
 
 
-@njit(cache=True, inline="always")
+@inlined
 def state_status(x, n):
     """0, or 1 + the index of the first of ``x[:n]`` that is NaN or Inf, ``n + 1`` when the SOC
     left 0-100 %, ``n + 2`` when the terminal voltage fell to 0 V (an empty capacitor; a run beyond

@@ -39,7 +39,8 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
+
+from hdhils.kernel import inlined, record
 
 from hdhils.errors import HdhilsError
 from hdhils.maps import CLAMP, along, along2, bracket, common_axis, inverse_along, on_axis
@@ -110,7 +111,7 @@ def compile_engine(ps, *, exhaust_brake: bool = False, torque_limit_switch: bool
     limit_curve = np.array([np.interp(rate, a("eg_tq_lim_rate"), row) for row in limit])
     idle_rpm = idle_speed_rpm(ps, idle_adjust_rpm)
     at_idle = lambda name: np.array([np.interp(idle_rpm, a("eg_idle_ref"), col) for col in a(name).T])  # noqa: E731
-    return EngineParams(speed, a("eg_tq"), on_speed("eg_tq_exbr_map" if exhaust_brake else "eg_tq_map", "eg_rev_acc"),
+    return record(EngineParams, speed, a("eg_tq"), on_speed("eg_tq_exbr_map" if exhaust_brake else "eg_tq_map", "eg_rev_acc"),
                         on_speed("eg_max_trq", "eg_rev"), on_speed("accessory_loss", "eg_rev"), a("eg_fuel_tq"),
                         on_speed("fuel_consumption", "eg_fuel_rev"),
                         max(1, int(round(delay_s / ps["stepsize"]))), float(ps["eg_j_SIM"][0]), float(ps["ST_TQ"]),
@@ -126,13 +127,13 @@ def engine_state(e: EngineParams) -> np.ndarray:
     return np.zeros(N_ENGINE_STATE + e.delay_steps)
 
 
-@njit(cache=True, inline="always")
+@inlined
 def speed_interval(e, speed_rpm):
     """The engine speed's interval on the tables' axis, for the look-ups of one step."""
     return bracket(e.speed_axis, speed_rpm, CLAMP)
 
 
-@njit(cache=True, inline="always")
+@inlined
 def map_torque_nm(e, sb, throttle_pct):
     """The torque map at the speed interval ``sb`` and a throttle [%]."""
     return along2(e.torque_map, sb, bracket(e.cmd_axis, throttle_pct, CLAMP))
@@ -152,7 +153,7 @@ def torque_column(e: EngineParams, throttle_pct: float) -> np.ndarray:
     return np.ascontiguousarray(v[:, j0] + u * (v[:, j1] - v[:, j0]))
 
 
-@njit(cache=True, inline="always")
+@inlined
 def throttle_for_torque_pct(e, sb, torque_nm):
     """The throttle [%] at which the torque map gives ``torque_nm`` at the speed interval ``sb``
     (the map rises with the throttle; a torque beyond its range gives the end of the throttle axis;
@@ -160,7 +161,7 @@ def throttle_for_torque_pct(e, sb, torque_nm):
     return inverse_along(e.torque_map, sb, e.cmd_axis, torque_nm)
 
 
-@njit(cache=True, inline="always")
+@inlined
 def command_throttle_pct(e, sb, speed_rpm, command, unit):
     """The throttle [%] for a command in ``unit`` (Table 2 ``Sireikaido`` with the ``ACC switch``):
     ``COMMAND_PCT`` a throttle, ``COMMAND_NM`` an engine torque (the throttle at which the torque
@@ -179,7 +180,7 @@ def command_throttle_pct(e, sb, speed_rpm, command, unit):
     return throttle_for_torque_pct(e, sb, inverse_along(e.fuel_map_l_h, sb, e.fuel_tq, flow_l_h))
 
 
-@njit(cache=True, inline="always")
+@inlined
 def governor_pct(e, s, k, speed_rpm, ref_rpm, floor_pct, ceiling_pct, dt):
     """Throttle [%] of a speed governor: the PID (``adj_EngASR_PID_*``) on ``ref_rpm - speed_rpm``,
     its integral and last error in ``s[k]``, ``s[k + 1]``, within ``floor_pct``-``ceiling_pct``
@@ -193,7 +194,7 @@ def governor_pct(e, s, k, speed_rpm, ref_rpm, floor_pct, ceiling_pct, dt):
     return min(max(u, floor_pct), ceiling_pct)
 
 
-@njit(cache=True, inline="always")
+@inlined
 def engine_step(e, s, speed_rpm, sb, throttle_pct, firing, starter_on, rev_control, rev_ref_rpm, dt):
     """Torque at the crankshaft for one step at ``speed_rpm`` (its interval ``sb``,
     :func:`speed_interval`); ``firing`` False means fuel cut or ignition off. With
@@ -252,12 +253,12 @@ ENGINE_OUTPUTS = ("EgLossTq", "EgMaxTq", "EgDriveTq_woLoss", "Eg_Tq_map_sirei", 
                   "Loss_Tq_rate", "Loss_Tq_rate2", "Driver_demand_rate", "DRV_demand_Inj", "ISC")
 
 
-@njit(cache=True, inline="always")
+@inlined
 def _share(torque_nm, of_nm):
     return torque_nm / of_nm if of_nm > 0.0 else 0.0
 
 
-@njit(cache=True, inline="always")
+@inlined
 def engine_outputs(e, s, speed_rpm, row, k):
     """``row[k:k + 11]`` = :data:`ENGINE_OUTPUTS` (readings of names the document does not define
     further, docs/engine_model_notes.md):

@@ -17,12 +17,13 @@ own maps.
 """
 from __future__ import annotations
 
-from numba import njit
+
+from hdhils.kernel import inlined
 
 from hdhils.maps import CLAMP, along, bracket
 
 
-@njit(cache=True, inline="always")
+@inlined
 def coupling_torques_nm(e_axis, capacity, ratio_axis, torque_ratio, n_p, n_t):
     """(torque the pump takes from the engine, torque the turbine gives the input side) [Nm] at the
     pump's and the turbine's speeds ``n_p``, ``n_t`` [r/min]."""

@@ -20,7 +20,8 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
+
+from hdhils.kernel import inlined, record
 
 from hdhils.maps import CLAMP, EXTRAPOLATE, bracket, without_flat_axis
 
@@ -53,7 +54,7 @@ def compile_generator(ps) -> GeneratorParams:
                                                                       "gen_elepower_drive", "gen_elepower_reduction")))
     torque_axis = a("gen_trq")
     zero = bool(torque_axis[0] == 0.0 and all(np.all(m[:, 0, :] == 0.0) for m in maps))
-    return GeneratorParams(a("gen_rpm"), torque_axis, voltage, maps[0], maps[1], maps[2] * KW, maps[3] * KW,
+    return record(GeneratorParams, a("gen_rpm"), torque_axis, voltage, maps[0], maps[1], maps[2] * KW, maps[3] * KW,
                            float(ps["gen_gear_ratio"]), float(ps["gen_gear_efficiency"]), float(ps["tcg1"]),
                            float(ps["adj_GenASR_PID_P"]), float(ps["adj_GenASR_PID_I"]), float(ps["adj_GenASR_PID_D"]),
                            float(ps["denormalNumber"]), zero)
@@ -63,7 +64,7 @@ def compile_generator(ps) -> GeneratorParams:
 G_TORQUE, G_INT, G_ERR, N_GENERATOR_STATE = range(4)
 
 
-@njit(cache=True, inline="always")
+@inlined
 def _trilinear(table, i0, i1, t, j0, j1, u, k0, k1, w):
     out = 0.0
     for i, wi in ((i0, 1.0 - t), (i1, t)):
@@ -72,7 +73,7 @@ def _trilinear(table, i0, i1, t, j0, j1, u, k0, k1, w):
     return out
 
 
-@njit(cache=True, inline="always")
+@inlined
 def _read(g, table, speed_rpm, torque_cmd_nm, voltage_v):
     """``table`` over speed x |torque command| x voltage, the torque axis extrapolated."""
     i0, i1, t, _ = bracket(g.rpm_axis, speed_rpm, CLAMP)
@@ -81,7 +82,7 @@ def _read(g, table, speed_rpm, torque_cmd_nm, voltage_v):
     return _trilinear(table, i0, i1, t, j0, j1, u, k0, k1, w)
 
 
-@njit(cache=True, inline="always")
+@inlined
 def generator_torque_nm(g, speed_rpm, torque_cmd_nm, voltage_v):
     """The torque [Nm] for the torque command at speed and voltage: the drive map for a positive
     command (motoring), the regeneration map for a negative one."""
@@ -90,7 +91,7 @@ def generator_torque_nm(g, speed_rpm, torque_cmd_nm, voltage_v):
     return _read(g, g.tq_drive if torque_cmd_nm >= 0.0 else g.tq_regen, speed_rpm, torque_cmd_nm, voltage_v)
 
 
-@njit(cache=True, inline="always")
+@inlined
 def generator_power_w(g, speed_rpm, torque_cmd_nm, voltage_v):
     """The electric power [W] for the torque command, as :func:`generator_torque_nm`."""
     if torque_cmd_nm == 0.0 and g.zero_without_torque:
@@ -98,7 +99,7 @@ def generator_power_w(g, speed_rpm, torque_cmd_nm, voltage_v):
     return _read(g, g.p_drive_w if torque_cmd_nm >= 0.0 else g.p_regen_w, speed_rpm, torque_cmd_nm, voltage_v)
 
 
-@njit(cache=True, inline="always")
+@inlined
 def speed_control_nm(g, s, speed_rpm, ref_rpm, limit_nm, dt):
     """Torque command of the speed control (PID on ``ref_rpm - speed_rpm``), within +-``limit_nm``;
     the integral is held while the command is at the limit."""
@@ -111,14 +112,14 @@ def speed_control_nm(g, s, speed_rpm, ref_rpm, limit_nm, dt):
     return min(max(u, -limit_nm), limit_nm)
 
 
-@njit(cache=True, inline="always")
+@inlined
 def power_command_nm(power_kw, speed_rpm):
     """Torque [Nm] for the power command [kW] at the generator's speed (none at rest)."""
     omega = speed_rpm / 60.0 * 2.0 * np.pi
     return power_kw * KW / omega if omega > 1.0 else 0.0
 
 
-@njit(cache=True, inline="always")
+@inlined
 def generator_step(g, s, torque_cmd_nm, dt):
     """The torque behind the time constant ``tcg1`` for this step's command."""
     s[G_TORQUE] += (torque_cmd_nm - s[G_TORQUE]) * dt / max(g.tau_s, dt)

@@ -12,7 +12,8 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
+
+from hdhils.kernel import inlined, record
 
 from hdhils.maps import CLAMP, along, along2, bracket, common_axis, interp3, on_axis, without_flat_axis
 
@@ -38,7 +39,7 @@ def compile_motor_maps(ps, power_unit_w: float) -> MotorMaps:
     voltage, maps = without_flat_axis(a("motor_vol"), a("motor_tq_drive"), a("motor_tq_reduction"),
                                       a("motor_elepower_drive") * power_unit_w,
                                       a("motor_elepower_reduction") * power_unit_w)
-    return MotorMaps(a("motor_speed"), a("motor_ref"), voltage, *maps, excitation)
+    return record(MotorMaps, a("motor_speed"), a("motor_ref"), voltage, *maps, excitation)
 
 
 class MotorLimits(NamedTuple):
@@ -67,10 +68,10 @@ def compile_motor_limits(ps) -> MotorLimits:
     voltage, maps = without_flat_axis(a("motor_vol"), on_axis(a("motor_max_mtr_tq_lim"), a("motor_speed_max"), speed),
                                       on_axis(a("motor_max_reg_tq"), a("motor_speed_max"), speed),
                                       at_full("motor_tq_drive"), at_full("motor_tq_reduction"))
-    return MotorLimits(speed, voltage, *maps)
+    return record(MotorLimits, speed, voltage, *maps)
 
 
-@njit(cache=True, inline="always")
+@inlined
 def command_for_torque_pct(speed_axis, command_axis, voltage_axis, torque_map, speed_rpm, voltage_v, torque_nm):
     """The command [%] at which ``torque_map`` gives ``torque_nm`` (clamped to the command axis).
 
@@ -93,13 +94,13 @@ def command_for_torque_pct(speed_axis, command_axis, voltage_axis, torque_map, s
     return command_axis[n - 1]
 
 
-@njit(cache=True, inline="always")
+@inlined
 def electric_power(speed_axis, command_axis, voltage_axis, power_map, speed_rpm, command_pct, voltage_v):
     """Electric power from the map at speed, command and voltage (clamped); returns (value, outside)."""
     return interp3(speed_axis, command_axis, voltage_axis, power_map, speed_rpm, command_pct, voltage_v, CLAMP)
 
 
-@njit(cache=True, inline="always")
+@inlined
 def operating_point(speed_axis, command_axis, voltage_axis, torque_map, power_map, speed_rpm, voltage_v, torque_nm):
     """Command [%] for ``torque_nm`` and the electric power there, in one pass.
 
@@ -135,7 +136,7 @@ def operating_point(speed_axis, command_axis, voltage_axis, torque_map, power_ma
     return command, power, o_s or o_v
 
 
-@njit(cache=True, inline="always")
+@inlined
 def _bilinear(table, i0, i1, t, j, k0, k1, w):
     """table[i, j, k] interpolated at (i0..i1, t) and (k0..k1, w) for a fixed command column j."""
     if k0 == k1:  # a one-point voltage axis (:func:`hdhils.maps.without_flat_axis`)
@@ -145,7 +146,7 @@ def _bilinear(table, i0, i1, t, j, k0, k1, w):
     return a + t * (b - a)
 
 
-@njit(cache=True, inline="always")
+@inlined
 def motor_power_w(mm, speed_rpm, voltage_v, torque_nm, motor_on):
     """Electric power [W] for ``torque_nm`` (drive maps when positive, regeneration maps when
     negative) at speed and voltage; with the motor off (mode 0,
@@ -161,7 +162,7 @@ def motor_power_w(mm, speed_rpm, voltage_v, torque_nm, motor_on):
     return power
 
 
-@njit(cache=True, inline="always")
+@inlined
 def motor_limits_nm(m, motor_rpm, voltage_v):
     """(maximum drive torque, maximum regenerative torque magnitude) at speed and voltage: each the
     lesser of its limit map and the torque map at 100 % (``m``, :class:`MotorLimits`)."""

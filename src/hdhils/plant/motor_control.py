@@ -24,7 +24,8 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
+
+from hdhils.kernel import inlined, record
 
 from hdhils.errors import HdhilsError
 
@@ -56,14 +57,14 @@ def motor_control(ps, mode: int = MODE_REGEN, command_change: int = 0, reduction
         raise HdhilsError("Motor_cont_mode 3 (revolution control) needs adj_MotorASR_PID_P, adj_MotorASR_PID_I and "
                           f"Motor_Tq_Max, which the {ps.model} set does not have")
     p, i, d, tq_max = (g or 0.0 for g in gains)
-    return MotorControl(mode, command_change == 1, reduction_switch == 1, p, i, d, tq_max, float(ps["tcm1"]))
+    return record(MotorControl, mode, command_change == 1, reduction_switch == 1, p, i, d, tq_max, float(ps["tcm1"]))
 
 
 def motor_control_state() -> np.ndarray:
     return np.zeros(N_MOTOR_CONTROL_STATE)
 
 
-@njit(cache=True, inline="always")
+@inlined
 def motor_command_nm(c, s, tq_ref_nm, ref_rpm, speed_rpm, dt):
     """The motor's torque command [Nm, drive > 0] for the inputs ``Tq_Ref`` and ``Ref_Rev`` at its
     speed; ``s`` is the revolution control's state."""
@@ -82,7 +83,7 @@ def motor_command_nm(c, s, tq_ref_nm, ref_rpm, speed_rpm, dt):
     return abs(tq_ref_nm) if c.mode == MODE_DRIVE else -abs(tq_ref_nm)
 
 
-@njit(cache=True, inline="always")
+@inlined
 def motor_torque_nm(c, s, tq_ref_nm, ref_rpm, speed_rpm, dt):
     """The motor's generated torque for one step: the command of :func:`motor_command_nm` behind
     the time constant ``tcm1`` (§6-2)."""

@@ -34,12 +34,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
 from typing import NamedTuple
 
 from hdhils.errors import HdhilsError
-from hdhils.kernel import check_log_room, kernel, ramp
+from hdhils.kernel import check_log_room, inlined, kernel, ramp, record
 from hdhils.plant.driveline import (ACC_WHEEL, AH_OUT, CLUTCH_LOCKED, CLUTCH_NM, DISTANCE_M,  # noqa: F401
                                    GEAR_INDEX, GEAR_LOCKED, GEAR_PREV, MOTOR_CLUTCH_LOCKED, N_STATE, NO_COUPLING,
                                    PROPELLER_SHAFT, RESIST_N, RPM, SOC, STATE_COMPONENTS, STORAGE_LIMITED_S,
@@ -69,7 +68,7 @@ def compile_parallel(ps, *, ress: str = "battery", capacitor_soc: str = "voltage
     with a motor clutch of ``motor_clutch_nm`` (see :func:`compile_driveline`) or none."""
     if ps.model != "parallel":
         raise ValueError("compile_parallel needs a parallel parameter set")
-    return ParallelPlant(compile_driveline(ps, fluid_coupling, clutch_spring, propeller_shaft, motor_clutch_nm),
+    return record(ParallelPlant, compile_driveline(ps, fluid_coupling, clutch_spring, propeller_shaft, motor_clutch_nm),
                          compile_storage(ps, ress, capacitor_soc),
                          compile_motor_maps(ps, 1.0))  # power maps in W
 
@@ -96,7 +95,7 @@ def compile_driveline(ps, fluid_coupling: bool = False, clutch_spring: bool = Tr
         raise HdhilsError(f"{ps.source}: motor_j, reduce_j: a motor clutch needs the motor and speed-up gear to "
                           f"have an inertia to turn apart from the input shaft, found {ps['motor_j']:g} and "
                           f"{ps['reduce_j']:g}")
-    return DrivelineParams(
+    return record(DrivelineParams,
         dt=ps["stepsize"], g=ps["g"], mass_kg=ps["ms"], rd=ps["rd"], la=ps["la"], lb=ps["lb"], lc=ps["lc"],
         static_friction_nm=ps["SEISHI_masatu_tq"], cf1=ps["cf1"], j_engine=ps["j5"], cf5=ps["cf5"],
         j_input=ps["j4"] + ps["jt"] + j_motor,
@@ -168,7 +167,7 @@ def initial_outputs(row: np.ndarray, plant: ParallelPlant, x: np.ndarray, shift_
         row[OUTPUTS.index(name)] = value
 
 
-@njit(cache=True, inline="always")
+@inlined
 def powertrain_step(p, b, mm, x, t_e, t_m, motor_on, shift, clutch_pct, brake_n, slope_pct, motor_clutch_pct, out_row,
                     write):
     """One fixed step of the power train (``p``), the battery (``b``) and the motor's maps (``mm``)

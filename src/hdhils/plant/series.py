@@ -32,7 +32,6 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 
 from hdhils.plant.driveline import (ACC_WHEEL, AH_OUT, DISTANCE_M, N_STATE, RESIST_N, RPM, SOC,  # noqa: F401
                                     STORAGE_LIMITED_S, STATE_COMPONENTS, V_TERMINAL, W_DIFF, W_ENGINE, W_INPUT, W_WHEEL,
@@ -40,7 +39,7 @@ from hdhils.plant.driveline import (ACC_WHEEL, AH_OUT, DISTANCE_M, N_STATE, RESI
                                     initial_state, mechanics_step, overall_ratios, propeller_shaft_fields, roll,
                                     state_status, status_error, storage_step, through_gear)
 from hdhils.plant.generator import KW, GeneratorParams, compile_generator, generator_power_w
-from hdhils.kernel import check_log_room, kernel, ramp
+from hdhils.kernel import check_log_room, inlined, kernel, ramp, record
 from hdhils.plant.motor import MotorMaps, compile_motor_maps, motor_power_w
 
 SERIES_STATE_COMPONENTS = tuple(c.replace("transmission input speed", "motor speed")
@@ -64,7 +63,7 @@ def compile_series(ps, *, generator_inertia: bool = False, ress: str = "battery"
         raise ValueError("compile_series needs a series parameter set")
     j_engine = ps["j5"] + (ps["generator_j"] * ps["gen_gear_ratio"] ** 2 if generator_inertia else 0.0)
     one = np.ones(1)
-    drive = DrivelineParams(
+    drive = record(DrivelineParams,
         dt=ps["stepsize"], g=ps["g"], mass_kg=ps["ms"], rd=ps["rd"], la=ps["la"], lb=ps["lb"], lc=ps["lc"],
         static_friction_nm=ps["SEISHI_masatu_tq"], cf1=ps["cf1"], j_engine=j_engine, cf5=ps["cf5"],
         j_input=ps["motor_j"] + ps["j4"], j_wheel=ps["j1"] + ps["tire_j"], j_diff=ps["j2"],
@@ -73,7 +72,7 @@ def compile_series(ps, *, generator_inertia: bool = False, ress: str = "battery"
         ratio=overall_ratios(ps["nf"], one / ps["reduction_gear_ratio"]), gear_j=one * ps["j3"],
         tm_eff=one * ps["reduce_efficiency"], motor_ratio=1.0, reduce_eff=1.0, clutch_max_nm=0.0, sync_nm=0.0,
         **NO_COUPLING, **propeller_shaft_fields(ps, propeller_shaft))
-    return SeriesPlant(drive, compile_storage(ps, ress, capacitor_soc), compile_motor_maps(ps, KW), compile_generator(ps),
+    return record(SeriesPlant, drive, compile_storage(ps, ress, capacitor_soc), compile_motor_maps(ps, KW), compile_generator(ps),
                        float(ps["motor_num"]))
 
 
@@ -104,7 +103,7 @@ def initial_outputs(row: np.ndarray, sp: SeriesPlant, x: np.ndarray) -> None:
         row[OUTPUTS.index(name)] = value
 
 
-@njit(cache=True, inline="always")
+@inlined
 def series_step(p, b, mm, g, motor_num, x, t_engine, t_gen, t_m, motor_on, brake_n, slope_pct, out_row, write):
     """One fixed step (the records of :class:`SeriesPlant`) for the engine's crankshaft torque, the
     generator's torque (positive motoring the engine) and each motor's torque (``motor_on`` False:

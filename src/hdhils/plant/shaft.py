@@ -7,10 +7,11 @@ drive shaft, 60000 / 40 for the propeller shaft, 2000 / 20 for the clutch spring
 """
 from __future__ import annotations
 
-from numba import njit
+
+from hdhils.kernel import inlined
 
 
-@njit(cache=True, inline="always")
+@inlined
 def shaft_torque_nm(twist_rad, omega_in_rad_s, omega_out_rad_s, stiffness_nm_rad, damping_nms_rad):
     """T = k * twist + c * (omega_in - omega_out), positive from the input to the output side."""
     return stiffness_nm_rad * twist_rad + damping_nms_rad * (omega_in_rad_s - omega_out_rad_s)

@@ -12,16 +12,17 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
+
+from hdhils.kernel import inlined
 
 
-@njit(cache=True, inline="always")
+@inlined
 def gradient_rad(koubai_pct):
     """Gradient angle from the slope input ``koubai`` [%] (rise over run x 100)."""
     return math.atan(koubai_pct / 100.0)
 
 
-@njit(cache=True, inline="always")
+@inlined
 def gradient_sine(koubai_pct):
     """sin(theta) of the slope input ``koubai`` [%]: sin(atan(s)) = s / sqrt(1 + s^2), s = koubai / 100
     (the same number as ``math.sin(gradient_rad(koubai_pct))`` to rounding, without the two
@@ -32,13 +33,13 @@ def gradient_sine(koubai_pct):
     return slope / math.sqrt(1.0 + slope * slope)
 
 
-@njit(cache=True, inline="always")
+@inlined
 def running_resistance_n(speed_kmh, mass_kg, mu_r, mu_a_area, theta_rad, g):
     """R = mu_r*m*g + m*g*sin(theta) + mu_a*A*V^2*g [N] (Ch.1 §6-4 (1))."""
     return mu_r * mass_kg * g + mass_kg * g * math.sin(theta_rad) + mu_a_area * speed_kmh * speed_kmh * g
 
 
-@njit(cache=True, inline="always")
+@inlined
 def sheet_load_n(speed_kmh, la_kgf, lb_kgf_kmh, lc_kgf_kmh2, mass_kg, sin_theta, g):
     """(la + lb*V + lc*V^2) * g + m*g*sin(theta) [N]: the Attached Sheets' load formula, for the
     gradient's sine (:func:`gradient_sine`)."""

@@ -194,7 +194,8 @@ class ModeResult:
 
     def to_json(self) -> dict:
         return {"distance_km": self.distance_km, "fuel_l": self.fuel_l, "km_per_l": self.km_per_l,
-                "initial_soc_pct": self.initial_soc_pct, "delta_ah": self.delta_ah, "dE_over_C": self.dE_over_C,
+                "initial_soc_pct": self.initial_soc_pct, "delta_ah": self.delta_ah,
+                "dE_over_C": self.dE_over_C if math.isfinite(self.dE_over_C) else None,  # None: no fuel used
                 "electricity_balance_ok": self.balanced,
                 "speed_violations": [d.to_json() for d in self.trace.deviations],
                 "speed_cumulative_s": self.trace.cumulative_s, "speed_longest_s": self.trace.longest_s,
@@ -247,9 +248,9 @@ def run_mode(ps, mode: Mode, transmission: str, *, simulate, nominal_v: float, d
         if fuel.fuel_l > 0.0:
             ratio = electricity_balance_ratio(run.delta_ah, nominal_v, fuel.fuel_l, density_kg_l,
                                               lower_heating_value_j_kg)
-        else:  # no fuel (a series engine that never started): all the energy came from the battery
-            ratio = math.copysign(1.0, run.delta_ah)
-        iterations.append(Iteration(soc, run.delta_ah, ratio))
+        else:  # no fuel (a series engine that never started): dE/C is infinite, shown so (no stand-in number);
+            ratio = math.copysign(1.0, run.delta_ah)  # the search goes on the sign alone
+        iterations.append(Iteration(soc, run.delta_ah, ratio if fuel.fuel_l > 0.0 else math.copysign(math.inf, ratio)))
         runs[soc] = (run, fuel, ratio)
         if abs(ratio) < ELECTRICITY_BALANCE_LIMIT:
             raise _Balanced(soc)
@@ -374,6 +375,9 @@ def _run_modes(vehicle, modes: list[Mode], transmission: str, settings: dict, sc
     if jobs <= 1 or len(modes) == 1 or "fork" not in multiprocessing.get_all_start_methods():
         return {m.name: run_mode(vehicle, m, transmission, progress=progress, gear_schedule=schedules.get(m.name),
                                  **settings) for m in modes}
+    from hdhils.sim import warm_up
+
+    warm_up(vehicle)  # before the fork: a cold cache is compiled once, not in every worker
     context = multiprocessing.get_context("fork")
     reports = context.Queue() if progress is not None else None
     longest_first = sorted(modes, key=lambda m: -m.cycle.duration_s)

@@ -18,10 +18,11 @@ from pathlib import Path
 
 import numpy as np
 
-from hdhils.csvio import columns_csv, read_csv
+from hdhils.csvio import columns_csv
 from hdhils.errors import HdhilsError
 from hdhils.procedures.reference_results import TIME, reference_results
 from hdhils.procedures.stats import ItemCheck, table1_check
+from hdhils.records import read_record
 
 # Table 1 verification items -> the reference sheet's column. The series check adds the
 # generator's speed and torque, which Attached Sheet 4 records as well.
@@ -38,6 +39,17 @@ ITEMS = {
         "generator speed": "Gen speed", "generator torque": "Gen_Tq Nm",
     },
 }
+
+# the sheets' columns under the names the models log them by (Tables 2 and 3, ``hdhils simulate``)
+PARALLEL_NAMES = {"Speed Out": "Speed_Out", "Motor Rev": "Motor_Rev", "Motor Tq": "Motor_Tq",
+                 "Ne_rpm Out": "Ne_rpm_Out", "RESS Current": "RESS_Current", "RESS SOC": "RESS_SOC",
+                 "RESS Voltage": "RESS_Voltage", "Eng Tq": "Eng_Tq", "shift_p": "shift_p"}
+
+SERIES_NAMES = {"Vehicle Speed": "Vehicle_Speed", "Motor Speed": "Motor_Speed", "Motor Tq": "Motor_Tq",
+                        "RESS Current": "RESS_Current", "RESS SOC": "RESS_SOC", "RESS Voltage": "RESS_Voltage",
+                        "Eng_Ne": "Eng_Ne", "EgDrive Tq": "EgDriveTq", "Gen speed": "Gen_speed",
+                        "Gen_Tq Nm": "Gen_Tq"}
+HDHILS_NAMES = {"parallel": PARALLEL_NAMES, "series": SERIES_NAMES}
 
 
 @dataclass(frozen=True)
@@ -80,15 +92,16 @@ def check_results(model: str, time_s, channels: dict[str, np.ndarray], *,
     return OperationCheck(model, items, ref.time_s, at_ref)
 
 
-def read_results_csv(path: Path | str) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-    """A results table with a ``TIME sec`` (or ``time_s``) column and the sheet's column names."""
-    table = read_csv(path)
-    time_col = next((c for c in (TIME, "time_s") if c in table.columns), None)
-    if time_col is None:
-        raise HdhilsError(f"{path}:1: no time column ('{TIME}' or 'time_s'); the columns are "
-                          f"{', '.join(table.header)}")
-    cols = dict(table.columns)
-    return cols.pop(time_col), cols
+def read_results(path: Path | str, model: str) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """A results record (CSV or Parquet, :func:`hdhils.records.read_record`) with a ``TIME sec`` or
+    ``time_s`` column and the sheet's column names or the models' own (``Speed Out`` or
+    ``Speed_Out``: a run of ``hdhils simulate`` is checked as it is); keyed by the sheet's names."""
+    record = read_record(path, time_names=(TIME, "time_s"))
+    channels = dict(record.columns)
+    for sheet, name in HDHILS_NAMES[model].items():
+        if sheet not in channels and name in channels:
+            channels[sheet] = channels[name]
+    return record.time_s, channels
 
 
 def results_csv(check: OperationCheck) -> str:

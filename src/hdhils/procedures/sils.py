@@ -10,17 +10,11 @@ clutch closes after a shift as the sheet shows (``matched_shifts=False``).
 from __future__ import annotations
 
 from hdhils.params import reference
+from hdhils.procedures.operation_check import HDHILS_NAMES
 from hdhils.procedures.reference_results import reference_results
 from hdhils.sim import parallel_sils, series_sils
 
-SHEET_COLUMNS = {"Speed Out": "Speed_Out", "Motor Rev": "Motor_Rev", "Motor Tq": "Motor_Tq",
-                 "Ne_rpm Out": "Ne_rpm_Out", "RESS Current": "RESS_Current", "RESS SOC": "RESS_SOC",
-                 "RESS Voltage": "RESS_Voltage", "Eng Tq": "Eng_Tq", "shift_p": "shift_p"}
-
-SERIES_SHEET_COLUMNS = {"Vehicle Speed": "Vehicle_Speed", "Motor Speed": "Motor_Speed", "Motor Tq": "Motor_Tq",
-                        "RESS Current": "RESS_Current", "RESS SOC": "RESS_SOC", "RESS Voltage": "RESS_Voltage",
-                        "Eng_Ne": "Eng_Ne", "EgDrive Tq": "EgDriveTq", "Gen speed": "Gen_speed",
-                        "Gen_Tq Nm": "Gen_Tq"}
+SHEET_COLUMNS, SERIES_SHEET_COLUMNS = HDHILS_NAMES["parallel"], HDHILS_NAMES["series"]
 
 
 def run_parallel_sils(ps=None):

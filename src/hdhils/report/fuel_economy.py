@@ -1,12 +1,19 @@
 """Terminal table and HTML report of the fuel consumption rate procedure (Ch.3 §3)."""
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from hdhils.procedures.fuel import ELECTRICITY_BALANCE_LIMIT
 from hdhils.procedures.fuel_economy import CHANNELS
 from hdhils.procedures.speed_trace import CUMULATIVE_DEVIATION_MAX_S, ONE_DEVIATION_MAX_S
 from hdhils.report.html import Report
+
+
+def ratio_text(dE_over_C: float) -> str:
+    """dE/C as printed; a run that used no fuel has none (C = 0)."""
+    return f"{dE_over_C:+.5f}" if math.isfinite(dE_over_C) else "no fuel"
 
 
 def criteria(result) -> list[tuple[str, str, str, bool]]:
@@ -18,7 +25,7 @@ def criteria(result) -> list[tuple[str, str, str, bool]]:
                  (f"{name}: cumulative deviation <= {CUMULATIVE_DEVIATION_MAX_S:g} s", "Ch.3 §3-3 Table 1 item 2",
                   f"{m.trace.cumulative_s:.1f} s", m.trace.cumulative_s <= CUMULATIVE_DEVIATION_MAX_S + 1e-9),
                  (f"{name}: |dE/C| < {ELECTRICITY_BALANCE_LIMIT:g}", "Ch.3 §3-4",
-                  f"{m.dE_over_C:+.5f} at initial SOC {m.initial_soc_pct:.2f} %", m.balanced)]
+                  f"{ratio_text(m.dE_over_C)} at initial SOC {m.initial_soc_pct:.2f} %", m.balanced)]
     return rows
 
 
@@ -32,7 +39,7 @@ def table_text(result) -> str:
              f"{'cum s':>7}  valid"]
     for name, m in result.modes.items():
         lines.append(f"{name:<11}{m.distance_km:8.3f}{m.fuel_l:9.4f}{m.km_per_l:8.3f}{m.initial_soc_pct:8.2f}"
-                     f"{m.delta_ah:+9.4f}{m.dE_over_C:+10.5f}{len(m.trace.deviations):5d}{m.trace.cumulative_s:7.1f}"
+                     f"{m.delta_ah:+9.4f}{ratio_text(m.dE_over_C):>10}{len(m.trace.deviations):5d}{m.trace.cumulative_s:7.1f}"
                      f"  {'yes' if m.valid else 'NO'}{mark(m)}")
     if "intercity" not in result.modes:
         lines.append("intercity mode not run: the category's intercity running ratio is 0 %")
@@ -53,10 +60,12 @@ def table_text(result) -> str:
     return "\n".join(lines) + "\n"
 
 
-def build_report(result, vehicle_ps, inputs) -> Report:
-    report = Report(f"Fuel consumption rate (Kokujikan No. 281, Ch.3 §3): {result.vehicle}",
+def build_report(result, vehicle_ps, inputs, vehicle_name: str) -> Report:
+    """``vehicle_name``: the short name the title gives (the embedded set's, or the file's); the set's
+    full source stands in the notes."""
+    report = Report(f"Fuel consumption rate (Kokujikan No. 281, Ch.3 §3): {vehicle_name}",
                     rows=criteria(result), inputs=list(inputs))
-    report.notes += [f"category {result.category.category}: {result.category.vehicle_type}, "
+    report.notes += [f"vehicle: {result.vehicle}",f"category {result.category.category}: {result.category.vehicle_type}, "
                      f"{result.category.gross_vehicle_weight}; parameters set from it: " + "; ".join(result.notes),
                      f"V_nominal {result.nominal_voltage_v:g} V, rho {result.density_kg_l:g} kg/L, "
                      f"Hu {result.lower_heating_value_j_kg:g} J/kg (Ch.3 §3-4)",
@@ -68,12 +77,12 @@ def build_report(result, vehicle_ps, inputs) -> Report:
     report.tables.append(("Results per running mode (Ch.3 §3-5)",
                           ["mode", "distance km", "fuel L", "km/L", "initial SOC %", "dAh", "dE/C", "valid"],
                           [[n, f"{m.distance_km:.3f}", f"{m.fuel_l:.4f}", f"{m.km_per_l:.3f}",
-                            f"{m.initial_soc_pct:.3f}", f"{m.delta_ah:+.4f}", f"{m.dE_over_C:+.5f}",
+                            f"{m.initial_soc_pct:.3f}", f"{m.delta_ah:+.4f}", ratio_text(m.dE_over_C),
                             ("yes" if m.valid else "NO") + (" (provisional)" if m.provisional else "")]
                            for n, m in result.modes.items()]
                           + [["combined", "", "", f"{result.combined_km_per_l:.3f}", "", "", "", ""]]))
     report.tables.append(("Initial SOC search (Ch.3 §3-4)", ["mode", "run", "initial SOC %", "dAh", "dE/C"],
-                          [[n, str(k + 1), f"{i.initial_soc_pct:.4f}", f"{i.delta_ah:+.4f}", f"{i.dE_over_C:+.5f}"]
+                          [[n, str(k + 1), f"{i.initial_soc_pct:.4f}", f"{i.delta_ah:+.4f}", ratio_text(i.dE_over_C)]
                            for n, m in result.modes.items() for k, i in enumerate(m.iterations)]))
     deviations = [[n, f"{d.start_s:.1f}", f"{d.duration_s:.1f}", d.side, f"{d.worst_kmh:.2f}",
                    "yes" if d.excluded else "no"] for n, m in result.modes.items() for d in m.trace.deviations]
@@ -81,8 +90,11 @@ def build_report(result, vehicle_ps, inputs) -> Report:
                                                            "start/gear change"], deviations or [["none"] + [""] * 5]))
     for name, m in result.modes.items():
         report.figures.append(lambda fig, name=name, m=m: _speed_and_soc(fig, name, m, CHANNELS[result.model]))
-    report.figures.append(lambda fig: _operating_points(fig, result.modes["city"], vehicle_ps, CHANNELS[result.model]))
+    report.figures.append(lambda fig: _operating_points(fig, result.modes, vehicle_ps, CHANNELS[result.model]))
     return report
+
+
+SOC_AXIS_MIN_SPAN_PCT = 2.0  # a nearly flat SOC is drawn flat, not as noise magnified to the axis
 
 
 def _speed_and_soc(fig, name, m, names):
@@ -95,21 +107,29 @@ def _speed_and_soc(fig, name, m, names):
         ax1.axvspan(d.start_s, d.start_s + d.duration_s, color="red", alpha=0.3)
     ax1.set_ylabel("speed [km/h]")
     ax1.set_title(f"{name} mode: speed trace (Ch.3 §3-3, Fig. 1)")
-    ax1.legend(loc="upper right", fontsize=8)
-    ax2.plot(t, ch["RESS_SOC"], color="#070", lw=0.8)
+    fig.legend(*ax1.get_legend_handles_labels(), loc="outside lower center", ncol=3)  # off the trace
+    soc = ch["RESS_SOC"]
+    ax2.plot(t, soc, color="#070", lw=0.8)
+    middle, half = (soc.max() + soc.min()) / 2.0, max(soc.max() - soc.min(), SOC_AXIS_MIN_SPAN_PCT) / 2.0 * 1.1
+    ax2.set_ylim(middle - half, middle + half)
     ax2.set_ylabel("SOC [%]")
     ax2.set_xlabel("time [s]")
 
 
-def _operating_points(fig, m, ps, names):
+MODE_COLOURS = {"city": "#c40", "intercity": "#06a", "urban": "#292"}
+
+
+def _operating_points(fig, modes, ps, names):
     ax = fig.subplots()
     n, tq = np.asarray(ps["eg_fuel_rev"]), np.asarray(ps["eg_fuel_tq"])
     grid = ax.contourf(n, tq, np.asarray(ps["fuel_consumption"]).T, levels=12, cmap="Greys", alpha=0.6)
     fig.colorbar(grid, ax=ax, label="fuel [L/h]")
     ax.plot(ps["eg_rev"], ps["eg_max_trq"], color="black", lw=1, label="maximum torque")
-    ch = m.run.channels
-    ax.plot(ch[names.engine_speed], ch[names.engine_torque], ".", ms=1, color="#c40", label="operating points, city mode")
+    for name, m in modes.items():
+        ch = m.run.channels
+        ax.plot(ch[names.engine_speed], ch[names.engine_torque], ".", ms=1.5, color=MODE_COLOURS.get(name, "#555"),
+                label=f"operating points, {name} mode")
     ax.set_xlabel("engine speed [r/min]")
     ax.set_ylabel("engine torque [Nm]")
     ax.set_title("Engine operating points over the fuel map (Ch.3 §3-5)")
-    ax.legend(loc="upper right", fontsize=8)
+    ax.legend(loc="upper right", fontsize=8, markerscale=6)

@@ -34,10 +34,10 @@ def _figure_png(draw) -> str:
     matplotlib.use("Agg")
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(8, 5), layout="constrained")
+    fig = Figure(figsize=(10, 5.6), layout="constrained")  # 1100 x 616 px: a laptop screen's width
     draw(fig)
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=90)
+    fig.savefig(buf, format="png", dpi=110)
     return base64.b64encode(buf.getvalue()).decode()
 
 
@@ -46,7 +46,7 @@ def render(report: Report) -> dict[str, str]:
     e = html.escape
     passed = all(r[3] for r in report.rows)
     parts = [f"<!doctype html><html><head><meta charset='utf-8'><title>{e(report.title)}</title>",
-             "<style>body{font-family:sans-serif;max-width:960px;margin:2em auto}table{border-collapse:collapse}"
+             "<style>body{font-family:sans-serif;max-width:1120px;margin:2em auto}table{border-collapse:collapse}"
              "td,th{border:1px solid #bbb;padding:3px 8px;font-size:90%}.pass{color:#060}.fail{color:#b00;"
              "font-weight:bold}</style></head><body>",
              f"<h1>{e(report.title)}</h1>",
@@ -65,7 +65,7 @@ def render(report: Report) -> dict[str, str]:
         parts.append("</table>")
     if report.figures:
         parts.append("<h2>Figures</h2>")
-        parts.extend(f"<p><img alt='figure {k + 1}' src='data:image/png;base64,{_figure_png(draw)}'></p>"
+        parts.extend(f"<p><img style='max-width:100%' alt='figure {k + 1}' src='data:image/png;base64,{_figure_png(draw)}'></p>"
                      for k, draw in enumerate(report.figures))
     parts.append("<h2>Inputs</h2><ul>" + "".join(f"<li>{e(str(p))} <code>sha256 {sha256_of(p)}</code></li>"
                                                  for p in report.inputs) + "</ul></body></html>\n")

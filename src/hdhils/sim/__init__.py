@@ -13,6 +13,14 @@ def simulator(model: str):
     return simulate
 
 
+def warm_up(ps) -> None:
+    """Compile the closed loop of ``ps``'s model in this process, or load it from the cache, with
+    2 s at standstill: processes forked after it have it ready (one compile, not one in each)."""
+    import numpy as np
+
+    simulator(ps.model)(ps, np.arange(3.0), np.zeros(3))
+
+
 def drive(model: str, ps, commands, **options):
     """Run a model on dot-sequential driver commands (:mod:`hdhils.control.pedals`) in place of the
     driver model, on the commands' time base and gradient; ``options`` as for ``simulate``."""

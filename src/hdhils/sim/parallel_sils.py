@@ -132,7 +132,9 @@ def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | 
     es, cs, integral = engine_state(e), ecu_state(2.0), np.zeros(1)
     if driver_commands is not None and driver_commands.shift_p is not None:
         gear_schedule = driver_commands.shift_p
-    k_low = P.gear_index(p.shift_axis, q.gears[0])  # the accelerator's full scale in the lowest gear used
+    # the accelerator's full scale in the lowest gear used (the axis searched in numpy: a compiled
+    # function called from Python is one more cache load, ~0.1 s at every run)
+    k_low = int(np.append(np.flatnonzero(p.shift_axis == q.gears[0]), -1)[0])  # -1 as gear_index's miss
     pd = pedal_inputs(driver_commands, full_drive_force_n(ps, p.ratio[k_low], p.tm_eff[k_low] * p.diff_eff,
                                                           p.motor_ratio, p.reduce_eff), ps["ms"] * ps["g"])
     gears = np.zeros(0) if gear_schedule is None else np.ascontiguousarray(gear_schedule, dtype=float)
@@ -145,6 +147,7 @@ def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | 
     x = P.initial_state(plant, soc, cs[C_GEAR], trace.speed_kmh[0], trace.grade_pct[0])
     log = trace.new_log(len(CHANNELS))
     P.initial_outputs(log[0], plant, x, cs[C_GEAR])
+    log[0, CHANNELS.index("v_ref_kmh")] = trace.speed_kmh[0]  # the reference at the start, before any step
 
     def advance(t0, n, pos):
         return run_closed_loop(plant, e, m, mc, q, d, pd, x, es, cs, ms, integral, trace.time_s[0], trace.step_s,

@@ -116,6 +116,7 @@ def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | 
     x = S.series_initial_state(sp, soc, trace.speed_kmh[0], trace.grade_pct[0])
     log = trace.new_log(len(CHANNELS))
     S.initial_outputs(log[0], sp, x)
+    log[0, CHANNELS.index("v_ref_kmh")] = trace.speed_kmh[0]  # the reference at the start, before any step
 
     def advance(t0, n, pos):
         return run_closed_loop(sp, e, m, mc, q, d, pd, x, es, gs, cs, ms, integral, trace.time_s[0], trace.step_s,

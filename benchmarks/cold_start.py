@@ -1,0 +1,88 @@
+"""What a new user waits for: the first runs with an empty compile cache.
+
+    python benchmarks/cold_start.py [--keep DIR]
+
+In a fresh cache folder (``HDHILS_CACHE_DIR``, so the user's own cache is neither used nor
+touched) it times, each as a new process the way a user starts it:
+
+* ``first_run_s``: the first ``hdhils fuel-economy`` (compiles the parallel kernel);
+* ``reinstall_first_run_s``: the same command from a copy of the package in another folder with
+  new file times, as a second virtual environment or a reinstall of the same sources has it
+  (the compiled kernel must be found by the sources' content, not their path or time);
+* ``user_vehicle_s``: ``hdhils fuel-economy`` on a vehicle of the user's own after the embedded
+  one (maps rebuilt by ``hdhils components`` from examples/components, of other sizes and values);
+* ``warm_simulate_s``: ``hdhils simulate parallel --cycle je05 -o run.csv`` with the cache warm;
+* ``series_first_run_s``: the first ``hdhils fuel-economy series`` (the series kernel).
+
+and prints them as JSON. Targets of the first-hour issue on two cores: first run <= 60 s, a
+reinstall's first run <= 10 s, a user vehicle <= 10 s after the embedded one, the warm simulate
+<= 3 s.
+"""
+import argparse
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import hdhils
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples" / "components"
+
+
+def timed(args, env, cwd) -> float:
+    t0 = time.perf_counter()
+    done = subprocess.run([sys.executable, "-m", "hdhils", *args], env=env, cwd=cwd, capture_output=True, text=True)
+    wall = time.perf_counter() - t0
+    if done.returncode not in (0, 3):  # 3: a verdict that is not PASS, still a complete run
+        sys.exit(f"hdhils {' '.join(args)} failed ({done.returncode}):\n{done.stderr}")
+    return round(wall, 2)
+
+
+def user_vehicle(env, cwd) -> str:
+    e = str(EXAMPLES)
+    steps = [["components", "engine", "--torque", f"{e}/engine_torque.csv", "--friction", f"{e}/engine_friction.csv",
+              "--fuel", f"{e}/engine_fuel.csv", "--idle-rpm", "600", "--density-15", "0.835", "--zero-speed-row",
+              "--merge", "parallel", "-o", "engine.toml"],
+             ["components", "motor", f"{e}/motor.csv", "--max-speed-rpm", "9000", "-o", "motor.toml"],
+             ["components", "battery", f"{e}/battery.csv", "--capacity-ah", "6", "--hour-rate", "3", "--chemistry",
+              "nimh", "--v-min", "9", "--v-max", "13", "--units", "25", "--connection-resistance-ohm", "0.0002",
+              "-o", "battery.toml"],
+             ["params", "merge", "engine.toml", "motor.toml", "battery.toml", "-o", "vehicle.toml"]]
+    for step in steps:
+        timed(step, env, cwd)
+    return "vehicle.toml"
+
+
+def main():
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--keep", help="use this folder for the cache and the files (default: a temporary one)")
+    args = parser.parse_args()
+    work = Path(args.keep or tempfile.mkdtemp(prefix="hdhils-cold-"))
+    work.mkdir(parents=True, exist_ok=True)
+    cache = work / "cache"
+    shutil.rmtree(cache, ignore_errors=True)
+    env = dict(os.environ, HDHILS_CACHE_DIR=str(cache))
+    env.pop("NUMBA_CACHE_DIR", None)
+    figures = {"first_run_s": timed(["fuel-economy"], env, work)}
+
+    copy = work / "reinstalled"
+    shutil.rmtree(copy, ignore_errors=True)
+    shutil.copytree(Path(hdhils.__file__).parent, copy / "hdhils")  # new path, new file times
+    figures["reinstall_first_run_s"] = timed(["fuel-economy"], dict(env, PYTHONPATH=str(copy)), work)
+
+    vehicle = user_vehicle(env, work)
+    figures["user_vehicle_s"] = timed(["fuel-economy", vehicle], env, work)
+    figures["warm_simulate_s"] = timed(["simulate", "parallel", "--cycle", "je05", "-o", "run.csv"], env, work)
+    figures["series_first_run_s"] = timed(["fuel-economy", "series"], env, work)
+    figures["cores"] = os.cpu_count()
+    print(json.dumps(figures))
+    if not args.keep:
+        shutil.rmtree(work, ignore_errors=True)
+
+
+if __name__ == "__main__":
+    main()

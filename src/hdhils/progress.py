@@ -1,0 +1,33 @@
+"""Progress of long work (over ~2 s) on stderr, so that standard output stays the result.
+
+On a terminal one line is updated in place; anywhere else (a log file, CI, a pipe) each stage
+says one line when it starts and updates say nothing, so a log shows where the time went without
+thousands of lines.
+"""
+from __future__ import annotations
+
+import sys
+
+
+class Progress:
+    def __init__(self, stream=None):
+        self.stream = stream or sys.stderr
+        self.terminal = self.stream.isatty()
+        self.status: dict[str, str] = {}  # work that runs side by side: one entry each
+        self.stages: set[str] = set()
+
+    def update(self, stage: str, key: str = "", text: str = "") -> None:
+        """``stage`` (a line of its own the first time, off a terminal); on a terminal ``text`` of
+        ``key`` shown with the others' in one line."""
+        if not self.terminal:
+            if stage not in self.stages:
+                self.stages.add(stage)
+                print(f"hdhils: {stage}", file=self.stream, flush=True)
+            return
+        self.status[key] = text or stage
+        print("\r  " + ", ".join(self.status.values()) + "   ", end="", file=self.stream, flush=True)
+
+    def clear(self) -> None:
+        if self.terminal and self.status:
+            print("\r" + " " * 79 + "\r", end="", file=self.stream, flush=True)
+        self.status.clear()

@@ -1,0 +1,210 @@
+"""What a new user meets first: every careless input a clear one-line error with exit 1 and
+nothing written, outputs checked before the work, tools that chain (the first-hour issue)."""
+import json
+import os
+
+import numpy as np
+import pytest
+
+from hdhils.cli import main
+from hdhils.fileio import write_files_atomically
+
+
+def run(*args, cwd=None):
+    """``hdhils ARGS`` in this process: (exit code, stdout, stderr)."""
+    import contextlib
+    import io
+
+    out, err = io.StringIO(), io.StringIO()
+    old = os.getcwd()
+    try:
+        if cwd:
+            os.chdir(cwd)
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            try:
+                code = main([str(a) for a in args])
+            except SystemExit as e:  # argparse
+                code = e.code
+    finally:
+        os.chdir(old)
+    return code, out.getvalue(), err.getvalue()
+
+
+def assert_user_error(result, *words):
+    code, _, err = result
+    assert code == 1, result
+    assert "Traceback" not in err and "hdhils: error: " in err, err
+    for w in words:
+        assert w in err, err
+
+
+@pytest.fixture
+def binary(tmp_path):
+    path = tmp_path / "binary.csv"
+    path.write_bytes(bytes(range(256)) * 4)
+    return path
+
+
+@pytest.mark.parametrize("args", [
+    ["simulate", "parallel", "--cycle", "{f}", "-o", "out.csv"],
+    ["fuel-economy", "--intercity", "{f}"],
+    ["hermite", "{f}", "--x", "a", "--y", "b", "--z", "c", "--x-grid", "1,2", "--y-grid", "1,2", "-o", "t.csv"],
+    ["components", "battery", "{f}", "--capacity-ah", "6", "--hour-rate", "3", "--chemistry", "nimh",
+     "--v-min", "9", "--v-max", "13", "-o", "b.toml"],
+    ["fuel-calc", "{f}", "parallel"],
+    ["check", "parallel", "--results", "{f}"],
+    ["params", "validate", "{t}"],
+])
+def test_a_binary_file_is_named_with_what_was_expected(binary, tmp_path, args):
+    toml = tmp_path / "binary.toml"
+    toml.write_bytes(binary.read_bytes())
+    result = run(*[a.format(f=binary, t=toml) for a in args], cwd=tmp_path)
+    assert_user_error(result, "in UTF-8, found binary data")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["binary.csv", "binary.toml"]  # nothing written
+
+
+def test_a_latin1_file_names_its_line(tmp_path):
+    path = tmp_path / "cycle.csv"
+    path.write_bytes("time_s,speed_kmh\n0,0\n1,1 \xe9\n".encode("latin-1"))
+    assert_user_error(run("simulate", "parallel", "--cycle", path, "-o", tmp_path / "o.csv"),
+                      "cycle.csv:3: expected CSV text in UTF-8, found byte 0xe9")
+
+
+def test_a_parquet_file_that_is_not_one(tmp_path):
+    path = tmp_path / "run.parquet"
+    path.write_text("time_s,x\n0,1\n")
+    assert_user_error(run("fuel-calc", path, "parallel"), "run.parquet: expected a Parquet file")
+
+
+@pytest.mark.parametrize("option, value, expected", [
+    (["fuel-economy", "--lhv"], "0", "argument --lhv: expected a number > 0, found '0'"),
+    (["fuel-economy", "--nominal-voltage"], "-5", "argument --nominal-voltage: expected a number > 0"),
+    (["fuel-economy", "--density"], "-1", "argument --density: expected a number > 0"),
+    (["fuel-economy", "--jobs"], "0", "argument --jobs: expected a whole number >= 1"),
+    (["fuel-economy", "--intercity-ratio"], "120", "expected a number >= 0 and <= 100"),
+    (["simulate", "parallel", "--cycle", "je05", "-o", "x.csv", "--log-rate"], "0", "argument --log-rate"),
+    (["simulate", "parallel", "--cycle", "je05", "-o", "x.csv", "--soc"], "nan", "expected a number >= 0"),
+    (["components", "motor", "m.csv", "-o", "m.toml", "--max-speed-rpm"], "inf", "expected a number > 0"),
+    (["components", "engine", "--torque", "t.csv", "-o", "e.toml", "--idle-rpm", "600", "--gear-efficiency"], "1.5",
+     "argument --gear-efficiency: expected a number > 0 and <= 1"),
+])
+def test_every_numeric_option_is_checked_when_read(tmp_path, option, value, expected):
+    assert_user_error(run(*option, value, cwd=tmp_path), expected)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_usage_errors_exit_1_like_other_user_errors():
+    assert_user_error(run("simulate", "parallel"), "the following arguments are required: -o/--output")
+    assert_user_error(run("simulate", "parallel", "--cycle", "je05", "-o", "x.csv", "--no-such-option"),
+                      "unrecognized arguments")
+
+
+@pytest.mark.parametrize("args, expected", [
+    (["simulate", "parallel", "--cycle", "je05", "-o", "missing/run.csv"], "missing/run.csv: the folder missing does not"),
+    (["simulate", "parallel", "--cycle", "je05", "-o", "run.txt"], "expected a .csv or .parquet output file"),
+    (["fuel-economy", "--json", "missing/fe.json"], "the folder missing does not exist"),
+    (["fuel-economy", "--report", "a_file"], "a_file: is a file; expected an output folder"),
+    (["fuel-economy", "--report", "missing/report"], "the folder missing does not exist (an output folder is made"),
+    (["check", "parallel", "--mode", "sils", "--csv", "missing/c.csv"], "the folder missing does not exist"),
+    (["params", "export-m", "parallel", "-o", "missing/m"], "the folder missing does not exist"),
+    (["hermite", "p.csv", "--x", "a", "--y", "b", "--z", "c", "--x-grid", "1", "--y-grid", "1", "-o", "missing/t.csv"],
+     "the folder missing does not exist"),
+])
+def test_outputs_are_checked_before_the_work(tmp_path, args, expected):
+    (tmp_path / "a_file").write_text("mine\n")
+    assert_user_error(run(*args, cwd=tmp_path), expected)
+    assert [p.name for p in tmp_path.iterdir()] == ["a_file"]  # no folder made, the file untouched
+    assert (tmp_path / "a_file").read_text() == "mine\n"
+
+
+def test_parquet_without_pyarrow_is_refused_before_the_run(tmp_path, monkeypatch):
+    import builtins
+
+    real_import = builtins.__import__
+
+    def no_pyarrow(name, *a, **k):
+        if name.startswith("pyarrow"):
+            raise ImportError(name)
+        return real_import(name, *a, **k)
+
+    monkeypatch.setattr(builtins, "__import__", no_pyarrow)
+    monkeypatch.setattr("hdhils.sim.simulator", lambda model: pytest.fail("the run started"))
+    assert_user_error(run("simulate", "parallel", "--cycle", "je05", "-o", tmp_path / "r.parquet"),
+                      "writing .parquet needs pyarrow")
+
+
+def test_export_m_makes_its_folder_one_level_deep(tmp_path):
+    code, out, _ = run("params", "export-m", "parallel", "-o", tmp_path / "m")
+    assert code == 0 and sorted(p.name for p in (tmp_path / "m").iterdir()) == ["map_para_p.m", "set_parame_p.m"]
+
+
+def test_a_write_that_fails_leaves_no_folder(tmp_path):
+    from hdhils.errors import HdhilsError
+
+    with pytest.raises(HdhilsError, match="the folder"):
+        write_files_atomically({tmp_path / "report" / "index.html": "x", tmp_path / "nowhere" / "y.json": "y"},
+                               [tmp_path / "report"])
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.fixture(scope="module")
+def short_run(tmp_path_factory):
+    """A parallel run of JE05's first 120 s by simulate, as CSV and Parquet."""
+    from hdhils.cycles import load_cycle
+
+    folder = tmp_path_factory.mktemp("run")
+    cycle = load_cycle("je05")
+    keep = cycle.time_s <= 120.0
+    lines = ["time_s,speed_kmh"] + [f"{t:g},{v:g}" for t, v in zip(cycle.time_s[keep], cycle.speed_kmh[keep])]
+    (folder / "start.csv").write_text("\n".join(lines) + "\n")
+    for name in ("run.csv", "run.parquet"):
+        code, out, err = run("simulate", "parallel", "--cycle", folder / "start.csv", "-o", folder / name)
+        assert code == 0, err
+    return folder, out
+
+
+def test_simulate_labels_its_fuel_figure(short_run):
+    _, out = short_run
+    assert "(the engine model's flow; the procedure's figure: hdhils fuel-calc)" in out
+
+
+@pytest.mark.parametrize("name", ["run.csv", "run.parquet"])
+def test_fuel_calc_reads_what_simulate_writes(short_run, name):
+    folder, _ = short_run
+    code, out, err = run("fuel-calc", folder / name, "parallel", "--json")
+    assert code == 0, err
+    doc = json.loads(out)
+    assert doc["points"] == 1201 and doc["fuel_l"] > 0 and doc["km_per_l"] > 0
+    assert doc["method"].startswith("the fuel efficiency calculation-assisting program (Ch.1 §2)")
+
+
+def test_the_two_formats_give_the_same_fuel_figure(short_run):
+    folder, _ = short_run
+    docs = [json.loads(run("fuel-calc", folder / n, "parallel", "--json")[1]) for n in ("run.csv", "run.parquet")]
+    # the CSV holds 6 significant digits, the Parquet file the floats: the figures agree to that
+    assert docs[0]["fuel_l"] == pytest.approx(docs[1]["fuel_l"], rel=1e-5)
+
+
+def test_fuel_calc_without_a_speed_says_the_distance_is_unknown(short_run, tmp_path):
+    folder, _ = short_run
+    text = (folder / "run.csv").read_text().splitlines()
+    header = text[0].split(",")
+    keep = [i for i, h in enumerate(header) if h not in ("Speed_Out", "Vehicle_Speed")]
+    (tmp_path / "nospeed.csv").write_text("\n".join(",".join(row.split(",")[i] for i in keep) for row in text) + "\n")
+    code, out, _ = run("fuel-calc", tmp_path / "nospeed.csv", "parallel", "--json")
+    doc = json.loads(out)
+    assert code == 0 and doc["km_per_l"] is None and doc["distance_km"] is None and doc["fuel_l"] > 0
+    code, out, _ = run("fuel-calc", tmp_path / "nospeed.csv", "parallel")
+    assert "km_per_l             unknown: the run has no vehicle speed column" in out
+
+
+def test_check_reads_a_run_of_hdhils_as_it_is(short_run):
+    """simulate writes Speed_Out, the sheet's column is 'Speed Out': both are accepted."""
+    folder, _ = short_run
+    from hdhils.procedures.operation_check import ITEMS, read_results
+
+    time_s, channels = read_results(folder / "run.csv", "parallel")
+    assert all(col in channels for col in ITEMS["parallel"].values())
+    assert np.array_equal(channels["Speed Out"], channels["Speed_Out"])
+    code, out, _ = run("check", "parallel", "--results", folder / "run.parquet")
+    assert code in (3,) and "vehicle speed" in out  # JE05's start is not Sheet 3's run: the items fail
