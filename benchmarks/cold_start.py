@@ -10,7 +10,9 @@ touched) it times, each as a new process the way a user starts it:
   new file times, as a second virtual environment or a reinstall of the same sources has it
   (the compiled kernel must be found by the sources' content, not their path or time);
 * ``user_vehicle_s``: ``hdhils fuel-economy`` on a vehicle of the user's own after the embedded
-  one (maps rebuilt by ``hdhils components`` from examples/components, of other sizes and values);
+  one (engine and motor maps rebuilt by ``hdhils components`` from examples/components, of other
+  sizes and values, the motor's varying with the voltage; the example battery, a 6 Ah pack, is
+  left out: with it the city mode's SOC leaves 0-100 % at 571 s);
 * ``warm_simulate_s``: ``hdhils simulate parallel --cycle je05 -o run.csv`` with the cache warm;
 * ``series_first_run_s``: the first ``hdhils fuel-economy series`` (the series kernel).
 
@@ -37,6 +39,7 @@ def timed(args, env, cwd) -> float:
     t0 = time.perf_counter()
     done = subprocess.run([sys.executable, "-m", "hdhils", *args], env=env, cwd=cwd, capture_output=True, text=True)
     wall = time.perf_counter() - t0
+    print(f"{wall:7.2f} s  hdhils {' '.join(args)}", file=sys.stderr)
     if done.returncode not in (0, 3):  # 3: a verdict that is not PASS, still a complete run
         sys.exit(f"hdhils {' '.join(args)} failed ({done.returncode}):\n{done.stderr}")
     return round(wall, 2)
@@ -48,10 +51,7 @@ def user_vehicle(env, cwd) -> str:
               "--fuel", f"{e}/engine_fuel.csv", "--idle-rpm", "600", "--density-15", "0.835", "--zero-speed-row",
               "--merge", "parallel", "-o", "engine.toml"],
              ["components", "motor", f"{e}/motor.csv", "--max-speed-rpm", "9000", "-o", "motor.toml"],
-             ["components", "battery", f"{e}/battery.csv", "--capacity-ah", "6", "--hour-rate", "3", "--chemistry",
-              "nimh", "--v-min", "9", "--v-max", "13", "--units", "25", "--connection-resistance-ohm", "0.0002",
-              "-o", "battery.toml"],
-             ["params", "merge", "engine.toml", "motor.toml", "battery.toml", "-o", "vehicle.toml"]]
+             ["params", "merge", "engine.toml", "motor.toml", "-o", "vehicle.toml"]]
     for step in steps:
         timed(step, env, cwd)
     return "vehicle.toml"
@@ -75,7 +75,7 @@ def main():
     figures["reinstall_first_run_s"] = timed(["fuel-economy"], dict(env, PYTHONPATH=str(copy)), work)
 
     vehicle = user_vehicle(env, work)
-    figures["user_vehicle_s"] = timed(["fuel-economy", vehicle], env, work)
+    figures["user_vehicle_s"] = timed(["fuel-economy", vehicle, "--category", "T5"], env, work)
     figures["warm_simulate_s"] = timed(["simulate", "parallel", "--cycle", "je05", "-o", "run.csv"], env, work)
     figures["series_first_run_s"] = timed(["fuel-economy", "series"], env, work)
     figures["cores"] = os.cpu_count()

@@ -208,3 +208,58 @@ def test_check_reads_a_run_of_hdhils_as_it_is(short_run):
     assert np.array_equal(channels["Speed Out"], channels["Speed_Out"])
     code, out, _ = run("check", "parallel", "--results", folder / "run.parquet")
     assert code in (3,) and "vehicle speed" in out  # JE05's start is not Sheet 3's run: the items fail
+
+
+class _Stream:
+    def __init__(self, terminal):
+        self.terminal, self.text = terminal, ""
+
+    def isatty(self):
+        return self.terminal
+
+    def write(self, text):
+        self.text += text
+
+    def flush(self):
+        pass
+
+
+def test_progress_says_one_line_per_stage_off_a_terminal():
+    from hdhils.progress import Progress
+
+    log = _Stream(False)
+    progress = Progress(log)
+    for f in (0.1, 0.5, 1.0):
+        progress.update("simulating je05", "", f"je05: {f * 100:3.0f} %")
+    with progress.stage("writing"):
+        pass
+    assert log.text == "hdhils: simulating je05\nhdhils: writing\n"
+
+
+def test_progress_updates_one_line_on_a_terminal():
+    from hdhils.progress import Progress
+
+    screen = _Stream(True)
+    progress = Progress(screen)
+    progress.update("city", "city", "city run 1  50 %")
+    progress.update("urban", "urban", "urban run 1  10 %")
+    assert "\n" not in screen.text and screen.text.endswith("city run 1  50 %, urban run 1  10 %   ")
+    progress.clear()
+    assert screen.text.endswith("\r" + " " * 79 + "\r")
+
+
+def test_a_compile_is_announced_once():
+    from numba import njit
+
+    from hdhils import _numba_cache
+
+    said = []
+    _numba_cache.announce_compiles(said.append)
+
+    @njit
+    def fresh(a):  # not cached: compiled here
+        return a + 1
+
+    fresh(1)
+    fresh(1.5)  # a second compile in the process says nothing more
+    assert said == [_numba_cache.COMPILING]

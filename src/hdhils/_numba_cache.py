@@ -84,12 +84,12 @@ COMPILING = ("compiling the simulation kernel (first run of this version on this
 
 
 def announce_compiles(say) -> None:
-    """Call ``say(COMPILING)`` when numba starts its first compile in this process (a kernel
+    """Call ``say(COMPILING)`` when numba starts its first compile after this call (a kernel
     loaded from the cache is no compile)."""
     from numba.core import event
 
-    if _announcing:  # once per process, whatever calls it again (main() in tests)
-        _announcing[0].say = say
+    if _announcing:  # one listener per process; a new call (main() again, in tests) is announced anew
+        _announcing[0].say, _announcing[0].said = say, False
         return
 
     class Announce(event.Listener):

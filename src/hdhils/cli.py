@@ -133,21 +133,19 @@ def cmd_check(args) -> int:
     from hdhils.progress import Progress
 
     check_outputs([args.csv, args.json])
-    progress = Progress()
     if args.results is not None:
         time_s, channels = oc.read_results(args.results, args.model)
     elif args.mode == "replay":
         from hdhils.procedures import replay
 
-        progress.update(f"running the {args.model} model on Attached Sheet {3 if args.model == 'parallel' else 4}'s "
-                        "recorded torques (replay)")
-        time_s, channels = (replay.run_parallel_replay if args.model == "parallel" else replay.run_series_replay)()
+        with Progress().stage(f"running the {args.model} model on Attached Sheet "
+                              f"{3 if args.model == 'parallel' else 4}'s recorded torques (replay)"):
+            time_s, channels = (replay.run_parallel_replay if args.model == "parallel" else replay.run_series_replay)()
     else:
         from hdhils.procedures import sils
 
-        progress.update(f"running the {args.model} model with its reference ECU and the driver (SILS)")
-        time_s, channels = (sils.run_parallel_sils if args.model == "parallel" else sils.run_series_sils)()
-    progress.clear()
+        with Progress().stage(f"running the {args.model} model with its reference ECU and the driver (SILS)"):
+            time_s, channels = (sils.run_parallel_sils if args.model == "parallel" else sils.run_series_sils)()
     check = oc.check_results(args.model, time_s, channels, include_initial_row=args.include_initial_row)
     files = {}
     if args.csv:
@@ -169,8 +167,18 @@ def cmd_category(args) -> int:
         return 0
     print(f"{spec.category}: {spec.vehicle_type}, {spec.gross_vehicle_weight} (Ch.3 Attached Sheet 1; Ch.1 §10-5)")
     for key, value in doc.items():
-        print(f"  {key:<20} {value}")
+        unit, meaning = CATEGORY_UNITS.get(key, ("", ""))
+        shown = f"{value:.6g}" if isinstance(value, float) else str(value)
+        print(f"  {key:<20} {shown:>12} {unit:<14} {meaning}".rstrip())
     return 0
+
+
+CATEGORY_UNITS = {"kerb_mass_kg": ("kg", "kerb mass"), "max_load_kg": ("kg", "maximum load"),
+                  "riding_capacity": ("persons", "riding capacity"), "height_m": ("m", "overall height H"),
+                  "width_m": ("m", "overall width B"), "test_mass_kg": ("kg", "test mass W (Ch.1 §10-5)"),
+                  "mu_r": ("kg/kg", "rolling resistance coefficient, 0.00513 + 17.6 / W"),
+                  "mu_a_A": ("kg/(km/h)^2", "air resistance coefficient x area, 0.00299 B H - 0.000832"),
+                  "intercity_ratio_pct": ("%", "intercity running ratio a (Ch.3 §3-5)")}
 
 
 def cmd_fuel_calc(args) -> int:
@@ -385,35 +393,41 @@ def _component_model(args) -> str:
 
 def cmd_components_engine(args) -> int:
     from hdhils.components import process_engine
+    from hdhils.progress import Progress
 
     check_outputs([args.output], [args.report])
-    result = process_engine(args.torque, args.friction, args.fuel, idle_rpm=args.idle_rpm, governor=args.governor,
-                            unloaded_max_rpm=args.unloaded_max_rpm, loaded_max_rpm=args.loaded_max_rpm,
-                            gear_ratio=args.gear_ratio, gear_efficiency=args.gear_efficiency,
-                            command_grid=_grid(args.command_grid, "--command-grid"),
-                            fuel_torque_grid=_grid(args.fuel_torque_grid, "--fuel-torque-grid"),
-                            zero_speed_row=args.zero_speed_row, density_15_kg_l=args.density_15,
-                            volume_coefficient=args.volume_coefficient, model=_component_model(args))
+    with Progress().stage("processing the engine measurements (Ch.2 §3)"):
+        result = process_engine(args.torque, args.friction, args.fuel, idle_rpm=args.idle_rpm, governor=args.governor,
+                                unloaded_max_rpm=args.unloaded_max_rpm, loaded_max_rpm=args.loaded_max_rpm,
+                                gear_ratio=args.gear_ratio, gear_efficiency=args.gear_efficiency,
+                                command_grid=_grid(args.command_grid, "--command-grid"),
+                                fuel_torque_grid=_grid(args.fuel_torque_grid, "--fuel-torque-grid"),
+                                zero_speed_row=args.zero_speed_row, density_15_kg_l=args.density_15,
+                                volume_coefficient=args.volume_coefficient, model=_component_model(args))
     return _finish_component(result, args)
 
 
 def cmd_components_motor(args) -> int:
     from hdhils.components import process_motor
+    from hdhils.progress import Progress
 
     check_outputs([args.output], [args.report])
-    result = process_motor(args.inputs, max_speed_rpm=args.max_speed_rpm, min_speed_rpm=args.min_speed_rpm,
-                           model=_component_model(args), kind=args.kind,
-                           command_grid=_grid(args.command_grid, "--command-grid"))
+    with Progress().stage(f"processing the {args.kind} measurements (Ch.2 §4)"):
+        result = process_motor(args.inputs, max_speed_rpm=args.max_speed_rpm, min_speed_rpm=args.min_speed_rpm,
+                               model=_component_model(args), kind=args.kind,
+                               command_grid=_grid(args.command_grid, "--command-grid"))
     return _finish_component(result, args)
 
 
 def cmd_components_battery(args) -> int:
     from hdhils.components import process_battery
+    from hdhils.progress import Progress
 
     check_outputs([args.output], [args.report])
-    result = process_battery(args.input, capacity_ah=args.capacity_ah, hour_rate_h=args.hour_rate,
-                             chemistry=args.chemistry, v_min=args.v_min, v_max=args.v_max, units=args.units,
-                             connection_ohm=args.connection_resistance_ohm, model=_component_model(args))
+    with Progress().stage("processing the battery measurements (Ch.2 §5)"):
+        result = process_battery(args.input, capacity_ah=args.capacity_ah, hour_rate_h=args.hour_rate,
+                                 chemistry=args.chemistry, v_min=args.v_min, v_max=args.v_max, units=args.units,
+                                 connection_ohm=args.connection_resistance_ohm, model=_component_model(args))
     return _finish_component(result, args)
 
 
@@ -503,7 +517,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_params_show)
 
     p = psub.add_parser("validate", help="check a .toml or .m parameter file")
-    p.add_argument("file")
+    p.add_argument("file", help="the parameter file (.toml, or the set file of the official .m pair)")
     p.add_argument("--model", **model)
     p.set_defaults(func=cmd_params_validate)
 
@@ -520,15 +534,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_params_export_m)
 
     p = psub.add_parser("diff", help="list the parameters that differ between two sets (exit 3 if any)")
-    p.add_argument("a")
-    p.add_argument("b")
+    p.add_argument("a", help="'parallel', 'series', or a parameter file")
+    p.add_argument("b", help="the set to compare with: 'parallel', 'series', or a parameter file")
     p.add_argument("--model", **model)
     p.set_defaults(func=cmd_params_diff)
 
     p = psub.add_parser("merge", help="put fragments (e.g. from 'hdhils components') into a vehicle set")
     p.add_argument("base", help="'parallel', 'series', or a parameter file")
     p.add_argument("fragments", nargs="+", help="TOML fragments; later ones win")
-    p.add_argument("-o", "--output", required=True)
+    p.add_argument("-o", "--output", required=True, help="the merged vehicle set to write (.toml)")
     p.set_defaults(func=cmd_params_merge)
 
     comp = sub.add_parser("components", help="component test processing (Ch.2): measurements into maps")
@@ -544,7 +558,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--loaded-max-rpm", type=POSITIVE, help="loaded maximum speed (fuel map with --governor)")
     p.add_argument("--gear-ratio", type=POSITIVE, default=1.0, help="transmission between engine and "
                                                                  "dynamometer (Ch.2 §3-5-2 (1))")
-    p.add_argument("--gear-efficiency", type=FRACTION, default=1.0)
+    p.add_argument("--gear-efficiency", type=FRACTION, default=1.0,
+                   help="efficiency of that transmission, 0 < e <= 1 (default 1)")
     p.add_argument("--command-grid", help="command values of eg_tq (default: those measured, or 0,10,..,100)")
     p.add_argument("--fuel-torque-grid", help="torques of eg_fuel_tq (default: 0 to the largest, 11 values)")
     p.add_argument("--zero-speed-row", action="store_true", help="add a 0 r/min row of zeros (Ch.1 §10-1)")
@@ -566,7 +581,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("input", help="CSV: depth_pct, current_a (discharge > 0), voltage_v (at the 10th second)")
     p.add_argument("--capacity-ah", type=POSITIVE, required=True, help="rated capacity C_n")
     p.add_argument("--hour-rate", type=POSITIVE, required=True, help="n of C_n (3 for Ni-MH; 1 or 3 for Li-ion)")
-    p.add_argument("--chemistry", choices=["nimh", "li-ion"], required=True)
+    p.add_argument("--chemistry", choices=["nimh", "li-ion"], required=True,
+                   help="nickel-metal hydride or lithium-ion: the test currents and SOC points of Ch.2 §5-1")
     p.add_argument("--v-min", type=POSITIVE, required=True, help="lower limit of the discharging voltage")
     p.add_argument("--v-max", type=POSITIVE, required=True, help="upper limit of the charging voltage")
     p.add_argument("--units", type=COUNT, default=1, help="number of unit batteries in the vehicle pack")
@@ -648,7 +664,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("category", help="standard vehicle specification of a fuel-economy category "
                                         "(Ch.3 Attached Sheet 1, Ch.1 §10-5)")
     p.add_argument("category", help="T1..T11, TT1, TT2, BR1..BR5, B1..B7")
-    p.add_argument("--json", action="store_true")
+    p.add_argument("--json", action="store_true", help="the specification as JSON (keys with their units)")
     p.add_argument("--width-m", type=POSITIVE, help="overall width (Table 2 prints none for tractors)")
     p.add_argument("--intercity-ratio", type=PERCENT, help="intercity running ratio [%%] instead of the table's")
     p.set_defaults(func=cmd_category)

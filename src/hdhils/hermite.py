@@ -91,7 +91,7 @@ def hermite_table(x, y, z, x_grid, y_grid, *, extrapolate: bool = False, outside
         out = _outside(yg, line_values[0], line_values[-1])
         if out.size:
             raise HermiteError(f"{ly} grid value {out[0]:g} is outside the data [{line_values[0]:g}, "
-                               f"{line_values[-1]:g}]; use extrapolation to allow it")
+                               f"{line_values[-1]:g}]; give --extrapolate (hdhils hermite) to allow it")
     along_x = np.empty((line_values.size, xg.size))
     for k, yv in enumerate(line_values):
         on_line = np.flatnonzero(y == yv)
@@ -111,7 +111,7 @@ def hermite_table(x, y, z, x_grid, y_grid, *, extrapolate: bool = False, outside
             out = _outside(xg, xs[0], xs[-1])
             if out.size:
                 raise HermiteError(f"line {ly} = {yv:g}: {lx} grid value {out[0]:g} is outside its data "
-                                   f"[{xs[0]:g}, {xs[-1]:g}]; use extrapolation to allow it")
+                                   f"[{xs[0]:g}, {xs[-1]:g}]; give --extrapolate (hdhils hermite) to allow it")
         at = np.clip(xg, xs[0], xs[-1]) if outside == "clamp" else xg
         along_x[k] = PchipInterpolator(xs, z[order], extrapolate=True)(at)
     at = np.clip(yg, line_values[0], line_values[-1]) if outside == "clamp" else yg

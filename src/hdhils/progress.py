@@ -7,6 +7,7 @@ thousands of lines.
 from __future__ import annotations
 
 import sys
+from contextlib import contextmanager
 
 
 class Progress:
@@ -31,3 +32,12 @@ class Progress:
         if self.terminal and self.status:
             print("\r" + " " * 79 + "\r", end="", file=self.stream, flush=True)
         self.status.clear()
+
+    @contextmanager
+    def stage(self, text: str):
+        """A stage of one piece: its line while it runs."""
+        self.update(text)
+        try:
+            yield
+        finally:
+            self.clear()
