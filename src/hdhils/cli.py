@@ -393,41 +393,35 @@ def _component_model(args) -> str:
 
 def cmd_components_engine(args) -> int:
     from hdhils.components import process_engine
-    from hdhils.progress import Progress
 
     check_outputs([args.output], [args.report])
-    with Progress().stage("processing the engine measurements (Ch.2 §3)"):
-        result = process_engine(args.torque, args.friction, args.fuel, idle_rpm=args.idle_rpm, governor=args.governor,
-                                unloaded_max_rpm=args.unloaded_max_rpm, loaded_max_rpm=args.loaded_max_rpm,
-                                gear_ratio=args.gear_ratio, gear_efficiency=args.gear_efficiency,
-                                command_grid=_grid(args.command_grid, "--command-grid"),
-                                fuel_torque_grid=_grid(args.fuel_torque_grid, "--fuel-torque-grid"),
-                                zero_speed_row=args.zero_speed_row, density_15_kg_l=args.density_15,
-                                volume_coefficient=args.volume_coefficient, model=_component_model(args))
+    result = process_engine(args.torque, args.friction, args.fuel, idle_rpm=args.idle_rpm, governor=args.governor,
+                            unloaded_max_rpm=args.unloaded_max_rpm, loaded_max_rpm=args.loaded_max_rpm,
+                            gear_ratio=args.gear_ratio, gear_efficiency=args.gear_efficiency,
+                            command_grid=_grid(args.command_grid, "--command-grid"),
+                            fuel_torque_grid=_grid(args.fuel_torque_grid, "--fuel-torque-grid"),
+                            zero_speed_row=args.zero_speed_row, density_15_kg_l=args.density_15,
+                            volume_coefficient=args.volume_coefficient, model=_component_model(args))
     return _finish_component(result, args)
 
 
 def cmd_components_motor(args) -> int:
     from hdhils.components import process_motor
-    from hdhils.progress import Progress
 
     check_outputs([args.output], [args.report])
-    with Progress().stage(f"processing the {args.kind} measurements (Ch.2 §4)"):
-        result = process_motor(args.inputs, max_speed_rpm=args.max_speed_rpm, min_speed_rpm=args.min_speed_rpm,
-                               model=_component_model(args), kind=args.kind,
-                               command_grid=_grid(args.command_grid, "--command-grid"))
+    result = process_motor(args.inputs, max_speed_rpm=args.max_speed_rpm, min_speed_rpm=args.min_speed_rpm,
+                           model=_component_model(args), kind=args.kind,
+                           command_grid=_grid(args.command_grid, "--command-grid"))
     return _finish_component(result, args)
 
 
 def cmd_components_battery(args) -> int:
     from hdhils.components import process_battery
-    from hdhils.progress import Progress
 
     check_outputs([args.output], [args.report])
-    with Progress().stage("processing the battery measurements (Ch.2 §5)"):
-        result = process_battery(args.input, capacity_ah=args.capacity_ah, hour_rate_h=args.hour_rate,
-                                 chemistry=args.chemistry, v_min=args.v_min, v_max=args.v_max, units=args.units,
-                                 connection_ohm=args.connection_resistance_ohm, model=_component_model(args))
+    result = process_battery(args.input, capacity_ah=args.capacity_ah, hour_rate_h=args.hour_rate,
+                             chemistry=args.chemistry, v_min=args.v_min, v_max=args.v_max, units=args.units,
+                             connection_ohm=args.connection_resistance_ohm, model=_component_model(args))
     return _finish_component(result, args)
 
 
