@@ -72,28 +72,45 @@ def test_intercity_standin_is_20_km_at_80_kmh():
 
 
 def test_fuel_economy_of_the_embedded_parallel_vehicle(tmp_path):
-    """The main job, end to end: every criterion holds (figures of this version in the docstring
-    of hdhils.procedures.fuel_economy and docs/fuel_economy.md)."""
+    """The main job, end to end: every criterion of Ch.3 §3-3 to §3-5 holds (figures of this version
+    in the docstring of hdhils.procedures.fuel_economy and docs/fuel_economy.md), but not the
+    prerequisites: hdhils's own model fails the operation check (Ch.3 §3-1) and there is no
+    Chapter 5 verification (§3-2), so the verdict is not PASS and the exit code 3."""
     out, report = tmp_path / "fe.json", tmp_path / "report"
     r = hdhils("fuel-economy", "--json", out, "--report", report)
-    assert r.returncode == 0, r.stdout + r.stderr
+    assert r.returncode == 3, r.stdout + r.stderr
     doc = json.loads(out.read_text())
-    assert doc["category"] == "T5" and doc["pass"] and doc["provisional"]
+    assert doc["category"] == "T5" and doc["criteria_met"] and doc["provisional"]
+    assert doc["pass"] is False and doc["valid_for_approval"] is False
+    assert [(p["short"], p["status"]) for p in doc["prerequisites"]] == [("operation check", "FAIL"),
+                                                                          ("HILS verification", "not shown")]
+    assert "0 of 8 Table 1 items pass" in doc["prerequisites"][0]["evidence"]  # matched_shifts=True, the figures'
+    # Sheet 1's regeneration map gives more than it takes (tests/test_plausibility.py): said beside the figures
+    assert len(doc["warnings"]) == 1 and doc["warnings"][0].startswith("motor_tq_reduction / motor_elepower_reduction")
+    assert "hdhils: warning: motor_tq_reduction" in r.stderr and "warning: the set has 1 map(s)" in r.stdout
+    assert "1 of 8 Table 1 items pass" in doc["prerequisites"][0]["evidence"]  # as 'check --mode sils' runs it
     for name, m in doc["modes"].items():
         assert m["valid"] and abs(m["dE_over_C"]) < 0.003, name
         assert m["speed_cumulative_s"] <= 2.0 and m["speed_longest_s"] <= 1.0
         assert 20.0 <= m["initial_soc_pct"] <= 90.0
     assert doc["modes"]["city"]["distance_km"] == pytest.approx(13.89, abs=0.02)
     assert doc["modes"]["intercity"]["distance_km"] == pytest.approx(20.0, abs=0.01)
-    # km/L of this version (6.749 city, 7.574 intercity; city 6.885 before the gear's efficiency was
-    # applied the right way round in regeneration, session 5): a regression of 2 % or more fails
-    assert doc["modes"]["city"]["km_per_l"] >= 6.61 and doc["modes"]["intercity"]["km_per_l"] >= 7.42
+    # km/L of this version, two-sided (was a floor, 6.61 / 7.42): 6.712 city and 7.574 intercity since
+    # the driver's tuning of session 6; rel 1e-3 is far above the run's reproducibility (bit-identical
+    # here) and leaves room for another machine's libm, far below any change of the model
+    assert doc["modes"]["city"]["km_per_l"] == pytest.approx(6.712, rel=1e-3)
+    assert doc["modes"]["intercity"]["km_per_l"] == pytest.approx(7.574, rel=1e-3)
     e_u, e_h = doc["modes"]["city"]["km_per_l"], doc["modes"]["intercity"]["km_per_l"]
     assert doc["combined_km_per_l"] == pytest.approx(1 / (0.9 / e_u + 0.1 / e_h))
-    assert "provisional" in r.stdout and "overall: PASS" in r.stdout
+    assert "provisional" in r.stdout and "overall: PASS" not in r.stdout
+    assert ("overall: NOT VALID FOR APPROVAL (Ch.3 §3-3 to §3-5 met; not met: operation check FAIL, HILS "
+            "verification not shown)") in r.stdout
     html = (report / "index.html").read_text()
-    assert "Ch.3 §3-4" in html and html.count("data:image/png") == 4
-    assert json.loads((report / "manifest.json").read_text())["pass"] is True
+    assert "Ch.3 §3-4" in html and "Ch.3 §3-1" in html and html.count("data:image/png") == 4
+    assert "NOT VALID FOR APPROVAL" in html and ">PASS<" not in html
+    assert "WARNING, the km/L rest on a physically impossible map" in html
+    manifest = json.loads((report / "manifest.json").read_text())
+    assert manifest["pass"] is False and manifest["verdict"].startswith("NOT VALID FOR APPROVAL")
 
 
 def test_fuel_economy_bad_input(tmp_path):
@@ -118,8 +135,9 @@ def test_fuel_economy_bad_input(tmp_path):
 def test_fuel_economy_series_route_bus_end_to_end(tmp_path):
     out, report = tmp_path / "fe.json", tmp_path / "report"
     r = hdhils("fuel-economy", "series", "--json", out, "--report", report)
-    assert r.returncode == 0, r.stdout + r.stderr
+    assert r.returncode == 3, r.stdout + r.stderr  # the criteria hold; the prerequisites do not (as parallel)
     doc = json.loads(out.read_text())
+    assert doc["criteria_met"] and not doc["pass"] and doc["prerequisites"][0]["status"] == "FAIL"
     assert doc["category"] == "BR5" and doc["transmission"] == "none" and doc["intercity_ratio_pct"] == 0
     assert set(doc["modes"]) == {"city", "urban"} and doc["provisional"] is False  # no intercity mode at 0 %
     city = doc["modes"]["city"]
@@ -167,3 +185,31 @@ def test_intercity_file_against_distance(tmp_path):
     path.write_text("distance_m,speed_kmh\n0,60\n0,60\n")
     with pytest.raises(HdhilsError, match=r"intercity_d.csv:3: distance 0 m does not follow 0 m"):
         load_cycle(path)
+
+
+def test_an_operation_check_of_ones_own_hils_is_taken_as_evidence(tmp_path):
+    """--operation-check RESULTS: the check of Ch.3 §3-1 on the user's results. Attached Sheet 3's
+    own columns pass it (a stand-in for a HILS that reproduces the sheet); the SILS results of
+    hdhils's model fail it; the file is listed among the report's inputs."""
+    from hdhils.procedures import prerequisites
+    from hdhils.procedures.operation_check import ITEMS
+    from hdhils.procedures.reference_results import TIME, reference_results
+
+    ref = reference_results("parallel")
+    good = tmp_path / "my_hils.csv"
+    cols = list(ITEMS["parallel"].values())
+    good.write_text(f"{TIME}," + ",".join(cols) + "\n" + "".join(
+        f"{t:.1f}," + ",".join(f"{ref[c][k]:.10g}" for c in cols) + "\n" for k, t in enumerate(ref.time_s)))
+    shown = prerequisites.operation_check("parallel", good)
+    assert shown.passed and "8 of 8 Table 1 items pass" in shown.evidence and str(good) in shown.evidence
+    bad = tmp_path / "sils.csv"
+    assert hdhils("check", "parallel", "--mode", "sils", "--csv", bad).returncode == 3
+    failed = prerequisites.operation_check("parallel", bad)
+    assert failed.status == "FAIL" and "1 of 8 Table 1 items pass" in failed.evidence
+    out, report = tmp_path / "fe.json", tmp_path / "report"
+    r = hdhils("fuel-economy", "--operation-check", good, "--json", out, "--report", report)
+    doc = json.loads(out.read_text())
+    assert r.returncode == 3 and doc["prerequisites"][0]["status"] == "pass"  # Chapter 5 still not shown
+    assert "not met: HILS verification not shown" in r.stdout
+    assert str(good) in json.loads((report / "manifest.json").read_text())["inputs"]
+    assert_user_error(hdhils("fuel-economy", "--operation-check", tmp_path / "none.csv"), "none.csv: cannot read")

@@ -80,4 +80,11 @@ def test_cli_replay_mode(tmp_path):
     out = tmp_path / "replay.json"
     r = hdhils("check", "parallel", "--mode", "replay", "--json", out)
     assert r.returncode == 3 and "motor torque" in r.stdout  # the first plant does not pass yet
-    assert json.loads(out.read_text())["pass"] is False
+    doc = json.loads(out.read_text())
+    assert doc["pass"] is False
+    # the torques are the sheet's own, fed in: shown as inputs, never as a pass
+    fed = {i["item"]: i for i in doc["items"] if i["input"]}
+    assert set(fed) == {"motor torque", "engine torque"} and all(i["pass"] is None for i in fed.values())
+    assert [line for line in r.stdout.splitlines() if line.startswith(("motor torque", "engine torque"))] and all(
+        line.endswith("input (fed from the sheet: not a verdict)")
+        for line in r.stdout.splitlines() if line.startswith(("motor torque", "engine torque")))

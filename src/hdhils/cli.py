@@ -58,7 +58,18 @@ def cmd_params_validate(args) -> int:
 
     ps = load(args.file, args.model)
     print(f"{args.file}: valid {ps.model} parameter set ({len(list(ps))} parameters, sha256 {ps.sha256()[:16]})")
+    _warn_implausible(ps)
     return 0
+
+
+def _warn_implausible(ps) -> list[str]:
+    """The set's physically impossible maps (hdhils.params.plausibility), as warnings on stderr."""
+    from hdhils.params.plausibility import conversion_warnings
+
+    lines = conversion_warnings(ps)
+    for line in lines:
+        print(f"hdhils: warning: {line}", file=sys.stderr)
+    return lines
 
 
 def cmd_params_import_m(args) -> int:
@@ -133,6 +144,7 @@ def cmd_check(args) -> int:
     from hdhils.progress import Progress
 
     check_outputs([args.csv, args.json])
+    inputs = ()
     if args.results is not None:
         time_s, channels = oc.read_results(args.results, args.model)
     elif args.mode == "replay":
@@ -141,12 +153,14 @@ def cmd_check(args) -> int:
         with Progress().stage(f"running the {args.model} model on Attached Sheet "
                               f"{3 if args.model == 'parallel' else 4}'s recorded torques (replay)"):
             time_s, channels = (replay.run_parallel_replay if args.model == "parallel" else replay.run_series_replay)()
+        inputs = replay.INPUT_ITEMS[args.model]
     else:
         from hdhils.procedures import sils
 
         with Progress().stage(f"running the {args.model} model with its reference ECU and the driver (SILS)"):
             time_s, channels = (sils.run_parallel_sils if args.model == "parallel" else sils.run_series_sils)()
-    check = oc.check_results(args.model, time_s, channels, include_initial_row=args.include_initial_row)
+    check = oc.check_results(args.model, time_s, channels, include_initial_row=args.include_initial_row,
+                             inputs=inputs)
     files = {}
     if args.csv:
         files[Path(args.csv)] = oc.results_csv(check)
@@ -302,6 +316,7 @@ def cmd_simulate(args) -> int:
     print(f"{name}: {run.time_s[-1] - run.time_s[0]:.1f} s, {distance:.3f} km, fuel {run.fuel_l:.4f} L "
           f"(the engine model's flow; the procedure's figure: hdhils fuel-calc), {args.ress} "
           f"{run.delta_ah:+.4f} Ah{limited}; wrote {out} ({len(run.time_s)} rows at {args.log_rate:g} Hz)")
+    _warn_implausible(ps)  # after the work: an error that stops it stays the first line of stderr
     return 0
 
 
@@ -341,7 +356,7 @@ def cmd_fuel_economy(args) -> int:
         result = fuel_economy(ps, spec, transmission, intercity_file=args.intercity,
                               nominal_v=args.nominal_voltage, density_kg_l=args.density,
                               lower_heating_value_j_kg=args.lhv * 1e6, progress=show, jobs=args.jobs,
-                              shift_schedule=args.shift_schedule)
+                              shift_schedule=args.shift_schedule, operation_check_file=args.operation_check)
     finally:
         clear()
     files = {}
@@ -350,7 +365,8 @@ def cmd_fuel_economy(args) -> int:
     if args.report:
         vehicle_file = resources.files("hdhils.params.data") / f"{args.vehicle}.toml" if args.vehicle in MODELS \
             else Path(args.vehicle)
-        inputs = [Path(str(vehicle_file))] + [Path(p) for p in (args.intercity, args.shift_schedule) if p]
+        inputs = [Path(str(vehicle_file))] + [Path(p) for p in (args.intercity, args.shift_schedule,
+                                                                 args.operation_check) if p]
         name = f"the embedded {args.vehicle} vehicle" if args.vehicle in MODELS else Path(args.vehicle).name
         report = build_report(result, ps, inputs, name)
         report.outputs = [str(p) for p in files]
@@ -358,6 +374,7 @@ def cmd_fuel_economy(args) -> int:
             files[Path(args.report) / name] = text
     write_files_atomically(files, [args.report])
     print(table_text(result), end="")
+    _warn_implausible(ps)
     return 0 if result.passed else 3
 
 
@@ -650,6 +667,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--nominal-voltage", type=POSITIVE, help="V_nominal of §3-4 [V] (default: open voltage at 50 %% SOC)")
     p.add_argument("--density", type=POSITIVE, default=0.835, help="fuel density [kg/L] (default 0.835, diesel)")
     p.add_argument("--lhv", type=POSITIVE, default=43.0, help="fuel lower heating value [MJ/kg] (default 43.0, diesel)")
+    p.add_argument("--operation-check", metavar="RESULTS",
+                   help="results of your HILS with the SILS reference ECU model and parameters (a file 'hdhils check "
+                        "--results' accepts): the operation check of Ch.3 §3-1 (default: hdhils's own model, checked now)")
     p.add_argument("--jobs", type=COUNT, help="processes for the running modes (default: the machine's cores)")
     p.add_argument("--json", metavar="OUT.json", help="write the results as JSON")
     p.add_argument("--report", metavar="DIR", help="write an HTML report with plots and a manifest")

@@ -44,7 +44,8 @@ def driver_params(ps, *, response_s: float = 0.5, preview_s: float = 0.2,
     with the 1.0 s / 0.3 s used before."""
     m_eq = max(ps["ms"], ps["j1"] / ps["rd"] ** 2) if mass_eq_kg is None else mass_eq_kg
     kp = m_eq / response_s
-    return record(DriverParams, m_eq, kp, kp / (2.0 * response_s), preview_s, ps["ms"], ps["la"], ps["lb"], ps["lc"], ps["g"])
+    return record(DriverParams,
+                  m_eq, kp, kp / (2.0 * response_s), preview_s, ps["ms"], ps["la"], ps["lb"], ps["lc"], ps["g"])
 
 
 @inlined

@@ -100,12 +100,13 @@ def ecu_params(ps, *, matched_shifts: bool = True, engine: EngineParams | None =
     """The ECU's constants for the compiled ``engine`` (by default the set's engine with Table 4's
     switches, :func:`hdhils.plant.engine.compile_engine`): its idle speed and torque map."""
     e = compile_engine(ps) if engine is None else engine
-    return record(EcuParams, np.array([20.0, 30.0, 40.0, 50.0]), np.array([2.0, 3.0, 4.0, 5.0, 6.0]), 15.0, THROTTLE_PCT, 85.0,
-                     float(ps["ch_time_tm_MT"]), 30.0, 500.0, 0.5, 3000.0,
-                     e.idle_rpm,
-                     SOC_WINDOW_PCT[0], SOC_WINDOW_PCT[1], GEAR_DWELL_S,
-                     ANTI_JERK_NMS, CHARGE_BELOW_PCT, CHARGE_NM_PER_PCT, CHARGE_MAX_NM, matched_shifts,
-                     torque_column(e, 0.0), torque_column(e, THROTTLE_PCT), torque_column(e, 100.0))
+    return record(EcuParams,
+                  np.array([20.0, 30.0, 40.0, 50.0]), np.array([2.0, 3.0, 4.0, 5.0, 6.0]), 15.0, THROTTLE_PCT, 85.0,
+                  float(ps["ch_time_tm_MT"]), 30.0, 500.0, 0.5, 3000.0,
+                  e.idle_rpm,
+                  SOC_WINDOW_PCT[0], SOC_WINDOW_PCT[1], GEAR_DWELL_S,
+                  ANTI_JERK_NMS, CHARGE_BELOW_PCT, CHARGE_NM_PER_PCT, CHARGE_MAX_NM, matched_shifts,
+                  torque_column(e, 0.0), torque_column(e, THROTTLE_PCT), torque_column(e, 100.0))
 
 
 # ECU state

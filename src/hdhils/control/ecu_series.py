@@ -62,10 +62,11 @@ class SeriesEcuParams(NamedTuple):
 
 
 def series_ecu_params(ps) -> SeriesEcuParams:
-    return record(SeriesEcuParams, SOC_START_PCT, SOC_STOP_PCT, SOC_WINDOW_PCT[1], CRANK_RAMP_RPM_S,
-                           min(FIRE_RPM, float(ps["starter_rev_limit"])),
-                           GENERATION_RPM, GEN_TORQUE_NM, GEN_RAMP_NM_S, float(ps["ST_TQ"]), float(ps["upper_rev"]),
-                           STOP_KMH, HOLD_BRAKE_N, ANTI_JERK_NMS)
+    return record(SeriesEcuParams,
+                  SOC_START_PCT, SOC_STOP_PCT, SOC_WINDOW_PCT[1], CRANK_RAMP_RPM_S,
+                  min(FIRE_RPM, float(ps["starter_rev_limit"])),
+                  GENERATION_RPM, GEN_TORQUE_NM, GEN_RAMP_NM_S, float(ps["ST_TQ"]), float(ps["upper_rev"]),
+                  STOP_KMH, HOLD_BRAKE_N, ANTI_JERK_NMS)
 
 
 # ECU state: engine-generator mode, the cranking speed reference, the generator torque command

@@ -127,6 +127,7 @@ def pedal_inputs(commands: DriverCommands | None, full_drive_n: float, full_brak
     def optional(values):
         return none if values is None else np.ascontiguousarray(values, dtype=float)
 
-    return record(PedalInputs, np.ascontiguousarray(commands.accelerator_pct, dtype=float),
-                       np.ascontiguousarray(commands.brake_pct, dtype=float), optional(commands.clutch_pct),
-                       float(full_drive_n), float(full_brake_n), optional(commands.motor_clutch_pct))
+    return record(PedalInputs,
+                  np.ascontiguousarray(commands.accelerator_pct, dtype=float),
+                  np.ascontiguousarray(commands.brake_pct, dtype=float), optional(commands.clutch_pct),
+                  float(full_drive_n), float(full_brake_n), optional(commands.motor_clutch_pct))

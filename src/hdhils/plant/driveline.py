@@ -163,12 +163,14 @@ def compile_storage(ps, ress: str = "battery", capacitor_soc: str = "voltage",
     drawn = bool(np.any(acc != 0.0))  # Attached Sheet 1's are 0 A: the step skips their look-up
     if ress == "capacitor":
         c = capacitor_maps(ps)
-        return record(StorageParams, ps["stepsize"], c["soc_axis"], c["ov_dis"], c["ov_ch"], c["r_dis"], c["r_ch"],
-                             c["capacity_ah"], a("vol_accessory"), acc, float(ps["cap_max_vol_ch"]),
-                             capacitor_soc == "energy", float(ps["capacity"]), float(ps["cap_max_vol"]), drawn)
-    return record(StorageParams, ps["stepsize"], a("SOC"), a("disch_open_voltage"), a("ch_open_voltage"),
-                         a("disch_inside_resi"), a("ch_inside_resi"), ps["batt_capacity"], a("vol_accessory"), acc,
-                         math.inf, False, 0.0, 0.0, drawn)
+        return record(StorageParams,
+                      ps["stepsize"], c["soc_axis"], c["ov_dis"], c["ov_ch"], c["r_dis"], c["r_ch"],
+                      c["capacity_ah"], a("vol_accessory"), acc, float(ps["cap_max_vol_ch"]),
+                      capacitor_soc == "energy", float(ps["capacity"]), float(ps["cap_max_vol"]), drawn)
+    return record(StorageParams,
+                  ps["stepsize"], a("SOC"), a("disch_open_voltage"), a("ch_open_voltage"),
+                  a("disch_inside_resi"), a("ch_inside_resi"), ps["batt_capacity"], a("vol_accessory"), acc,
+                  math.inf, False, 0.0, 0.0, drawn)
 
 
 def initial_soc_pct(ps, ress: str = "battery") -> float:

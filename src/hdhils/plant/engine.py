@@ -111,16 +111,17 @@ def compile_engine(ps, *, exhaust_brake: bool = False, torque_limit_switch: bool
     limit_curve = np.array([np.interp(rate, a("eg_tq_lim_rate"), row) for row in limit])
     idle_rpm = idle_speed_rpm(ps, idle_adjust_rpm)
     at_idle = lambda name: np.array([np.interp(idle_rpm, a("eg_idle_ref"), col) for col in a(name).T])  # noqa: E731
-    return record(EngineParams, speed, a("eg_tq"), on_speed("eg_tq_exbr_map" if exhaust_brake else "eg_tq_map", "eg_rev_acc"),
-                        on_speed("eg_max_trq", "eg_rev"), on_speed("accessory_loss", "eg_rev"), a("eg_fuel_tq"),
-                        on_speed("fuel_consumption", "eg_fuel_rev"),
-                        max(1, int(round(delay_s / ps["stepsize"]))), float(ps["eg_j_SIM"][0]), float(ps["ST_TQ"]),
-                        float(ps["Rev_limit"]), float(ps["adj_EngASR_PID_P"]), float(ps["adj_EngASR_PID_I"]),
-                        float(ps["adj_EngASR_PID_D"]), on_speed("eg_loss", "eg_rev"), bool(exhaust_brake),
-                        bool(torque_limit_switch and torque_limit_demand), limit_curve,
-                        idle_rpm, bool(rev_limit_demand),
-                        float(np.max(a("eg_max_trq"))), a("isc"), at_idle("acc_rev_map"), at_idle("idle_rev_map"),
-                        float(ps["cylinder"]) / 2.0 if "cylinder" in ps else 0.0)
+    return record(EngineParams,
+                  speed, a("eg_tq"), on_speed("eg_tq_exbr_map" if exhaust_brake else "eg_tq_map", "eg_rev_acc"),
+                  on_speed("eg_max_trq", "eg_rev"), on_speed("accessory_loss", "eg_rev"), a("eg_fuel_tq"),
+                  on_speed("fuel_consumption", "eg_fuel_rev"),
+                  max(1, int(round(delay_s / ps["stepsize"]))), float(ps["eg_j_SIM"][0]), float(ps["ST_TQ"]),
+                  float(ps["Rev_limit"]), float(ps["adj_EngASR_PID_P"]), float(ps["adj_EngASR_PID_I"]),
+                  float(ps["adj_EngASR_PID_D"]), on_speed("eg_loss", "eg_rev"), bool(exhaust_brake),
+                  bool(torque_limit_switch and torque_limit_demand), limit_curve,
+                  idle_rpm, bool(rev_limit_demand),
+                  float(np.max(a("eg_max_trq"))), a("isc"), at_idle("acc_rev_map"), at_idle("idle_rev_map"),
+                  float(ps["cylinder"]) / 2.0 if "cylinder" in ps else 0.0)
 
 
 def engine_state(e: EngineParams) -> np.ndarray:

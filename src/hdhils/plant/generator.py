@@ -54,10 +54,11 @@ def compile_generator(ps) -> GeneratorParams:
                                                                       "gen_elepower_drive", "gen_elepower_reduction")))
     torque_axis = a("gen_trq")
     zero = bool(torque_axis[0] == 0.0 and all(np.all(m[:, 0, :] == 0.0) for m in maps))
-    return record(GeneratorParams, a("gen_rpm"), torque_axis, voltage, maps[0], maps[1], maps[2] * KW, maps[3] * KW,
-                           float(ps["gen_gear_ratio"]), float(ps["gen_gear_efficiency"]), float(ps["tcg1"]),
-                           float(ps["adj_GenASR_PID_P"]), float(ps["adj_GenASR_PID_I"]), float(ps["adj_GenASR_PID_D"]),
-                           float(ps["denormalNumber"]), zero)
+    return record(GeneratorParams,
+                  a("gen_rpm"), torque_axis, voltage, maps[0], maps[1], maps[2] * KW, maps[3] * KW,
+                  float(ps["gen_gear_ratio"]), float(ps["gen_gear_efficiency"]), float(ps["tcg1"]),
+                  float(ps["adj_GenASR_PID_P"]), float(ps["adj_GenASR_PID_I"]), float(ps["adj_GenASR_PID_D"]),
+                  float(ps["denormalNumber"]), zero)
 
 
 # generator state: torque behind its time constant, speed-control integral and last error

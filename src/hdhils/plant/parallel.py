@@ -68,9 +68,10 @@ def compile_parallel(ps, *, ress: str = "battery", capacitor_soc: str = "voltage
     with a motor clutch of ``motor_clutch_nm`` (see :func:`compile_driveline`) or none."""
     if ps.model != "parallel":
         raise ValueError("compile_parallel needs a parallel parameter set")
-    return record(ParallelPlant, compile_driveline(ps, fluid_coupling, clutch_spring, propeller_shaft, motor_clutch_nm),
-                         compile_storage(ps, ress, capacitor_soc),
-                         compile_motor_maps(ps, 1.0))  # power maps in W
+    return record(ParallelPlant,
+                  compile_driveline(ps, fluid_coupling, clutch_spring, propeller_shaft, motor_clutch_nm),
+                  compile_storage(ps, ress, capacitor_soc),
+                  compile_motor_maps(ps, 1.0))  # power maps in W
 
 
 def compile_driveline(ps, fluid_coupling: bool = False, clutch_spring: bool = True,

@@ -72,8 +72,9 @@ def compile_series(ps, *, generator_inertia: bool = False, ress: str = "battery"
         ratio=overall_ratios(ps["nf"], one / ps["reduction_gear_ratio"]), gear_j=one * ps["j3"],
         tm_eff=one * ps["reduce_efficiency"], motor_ratio=1.0, reduce_eff=1.0, clutch_max_nm=0.0, sync_nm=0.0,
         **NO_COUPLING, **propeller_shaft_fields(ps, propeller_shaft))
-    return record(SeriesPlant, drive, compile_storage(ps, ress, capacitor_soc), compile_motor_maps(ps, KW), compile_generator(ps),
-                       float(ps["motor_num"]))
+    return record(SeriesPlant,
+                  drive, compile_storage(ps, ress, capacitor_soc), compile_motor_maps(ps, KW), compile_generator(ps),
+                  float(ps["motor_num"]))
 
 
 # ---- inputs of the replay: held or ramped over a chunk

@@ -56,6 +56,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from hdhils.control.ecu_parallel import SOC_WINDOW_PCT
+from hdhils.params.plausibility import conversion_warnings
 from hdhils.cycles import load_cycle
 from hdhils.cycles.cycle import Cycle, urban_mode
 from hdhils.errors import HdhilsError
@@ -310,31 +311,41 @@ class FuelEconomyResult:
     nominal_voltage_v: float
     density_kg_l: float
     lower_heating_value_j_kg: float
+    prerequisites: list = field(default_factory=list)  # hdhils.procedures.prerequisites.Prerequisite
+    warnings: list = field(default_factory=list)  # physically impossible maps of the set (params.plausibility)
 
     @property
     def provisional(self) -> bool:
         return any(m.provisional for m in self.modes.values() if m.mode in ("city", "intercity"))
 
     @property
-    def passed(self) -> bool:
+    def criteria_met(self) -> bool:
+        """The procedure's own criteria (Ch.3 §3-3 to §3-5): every mode valid, a combined figure."""
         return all(m.valid for m in self.modes.values()) and math.isfinite(self.combined_km_per_l)
+
+    @property
+    def passed(self) -> bool:
+        """PASS: the criteria and every prerequisite (Ch.3 §3-1, §3-2) hold: valid for approval."""
+        return self.criteria_met and all(p.passed for p in self.prerequisites)
 
     def to_json(self) -> dict:
         return {"vehicle": self.vehicle, "model": self.model, "category": self.category.category,
                 "transmission": self.transmission, "modes": {k: m.to_json() for k, m in self.modes.items()},
                 "combined_km_per_l": self.combined_km_per_l, "intercity_ratio_pct": self.category.intercity_ratio_pct,
-                "provisional": self.provisional, "pass": self.passed,
+                "provisional": self.provisional, "pass": self.passed, "criteria_met": self.criteria_met,
+                "valid_for_approval": self.passed, "prerequisites": [p.to_json() for p in self.prerequisites],
                 "vehicle_specification": self.category.to_json(),
                 "electricity_balance": {"nominal_voltage_v": self.nominal_voltage_v, "density_kg_l": self.density_kg_l,
                                         "lower_heating_value_j_kg": self.lower_heating_value_j_kg,
                                         "limit": ELECTRICITY_BALANCE_LIMIT},
-                "notes": self.notes}
+                "notes": self.notes, "warnings": self.warnings}
 
 
 def fuel_economy(ps, spec: CategorySpec, transmission: str, *, intercity_file=None, nominal_v: float | None = None,
                  density_kg_l: float = DIESEL_DENSITY_KG_L,
                  lower_heating_value_j_kg: float = DIESEL_LOWER_HEATING_VALUE_J_KG, progress=None,
-                 jobs: int | None = None, shift_schedule=None, strategy=None) -> FuelEconomyResult:
+                 jobs: int | None = None, shift_schedule=None, strategy=None,
+                 operation_check_file=None) -> FuelEconomyResult:
     """The whole procedure of Ch.3 §3 for one vehicle (``transmission`` "none" for a series one).
 
     Gear positions (Ch.1 §11): ``shift_schedule`` a file for the city mode (and the urban segment
@@ -342,8 +353,12 @@ def fuel_economy(ps, spec: CategorySpec, transmission: str, *, intercity_file=No
     by default), also for the intercity mode; with an AMT the ECU shifts unless a file is given.
 
     The running modes are independent: with ``jobs`` > 1 (default: the machine's cores) they run in
-    that many processes, the longest first; the results are those of a run one after another."""
-    from hdhils.procedures import gears
+    that many processes, the longest first; the results are those of a run one after another.
+
+    The prerequisites (:mod:`hdhils.procedures.prerequisites`): the operation check shown by
+    ``operation_check_file`` (results ``hdhils check --results`` accepts) or run on hdhils's own
+    model; the Chapter 5 verification, not shown in this version."""
+    from hdhils.procedures import gears, prerequisites
     from hdhils.sim import simulator
 
     if ps.model == "series" and shift_schedule is not None:
@@ -361,11 +376,13 @@ def fuel_economy(ps, spec: CategorySpec, transmission: str, *, intercity_file=No
             schedules[mode.name] = gears.read_shift_schedule(shift_schedule, vehicle, mode.cycle)
         elif transmission in ("MT", "AT"):
             schedules[mode.name] = (strategy or gears.full_load_schedule)(vehicle, mode.cycle)
+    # before the modes: a results file with a mistake is refused before the long work
+    checks = [prerequisites.operation_check(ps.model, operation_check_file), prerequisites.hils_verification()]
     results = _run_modes(vehicle, modes, transmission, settings, schedules, progress, jobs or os.cpu_count() or 1)
     intercity_km_per_l = results["intercity"].km_per_l if "intercity" in results else math.nan  # not used at 0 %
     combined = combined_km_per_l(results["city"].km_per_l, intercity_km_per_l, spec.intercity_ratio_pct)
     return FuelEconomyResult(ps.source, ps.model, spec, transmission, results, combined, notes, nominal,
-                             density_kg_l, lower_heating_value_j_kg)
+                             density_kg_l, lower_heating_value_j_kg, checks, conversion_warnings(ps))
 
 
 def _run_modes(vehicle, modes: list[Mode], transmission: str, settings: dict, schedules: dict, progress,

@@ -58,22 +58,25 @@ class OperationCheck:
     items: list[ItemCheck]
     time_s: np.ndarray
     results: dict[str, np.ndarray]  # the checked channels at the sheet's times, by sheet column
+    inputs: tuple[str, ...] = ()  # items fed to the model from the sheet (replay): shown, not judged
 
     @property
     def passed(self) -> bool:
-        return all(i.passed for i in self.items)
+        return all(i.passed for i in self.items if i.item not in self.inputs)
 
     def to_json(self) -> dict:
         return {"model": self.model, "clause": "Kokujikan No. 281, Ch.1 §8, Table 1", "pass": self.passed,
                 "items": [{"item": i.item, "slope": i.regression.slope, "intercept": i.regression.intercept,
                            "intercept_limit": i.intercept_limit, "r2": i.regression.r2, "n": i.regression.n,
                            "slope_ok": i.slope_ok, "intercept_ok": i.intercept_ok, "r2_ok": i.r2_ok,
-                           "pass": i.passed} for i in self.items]}
+                           "input": i.item in self.inputs, "pass": None if i.item in self.inputs else i.passed}
+                          for i in self.items]}
 
 
 def check_results(model: str, time_s, channels: dict[str, np.ndarray], *,
-                  include_initial_row: bool = False) -> OperationCheck:
-    """Table 1 on every verification item; ``channels`` are keyed by the sheet's column names."""
+                  include_initial_row: bool = False, inputs: tuple[str, ...] = ()) -> OperationCheck:
+    """Table 1 on every verification item; ``channels`` are keyed by the sheet's column names.
+    ``inputs``: items the model was fed from the sheet (a replay), shown but not judged."""
     ref = reference_results(model, include_initial_row=include_initial_row)
     time_s = np.asarray(time_s, dtype=float)
     if time_s.ndim != 1 or time_s.size < 2 or np.any(np.diff(time_s) <= 0):
@@ -89,7 +92,7 @@ def check_results(model: str, time_s, channels: dict[str, np.ndarray], *,
     at_ref = {col: np.interp(ref.time_s, time_s, np.asarray(channels[col], dtype=float))
               for col in ITEMS[model].values()}
     items = [table1_check(item, ref[col], at_ref[col]) for item, col in ITEMS[model].items()]
-    return OperationCheck(model, items, ref.time_s, at_ref)
+    return OperationCheck(model, items, ref.time_s, at_ref, tuple(inputs))
 
 
 def read_results(path: Path | str, model: str) -> tuple[np.ndarray, dict[str, np.ndarray]]:
@@ -117,8 +120,10 @@ def table_text(check: OperationCheck) -> str:
         r = i.regression
         flags = "" if i.passed else " (" + ", ".join(n for n, ok in (("slope", i.slope_ok), ("intercept",
                                                      i.intercept_ok), ("r2", i.r2_ok)) if not ok) + ")"
+        verdict = "input (fed from the sheet: not a verdict)" if i.item in check.inputs else \
+            f"{'pass' if i.passed else 'FAIL'}{flags}"
         lines.append(f"{i.item:<18}{r.slope:>10.5f}{r.intercept:>12.4f}{i.intercept_limit:>10.4f}{r.r2:>9.5f}  "
-                     f"{'pass' if i.passed else 'FAIL'}{flags}")
+                     f"{verdict}")
     lines.append(f"overall: {'PASS' if check.passed else 'FAIL'}")
     return "\n".join(lines) + "\n"
 

@@ -23,6 +23,10 @@ SOC 60 %, gear 2.
 """
 from __future__ import annotations
 
+# the verification items a replay feeds in from the sheet: their agreement is no check of the model
+INPUT_ITEMS = {"parallel": ("motor torque", "engine torque"),
+               "series": ("motor torque", "engine torque", "generator torque")}
+
 import numpy as np
 
 from hdhils.params import reference

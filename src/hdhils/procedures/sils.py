@@ -17,11 +17,14 @@ from hdhils.sim import parallel_sils, series_sils
 SHEET_COLUMNS, SERIES_SHEET_COLUMNS = HDHILS_NAMES["parallel"], HDHILS_NAMES["series"]
 
 
-def run_parallel_sils(ps=None):
-    """Run the closed loop on the sheet's speed: (time, channels under the sheet's column names)."""
+def run_parallel_sils(ps=None, matched_shifts: bool = False):
+    """Run the closed loop on the sheet's speed: (time, channels under the sheet's column names).
+    ``matched_shifts`` False (the default): the clutch closes after a shift as the sheet shows;
+    True: as in the procedures' runs (:mod:`hdhils.control.ecu_parallel`)."""
     ps = ps or reference("parallel")
     ref = reference_results("parallel")
-    run = parallel_sils.simulate(ps, ref.time_s, ref["Speed Out"], soc_pct=float(ref["RESS SOC"][0]), matched_shifts=False)
+    run = parallel_sils.simulate(ps, ref.time_s, ref["Speed Out"], soc_pct=float(ref["RESS SOC"][0]),
+                                 matched_shifts=matched_shifts)
     return run.time_s, {sheet: run.channels[name] for sheet, name in SHEET_COLUMNS.items()}
 
 

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+import textwrap
 
 import numpy as np
 
@@ -17,8 +18,8 @@ def ratio_text(dE_over_C: float) -> str:
 
 
 def criteria(result) -> list[tuple[str, str, str, bool]]:
-    """(criterion, clause, found, passed) for every mode."""
-    rows = []
+    """(criterion, clause, found, passed): the prerequisites, then every mode's."""
+    rows = [(f"prerequisite: {p.name}", p.clause, f"{p.status}: {p.evidence}", p.passed) for p in result.prerequisites]
     for name, m in result.modes.items():
         rows += [(f"{name}: one deviation <= {ONE_DEVIATION_MAX_S:g} s", "Ch.3 §3-3 Table 1 item 1",
                   f"{m.trace.longest_s:.1f} s", m.trace.longest_s <= ONE_DEVIATION_MAX_S + 1e-9),
@@ -56,21 +57,38 @@ def table_text(result) -> str:
             lines.append(f"  {name}: {m.balance_failure}")
     if result.provisional:
         lines.append("provisional: the intercity mode is the stand-in (80 km/h, level, 900 s); give --intercity FILE")
-    lines.append(f"overall: {'PASS' if result.passed else 'FAIL'}")
+    if result.warnings:
+        lines.append(f"warning: the set has {len(result.warnings)} map(s) converting more power than they take "
+                     "(details on stderr, in the JSON and the report): the km/L are not a real vehicle's")
+    for p in result.prerequisites:
+        lines.append(f"prerequisite, {p.name} ({p.clause}): {p.status}")
+        lines.extend(textwrap.wrap(p.evidence, 100, initial_indent="  ", subsequent_indent="  "))
+    lines.append(f"overall: {verdict(result)}")
     return "\n".join(lines) + "\n"
+
+
+def verdict(result) -> str:
+    """PASS only with every criterion and prerequisite; else what holds and what does not."""
+    if result.passed:
+        return "PASS"
+    if not result.criteria_met:
+        return "FAIL"
+    missing = [f"{p.short} {p.status}" for p in result.prerequisites if not p.passed]
+    return f"NOT VALID FOR APPROVAL (Ch.3 §3-3 to §3-5 met; not met: {', '.join(missing)})"
 
 
 def build_report(result, vehicle_ps, inputs, vehicle_name: str) -> Report:
     """``vehicle_name``: the short name the title gives (the embedded set's, or the file's); the set's
     full source stands in the notes."""
     report = Report(f"Fuel consumption rate (Kokujikan No. 281, Ch.3 §3): {vehicle_name}",
-                    rows=criteria(result), inputs=list(inputs))
+                    rows=criteria(result), inputs=list(inputs), verdict=verdict(result))
     report.notes += [f"vehicle: {result.vehicle}",f"category {result.category.category}: {result.category.vehicle_type}, "
                      f"{result.category.gross_vehicle_weight}; parameters set from it: " + "; ".join(result.notes),
                      f"V_nominal {result.nominal_voltage_v:g} V, rho {result.density_kg_l:g} kg/L, "
                      f"Hu {result.lower_heating_value_j_kg:g} J/kg (Ch.3 §3-4)",
                      "fuel: the fuel efficiency calculation-assisting program (Ch.1 §2) over the engine operating "
                      "points logged every 0.1 s (Ch.3 §3-3: 0.2 s or less)"]
+    report.notes += [f"WARNING, the km/L rest on a physically impossible map: {w}" for w in result.warnings]
     if result.provisional:
         report.notes.append("PROVISIONAL: the intercity mode is the stand-in (80 km/h, level road, 900 s), not the "
                             "official table; the intercity and combined figures depend on it")

@@ -22,6 +22,7 @@ class Report:
     figures: list = field(default_factory=list)  # callables drawing on a matplotlib Figure
     inputs: list[Path] = field(default_factory=list)
     outputs: list[str] = field(default_factory=list)
+    verdict: str = ""  # the overall line, if more than PASS / FAIL (e.g. criteria met, a prerequisite not)
 
 
 def sha256_of(path: Path) -> str:
@@ -51,7 +52,7 @@ def render(report: Report) -> dict[str, str]:
              "font-weight:bold}</style></head><body>",
              f"<h1>{e(report.title)}</h1>",
              f"<p>hdhils {e(__version__)} &mdash; overall: <span class='{'pass' if passed else 'fail'}'>"
-             f"{'PASS' if passed else 'FAIL'}</span></p>",
+             f"{e(report.verdict or ('PASS' if passed else 'FAIL'))}</span></p>",
              "<h2>Criteria</h2><table><tr><th>criterion</th><th>clause</th><th>found</th><th>result</th></tr>"]
     for criterion, clause, found, ok in report.rows:
         parts.append(f"<tr><td>{e(criterion)}</td><td>{e(clause)}</td><td>{e(found)}</td>"
@@ -70,5 +71,6 @@ def render(report: Report) -> dict[str, str]:
     parts.append("<h2>Inputs</h2><ul>" + "".join(f"<li>{e(str(p))} <code>sha256 {sha256_of(p)}</code></li>"
                                                  for p in report.inputs) + "</ul></body></html>\n")
     manifest = {"tool": "hdhils", "version": __version__, "title": report.title, "pass": passed,
+                "verdict": report.verdict or ("PASS" if passed else "FAIL"),
                 "inputs": {str(p): sha256_of(p) for p in report.inputs}, "outputs": report.outputs}
     return {"index.html": "".join(parts), "manifest.json": json.dumps(manifest, indent=1) + "\n"}
