@@ -60,7 +60,9 @@ def test_buses_and_tractors():
 def test_category_cli_json_keys():
     doc = json.loads(hdhils("category", "T7", "--json").stdout)
     assert list(doc) == ["category", "vehicle_type", "kerb_mass_kg", "max_load_kg", "riding_capacity", "height_m",
-                         "width_m", "test_mass_kg", "mu_r", "mu_a_A", "intercity_ratio_pct"]
+                         "width_m", "width_assumed", "test_mass_kg", "mu_r", "mu_a_A", "intercity_ratio_pct"]
+    assert doc["width_assumed"] is False  # T7's width is printed (Table 1); a tractor's is not (Table 2)
+    assert json.loads(hdhils("category", "TT1", "--json").stdout)["width_assumed"] is True
     assert_user_error(hdhils("category", "T12"), "unknown category 'T12'")
 
 

@@ -147,6 +147,8 @@ def test_fuel_economy_series_route_bus_end_to_end(tmp_path):
     # the accelerator-fully-depressed case of Ch.3 §3-3, reported and not counted
     assert city["speed_below_band_exempt_s"] > 150.0 and city["speed_cumulative_s"] <= 2.0
     assert "intercity mode not run" in r.stdout
+    # the exemption said with its cost: JE05's 13.892 km (its speed trace) are not all run
+    assert f"it covers {city['distance_km']:.3f} km of the mode's 13.892 km" in r.stdout
     assert (report / "index.html").read_text().count("data:image/png") == 3
 
 
@@ -213,3 +215,23 @@ def test_an_operation_check_of_ones_own_hils_is_taken_as_evidence(tmp_path):
     assert "not met: HILS verification not shown" in r.stdout
     assert str(good) in json.loads((report / "manifest.json").read_text())["inputs"]
     assert_user_error(hdhils("fuel-economy", "--operation-check", tmp_path / "none.csv"), "none.csv: cannot read")
+
+
+def test_every_stand_in_is_named_with_how_to_give_the_real_thing():
+    from types import SimpleNamespace
+
+    from hdhils.procedures.fuel_economy import stand_ins
+
+    official = {"city": SimpleNamespace(provisional=False), "intercity": SimpleNamespace(provisional=False)}
+    standin = {"city": SimpleNamespace(provisional=False), "intercity": SimpleNamespace(provisional=True)}
+    t5, tt1 = category_spec("T5"), category_spec("TT1")
+    assert stand_ins(official, t5, "AMT", False, None) == []
+    assert stand_ins(standin, t5, "AMT", False, None) == [
+        "intercity mode: the stand-in (80 km/h, level road, 900 s), not the official table; give --intercity FILE"]
+    (mt,) = stand_ins(official, t5, "MT", False, None)
+    assert mt.startswith("gear positions of every mode: hdhils's full-load strategy") and "--shift-schedule" in mt
+    (mt_file,) = stand_ins(official, t5, "MT", True, None)
+    assert mt_file.startswith("gear positions of the intercity mode")  # a file covers city and urban only
+    assert tt1.width_assumed and tt1.width_m == 2.490 and not category_spec("TT1", width_m=2.5).width_assumed
+    assert stand_ins(official, tt1, "AMT", False, None) == [
+        "width 2.49 m assumed (Ch.3 Attached Sheet 1 Table 2 prints no tractor width); give --width-m"]

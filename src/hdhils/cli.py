@@ -189,7 +189,7 @@ def cmd_category(args) -> int:
 
 CATEGORY_UNITS = {"kerb_mass_kg": ("kg", "kerb mass"), "max_load_kg": ("kg", "maximum load"),
                   "riding_capacity": ("persons", "riding capacity"), "height_m": ("m", "overall height H"),
-                  "width_m": ("m", "overall width B"), "test_mass_kg": ("kg", "test mass W (Ch.1 §10-5)"),
+                  "width_m": ("m", "overall width B"), "width_assumed": ("", "width not printed: a stand-in"), "test_mass_kg": ("kg", "test mass W (Ch.1 §10-5)"),
                   "mu_r": ("kg/kg", "rolling resistance coefficient, 0.00513 + 17.6 / W"),
                   "mu_a_A": ("kg/(km/h)^2", "air resistance coefficient x area, 0.00299 B H - 0.000832"),
                   "intercity_ratio_pct": ("%", "intercity running ratio a (Ch.3 §3-5)")}
@@ -350,7 +350,7 @@ def cmd_fuel_economy(args) -> int:
     if category is None:
         raise HdhilsError(f"{args.vehicle}: give the vehicle's fuel-economy category with --category (T1..T11, "
                           "TT1, TT2, BR1..BR5, B1..B7; Ch.3 Attached Sheet 1)")
-    spec = category_spec(category, intercity_ratio_pct=args.intercity_ratio)
+    spec = category_spec(category, intercity_ratio_pct=args.intercity_ratio, width_m=args.width_m)
     show, clear = _soc_search_progress()
     try:
         result = fuel_economy(ps, spec, transmission, intercity_file=args.intercity,
@@ -667,6 +667,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--nominal-voltage", type=POSITIVE, help="V_nominal of §3-4 [V] (default: open voltage at 50 %% SOC)")
     p.add_argument("--density", type=POSITIVE, default=0.835, help="fuel density [kg/L] (default 0.835, diesel)")
     p.add_argument("--lhv", type=POSITIVE, default=43.0, help="fuel lower heating value [MJ/kg] (default 43.0, diesel)")
+    p.add_argument("--width-m", type=POSITIVE, help="overall width [m] for a tractor category (Table 2 prints "
+                                                    "none; default 2.490, a stand-in marked provisional)")
     p.add_argument("--operation-check", metavar="RESULTS",
                    help="results of your HILS with the SILS reference ECU model and parameters (a file 'hdhils check "
                         "--results' accepts): the operation check of Ch.3 §3-1 (default: hdhils's own model, checked now)")

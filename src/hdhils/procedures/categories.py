@@ -83,10 +83,11 @@ class CategorySpec:
     mu_r: float
     mu_a_A: float
     intercity_ratio_pct: float
+    width_assumed: bool = False  # a tractor's width not given: TRACTOR_WIDTH_M (a stand-in)
 
     def to_json(self) -> dict:
         keys = ("category", "vehicle_type", "kerb_mass_kg", "max_load_kg", "riding_capacity", "height_m", "width_m",
-                "test_mass_kg", "mu_r", "mu_a_A", "intercity_ratio_pct")
+                "width_assumed", "test_mass_kg", "mu_r", "mu_a_A", "intercity_ratio_pct")
         d = asdict(self)
         return {k: d[k] for k in keys}
 
@@ -125,4 +126,4 @@ def category_spec(category: str, *, width_m: float | None = None, intercity_rati
     if not 0.0 <= ratio <= 100.0:
         raise HdhilsError(f"intercity running ratio must be in [0, 100] %, found {ratio:g}")
     return CategorySpec(key, vtype, gvw, float(kerb), None if load is None else float(load), riding, height, width,
-                        w, mu_r, mu_a, float(ratio))
+                        w, mu_r, mu_a, float(ratio), width_assumed=TABLES[key][6] is None and width_m is None)

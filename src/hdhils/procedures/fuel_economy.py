@@ -313,10 +313,12 @@ class FuelEconomyResult:
     lower_heating_value_j_kg: float
     prerequisites: list = field(default_factory=list)  # hdhils.procedures.prerequisites.Prerequisite
     warnings: list = field(default_factory=list)  # physically impossible maps of the set (params.plausibility)
+    stand_ins: list = field(default_factory=list)  # what the figures rest on in place of the official thing
 
     @property
     def provisional(self) -> bool:
-        return any(m.provisional for m in self.modes.values() if m.mode in ("city", "intercity"))
+        """The combined figure rests on a stand-in (:attr:`stand_ins`)."""
+        return bool(self.stand_ins)
 
     @property
     def criteria_met(self) -> bool:
@@ -332,7 +334,7 @@ class FuelEconomyResult:
         return {"vehicle": self.vehicle, "model": self.model, "category": self.category.category,
                 "transmission": self.transmission, "modes": {k: m.to_json() for k, m in self.modes.items()},
                 "combined_km_per_l": self.combined_km_per_l, "intercity_ratio_pct": self.category.intercity_ratio_pct,
-                "provisional": self.provisional, "pass": self.passed, "criteria_met": self.criteria_met,
+                "provisional": self.provisional, "stand_ins": self.stand_ins, "pass": self.passed, "criteria_met": self.criteria_met,
                 "valid_for_approval": self.passed, "prerequisites": [p.to_json() for p in self.prerequisites],
                 "vehicle_specification": self.category.to_json(),
                 "electricity_balance": {"nominal_voltage_v": self.nominal_voltage_v, "density_kg_l": self.density_kg_l,
@@ -382,7 +384,26 @@ def fuel_economy(ps, spec: CategorySpec, transmission: str, *, intercity_file=No
     intercity_km_per_l = results["intercity"].km_per_l if "intercity" in results else math.nan  # not used at 0 %
     combined = combined_km_per_l(results["city"].km_per_l, intercity_km_per_l, spec.intercity_ratio_pct)
     return FuelEconomyResult(ps.source, ps.model, spec, transmission, results, combined, notes, nominal,
-                             density_kg_l, lower_heating_value_j_kg, checks, conversion_warnings(ps))
+                             density_kg_l, lower_heating_value_j_kg, checks, conversion_warnings(ps),
+                             stand_ins(results, spec, transmission, shift_schedule is not None, strategy))
+
+
+def stand_ins(results: dict, spec: CategorySpec, transmission: str, schedule_given: bool, strategy) -> list[str]:
+    """What the figures rest on in place of the official input, each with how to give the real one."""
+    lines = []
+    if any(m.provisional for m in results.values()):
+        lines.append("intercity mode: the stand-in (80 km/h, level road, 900 s), not the official table; give "
+                     "--intercity FILE")
+    if transmission in ("MT", "AT"):
+        which = "the intercity mode" if schedule_given else "every mode"
+        program = "hdhils's full-load strategy" if strategy is None else "the strategy given"
+        lines.append(f"gear positions of {which}: {program} (Ch.1 §11: the official gear-position program of "
+                     "TRIAS is not public)" + ("" if schedule_given else "; give --shift-schedule FILE for the city "
+                                                                          "mode"))
+    if spec.width_assumed:
+        lines.append(f"width {spec.width_m:g} m assumed (Ch.3 Attached Sheet 1 Table 2 prints no tractor width); "
+                     "give --width-m")
+    return lines
 
 
 def _run_modes(vehicle, modes: list[Mode], transmission: str, settings: dict, schedules: dict, progress,

@@ -17,6 +17,14 @@ def ratio_text(dE_over_C: float) -> str:
     return f"{dE_over_C:+.5f}" if math.isfinite(dE_over_C) else "no fuel"
 
 
+def exemption_text(m) -> str:
+    """Ch.3 §3-3's exemption, said with what it costs: the time and the distance not run."""
+    reference_km = float(np.trapezoid(m.run.channels["v_ref_kmh"], m.run.time_s) / 3600.0)
+    return (f"{m.exempt_s:.1f} s below the band with the accelerator fully depressed (the vehicle cannot go faster: "
+            f"not counted, Ch.3 §3-3); it covers {m.distance_km:.3f} km of the mode's {reference_km:.3f} km, and its "
+            "km/L are over that distance")
+
+
 def criteria(result) -> list[tuple[str, str, str, bool]]:
     """(criterion, clause, found, passed): the prerequisites, then every mode's."""
     rows = [(f"prerequisite: {p.name}", p.clause, f"{p.status}: {p.evidence}", p.passed) for p in result.prerequisites]
@@ -51,12 +59,10 @@ def table_text(result) -> str:
             lines.append(f"  {name} speed deviation at {d.start_s:.1f} s for {d.duration_s:.1f} s, {d.side} the band "
                          f"by {d.worst_kmh:.2f} km/h{' (start or gear change: not in the total)' if d.excluded else ''}")
         if m.exempt_s > 0.0:
-            lines.append(f"  {name}: {m.exempt_s:.1f} s below the band with the accelerator fully depressed (the "
-                         "vehicle cannot go faster; not counted, Ch.3 §3-3)")
+            lines.append(f"  {name}: {exemption_text(m)}")
         if m.balance_failure:
             lines.append(f"  {name}: {m.balance_failure}")
-    if result.provisional:
-        lines.append("provisional: the intercity mode is the stand-in (80 km/h, level, 900 s); give --intercity FILE")
+    lines.extend(f"provisional: {line}" for line in result.stand_ins)
     if result.warnings:
         lines.append(f"warning: the set has {len(result.warnings)} map(s) converting more power than they take "
                      "(details on stderr, in the JSON and the report): the km/L are not a real vehicle's")
@@ -89,9 +95,10 @@ def build_report(result, vehicle_ps, inputs, vehicle_name: str) -> Report:
                      "fuel: the fuel efficiency calculation-assisting program (Ch.1 §2) over the engine operating "
                      "points logged every 0.1 s (Ch.3 §3-3: 0.2 s or less)"]
     report.notes += [f"WARNING, the km/L rest on a physically impossible map: {w}" for w in result.warnings]
-    if result.provisional:
-        report.notes.append("PROVISIONAL: the intercity mode is the stand-in (80 km/h, level road, 900 s), not the "
-                            "official table; the intercity and combined figures depend on it")
+    report.notes += [f"PROVISIONAL, the combined figure rests on a stand-in: {line}" for line in result.stand_ins]
+    report.notes += [f"{name} mode: {exemption_text(m)}" for name, m in result.modes.items() if m.exempt_s > 0.0]
+    report.manifest.update(provisional=result.provisional, stand_ins=result.stand_ins, warnings=result.warnings,
+                           criteria_met=result.criteria_met)
     report.tables.append(("Results per running mode (Ch.3 §3-5)",
                           ["mode", "distance km", "fuel L", "km/L", "initial SOC %", "dAh", "dE/C", "valid"],
                           [[n, f"{m.distance_km:.3f}", f"{m.fuel_l:.4f}", f"{m.km_per_l:.3f}",

@@ -23,6 +23,7 @@ class Report:
     inputs: list[Path] = field(default_factory=list)
     outputs: list[str] = field(default_factory=list)
     verdict: str = ""  # the overall line, if more than PASS / FAIL (e.g. criteria met, a prerequisite not)
+    manifest: dict = field(default_factory=dict)  # more of the procedure's own in manifest.json
 
 
 def sha256_of(path: Path) -> str:
@@ -72,5 +73,5 @@ def render(report: Report) -> dict[str, str]:
                                                  for p in report.inputs) + "</ul></body></html>\n")
     manifest = {"tool": "hdhils", "version": __version__, "title": report.title, "pass": passed,
                 "verdict": report.verdict or ("PASS" if passed else "FAIL"),
-                "inputs": {str(p): sha256_of(p) for p in report.inputs}, "outputs": report.outputs}
+                "inputs": {str(p): sha256_of(p) for p in report.inputs}, "outputs": report.outputs, **report.manifest}
     return {"index.html": "".join(parts), "manifest.json": json.dumps(manifest, indent=1) + "\n"}
