@@ -85,9 +85,17 @@ def test_sils_check_figures_do_not_regress():
     t, ch = run_parallel_sils()
     items = {i.item: i for i in check_results("parallel", t, ch).items}
     assert items["vehicle speed"].passed  # slope within 0.9995-1.0005, intercept, r2 >= 0.995
-    assert items["vehicle speed"].regression.r2 >= 0.9987 and abs(items["vehicle speed"].regression.intercept) <= 0.01
-    assert items["RESS SOC"].regression.r2 >= 0.9983 and items["engine torque"].regression.r2 >= 0.885
-    assert items["motor torque"].regression.slope >= 0.929 and items["RESS SOC"].regression.slope >= 0.965
+    # Two-sided around the figures of this version (they were floors, lowered as figures got worse:
+    # engine torque r2 0.92 -> 0.87 -> 0.858 -> 0.855). The run is deterministic, bit-identical from
+    # run to run; 5e-5 admits another machine's libm and nothing a change of the model does: a change
+    # that moves a figure updates it here, with the old and new figure in its commit.
+    measured = {"vehicle speed": (1.000111, 0.998716), "motor speed": (0.917986, 0.873052),
+                "motor torque": (0.929799, 0.907876), "RESS voltage": (0.961224, 0.99569),
+                "RESS current": (0.943068, 0.854411), "RESS SOC": (0.965445, 0.998367),
+                "engine speed": (0.942863, 0.908237), "engine torque": (0.985794, 0.885906)}
+    for item, (slope, r2) in measured.items():
+        assert items[item].regression.slope == pytest.approx(slope, abs=5e-5), item
+        assert items[item].regression.r2 == pytest.approx(r2, abs=5e-5), item
 
 
 def test_simulate_cli_on_a_short_cycle(tmp_path):

@@ -124,9 +124,8 @@ def test_replay_invariants():
 
 
 def test_replay_figures_do_not_regress():
-    """Achieved by the plant of this version (docs/parallel_model_notes.md): the recorded torques
-    pass trivially, the vehicle speed's intercept passes; the other items fail Table 1 by the margins
-    below, which a change may only shrink. Session 5 (the gear's efficiency applied the right way
+    """Achieved by the plant of this version (docs/parallel_model_notes.md): the vehicle speed's
+    intercept passes; the other items fail Table 1 with the figures below. Session 5 (the gear's efficiency applied the right way
     round in regeneration, the brake not reconstructed within 1 s of a gear change) raised every r2
     (vehicle 0.99755 -> 0.99995, motor speed 0.902 -> 0.965, current 0.977 -> 0.992, SOC 0.99939 ->
     0.99993, engine speed 0.880 -> 0.976) and shrank the slopes' margins but the current's (0.016 ->
@@ -138,15 +137,17 @@ def test_replay_figures_do_not_regress():
     1.01553 (its r2 0.97565 -> 0.97660), vehicle speed 1.01056 -> 1.01023."""
     t, ch = run_parallel_replay()
     items = {i.item: i for i in check_results("parallel", t, ch).items}
-    assert items["motor torque"].passed and items["engine torque"].passed and items["vehicle speed"].intercept_ok
-    worst_slope = {"vehicle speed": 0.011, "motor speed": 0.009, "RESS voltage": 0.025, "RESS current": 0.033,
-                   "RESS SOC": 0.026, "engine speed": 0.016}
-    for item, bound in worst_slope.items():
-        assert abs(items[item].regression.slope - 1.0) <= bound, item
-    least_r2 = {"vehicle speed": 0.9999, "motor speed": 0.964, "RESS voltage": 0.9997, "RESS current": 0.9915,
-                "RESS SOC": 0.9999, "engine speed": 0.975}
-    for item, bound in least_r2.items():
-        assert items[item].regression.r2 >= bound, item
+    assert items["vehicle speed"].intercept_ok
+    # The torques are the sheet's own, fed in (replay.INPUT_ITEMS): their agreement is no check, so
+    # none is asserted. Two-sided around this version's figures (they were margins "a change may
+    # only shrink", loosened as figures moved): deterministic, bit-identical from run to run; 5e-5
+    # admits another machine's libm, and a change of the model that moves one updates it here.
+    measured = {"vehicle speed": (1.010232, 0.999947), "motor speed": (0.99108, 0.964379),
+                "RESS voltage": (1.024901, 0.999784), "RESS current": (1.032234, 0.991767),
+                "RESS SOC": (1.025503, 0.999929), "engine speed": (1.015527, 0.976605)}
+    for item, (slope, r2) in measured.items():
+        assert items[item].regression.slope == pytest.approx(slope, abs=5e-5), item
+        assert items[item].regression.r2 == pytest.approx(r2, abs=5e-5), item
 
 
 def test_nan_stops_the_run_with_time_and_component():
