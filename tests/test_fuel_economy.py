@@ -109,6 +109,8 @@ def test_fuel_economy_of_the_embedded_parallel_vehicle(tmp_path):
     assert "Ch.3 §3-4" in html and "Ch.3 §3-1" in html and html.count("data:image/png") == 4
     assert "NOT VALID FOR APPROVAL" in html and ">PASS<" not in html
     assert "WARNING, the km/L rest on a physically impossible map" in html
+    assert "The reference ECU&#x27;s constants not from the vehicle&#x27;s set" in html
+    assert doc["reference_ecu_constants"]["shift_speeds_kmh"] == [20.0, 30.0, 40.0, 50.0]
     manifest = json.loads((report / "manifest.json").read_text())
     assert manifest["pass"] is False and manifest["verdict"].startswith("NOT VALID FOR APPROVAL")
 
@@ -235,3 +237,16 @@ def test_every_stand_in_is_named_with_how_to_give_the_real_thing():
     assert tt1.width_assumed and tt1.width_m == 2.490 and not category_spec("TT1", width_m=2.5).width_assumed
     assert stand_ins(official, tt1, "AMT", False, None) == [
         "width 2.49 m assumed (Ch.3 Attached Sheet 1 Table 2 prints no tractor width); give --width-m"]
+
+
+def test_the_reference_ecus_fitted_constants_are_listed():
+    from hdhils.control import ecu_parallel, ecu_series
+    from hdhils.procedures.fuel_economy import fitted_constants
+
+    parallel = fitted_constants(reference("parallel"))
+    assert parallel["throttle_pct"] == ecu_parallel.THROTTLE_PCT == 50.0  # Attached Sheet 3's 50 %
+    assert (parallel["soc_min_pct"], parallel["soc_max_pct"]) == ecu_parallel.SOC_WINDOW_PCT
+    assert "idle_rpm" not in parallel and "shift_open_s" not in parallel  # from the set: not fitted
+    series = fitted_constants(reference("series"))
+    assert series["generation_rpm"] == ecu_series.GENERATION_RPM and series["gen_torque_nm"] == 120.0
+    assert series["generator_j_unused_kgm2"] == reference("series")["generator_j"]  # said, not silently unused

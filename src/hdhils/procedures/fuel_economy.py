@@ -314,6 +314,7 @@ class FuelEconomyResult:
     prerequisites: list = field(default_factory=list)  # hdhils.procedures.prerequisites.Prerequisite
     warnings: list = field(default_factory=list)  # physically impossible maps of the set (params.plausibility)
     stand_ins: list = field(default_factory=list)  # what the figures rest on in place of the official thing
+    fitted: dict = field(default_factory=dict)  # the reference ECU's constants not from the set (fitted_constants)
 
     @property
     def provisional(self) -> bool:
@@ -340,7 +341,7 @@ class FuelEconomyResult:
                 "electricity_balance": {"nominal_voltage_v": self.nominal_voltage_v, "density_kg_l": self.density_kg_l,
                                         "lower_heating_value_j_kg": self.lower_heating_value_j_kg,
                                         "limit": ELECTRICITY_BALANCE_LIMIT},
-                "notes": self.notes, "warnings": self.warnings}
+                "notes": self.notes, "warnings": self.warnings, "reference_ecu_constants": self.fitted}
 
 
 def fuel_economy(ps, spec: CategorySpec, transmission: str, *, intercity_file=None, nominal_v: float | None = None,
@@ -385,7 +386,31 @@ def fuel_economy(ps, spec: CategorySpec, transmission: str, *, intercity_file=No
     combined = combined_km_per_l(results["city"].km_per_l, intercity_km_per_l, spec.intercity_ratio_pct)
     return FuelEconomyResult(ps.source, ps.model, spec, transmission, results, combined, notes, nominal,
                              density_kg_l, lower_heating_value_j_kg, checks, conversion_warnings(ps),
-                             stand_ins(results, spec, transmission, shift_schedule is not None, strategy))
+                             stand_ins(results, spec, transmission, shift_schedule is not None, strategy),
+                             fitted_constants(vehicle))
+
+
+# the reference ECUs' fields taken from the vehicle's set (or its engine), not fitted: left out of the list
+_FROM_THE_SET = {"shift_open_s", "idle_rpm", "matched_shifts", "engine_at_zero_nm", "engine_at_set_nm",
+                 "engine_at_full_nm", "fire_rpm", "starter_nm", "upper_rev_rpm"}
+
+
+def fitted_constants(ps) -> dict:
+    """The reference ECU's constants a run of ``ps`` used that do not come from the set: fitted to
+    Attached Sheet 3 or 4, or chosen for long cycles (docs/parallel_model_notes.md,
+    docs/series_model_notes.md), the same for every vehicle; and, for a series set with a generator
+    inertia, that it was left out (``generator_inertia=False``, :func:`hdhils.plant.series.compile_series`)."""
+    if ps.model == "series":
+        from hdhils.control.ecu_series import series_ecu_params
+        q = series_ecu_params(ps)
+    else:
+        from hdhils.control.ecu_parallel import ecu_params
+        q = ecu_params(ps)
+    constants = {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in q._asdict().items()
+                 if k not in _FROM_THE_SET}
+    if ps.model == "series" and float(ps["generator_j"]) > 0.0:
+        constants["generator_j_unused_kgm2"] = float(ps["generator_j"])  # Attached Sheet 4 is reproduced without it
+    return constants
 
 
 def stand_ins(results: dict, spec: CategorySpec, transmission: str, schedule_given: bool, strategy) -> list[str]:

@@ -109,6 +109,9 @@ def build_report(result, vehicle_ps, inputs, vehicle_name: str) -> Report:
     report.tables.append(("Initial SOC search (Ch.3 §3-4)", ["mode", "run", "initial SOC %", "dAh", "dE/C"],
                           [[n, str(k + 1), f"{i.initial_soc_pct:.4f}", f"{i.delta_ah:+.4f}", ratio_text(i.dE_over_C)]
                            for n, m in result.modes.items() for k, i in enumerate(m.iterations)]))
+    report.tables.append(("The reference ECU's constants not from the vehicle's set (fitted to Attached Sheet 3 or 4, "
+                          "or chosen for long cycles; the same for every vehicle)", ["constant", "value"],
+                          [[k, str(v)] for k, v in result.fitted.items()]))
     deviations = [[n, f"{d.start_s:.1f}", f"{d.duration_s:.1f}", d.side, f"{d.worst_kmh:.2f}",
                    "yes" if d.excluded else "no"] for n, m in result.modes.items() for d in m.trace.deviations]
     report.tables.append(("Speed deviations (Ch.3 §3-3)", ["mode", "start s", "duration s", "side", "worst km/h",
