@@ -189,7 +189,8 @@ def cmd_category(args) -> int:
 
 CATEGORY_UNITS = {"kerb_mass_kg": ("kg", "kerb mass"), "max_load_kg": ("kg", "maximum load"),
                   "riding_capacity": ("persons", "riding capacity"), "height_m": ("m", "overall height H"),
-                  "width_m": ("m", "overall width B"), "width_assumed": ("", "width not printed: a stand-in"), "test_mass_kg": ("kg", "test mass W (Ch.1 §10-5)"),
+                  "width_m": ("m", "overall width B"), "width_assumed": ("", "width not printed: a stand-in"),
+                  "test_mass_kg": ("kg", "test mass W (Ch.1 §10-5)"),
                   "mu_r": ("kg/kg", "rolling resistance coefficient, 0.00513 + 17.6 / W"),
                   "mu_a_A": ("kg/(km/h)^2", "air resistance coefficient x area, 0.00299 B H - 0.000832"),
                   "intercity_ratio_pct": ("%", "intercity running ratio a (Ch.3 §3-5)")}

@@ -44,5 +44,6 @@ def conversion_warnings(ps) -> list[str]:
             at = f"{speed[worst[0]]:g} r/min, {torque[worst]:g} Nm (grid point {tuple(int(i) for i in worst)})"
             lines.append(f"{torque_name} / {power_name} ({what}): efficiency {efficiency[worst]:.3f} > 1 at {at}: "
                          f"{out_w[worst] / 1000:.1f} kW out of {in_w[worst] / 1000:.1f} kW in, at "
-                         f"{int(np.sum(efficiency > 1.0))} of {int(np.sum(counted))} grid points: physically impossible")
+                         f"{int(np.sum(efficiency > 1.0))} of {int(np.sum(counted))} grid points: "
+                         "physically impossible")
     return lines

@@ -249,8 +249,8 @@ def run_mode(ps, mode: Mode, transmission: str, *, simulate, nominal_v: float, d
         if fuel.fuel_l > 0.0:
             ratio = electricity_balance_ratio(run.delta_ah, nominal_v, fuel.fuel_l, density_kg_l,
                                               lower_heating_value_j_kg)
-        else:  # no fuel (a series engine that never started): dE/C is infinite, shown so (no stand-in number);
-            ratio = math.copysign(1.0, run.delta_ah)  # the search goes on the sign alone
+        else:  # no fuel (a series engine that never started): the search goes on the sign alone, and dE/C
+            ratio = math.copysign(1.0, run.delta_ah)  # is recorded as infinite, shown "no fuel" (no stand-in number)
         iterations.append(Iteration(soc, run.delta_ah, ratio if fuel.fuel_l > 0.0 else math.copysign(math.inf, ratio)))
         runs[soc] = (run, fuel, ratio)
         if abs(ratio) < ELECTRICITY_BALANCE_LIMIT:
@@ -335,8 +335,9 @@ class FuelEconomyResult:
         return {"vehicle": self.vehicle, "model": self.model, "category": self.category.category,
                 "transmission": self.transmission, "modes": {k: m.to_json() for k, m in self.modes.items()},
                 "combined_km_per_l": self.combined_km_per_l, "intercity_ratio_pct": self.category.intercity_ratio_pct,
-                "provisional": self.provisional, "stand_ins": self.stand_ins, "pass": self.passed, "criteria_met": self.criteria_met,
-                "valid_for_approval": self.passed, "prerequisites": [p.to_json() for p in self.prerequisites],
+                "provisional": self.provisional, "stand_ins": self.stand_ins, "pass": self.passed,
+                "criteria_met": self.criteria_met, "valid_for_approval": self.passed,
+                "prerequisites": [p.to_json() for p in self.prerequisites],
                 "vehicle_specification": self.category.to_json(),
                 "electricity_balance": {"nominal_voltage_v": self.nominal_voltage_v, "density_kg_l": self.density_kg_l,
                                         "lower_heating_value_j_kg": self.lower_heating_value_j_kg,

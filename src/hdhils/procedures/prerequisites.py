@@ -34,8 +34,8 @@ class Prerequisite:
         return self.status == PASS
 
     def to_json(self) -> dict:
-        return {"name": self.name, "short": self.short, "clause": self.clause, "status": self.status, "evidence": self.evidence,
-                "pass": self.passed}
+        return {"name": self.name, "short": self.short, "clause": self.clause, "status": self.status,
+                "evidence": self.evidence, "pass": self.passed}
 
 
 def _items(check) -> str:
