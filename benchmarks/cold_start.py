@@ -19,6 +19,10 @@ touched) it times, each as a new process the way a user starts it:
 and prints them as JSON. Targets of the first-hour issue on two cores: first run <= 60 s, a
 reinstall's first run <= 10 s, a user vehicle <= 10 s after the embedded one, the warm simulate
 <= 3 s.
+
+Measured here (2 cores, 2026-12-16, five runs over the session; this machine's speed varies by
+~40 % from one run to the next): first run 36-47 s, reinstall 5.5-8.2 s, user vehicle 5.1-8.7 s,
+warm simulate 3.3-5.2 s (the JE05 run itself 1.4-2.2 s of it), series first run 22-27 s.
 """
 import argparse
 import json
