@@ -88,3 +88,18 @@ def test_cli_replay_mode(tmp_path):
     assert [line for line in r.stdout.splitlines() if line.startswith(("motor torque", "engine torque"))] and all(
         line.endswith("input (fed from the sheet: not a verdict)")
         for line in r.stdout.splitlines() if line.startswith(("motor torque", "engine torque")))
+
+
+def test_cli_sils_in_both_reference_ecu_configurations(tmp_path):
+    """--shifts matched checks the configuration behind the fuel-economy figures; the default the
+    one that follows Sheet 3's clutch: the two verdicts fuel-economy's prerequisite reports."""
+    from hdhils.procedures import prerequisites
+
+    counts = {}
+    for shifts in ("sheet", "matched"):
+        out = tmp_path / f"{shifts}.json"
+        assert hdhils("check", "parallel", "--mode", "sils", "--shifts", shifts, "--json", out).returncode == 3
+        counts[shifts] = sum(i["pass"] for i in json.loads(out.read_text())["items"])
+    assert counts == {"sheet": 1, "matched": 0}  # the vehicle speed passes only with the sheet's clutch
+    evidence = prerequisites.operation_check("parallel").evidence
+    assert "'--shifts sheet', the default): 1 of 8" in evidence and "--shifts matched'): 0 of 8" in evidence

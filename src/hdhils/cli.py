@@ -158,7 +158,8 @@ def cmd_check(args) -> int:
         from hdhils.procedures import sils
 
         with Progress().stage(f"running the {args.model} model with its reference ECU and the driver (SILS)"):
-            time_s, channels = (sils.run_parallel_sils if args.model == "parallel" else sils.run_series_sils)()
+            time_s, channels = (sils.run_parallel_sils(matched_shifts=args.shifts == "matched")
+                                if args.model == "parallel" else sils.run_series_sils())
     check = oc.check_results(args.model, time_s, channels, include_initial_row=args.include_initial_row,
                              inputs=inputs)
     files = {}
@@ -615,6 +616,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", help="write slope, intercept, r2 and verdicts per item")
     p.add_argument("--include-initial-row", action="store_true",
                    help="keep the sheet's all-zero t = 0 row in the comparison")
+    p.add_argument("--shifts", choices=["sheet", "matched"], default="sheet",
+                   help="parallel --mode sils: the reference ECU's clutch after a shift as Attached Sheet 3 shows "
+                        "(sheet, the default) or as in the procedures' runs (matched: the configuration behind the "
+                        "fuel-economy figures)")
     p.set_defaults(func=cmd_check)
 
     p = sub.add_parser("simulate", help="run a model over a speed trace with the reference ECU and the driver "

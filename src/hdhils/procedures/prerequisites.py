@@ -57,9 +57,9 @@ def operation_check(model: str, results_file: Path | str | None = None) -> Prere
     checks = own_model_checks(model)
     used = checks["figures"]
     if "sheet" in checks:
-        evidence = (f"hdhils's own parallel model with its reference ECU as behind these figures (matched_shifts="
-                    f"True): {_items(used)}; as 'hdhils check parallel --mode sils' runs it (matched_shifts=False, "
-                    f"the clutch closing as Attached Sheet 3 shows): {_items(checks['sheet'])}")
+        evidence = (f"hdhils's own parallel model with its reference ECU as behind these figures ('hdhils check "
+                    f"parallel --mode sils --shifts matched'): {_items(used)}; with the clutch closing as Attached "
+                    f"Sheet 3 shows ('--shifts sheet', the default): {_items(checks['sheet'])}")
     else:
         evidence = f"hdhils's own {model} model ('hdhils check {model} --mode sils'): {_items(used)}"
     return Prerequisite(*name, clause, PASS if used.passed else FAIL,
