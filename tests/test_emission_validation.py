@@ -7,6 +7,7 @@ from scipy import stats
 
 from hdhils.errors import HdhilsError
 from hdhils.procedures import emission_validation as ev
+from hdhils.procedures.stats import Regression
 
 
 def test_power_by_hand():
@@ -49,17 +50,22 @@ def test_regression_by_the_documents_sums_equals_scipy(seed):
     x = rng.uniform(600, 2400, 500)
     y = 1.02 * x - 15 + rng.normal(0, 40, 500)
     fit, ref = ev.regression(x, y), stats.linregress(x, y)
-    assert fit.a == pytest.approx(ref.slope, rel=1e-10) and fit.b == pytest.approx(ref.intercept, rel=1e-8)
+    assert fit.slope == pytest.approx(ref.slope, rel=1e-10) and fit.intercept == pytest.approx(ref.intercept, rel=1e-8)
     assert fit.r2 == pytest.approx(ref.rvalue ** 2, rel=1e-10)
-    residuals = y - (ref.slope * x + ref.intercept)
-    assert fit.se == pytest.approx(math.sqrt(np.sum(residuals ** 2) / (x.size - 2)), rel=1e-8)  # SE of estimate
+    # and the document's own sums (§9-3-3 (1), (2)), written out
+    n, sx, sy, sxx, syy, sxy = x.size, x.sum(), y.sum(), (x * x).sum(), (y * y).sum(), (x * y).sum()
+    a = (n * sxy - sx * sy) / (n * sxx - sx ** 2)
+    b = (sxx * sy - sx * sxy) / (n * sxx - sx ** 2)
+    se = math.sqrt((n * syy - sy ** 2 - (n * sxy - sx * sy) ** 2 / (n * sxx - sx ** 2)) / (n * (n - 2)))
+    r2 = ((n * sxy - sx * sy) / math.sqrt((n * sxx - sx ** 2) * (n * syy - sy ** 2))) ** 2
+    assert (fit.slope, fit.intercept, fit.see, fit.r2) == pytest.approx((a, b, se, r2), rel=1e-8)
     assert fit.n == 500
 
 
 def test_regression_refuses_too_few_or_constant_points():
     with pytest.raises(HdhilsError, match="3 or more points"):
         ev.regression([1.0, 2.0], [1.0, 2.0])
-    with pytest.raises(HdhilsError, match="all equal"):
+    with pytest.raises(HdhilsError, match="an x that varies"):
         ev.regression([1.0, 1.0, 1.0], [1.0, 2.0, 3.0])
 
 
@@ -72,10 +78,11 @@ def test_table3_limits_by_hand():
     # 1500 Nm, 400 kW: 2 % is larger (30 Nm, 8 kW)
     big = ev.table3_limits(1500.0, 400.0)
     assert big["torque"].intercept_max == pytest.approx(30.0) and big["power"].intercept_max == pytest.approx(8.0)
-    assert lim["torque"].check(ev.Fit(0.84, -19.0, 70.0, 0.881, 100)) == {"se": True, "slope": True, "r2": True,
-                                                                           "intercept": True}
-    assert lim["torque"].check(ev.Fit(0.82, 21.0, 79.0, 0.879, 100)) == {"se": False, "slope": False, "r2": False,
-                                                                          "intercept": False}
+    fit = lambda a, b, se, r2: Regression(a, b, r2, se, 100)  # noqa: E731
+    assert lim["torque"].check(fit(0.84, -19.0, 70.0, 0.881)) == {"se": True, "slope": True, "r2": True,
+                                                                   "intercept": True}
+    assert lim["torque"].check(fit(0.82, 21.0, 79.0, 0.879)) == {"se": False, "slope": False, "r2": False,
+                                                                  "intercept": False}
     with pytest.raises(HdhilsError, match="expected values > 0"):
         ev.table3_limits(0.0, 150.0)
 

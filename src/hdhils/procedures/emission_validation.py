@@ -16,8 +16,7 @@ record gives the measured ones at its own constant rate f. Steps:
   over the 1 Hz cycle, its positive part (§11 and §8-1-4 call it the integrated *positive*
   output). §9-3-2-2: -15 % <= 100 (W_act - W_ref) / W_ref <= +5 %.
 * §9-3-3 regression of the measured 1 s values (the measured record read at the cycle's times
-  after the shift) on the test values: a, b, SE and r² by the document's sums
-  (:func:`regression`), for speed, torque and power; the points where the test torque is negative
+  after the shift) on the test values: a, b, SE and r² (:func:`regression`), for speed, torque and power; the points where the test torque is negative
   left out of torque and power; Table 2's exclusions from the cycle's flags (:func:`exclusions`).
 * §9-3-4 Table 3 (:func:`table3_limits`).
 * §11 W_sys = W_sys_ref x W_act / W_ref if W_act < W_ref, else W_sys_ref.
@@ -30,6 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hdhils.errors import HdhilsError
+from hdhils.procedures.stats import Regression, linear_regression
 
 WORK_DIFFERENCE_RANGE_PCT = (-15.0, 5.0)  # §9-3-2-2
 SIGN_CHANGE_RULE_BELOW_HZ = 5.0  # §9-3-2-1
@@ -70,30 +70,15 @@ def w_sys_kwh(w_sys_ref_kwh: float, w_act_kwh: float, w_ref_kwh: float) -> float
     return w_sys_ref_kwh * w_act_kwh / w_ref_kwh if w_act_kwh < w_ref_kwh else w_sys_ref_kwh
 
 
-@dataclass(frozen=True)
-class Fit:
-    a: float
-    b: float
-    se: float
-    r2: float
-    n: int
-
-
-def regression(x, y) -> Fit:
-    """§9-3-3 (1), (2): the least-squares line y = a x + b, SE and r² by the document's sums."""
-    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
-    n = x.size
-    if n < 3:
-        raise HdhilsError(f"regression needs 3 or more points, found {n}")
-    sx, sy, sxx, syy, sxy = x.sum(), y.sum(), (x * x).sum(), (y * y).sum(), (x * y).sum()
-    dx, dy, dxy = n * sxx - sx * sx, n * syy - sy * sy, n * sxy - sx * sy
-    if dx <= 0.0:
-        raise HdhilsError("regression: the reference values are all equal")
-    a = dxy / dx
-    b = (sxx * sy - sx * sxy) / dx
-    se = math.sqrt(max(dy - dxy * dxy / dx, 0.0) / (n * (n - 2)))
-    r2 = dxy * dxy / (dx * dy) if dy > 0.0 else 0.0
-    return Fit(float(a), float(b), float(se), float(r2), int(n))
+def regression(x, y) -> Regression:
+    """§9-3-3 (1), (2): y = a x + b by least squares, SE and r². The document writes them as sums
+    (n Σxy - Σx Σy …); :func:`hdhils.procedures.stats.linear_regression` computes the same line
+    and figures from centred sums (the same algebra, less cancellation): a = ``slope``, b =
+    ``intercept``, SE = ``see`` (the standard error of the estimate, n - 2), r² = ``r2``."""
+    fit = linear_regression(x, y)
+    if fit.n < 3:
+        raise HdhilsError(f"regression needs 3 or more points, found {fit.n}")
+    return fit
 
 
 @dataclass(frozen=True)
@@ -103,9 +88,9 @@ class Limits:
     r2_min: float
     intercept_max: float
 
-    def check(self, fit: Fit) -> dict[str, bool]:
-        return {"se": fit.se <= self.se_max, "slope": self.slope[0] <= fit.a <= self.slope[1],
-                "r2": fit.r2 >= self.r2_min, "intercept": abs(fit.b) <= self.intercept_max}
+    def check(self, fit: Regression) -> dict[str, bool]:
+        return {"se": fit.see <= self.se_max, "slope": self.slope[0] <= fit.slope <= self.slope[1],
+                "r2": fit.r2 >= self.r2_min, "intercept": abs(fit.intercept) <= self.intercept_max}
 
 
 def table3_limits(max_torque_nm: float, max_power_kw: float) -> dict[str, Limits]:
