@@ -115,11 +115,14 @@ def test_replay_of_sheet_4_engine_generator_follows_the_recorded_speed():
     time_s, channels = run_series_replay()
     check = {i.item: i for i in check_results("series", time_s, channels).items}
     # recorded torques in, the engine-generator body's speed out: the dynamics of j5 and the
-    # generator's reaction (docs/series_model_notes.md); the integration drifts 3 % open loop
-    assert check["engine speed"].regression.r2 >= 0.999
-    assert abs(check["engine speed"].regression.slope - 1.0) <= 0.03
-    # the vehicle: Sheet 2's inertias accelerate 1.36x faster than Sheet 4 (notes: 4144 vs ~6400 kg)
-    assert 1.30 <= check["vehicle speed"].regression.slope <= 1.42
+    # generator's reaction (docs/series_model_notes.md); the integration drifts 2.5 % open loop.
+    # The vehicle: Sheet 2's inertias accelerate ~1.39x faster than Sheet 4 (notes: 4144 vs ~6400 kg).
+    # Two-sided at this version's figures (they were bounds: r2 >= 0.999, |slope - 1| <= 0.03,
+    # 1.30 <= slope <= 1.42): the replay is bit-identical from run to run; 5e-5 admits another
+    # machine's libm, and a change of the model that moves one updates it here with the old figure.
+    for item, slope, r2 in (("engine speed", 1.024574, 0.999579), ("vehicle speed", 1.390872, 0.976667)):
+        assert check[item].regression.slope == pytest.approx(slope, abs=5e-5), item
+        assert check[item].regression.r2 == pytest.approx(r2, abs=5e-5), item
 
 
 def test_sils_follows_sheet_4_speed_and_keeps_the_coulomb_count():
@@ -129,8 +132,10 @@ def test_sils_follows_sheet_4_speed_and_keeps_the_coulomb_count():
     # Table 1's vehicle-speed item passes: slope 0.99977, intercept 0.0052 of 0.0212, r2 0.99909;
     # motor speed r2 0.99907 (0.99939, 0.0170, 0.99799, 0.99796 with the driver's 1.0 s response and
     # 0.3 s preview before session 6)
-    assert check["vehicle speed"].passed and speed.r2 >= 0.9990
-    assert check["motor speed"].regression.r2 >= 0.9990
+    assert check["vehicle speed"].passed
+    # two-sided at this version's figures (were floors r2 >= 0.9990), tolerance as in the replay's test
+    assert (speed.slope, speed.r2) == pytest.approx((0.999769, 0.999094), abs=5e-5)
+    assert check["motor speed"].regression.r2 == pytest.approx(0.999065, abs=5e-5)
     ref = reference_results("series")
     run = simulate(PS, ref.time_s, ref["Vehicle Speed"], soc_pct=60.0)
     soc = run.channels["RESS_SOC"]
