@@ -251,6 +251,7 @@ def test_progress_updates_one_line_on_a_terminal():
 def test_a_compile_is_announced_once():
     from numba import njit
 
+    import hdhils.kernel  # noqa: F401  the listener comes with the first compiled module
     from hdhils import _numba_cache
 
     said = []
@@ -263,3 +264,12 @@ def test_a_compile_is_announced_once():
     fresh(1)
     fresh(1.5)  # a second compile in the process says nothing more
     assert said == [_numba_cache.COMPILING]
+
+
+def test_a_command_that_compiles_nothing_does_not_import_numba():
+    import subprocess
+    import sys
+
+    code = "import sys; from hdhils.cli import main; main(['params', 'show', 'parallel']); print('numba' in sys.modules)"
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert done.returncode == 0 and done.stdout.strip().endswith("False")

@@ -41,7 +41,8 @@ def cache_root() -> Path:
 
 
 def configure() -> None:
-    """Put :class:`ContentLocator` first among numba's cache locators (numba is imported here)."""
+    """Put :class:`ContentLocator` first among numba's cache locators and register the compile
+    announcer (numba is imported here; :mod:`hdhils.kernel` calls it once, before any decorator)."""
     from numba.core import caching
 
     stamp = source_hash()
@@ -77,6 +78,7 @@ def configure() -> None:
     locators = caching.CacheImpl._locator_classes
     locators[:] = [c for c in locators if c.__name__ != "ContentLocator"]
     locators.insert(0, ContentLocator)
+    _register_announcer()
 
 
 COMPILING = ("compiling the simulation kernel (first run of this version on this machine only; "
@@ -85,28 +87,24 @@ COMPILING = ("compiling the simulation kernel (first run of this version on this
 
 def announce_compiles(say) -> None:
     """Call ``say(COMPILING)`` when numba starts its first compile after this call (a kernel
-    loaded from the cache is no compile)."""
+    loaded from the cache is no compile). numba is not imported here: the listener is registered
+    by :func:`configure`, when the first compiled module is imported."""
+    _announcer.update(say=say, said=False)
+
+
+_announcer = {"say": None, "said": False}
+
+
+def _register_announcer() -> None:
     from numba.core import event
 
-    if _announcing:  # one listener per process; a new call (main() again, in tests) is announced anew
-        _announcing[0].say, _announcing[0].said = say, False
-        return
-
     class Announce(event.Listener):
-        said = False
-
         def on_start(self, ev):
-            if not self.said:
-                self.said = True
-                self.say(COMPILING)
+            if _announcer["say"] is not None and not _announcer["said"]:
+                _announcer["said"] = True
+                _announcer["say"](COMPILING)
 
         def on_end(self, ev):
             pass
 
-    listener = Announce()
-    listener.say = say
-    _announcing.append(listener)
-    event.register("numba:compile", listener)
-
-
-_announcing: list = []
+    event.register("numba:compile", Announce())

@@ -25,6 +25,13 @@ or values reuses the compiled kernel.
 import numpy as np
 from numba import njit
 
+from hdhils import _numba_cache
+
+# before the first decorator below: every compiled function of the package is made through this
+# module (hdhils.maps imports it first), so the content-keyed cache serves them all, and a command
+# that compiles nothing does not import numba at all
+_numba_cache.configure()
+
 # error_model "numpy": a float division by zero gives Inf or NaN, which the plants' state checks stop
 # at with the time and the component, instead of numba's test of every divisor (~1.5 % of a step)
 kernel = njit(cache=True, _nrt=False, error_model="numpy")
