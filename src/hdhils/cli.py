@@ -58,18 +58,20 @@ def cmd_params_validate(args) -> int:
 
     ps = load(args.file, args.model)
     print(f"{args.file}: valid {ps.model} parameter set ({len(list(ps))} parameters, sha256 {ps.sha256()[:16]})")
-    _warn_implausible(ps)
+    _warn(_implausible(ps))
     return 0
 
 
-def _warn_implausible(ps) -> list[str]:
-    """The set's physically impossible maps (hdhils.params.plausibility), as warnings on stderr."""
+def _implausible(ps) -> list[str]:
+    """The set's physically impossible maps (hdhils.params.plausibility)."""
     from hdhils.params.plausibility import conversion_warnings
 
-    lines = conversion_warnings(ps)
+    return conversion_warnings(ps)
+
+
+def _warn(lines) -> None:
     for line in lines:
         print(f"hdhils: warning: {line}", file=sys.stderr)
-    return lines
 
 
 def cmd_params_import_m(args) -> int:
@@ -318,7 +320,7 @@ def cmd_simulate(args) -> int:
     print(f"{name}: {run.time_s[-1] - run.time_s[0]:.1f} s, {distance:.3f} km, fuel {run.fuel_l:.4f} L "
           f"(the engine model's flow; the procedure's figure: hdhils fuel-calc), {args.ress} "
           f"{run.delta_ah:+.4f} Ah{limited}; wrote {out} ({len(run.time_s)} rows at {args.log_rate:g} Hz)")
-    _warn_implausible(ps)  # after the work: an error that stops it stays the first line of stderr
+    _warn(_implausible(ps))  # after the work: an error that stops it stays the first line of stderr
     return 0
 
 
@@ -376,7 +378,7 @@ def cmd_fuel_economy(args) -> int:
             files[Path(args.report) / name] = text
     write_files_atomically(files, [args.report])
     print(table_text(result), end="")
-    _warn_implausible(ps)
+    _warn(result.warnings)  # the procedure's own (hdhils.params.plausibility), after the work
     return 0 if result.passed else 3
 
 
@@ -670,14 +672,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--shift-schedule", help="CSV of gear positions vs time (time_s, gear) for JE05: the city mode "
                                              "and its urban segment (the intercity mode takes the full-load strategy)")
     p.add_argument("--intercity-ratio", type=PERCENT, help="intercity running ratio [%%] instead of the category's")
-    p.add_argument("--nominal-voltage", type=POSITIVE, help="V_nominal of §3-4 [V] (default: open voltage at 50 %% SOC)")
+    p.add_argument("--nominal-voltage", type=POSITIVE,
+                   help="V_nominal of §3-4 [V] (default: open voltage at 50 %% SOC)")
     p.add_argument("--density", type=POSITIVE, default=0.835, help="fuel density [kg/L] (default 0.835, diesel)")
     p.add_argument("--lhv", type=POSITIVE, default=43.0, help="fuel lower heating value [MJ/kg] (default 43.0, diesel)")
     p.add_argument("--width-m", type=POSITIVE, help="overall width [m] for a tractor category (Table 2 prints "
                                                     "none; default 2.490, a stand-in marked provisional)")
     p.add_argument("--operation-check", metavar="RESULTS",
                    help="results of your HILS with the SILS reference ECU model and parameters (a file 'hdhils check "
-                        "--results' accepts): the operation check of Ch.3 §3-1 (default: hdhils's own model, checked now)")
+                        "--results' accepts): the operation check of Ch.3 §3-1 (default: hdhils's own model, "
+                        "checked now)")
     p.add_argument("--jobs", type=COUNT, help="processes for the running modes (default: the machine's cores)")
     p.add_argument("--json", metavar="OUT.json", help="write the results as JSON")
     p.add_argument("--report", metavar="DIR", help="write an HTML report with plots and a manifest")

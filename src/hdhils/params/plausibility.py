@@ -4,9 +4,10 @@ they take in.
 A motor map pair gives, at each speed, command and voltage, a shaft torque and an electric power.
 Motoring (the ``*_drive`` maps) takes the electric power in and gives the shaft power out;
 generating (``*_reduction``) the other way. An efficiency (out / in) above 1 is impossible: a
-figure computed on such a set is not a vehicle's. These are warnings, not errors: the reference
-sets themselves have such points (the series set's generator, see docs), and a user must be able
-to run and inspect them.
+figure computed on such a set is not a vehicle's. These are warnings, not errors: both reference
+sets have such maps (Sheet 1's regeneration map at every point, Sheet 2's four maps at many;
+docs/fuel_economy.md), the operation check needs them as published, and a user must be able to
+run and inspect a set that has them.
 """
 from __future__ import annotations
 

@@ -9,15 +9,17 @@ record gives the measured ones at its own constant rate f. Steps:
   sum of the squared errors of speed and torque against the cycle, each divided by its cycle's
   variance (so that neither unit outweighs the other); a positive shift means the measured
   record lags the cycle.
-* §9-3-2 W_eng_act = (Σ 2π Tq Ne / (60 x 1000) x 1/f) / 3600 kWh, negative measured torque counted as
-  0 (§9-3-2-1); below 5 Hz the positive part of an interval whose torque changes sign is counted
-  (the reading here: the measured power is taken as linear between samples and its area above
-  zero integrated by trapezoids, the zero crossing found by interpolation). W_eng_ref = (Σ 2π Tqref Neref / (60 x 1000)) / 3600
-  over the 1 Hz cycle, its positive part (§11 and §8-1-4 call it the integrated *positive*
-  output). §9-3-2-2: -15 % <= 100 (W_act - W_ref) / W_ref <= +5 %.
+* §9-3-2 W_eng_act = (Σ 2π Tq Ne / (60 x 1000) x 1/f) / 3600 kWh, negative measured torque
+  counted as 0 (§9-3-2-1); below 5 Hz the positive part of an interval whose torque changes sign
+  is counted (the reading here: the measured power is taken as linear between samples and its
+  area above zero integrated by trapezoids, the zero crossing found by interpolation).
+  W_eng_ref = (Σ 2π Tqref Neref / (60 x 1000)) / 3600 over the 1 Hz cycle, its positive part (§11
+  and §8-1-4 call it the integrated *positive* output). §9-3-2-2: -15 % <= 100 (W_act - W_ref) /
+  W_ref <= +5 %.
 * §9-3-3 regression of the measured 1 s values (the measured record read at the cycle's times
-  after the shift) on the test values: a, b, SE and r² (:func:`regression`), for speed, torque and power; the points where the test torque is negative
-  left out of torque and power; Table 2's exclusions from the cycle's flags (:func:`exclusions`).
+  after the shift) on the test values: a, b, SE and r² (:func:`regression`), for speed, torque
+  and power; the points where the test torque is negative left out of torque and power; Table 2's
+  exclusions from the cycle's flags (:func:`exclusions`).
 * §9-3-4 Table 3 (:func:`table3_limits`).
 * §11 W_sys = W_sys_ref x W_act / W_ref if W_act < W_ref, else W_sys_ref.
 """

@@ -42,13 +42,11 @@ ITEMS = {
 
 # the sheets' columns under the names the models log them by (Tables 2 and 3, ``hdhils simulate``)
 PARALLEL_NAMES = {"Speed Out": "Speed_Out", "Motor Rev": "Motor_Rev", "Motor Tq": "Motor_Tq",
-                 "Ne_rpm Out": "Ne_rpm_Out", "RESS Current": "RESS_Current", "RESS SOC": "RESS_SOC",
-                 "RESS Voltage": "RESS_Voltage", "Eng Tq": "Eng_Tq", "shift_p": "shift_p"}
-
+                  "Ne_rpm Out": "Ne_rpm_Out", "RESS Current": "RESS_Current", "RESS SOC": "RESS_SOC",
+                  "RESS Voltage": "RESS_Voltage", "Eng Tq": "Eng_Tq", "shift_p": "shift_p"}
 SERIES_NAMES = {"Vehicle Speed": "Vehicle_Speed", "Motor Speed": "Motor_Speed", "Motor Tq": "Motor_Tq",
-                        "RESS Current": "RESS_Current", "RESS SOC": "RESS_SOC", "RESS Voltage": "RESS_Voltage",
-                        "Eng_Ne": "Eng_Ne", "EgDrive Tq": "EgDriveTq", "Gen speed": "Gen_speed",
-                        "Gen_Tq Nm": "Gen_Tq"}
+                "RESS Current": "RESS_Current", "RESS SOC": "RESS_SOC", "RESS Voltage": "RESS_Voltage",
+                "Eng_Ne": "Eng_Ne", "EgDrive Tq": "EgDriveTq", "Gen speed": "Gen_speed", "Gen_Tq Nm": "Gen_Tq"}
 HDHILS_NAMES = {"parallel": PARALLEL_NAMES, "series": SERIES_NAMES}
 
 

@@ -48,7 +48,8 @@ def table_text(result) -> str:
              f"{'cum s':>7}  valid"]
     for name, m in result.modes.items():
         lines.append(f"{name:<11}{m.distance_km:8.3f}{m.fuel_l:9.4f}{m.km_per_l:8.3f}{m.initial_soc_pct:8.2f}"
-                     f"{m.delta_ah:+9.4f}{ratio_text(m.dE_over_C):>10}{len(m.trace.deviations):5d}{m.trace.cumulative_s:7.1f}"
+                     f"{m.delta_ah:+9.4f}{ratio_text(m.dE_over_C):>10}{len(m.trace.deviations):5d}"
+                     f"{m.trace.cumulative_s:7.1f}"
                      f"  {'yes' if m.valid else 'NO'}{mark(m)}")
     if "intercity" not in result.modes:
         lines.append("intercity mode not run: the category's intercity running ratio is 0 %")
@@ -88,7 +89,8 @@ def build_report(result, vehicle_ps, inputs, vehicle_name: str) -> Report:
     full source stands in the notes."""
     report = Report(f"Fuel consumption rate (Kokujikan No. 281, Ch.3 §3): {vehicle_name}",
                     rows=criteria(result), inputs=list(inputs), verdict=verdict(result))
-    report.notes += [f"vehicle: {result.vehicle}",f"category {result.category.category}: {result.category.vehicle_type}, "
+    report.notes += [f"vehicle: {result.vehicle}",
+                     f"category {result.category.category}: {result.category.vehicle_type}, "
                      f"{result.category.gross_vehicle_weight}; parameters set from it: " + "; ".join(result.notes),
                      f"V_nominal {result.nominal_voltage_v:g} V, rho {result.density_kg_l:g} kg/L, "
                      f"Hu {result.lower_heating_value_j_kg:g} J/kg (Ch.3 §3-4)",

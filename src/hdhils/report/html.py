@@ -67,7 +67,8 @@ def render(report: Report) -> dict[str, str]:
         parts.append("</table>")
     if report.figures:
         parts.append("<h2>Figures</h2>")
-        parts.extend(f"<p><img style='max-width:100%' alt='figure {k + 1}' src='data:image/png;base64,{_figure_png(draw)}'></p>"
+        parts.extend(f"<p><img style='max-width:100%' alt='figure {k + 1}' "
+                     f"src='data:image/png;base64,{_figure_png(draw)}'></p>"
                      for k, draw in enumerate(report.figures))
     parts.append("<h2>Inputs</h2><ul>" + "".join(f"<li>{e(str(p))} <code>sha256 {sha256_of(p)}</code></li>"
                                                  for p in report.inputs) + "</ul></body></html>\n")
