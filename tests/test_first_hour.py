@@ -101,7 +101,7 @@ def test_usage_errors_exit_1_like_other_user_errors():
 
 @pytest.mark.parametrize("args, expected", [
     (["simulate", "parallel", "--cycle", "je05", "-o", "missing/run.csv"], "missing/run.csv: the folder missing does not"),
-    (["simulate", "parallel", "--cycle", "je05", "-o", "run.txt"], "expected a .csv or .parquet output file"),
+    (["simulate", "parallel", "--cycle", "je05", "-o", "run.txt"], "expected a .csv, .parquet or .mf4 output file"),
     (["fuel-economy", "--json", "missing/fe.json"], "the folder missing does not exist"),
     (["fuel-economy", "--report", "a_file"], "a_file: is a file; expected an output folder"),
     (["fuel-economy", "--report", "missing/report"], "the folder missing does not exist (an output folder is made"),

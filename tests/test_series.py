@@ -173,7 +173,7 @@ def test_cli_simulate_and_check_series(tmp_path):
     assert np.allclose(table.column("Vehicle_Speed").to_numpy(), csv_rows["Vehicle_Speed"], rtol=1e-5, atol=1e-9)
     assert (pq_out.stat().st_mode & 0o777) != 0o600  # the umask's permissions, not the temporary's
     assert_user_error(hdhils("simulate", "series", "--cycle", cycle, "-o", tmp_path / "r.xlsx"),
-                      "expected a .csv or .parquet output file")
+                      "expected a .csv, .parquet or .mf4 output file")
     r = hdhils("check", "series", "--mode", "replay", "--json", tmp_path / "c.json")
     assert r.returncode == 3 and "generator torque" in r.stdout
     doc = json.loads((tmp_path / "c.json").read_text())

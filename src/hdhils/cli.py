@@ -267,16 +267,14 @@ def _driver_options(args) -> dict:
 def cmd_simulate(args) -> int:
     from hdhils.cycles import load_cycle
     from hdhils.params import load
-    from hdhils.csvio import columns_csv, columns_parquet, parquet_writer
+    from hdhils.csvio import check_columns_output, columns_file
     from hdhils.progress import Progress
     from hdhils.sim import simulator
+    from hdhils.sim.signals import channel_units
 
     out = Path(args.output)
-    if out.suffix.lower() not in (".csv", ".parquet"):
-        raise HdhilsError(f"{out}: expected a .csv or .parquet output file")
+    check_columns_output(out)
     check_outputs([out])
-    if out.suffix.lower() == ".parquet":
-        parquet_writer()  # refused now if pyarrow is missing, not after the run
     simulate = simulator(args.model)
     ps = load(args.vehicle or args.model, args.model)
     _check_ecu(ps, args.ecu)
@@ -309,11 +307,9 @@ def cmd_simulate(args) -> int:
                            progress=lambda f: progress.update(stage, "", f"{cycle.name}: {f * 100:3.0f} %"))
         finally:
             progress.clear()
-    if out.suffix.lower() == ".parquet":
-        content = columns_parquet("time_s", run.time_s, run.channels,
-                                  {"hdhils_model": args.model, "hdhils_vehicle": ps.source, "hdhils_cycle": source})
-    else:
-        content = columns_csv("time_s", run.time_s, run.channels)
+    content = columns_file(out, run.time_s, run.channels,
+                           {"hdhils_model": args.model, "hdhils_vehicle": ps.source, "hdhils_cycle": source},
+                           channel_units(args.model))
     write_files_atomically({out: content})
     distance = run.channels["Distance"][-1]
     limited = f" ({run.storage_limited_s:.1f} s at its limit)" if run.storage_limited_s > 0.0 else ""
@@ -652,8 +648,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--driver-preview-s", type=_number(0.0, 5.0), metavar="S",
                    help="how far the driver model looks ahead on the reference speed (default 0.2 s)")
     p.add_argument("--log-rate", type=POSITIVE, default=10.0, help="logging rate [Hz], a whole number of steps")
-    p.add_argument("-o", "--output", required=True, help="file of the logged channels: .csv, or .parquet (needs the "
-                                                         "parquet extra: pip install 'hdhils[parquet]')")
+    p.add_argument("-o", "--output", required=True, help="file of the logged channels: .csv, .mf4 (ASAM MDF4), or "
+                                                         ".parquet (needs pip install 'hdhils[parquet]')")
     p.set_defaults(func=cmd_simulate)
 
     p = sub.add_parser("fuel-economy", help="fuel consumption rate by simulated running of city, intercity and urban "
@@ -721,6 +717,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", required=True, help="CSV table to write")
     p.add_argument("--extrapolate", action="store_true", help="allow grid values outside the data")
     p.set_defaults(func=cmd_hermite)
+
+    from hdhils import cli_emission  # after this module is whole: it takes the shared options from here
+
+    cli_emission.add_commands(sub)
     return parser
 
 

@@ -1,4 +1,5 @@
-"""Reading numeric CSV tables with a header row, with errors that name file, line and column."""
+"""Reading numeric CSV tables with a header row, with errors that name file, line and column; writing
+logged channels as CSV, Parquet (pyarrow) or ASAM MDF4 (asammdf)."""
 from __future__ import annotations
 
 import csv
@@ -42,29 +43,36 @@ def parse_csv(text: str, where: str, numeric=None, text_columns=(), optional=())
     for name in [*numeric, *text_columns]:
         if name not in header:
             raise HdhilsError(f"{where}:1: missing column {name!r}; the columns are {', '.join(header)}")
-    values = {n: [] for n in numeric}
-    cells = {n: [] for n in [*numeric, *text_columns]}
-    lines = []
-    for line_no, record in enumerate(rows[1:], 2):
-        if not any(c.strip() for c in record):
-            continue
-        for name in cells:
-            i = header.index(name)
-            cell = record[i].strip() if i < len(record) else ""
-            cells[name].append(cell if name in values else cell.lower())
-            if name not in values:
-                continue
-            try:
-                v = float(cell)
-            except ValueError:
-                raise HdhilsError(f"{where}:{line_no}: column {name!r}: expected a number, found {cell!r}") from None
-            if not np.isfinite(v):
-                raise HdhilsError(f"{where}:{line_no}: column {name!r}: expected a finite number, found {cell!r}")
-            values[name].append(v)
-        lines.append(line_no)
-    if not lines:
+    kept = [(line_no, record) for line_no, record in enumerate(rows[1:], 2) if any(c.strip() for c in record)]
+    if not kept:
         raise HdhilsError(f"{where}: no data rows below the header")
-    return CsvTable(where, header, {n: np.array(v) for n, v in values.items()}, cells, np.array(lines))
+    cells = {}
+    for name in [*numeric, *text_columns]:
+        i = header.index(name)
+        column = [record[i].strip() if i < len(record) else "" for _, record in kept]
+        cells[name] = column if name in numeric else [c.lower() for c in column]
+    values = {name: _numbers(cells[name], name, where, kept) for name in numeric}
+    lines = [line_no for line_no, _ in kept]
+    return CsvTable(where, header, values, cells, np.array(lines))
+
+
+def _numbers(column: list[str], name: str, where: str, kept) -> np.ndarray:
+    """A column's cells as finite numbers (numpy's conversion, the same as float()'s), or the first
+    bad cell's line and text."""
+    try:
+        values = np.array(column, dtype=float)
+        if np.all(np.isfinite(values)):
+            return values
+    except ValueError:
+        pass
+    for (line_no, _), cell in zip(kept, column):
+        try:
+            v = float(cell)
+        except ValueError:
+            raise HdhilsError(f"{where}:{line_no}: column {name!r}: expected a number, found {cell!r}") from None
+        if not np.isfinite(v):
+            raise HdhilsError(f"{where}:{line_no}: column {name!r}: expected a finite number, found {cell!r}")
+    raise AssertionError("unreachable: numpy refused a column that float() accepts")  # pragma: no cover
 
 
 def read_csv(path: Path | str, numeric=None, text_columns=(), optional=()) -> CsvTable:
@@ -100,3 +108,47 @@ def columns_parquet(time_name: str, time_s, columns: dict, metadata: dict[str, s
     sink = pa.BufferOutputStream()
     pq.write_table(table, sink)
     return sink.getvalue().to_pybytes()
+
+
+def columns_mdf(time_s, columns: dict, units: dict[str, str] | None = None, comment: str = "") -> bytes:
+    """A time raster and named channels as an ASAM MDF 4.10 file (asammdf): one channel group,
+    float64 channels with their ``units``, ``comment`` in the file header."""
+    import io
+
+    from asammdf import MDF, Signal
+
+    t = np.asarray(time_s, dtype=float)
+    mdf = MDF(version="4.10")
+    mdf.header.comment = comment
+    mdf.append([Signal(np.asarray(v, dtype=float), t, name=name, unit=(units or {}).get(name, ""))
+                for name, v in columns.items()], comment=comment)
+    sink = io.BytesIO()
+    mdf.save(sink)
+    mdf.close()
+    return sink.getvalue()
+
+
+OUTPUT_SUFFIXES = (".csv", ".parquet", ".mf4")
+
+
+def check_columns_output(path: Path | str) -> None:
+    """Refuse, before the work, a logged-channels output the writers cannot make: its suffix, and
+    pyarrow for .parquet."""
+    suffix = Path(path).suffix.lower()
+    if suffix not in OUTPUT_SUFFIXES:
+        raise HdhilsError(f"{path}: expected a {', '.join(OUTPUT_SUFFIXES[:-1])} or {OUTPUT_SUFFIXES[-1]} output file")
+    if suffix == ".parquet":
+        parquet_writer()
+
+
+def columns_file(path: Path | str, time_s, columns: dict, metadata: dict[str, str] | None = None,
+                 units: dict[str, str] | None = None) -> str | bytes:
+    """The content of ``path`` by its suffix: CSV (``time_s`` and the columns), Parquet (with
+    ``metadata`` in its schema) or MDF4 (``units`` on the channels, ``metadata`` in the header's
+    comment)."""
+    suffix = Path(path).suffix.lower()
+    if suffix == ".parquet":
+        return columns_parquet("time_s", time_s, columns, metadata)
+    if suffix == ".mf4":
+        return columns_mdf(time_s, columns, units, "; ".join(f"{k}: {v}" for k, v in (metadata or {}).items()))
+    return columns_csv("time_s", time_s, columns)

@@ -1,9 +1,10 @@
 """Logged and measured records: one reader for the formats a run or a test cell writes.
 
 A record is a time column and named numeric columns. ``read_record`` takes CSV (a header row,
-:mod:`hdhils.csvio`) and Parquet (as ``hdhils simulate -o run.parquet`` writes it; needs pyarrow)
-by the file's suffix, and gives every problem as one line naming the file and, where there is one,
-the line or column.
+:mod:`hdhils.csvio`), Parquet (as ``hdhils simulate -o run.parquet`` writes it; needs pyarrow) and
+ASAM MDF4 (``.mf4``/``.mdf``, read with asammdf: the channels on one time raster, the master
+channel as the time) by the file's suffix, and gives every problem as one line naming the file
+and, where there is one, the line, column or channel.
 """
 from __future__ import annotations
 
@@ -16,6 +17,7 @@ from hdhils.csvio import read_csv
 from hdhils.errors import HdhilsError
 
 PARQUET = (".parquet", ".pq")
+MDF4 = (".mf4", ".mdf")
 
 
 @dataclass(frozen=True)
@@ -23,6 +25,14 @@ class Record:
     path: str
     time_s: np.ndarray
     columns: dict[str, np.ndarray]
+    elsewhere: tuple[str, ...] = ()  # an MDF file's channels on another time raster than ``columns``
+
+    def where(self, index: int) -> str:
+        """The place of data row ``index`` (0 the first): a CSV's line, else the row or sample."""
+        suffix = Path(self.path).suffix.lower()
+        if suffix in MDF4 or suffix in PARQUET:
+            return f"{self.path}: {'sample' if suffix in MDF4 else 'row'} {index + 1}"
+        return f"{self.path}:{index + 2}"
 
     def column(self, label: str, names, option: str | None = None, required: bool = True):
         """The first of ``names`` the record has; else an error naming what was looked for (and the
@@ -33,13 +43,22 @@ class Record:
         if not required:
             return None
         hint = f"; give {option}" if option else ""
-        raise HdhilsError(f"{self.path}:1: no {label} column ({' or '.join(names)}); the columns are "
+        apart = [n for n in names if n in self.elsewhere]
+        if apart:
+            raise HdhilsError(f"{self.path}: channel {apart[0]!r} ({label}) is sampled on another time raster than "
+                              f"{', '.join(self.columns)}; expected them on one raster (resample it in the test-cell "
+                              "software)")
+        where = "" if self.path.lower().endswith(MDF4) else ":1"
+        kind = "channel" if not where else "column"
+        raise HdhilsError(f"{self.path}{where}: no {label} {kind} ({' or '.join(names)}); the {kind}s are "
                           f"{', '.join(self.columns)}{hint}")
 
 
 def read_record(path: Path | str, time_names=("time_s",)) -> Record:
     """The record in ``path`` with its time column, the first of ``time_names`` it has."""
     path = Path(path)
+    if path.suffix.lower() in MDF4:
+        return _read_mdf(path)
     columns = _read_parquet(path) if path.suffix.lower() in PARQUET else dict(read_csv(path).columns)
     time_name = next((n for n in time_names if n in columns), None)
     if time_name is None:
@@ -65,12 +84,51 @@ def _read_parquet(path: Path) -> dict[str, np.ndarray]:
         values = table.column(name).to_numpy(zero_copy_only=False)
         if values.dtype.kind not in "iufb":
             raise HdhilsError(f"{path}: column {name!r}: expected numbers, found {values.dtype}")
-        values = values.astype(float)
-        bad = np.flatnonzero(~np.isfinite(values))
-        if bad.size:
-            raise HdhilsError(f"{path}: column {name!r}, row {bad[0] + 1}: expected a finite number, found "
-                              f"{values[bad[0]]}")
-        columns[name] = values
+        columns[name] = _finite(path, f"column {name!r}", values.astype(float))
     if not columns or table.num_rows == 0:
         raise HdhilsError(f"{path}: no data rows")
     return columns
+
+
+def _finite(path: Path, name: str, values: np.ndarray, row: str = "row") -> np.ndarray:
+    bad = np.flatnonzero(~np.isfinite(values))
+    if bad.size:
+        raise HdhilsError(f"{path}: {name}, {row} {bad[0] + 1}: expected a finite number, found {values[bad[0]]}")
+    return values
+
+
+def _read_mdf(path: Path) -> Record:
+    """The channels of an MDF file on the time raster that holds the most of them (the master
+    channel, in s, as the time); those on other rasters are named, not resampled."""
+    from asammdf import MDF
+    from asammdf.blocks.utils import MdfException
+
+    try:
+        mdf = MDF(path)
+    except MdfException as e:
+        missing = not path.exists()
+        raise HdhilsError(f"{path}: cannot read (No such file or directory)" if missing else
+                          f"{path}: expected an ASAM MDF file, {e}") from None
+    rasters: dict[bytes, tuple[np.ndarray, dict]] = {}
+    try:
+        for group, entry in enumerate(mdf.groups):
+            master = mdf.masters_db.get(group)
+            for index, channel in enumerate(entry.channels):
+                if index == master:
+                    continue
+                signal = mdf.get(group=group, index=index, raw=False)
+                if signal.samples.dtype.kind not in "iufb" or signal.samples.ndim != 1:
+                    continue  # text, byte arrays and structures: not a measured quantity
+                key = np.asarray(signal.timestamps, dtype=float).tobytes()
+                time_s, channels = rasters.setdefault(key, (np.asarray(signal.timestamps, dtype=float), {}))
+                channels[channel.name] = _finite(path, f"channel {channel.name!r}", signal.samples.astype(float),
+                                                 "sample")
+    finally:
+        mdf.close()
+    if not rasters:
+        raise HdhilsError(f"{path}: no numeric channels")
+    time_s, columns = max(rasters.values(), key=lambda r: len(r[1]))
+    if time_s.size == 0:
+        raise HdhilsError(f"{path}: no samples")
+    others = tuple(n for t, c in rasters.values() if c is not columns for n in c)
+    return Record(str(path), _finite(path, "the master (time) channel", time_s, "sample"), columns, others)

@@ -63,6 +63,21 @@ def w_eng_ref_kwh(speed_rpm, torque_nm) -> float:
     return float(np.sum(np.maximum(power_kw(speed_rpm, torque_nm), 0.0)) / 3600.0)
 
 
+def full_load_maxima(ps) -> tuple[float, float]:
+    """(maximum shaft torque [Nm], maximum shaft output [kW]) of the set's full-load curve
+    (``eg_max_trq`` over ``eg_rev``, linear between its points) for Table 3 (§9-3-4). On a segment
+    T = T0 + s (n - n0) the power n T is a parabola: its largest value is at an end or at the top
+    of the parabola, n = (s n0 - T0) / (2 s), where that lies inside."""
+    rev = np.asarray(ps["eg_rev"], dtype=float)
+    torque = np.asarray(ps["eg_max_trq"], dtype=float)
+    slope = np.diff(torque) / np.diff(rev)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        top = np.where(slope < 0.0, (slope * rev[:-1] - torque[:-1]) / (2.0 * slope), rev[:-1])
+    top = np.clip(top, rev[:-1], rev[1:])
+    speeds = np.concatenate((rev, top))
+    return float(torque.max()), float(np.max(power_kw(speeds, np.interp(speeds, rev, torque))))
+
+
 def work_difference_pct(w_act_kwh: float, w_ref_kwh: float) -> float:
     return 100.0 * (w_act_kwh - w_ref_kwh) / w_ref_kwh
 
@@ -162,3 +177,173 @@ def best_time_shift(ref_t, ref_speed, ref_torque, meas_t, meas_speed, meas_torqu
         return float(np.mean(e_s * e_s) / vs + np.mean(e_t * e_t) / vt)
 
     return float(min(inside, key=cost))
+
+
+# --- the whole validation (§9-3, §11) on a cycle file and a bench record -------------------------------------
+
+SAMPLING_TOLERANCE = 0.01  # a bench record's steps may differ from their median by 1 % (clock jitter), no more
+EMISSION_COMPONENTS = ("CO", "THC", "NMHC", "CH4", "NOx", "CO2", "PM")  # Ch.4 §1
+MEASURED_NAMES = ("time_s", "engine_speed_rpm", "engine_torque_nm")
+ITEMS = ("speed", "torque", "power")
+TABLE2 = ("full load, torque not the test torque", "closed throttle, torque above the test torque",
+          "idle, speed above the test speed", "fixed-point generation")
+
+
+@dataclass(frozen=True)
+class BenchRecord:
+    """The measured engine speed and torque at a constant rate ``f_hz``."""
+    path: str
+    time_s: np.ndarray
+    speed_rpm: np.ndarray
+    torque_nm: np.ndarray
+    f_hz: float
+
+
+def bench_record(record, names: dict[str, str] | None = None) -> BenchRecord:
+    """The measured speed and torque of ``record`` (:class:`hdhils.records.Record`), columns named as
+    ``names`` maps (``engine_speed_rpm`` -> the record's name), its sampling rate checked."""
+    names = names or {}
+    speed = record.column("measured engine speed", [names.get("engine_speed_rpm", "engine_speed_rpm")], "--channels")
+    torque = record.column("measured engine torque", [names.get("engine_torque_nm", "engine_torque_nm")], "--channels")
+    t = record.time_s
+    steps = np.diff(t)
+    if t.size < 3:
+        raise HdhilsError(f"{record.path}: {t.size} samples; expected a bench record of the whole cycle")
+    bad = np.flatnonzero(steps <= 0.0)
+    if bad.size:
+        raise HdhilsError(f"{record.where(bad[0] + 1)}: the time does not increase ({t[bad[0]]:g} s, then "
+                          f"{t[bad[0] + 1]:g} s)")
+    step = float(np.median(steps))
+    off = np.flatnonzero(np.abs(steps - step) > SAMPLING_TOLERANCE * step)
+    if off.size:
+        k = off[0]
+        raise HdhilsError(f"{record.where(k + 1)}: the time step is {steps[k]:g} s; expected a constant sampling "
+                          f"rate ({step:g} s, {1.0 / step:g} Hz, within {SAMPLING_TOLERANCE:.0%})")
+    return BenchRecord(record.path, t, speed, torque, 1.0 / step)
+
+
+@dataclass
+class Validation:
+    """Everything §9-3 and §11 find for one bench run; the 1 s values behind the regressions."""
+    time_shift_s: float
+    f_hz: float
+    w_eng_act_kwh: float
+    w_eng_ref_kwh: float
+    w_sys_ref_kwh: float
+    fits: dict  # item -> Regression
+    verdicts: dict  # item -> {se, slope, r2, intercept: bool}
+    limits: dict  # item -> Limits
+    excluded: dict  # condition -> mask on the cycle's seconds (and the union per item)
+    table2: bool
+    reference: dict  # item -> the cycle's 1 s values
+    measured: dict  # item -> the measured 1 s values (after the shift)
+    cycle_time_s: np.ndarray
+    max_torque_nm: float
+    max_power_kw: float
+    emissions_g: dict = None
+
+    @property
+    def work_difference_pct(self) -> float:
+        return work_difference_pct(self.w_eng_act_kwh, self.w_eng_ref_kwh)
+
+    @property
+    def work_ok(self) -> bool:
+        lo, hi = WORK_DIFFERENCE_RANGE_PCT
+        return lo <= self.work_difference_pct <= hi
+
+    @property
+    def w_sys_kwh(self) -> float:
+        return w_sys_kwh(self.w_sys_ref_kwh, self.w_eng_act_kwh, self.w_eng_ref_kwh)
+
+    @property
+    def emissions_g_per_kwh(self) -> dict | None:
+        return None if self.emissions_g is None else {k: v / self.w_sys_kwh for k, v in self.emissions_g.items()}
+
+    @property
+    def passed(self) -> bool:
+        return self.work_ok and all(all(v.values()) for v in self.verdicts.values())
+
+    def exclusion_counts(self) -> dict[str, int]:
+        conditions = ("negative test torque",) + (TABLE2 if self.table2 else ())
+        return {c: int(np.sum(self.excluded[c])) for c in conditions}
+
+    def to_json(self) -> dict:
+        return {"time_shift_s": self.time_shift_s, "f_hz": self.f_hz, "w_eng_act_kwh": self.w_eng_act_kwh,
+                "w_eng_ref_kwh": self.w_eng_ref_kwh, "work_difference_pct": self.work_difference_pct,
+                "work_range_pct": list(WORK_DIFFERENCE_RANGE_PCT), "work_ok": self.work_ok,
+                "w_sys_ref_kwh": self.w_sys_ref_kwh, "w_sys_kwh": self.w_sys_kwh,
+                "regression": {item: {"a": f.slope, "b": f.intercept, "se": f.see, "r2": f.r2, "n": f.n,
+                                      "pass": all(self.verdicts[item].values()), "checks": self.verdicts[item],
+                                      "limits": {"se_max": self.limits[item].se_max,
+                                                 "a": list(self.limits[item].slope),
+                                                 "r2_min": self.limits[item].r2_min,
+                                                 "b_max_abs": self.limits[item].intercept_max}}
+                               for item, f in self.fits.items()},
+                "exclusions": self.exclusion_counts(), "table2_exclusions": self.table2,
+                "max_torque_nm": self.max_torque_nm, "max_power_kw": self.max_power_kw,
+                "emissions_g_per_kwh": self.emissions_g_per_kwh, "pass": self.passed}
+
+
+def validate(cycle_time_s, cycle: dict, bench: BenchRecord, *, max_torque_nm: float, max_power_kw: float,
+             time_shift_s: float | None = None, table2: bool = True, max_shift_s: float = 5.0,
+             emissions_g: dict | None = None) -> Validation:
+    """§9-3 and §11: ``cycle`` the columns of an ``hdhils emission-cycle`` file on ``cycle_time_s``;
+    ``time_shift_s`` None searches the shift (:func:`best_time_shift`)."""
+    limits = table3_limits(max_torque_nm, max_power_kw)
+    ref_t = np.asarray(cycle_time_s, dtype=float)
+    ref_n, ref_tq = cycle["engine_speed_rpm"], cycle["engine_torque_nm"]
+    if time_shift_s is None:
+        try:
+            time_shift_s = best_time_shift(ref_t, ref_n, ref_tq, bench.time_s, bench.speed_rpm, bench.torque_nm,
+                                           max_shift_s)
+        except HdhilsError as e:
+            raise HdhilsError(f"{bench.path}: {e} (the cycle: {ref_t[0]:g}-{ref_t[-1]:g} s, the record: "
+                              f"{bench.time_s[0]:g}-{bench.time_s[-1]:g} s)") from None
+    start, end = ref_t[0] + time_shift_s, ref_t[-1] + time_shift_s
+    half = 0.5 / bench.f_hz
+    if bench.time_s[0] > start + 1e-9 or bench.time_s[-1] < end - 1e-9:
+        raise HdhilsError(f"{bench.path}: the record covers {bench.time_s[0]:g}-{bench.time_s[-1]:g} s; expected the "
+                          f"whole cycle, {start:g}-{end:g} s (the cycle's {ref_t[0]:g}-{ref_t[-1]:g} s shifted by "
+                          f"{time_shift_s:+g} s)")
+    inside = (bench.time_s >= start - half) & (bench.time_s <= end + half)
+    w_act = w_eng_act_kwh(bench.speed_rpm[inside], bench.torque_nm[inside], bench.f_hz)
+    meas_n = resample(bench.time_s, bench.speed_rpm, ref_t + time_shift_s)
+    meas_tq = resample(bench.time_s, bench.torque_nm, ref_t + time_shift_s)
+    flags = {k: np.asarray(cycle[k]) > 0.5 for k in ("full_load", "closed_throttle", "idle", "generation_fixed_point")}
+    excluded = exclusions(ref_n, ref_tq, meas_n, meas_tq, flags)
+    if not table2:  # only §9-3-3 (3)'s own: the negative test torque, out of torque and power
+        negative = excluded["negative test torque"]
+        excluded.update(speed=np.zeros(ref_t.size, bool), torque=negative.copy(), power=negative.copy())
+    reference = {"speed": ref_n, "torque": ref_tq, "power": power_kw(ref_n, ref_tq)}
+    measured = {"speed": meas_n, "torque": meas_tq, "power": power_kw(meas_n, meas_tq)}
+    fits, verdicts = {}, {}
+    for item in ITEMS:
+        keep = ~excluded[item]
+        try:
+            fits[item] = regression(reference[item][keep], measured[item][keep])
+        except HdhilsError as e:
+            raise HdhilsError(f"{bench.path}: {item} regression (§9-3-3): {e}") from None
+        verdicts[item] = limits[item].check(fits[item])
+    return Validation(float(time_shift_s), bench.f_hz, w_act, w_eng_ref_kwh(ref_n, ref_tq),
+                      float(cycle["system_work_kwh"][-1]), fits, verdicts, limits, excluded, table2, reference,
+                      measured, ref_t, float(max_torque_nm), float(max_power_kw), emissions_g)
+
+
+def read_emissions(path) -> dict[str, float]:
+    """The emission masses of a bench run (§10): a CSV with ``component`` (CO, THC, NMHC, CH4, NOx,
+    CO2, PM) and ``mass_g`` columns, one row per component measured."""
+    from hdhils.csvio import read_csv
+
+    table = read_csv(path, numeric=["mass_g"], text_columns=["component"])
+    known = {c.lower(): c for c in EMISSION_COMPONENTS}
+    masses = {}
+    for k, (name, mass) in enumerate(zip(table.cells["component"], table.columns["mass_g"])):
+        if name not in known:
+            raise HdhilsError(f"{table.where(k)}: column 'component': expected one of {', '.join(EMISSION_COMPONENTS)}, "
+                              f"found {name!r}")
+        if known[name] in masses:
+            raise HdhilsError(f"{table.where(k)}: component {known[name]} given twice")
+        if mass < 0.0:
+            raise HdhilsError(f"{table.where(k)}: column 'mass_g': expected a mass >= 0, found {mass:g}")
+        masses[known[name]] = float(mass)
+    return masses

@@ -40,8 +40,8 @@ Decisions where the document is silent (docs/fuel_economy.md has them all):
   100 % throttle and the motor's torque settled on a positive command.
 * V_nominal (§3-4): not a parameter of Attached Sheets 1-2; the open voltage at 50 % SOC of the
   discharge map (282.5 V for the embedded sets) unless given.
-* The search interval of the initial SOC is the reference ECU's SOC window (20-90 %): outside it
-  the ECU neither assists nor regenerates, so a balance found there would say nothing.
+* The initial SOC is searched within the reference ECU's SOC window (20-90 %,
+  :mod:`hdhils.procedures.soc_search`).
 """
 from __future__ import annotations
 
@@ -53,7 +53,6 @@ from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.optimize import brentq
 
 from hdhils.control.ecu_parallel import SOC_WINDOW_PCT
 from hdhils.params.plausibility import conversion_warnings
@@ -66,6 +65,7 @@ from hdhils.procedures.categories import CategorySpec
 from hdhils.procedures.fuel import (DIESEL_DENSITY_KG_L, DIESEL_LOWER_HEATING_VALUE_J_KG,
                                     ELECTRICITY_BALANCE_LIMIT, at_corrected, combined_km_per_l,
                                     electricity_balance_ratio, fuel_from_operating_points)
+from hdhils.procedures.soc_search import search_initial_soc
 from hdhils.procedures.speed_trace import TraceCheck, check_speed_trace
 
 INTERCITY_STANDIN_KMH, INTERCITY_STANDIN_S = 80.0, 900.0
@@ -239,8 +239,6 @@ def run_mode(ps, mode: Mode, transmission: str, *, simulate, nominal_v: float, d
     runs = {}
 
     def balance(soc: float) -> float:
-        if soc in runs:  # Brent's method starts by evaluating the bracket's ends again
-            return runs[soc][2]
         run = simulate(ps, cycle.time_s, cycle.speed_kmh, grade_pct=cycle.grade_pct, soc_pct=soc, **gears,
                        progress=None if progress is None else (lambda f: progress(mode.name, len(iterations), f)))
         names = CHANNELS[ps.model]
@@ -252,37 +250,16 @@ def run_mode(ps, mode: Mode, transmission: str, *, simulate, nominal_v: float, d
         else:  # no fuel (a series engine that never started): the search goes on the sign alone, and dE/C
             ratio = math.copysign(1.0, run.delta_ah)  # is recorded as infinite, shown "no fuel" (no stand-in number)
         iterations.append(Iteration(soc, run.delta_ah, ratio if fuel.fuel_l > 0.0 else math.copysign(math.inf, ratio)))
-        runs[soc] = (run, fuel, ratio)
-        if abs(ratio) < ELECTRICITY_BALANCE_LIMIT:
-            raise _Balanced(soc)
+        runs[soc] = (run, fuel)
         return ratio
 
-    lo, hi = SOC_WINDOW_PCT
-    start = float(ps["initial_batt_capacity"])
-    balanced = True
-    try:
-        # dE/C rises with the initial SOC (a fuller battery is used more and charged less): step from
-        # the set's initial SOC towards the side the balance points to, bracket, then Brent's method
-        f_start = balance(start)
-        edge = lo if f_start > 0 else hi
-        middle = start + (edge - start) * 0.5
-        f_middle = balance(middle)
-        a, b = (start, middle) if f_start * f_middle < 0 else (middle, edge)
-        if f_start * f_middle > 0 and f_middle * balance(edge) > 0:
-            balanced = False
-        else:
-            brentq(balance, min(a, b), max(a, b), xtol=1e-4, maxiter=40)
-            balanced = False
-    except _Balanced:
-        pass
-    soc = iterations[-1].initial_soc_pct if balanced else \
-        min(iterations, key=lambda i: abs(i.dE_over_C)).initial_soc_pct
-    run, fuel, _ = runs[soc]
+    found = search_initial_soc(balance, float(ps["initial_batt_capacity"]), ELECTRICITY_BALANCE_LIMIT)
+    balanced = found is not None
+    soc = found if balanced else min(iterations, key=lambda i: abs(i.dE_over_C)).initial_soc_pct
+    run, fuel = runs[soc]
     last = next(i for i in reversed(iterations) if i.initial_soc_pct == soc)
-    if not balanced:
-        notes_soc = f"no initial SOC within {lo:g}-{hi:g} % gives |dE/C| < {ELECTRICITY_BALANCE_LIMIT:g}"
-    else:
-        notes_soc = ""
+    lo, hi = SOC_WINDOW_PCT
+    notes_soc = "" if balanced else f"no initial SOC within {lo:g}-{hi:g} % gives |dE/C| < {ELECTRICITY_BALANCE_LIMIT:g}"
     excluded, exempt = trace_masks(run, cycle)
     trace = check_speed_trace(run.time_s, run.channels[CHANNELS[ps.model].speed], cycle.time_s, cycle.speed_kmh,
                               excluded=excluded, exempt=exempt)
@@ -291,12 +268,6 @@ def run_mode(ps, mode: Mode, transmission: str, *, simulate, nominal_v: float, d
     exempt_s = float(np.sum((speed < trace.lower_kmh) & exempt) * np.median(np.diff(run.time_s)))
     return ModeResult(mode.name, mode.provisional, fuel.distance_km, fuel.fuel_l, km_per_l, soc, last.delta_ah,
                       last.dE_over_C, iterations, trace, balanced, run, fuel.points_outside_map, notes_soc, exempt_s)
-
-
-class _Balanced(Exception):
-    def __init__(self, soc: float):
-        super().__init__(soc)
-        self.soc = soc
 
 
 @dataclass

@@ -94,7 +94,7 @@ def check_results(model: str, time_s, channels: dict[str, np.ndarray], *,
 
 
 def read_results(path: Path | str, model: str) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-    """A results record (CSV or Parquet, :func:`hdhils.records.read_record`) with a ``TIME sec`` or
+    """A results record (CSV, Parquet or MDF4, :func:`hdhils.records.read_record`) with a ``TIME sec`` or
     ``time_s`` column and the sheet's column names or the models' own (``Speed Out`` or
     ``Speed_Out``: a run of ``hdhils simulate`` is checked as it is); keyed by the sheet's names."""
     record = read_record(path, time_names=(TIME, "time_s"))

@@ -2,7 +2,7 @@
 
 Ch.3 §3-1 (and Ch.4 §8-1-1): the HEV model for approval passes the operation check of Ch.1 §8
 (Table 1 against Attached Sheet 3 or 4) before the fuel consumption rate is calculated.
-Ch.3 §3-2: the HILS system is verified against the actual vehicle by Chapter 5.
+Ch.3 §3-2 (Ch.4 §8-1-2): the HILS system is verified against the actual vehicle by Chapter 5.
 
 A verdict says PASS only where these hold besides the procedure's own criteria
 (:class:`hdhils.procedures.fuel_economy.FuelEconomyResult`). The evidence is either a results
@@ -44,11 +44,11 @@ def _items(check) -> str:
             + (f" (not: {', '.join(failed)})" if failed else ""))
 
 
-def operation_check(model: str, results_file: Path | str | None = None) -> Prerequisite:
-    """Ch.3 §3-1 by ``results_file`` (the user's HILS run with the SILS reference ECU model and
-    parameters), or by hdhils's own model run now in the configuration behind the figures
-    (:func:`own_model_checks`)."""
-    name, clause = "operation check of the HEV model for approval", "Ch.3 §3-1, Ch.1 §8 Table 1"
+def operation_check(model: str, results_file: Path | str | None = None, clause: str = "Ch.3 §3-1") -> Prerequisite:
+    """Ch.3 §3-1 (Ch.4 §8-1-1 for the emission cycle: ``clause``) by ``results_file`` (the user's
+    HILS run with the SILS reference ECU model and parameters), or by hdhils's own model run now in
+    the configuration behind the figures (:func:`own_model_checks`)."""
+    name, clause = "operation check of the HEV model for approval", f"{clause}, Ch.1 §8 Table 1"
     name = (name, "operation check")
     if results_file is not None:
         check = oc.check_results(model, *oc.read_results(results_file, model))
@@ -79,8 +79,19 @@ def own_model_checks(model: str) -> dict:
             "sheet": oc.check_results(model, *sils.run_parallel_sils(matched_shifts=False))}
 
 
-def hils_verification() -> Prerequisite:
-    """Ch.3 §3-2: no Chapter 5 verification in this version."""
+def hils_verification(clause: str = "Ch.3 §3-2") -> Prerequisite:
+    """Ch.3 §3-2 (Ch.4 §8-1-2): no Chapter 5 verification in this version."""
     return Prerequisite("verification of the HILS system against the actual vehicle", "HILS verification",
-                        "Ch.3 §3-2, Ch.5", NOT_SHOWN,
+                        f"{clause}, Ch.5", NOT_SHOWN,
                         "Chapter 5 (one-heap and overall verification) is not in this version of hdhils")
+
+
+def verdict(criteria_met: bool, prerequisites, met: str) -> str:
+    """PASS only with the procedure's criteria (``met``: their clauses) and every prerequisite; else
+    FAIL, or what holds and what does not."""
+    if criteria_met and all(p.passed for p in prerequisites):
+        return "PASS"
+    if not criteria_met:
+        return "FAIL"
+    missing = [f"{p.short} {p.status}" for p in prerequisites if not p.passed]
+    return f"NOT VALID FOR APPROVAL ({met} met; not met: {', '.join(missing)})"

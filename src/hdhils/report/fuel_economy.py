@@ -6,6 +6,7 @@ import textwrap
 
 import numpy as np
 
+from hdhils.procedures import prerequisites
 from hdhils.procedures.fuel import ELECTRICITY_BALANCE_LIMIT
 from hdhils.procedures.fuel_economy import CHANNELS
 from hdhils.procedures.speed_trace import CUMULATIVE_DEVIATION_MAX_S, ONE_DEVIATION_MAX_S
@@ -56,32 +57,38 @@ def table_text(result) -> str:
     lines.append(f"combined (city + intercity, a = {result.category.intercity_ratio_pct:g} %): "
                  f"{result.combined_km_per_l:.3f} km/L{' (provisional)' if result.provisional else ''}")
     for name, m in result.modes.items():
-        for d in m.trace.deviations:
-            lines.append(f"  {name} speed deviation at {d.start_s:.1f} s for {d.duration_s:.1f} s, {d.side} the band "
-                         f"by {d.worst_kmh:.2f} km/h{' (start or gear change: not in the total)' if d.excluded else ''}")
+        lines += deviation_lines(m.trace, f"{name} ")
         if m.exempt_s > 0.0:
             lines.append(f"  {name}: {exemption_text(m)}")
         if m.balance_failure:
             lines.append(f"  {name}: {m.balance_failure}")
-    lines.extend(f"provisional: {line}" for line in result.stand_ins)
-    if result.warnings:
-        lines.append(f"warning: the set has {len(result.warnings)} map(s) converting more power than they take "
-                     "(details on stderr, in the JSON and the report): the km/L are not a real vehicle's")
-    for p in result.prerequisites:
-        lines.append(f"prerequisite, {p.name} ({p.clause}): {p.status}")
-        lines.extend(textwrap.wrap(p.evidence, 100, initial_indent="  ", subsequent_indent="  "))
+    lines += caveat_lines(result, ": the km/L are not a real vehicle's")
     lines.append(f"overall: {verdict(result)}")
     return "\n".join(lines) + "\n"
 
 
+def deviation_lines(trace, prefix: str = "") -> list[str]:
+    """One line per speed deviation of a :class:`hdhils.procedures.speed_trace.TraceCheck`."""
+    return [f"  {prefix}speed deviation at {d.start_s:.1f} s for {d.duration_s:.1f} s, {d.side} the band by "
+            f"{d.worst_kmh:.2f} km/h{' (start or gear change: not in the total)' if d.excluded else ''}"
+            for d in trace.deviations]
+
+
+def caveat_lines(result, warning_consequence: str = "") -> list[str]:
+    """What a result's figures rest on: its stand-ins, the set's impossible maps, the prerequisites."""
+    lines = [f"provisional: {line}" for line in result.stand_ins]
+    if result.warnings:
+        lines.append(f"warning: the set has {len(result.warnings)} map(s) converting more power than they take "
+                     f"(details on stderr, in the JSON and the report){warning_consequence}")
+    for p in result.prerequisites:
+        lines.append(f"prerequisite, {p.name} ({p.clause}): {p.status}")
+        lines.extend(textwrap.wrap(p.evidence, 100, initial_indent="  ", subsequent_indent="  "))
+    return lines
+
+
 def verdict(result) -> str:
     """PASS only with every criterion and prerequisite; else what holds and what does not."""
-    if result.passed:
-        return "PASS"
-    if not result.criteria_met:
-        return "FAIL"
-    missing = [f"{p.short} {p.status}" for p in result.prerequisites if not p.passed]
-    return f"NOT VALID FOR APPROVAL (Ch.3 §3-3 to §3-5 met; not met: {', '.join(missing)})"
+    return prerequisites.verdict(result.criteria_met, result.prerequisites, "Ch.3 §3-3 to §3-5")
 
 
 def build_report(result, vehicle_ps, inputs, vehicle_name: str) -> Report:

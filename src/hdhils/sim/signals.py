@@ -43,3 +43,8 @@ def signals(model: str) -> tuple[Signal, ...]:
     return tuple(Signal(r["block"], r["direction"], int(r["number"]), r["name"], r["designation"], r["unit"],
                         r["remarks"]) for r in csv.DictReader(text.splitlines()))
 
+
+
+def channel_units(model: str) -> dict[str, str]:
+    """The unit of every output of ``model``'s table by its logged name (``key``)."""
+    return {s.key: s.unit for s in signals(model) if s.direction == "output"}

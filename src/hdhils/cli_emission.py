@@ -1,0 +1,192 @@
+"""The exhaust-emission commands of the ``hdhils`` command line (Ch.4): ``emission-cycle`` (§8) and
+``emission-validate`` (§9-3, §11). Exit 0 when every criterion holds, 3 when one fails, 1 on a
+user error (nothing written)."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from hdhils.cli import COUNT, ECU_OPTION, POSITIVE, _check_ecu, _warn
+from hdhils.errors import HdhilsError
+from hdhils.fileio import check_outputs, write_files_atomically
+
+CYCLE_JSON_KEYS = ("initial_soc_pct", "delta_ah", "dE_over_W", "speed_violations", "w_eng_ref_kwh", "w_sys_ref_kwh",
+                   "max_torque_nm", "max_power_kw", "n", "duration_s", "valid", "pass")
+
+
+def _vehicle_file(vehicle: str) -> Path:
+    """The file behind a vehicle argument: the embedded set's TOML, or the file given."""
+    from importlib import resources
+
+    from hdhils.params.io import MODELS
+
+    return Path(str(resources.files("hdhils.params.data") / f"{vehicle}.toml")) if vehicle in MODELS else Path(vehicle)
+
+
+def cmd_emission_cycle(args) -> int:
+    from hdhils.csvio import check_columns_output, columns_file
+    from hdhils.params import load
+    from hdhils.params.io import MODELS
+    from hdhils.procedures.emission_cycle import emission_cycle
+    from hdhils.procedures.fuel_economy import default_transmission
+    from hdhils.progress import Progress
+    from hdhils.report.emission_cycle import cycle_report, cycle_text
+    from hdhils.report.html import render
+
+    out = Path(args.output)
+    check_columns_output(out)
+    check_outputs([out, args.json], [args.report])
+    ps = load(args.vehicle)
+    _check_ecu(ps, args.ecu)
+    progress = Progress()
+    try:
+        result = emission_cycle(ps, args.transmission or default_transmission(ps.model),
+                                shift_schedule=args.shift_schedule, hold_shifts=args.hold_shifts,
+                                nominal_v=args.nominal_voltage, operation_check_file=args.operation_check,
+                                jobs=args.jobs,
+                                progress=lambda run, f: progress.update(f"JE05: SOC search run {run + 1}", "",
+                                                                        f"JE05 run {run + 1} {f * 100:3.0f} %"))
+    finally:
+        progress.clear()
+    c = result.cycle
+    files = {out: columns_file(out, c.time_s, c.columns, {"hdhils_emission_cycle": ps.source})}
+    doc = result.to_json()
+    if args.json:
+        files[Path(args.json)] = json.dumps(doc, indent=1) + "\n"
+    if args.report:
+        inputs = [_vehicle_file(args.vehicle)] + [Path(p) for p in (args.shift_schedule, args.operation_check) if p]
+        name = f"the embedded {args.vehicle} vehicle" if args.vehicle in MODELS else Path(args.vehicle).name
+        report = cycle_report(result, inputs, name)
+        report.outputs = [str(p) for p in files]
+        for name, text in render(report).items():
+            files[Path(args.report) / name] = text
+    write_files_atomically(files, [args.report])
+    print(cycle_text(result, out), end="")
+    _warn(result.warnings)
+    return 0 if result.passed else 3
+
+
+def _channel_map(text: str | None) -> dict[str, str]:
+    """``--channels engine_speed_rpm=Ne,engine_torque_nm=Tq,time_s=t``: our name -> the record's."""
+    from hdhils.procedures.emission_validation import MEASURED_NAMES
+
+    if not text:
+        return {}
+    mapping = {}
+    for part in text.split(","):
+        ours, _, theirs = part.partition("=")
+        ours, theirs = ours.strip(), theirs.strip()
+        if ours not in MEASURED_NAMES or not theirs:
+            raise HdhilsError(f"--channels: expected NAME=COLUMN with NAME one of {', '.join(MEASURED_NAMES)}, found "
+                              f"{part.strip()!r}")
+        mapping[ours] = theirs
+    return mapping
+
+
+def _maxima(args) -> tuple[float, float]:
+    """Table 3's maximum shaft torque and output: the vehicle's full-load curve, or given."""
+    from hdhils.procedures.emission_validation import full_load_maxima
+
+    given = (args.max_torque_nm, args.max_power_kw)
+    if args.vehicle is not None:
+        if any(g is not None for g in given):
+            raise HdhilsError("--vehicle or --max-torque-nm with --max-power-kw: give one of them")
+        from hdhils.params import load
+
+        return full_load_maxima(load(args.vehicle))
+    if any(g is None for g in given):
+        raise HdhilsError("Table 3 needs the engine's maximum torque and power: give --vehicle FILE (its full-load "
+                          "curve) or both --max-torque-nm and --max-power-kw")
+    return given
+
+
+def cmd_emission_validate(args) -> int:
+    from hdhils.procedures import emission_validation as ev
+    from hdhils.procedures.measurement_cycle import read_cycle
+    from hdhils.records import read_record
+    from hdhils.report.emission_validation import validation_report, validation_text
+    from hdhils.report.html import render
+
+    check_outputs([args.json], [args.report])
+    names = _channel_map(args.channels)
+    max_nm, max_kw = _maxima(args)
+    cycle = read_cycle(args.cycle)
+    bench = ev.bench_record(read_record(args.measured, time_names=(names.get("time_s", "time_s"),)), names)
+    emissions = ev.read_emissions(args.emissions) if args.emissions else None
+    shift = None if args.time_shift == "auto" else _seconds(args.time_shift)
+    v = ev.validate(cycle.time_s, cycle.columns, bench, max_torque_nm=max_nm, max_power_kw=max_kw,
+                    time_shift_s=shift, table2=args.table2_exclusions == "on", emissions_g=emissions)
+    files = {}
+    if args.json:
+        files[Path(args.json)] = json.dumps(v.to_json(), indent=1) + "\n"
+    if args.report:
+        inputs = [Path(p) for p in (args.cycle, args.measured, args.emissions) if p]
+        if args.vehicle:
+            inputs.append(_vehicle_file(args.vehicle))
+        report = validation_report(v, inputs)
+        report.outputs = [str(p) for p in files]
+        for name, text in render(report).items():
+            files[Path(args.report) / name] = text
+    write_files_atomically(files, [args.report])
+    print(validation_text(v, args.cycle, args.measured), end="")
+    return 0 if v.passed else 3
+
+
+def _seconds(text: str) -> float:
+    import math
+
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not math.isfinite(value):
+        raise HdhilsError(f"--time-shift: expected 'auto' or a number of seconds, found {text!r}")
+    return value
+
+
+def add_commands(sub) -> None:
+    p = sub.add_parser("emission-cycle", help="the exhaust-gas measurement cycle from a JE05 run (Ch.4 §8); exit 3 "
+                                              "if a criterion fails")
+    p.add_argument("vehicle", nargs="?", default="parallel",
+                   help="'parallel', 'series' (embedded) or a parameter file; its own mass and road load are used "
+                        "(default: parallel)")
+    p.add_argument(*ECU_OPTION[0], **ECU_OPTION[1])
+    p.add_argument("--transmission", choices=["MT", "AT", "AMT"],
+                   help="parallel vehicles: gear positions by the ECU (AMT, default) or, for MT/AT, --shift-schedule "
+                        "or hdhils's full-load strategy (Ch.1 §11)")
+    p.add_argument("--shift-schedule", help="CSV of gear positions vs time (time_s, gear) for JE05")
+    p.add_argument("--hold-shifts", action="store_true",
+                   help="replace the gear-change periods by the data immediately before (Ch.4 §8-1-3)")
+    p.add_argument("--nominal-voltage", type=POSITIVE,
+                   help="V_nominal [V] for dE (default: the discharge map's open voltage at 50 %% SOC)")
+    p.add_argument("--operation-check", metavar="RESULTS",
+                   help="results of your HILS with the SILS reference ECU model (as 'hdhils check --results' takes) "
+                        "to show the prerequisite of Ch.4 §8-1-1 (default: hdhils's own model is checked)")
+    p.add_argument("--jobs", type=COUNT, default=2,
+                   help="processes: with 2 or more the operation check runs beside the JE05 runs (default 2)")
+    p.add_argument("--json", metavar="OUT.json", help="write the results as JSON")
+    p.add_argument("--report", metavar="DIR", help="write an HTML report with plots and a manifest")
+    p.add_argument("-o", "--output", required=True, help="the cycle file: .csv (or .mf4, .parquet)")
+    p.set_defaults(func=cmd_emission_cycle)
+
+    p = sub.add_parser("emission-validate", help="validate an engine-bench run against the measurement cycle "
+                                                 "(Ch.4 §9-3) and give W_sys and g/kWh (§11); exit 3 if a criterion "
+                                                 "fails")
+    p.add_argument("cycle", help="the cycle file 'hdhils emission-cycle' wrote")
+    p.add_argument("measured", help="the bench record: .csv, .parquet or .mf4 (ASAM MDF4) with time_s, "
+                                    "engine_speed_rpm, engine_torque_nm at a constant rate")
+    p.add_argument("--vehicle", help="parameter set whose full-load curve gives Table 3's maximum torque and power")
+    p.add_argument("--max-torque-nm", type=POSITIVE, help="the engine's maximum shaft torque (without --vehicle)")
+    p.add_argument("--max-power-kw", type=POSITIVE, help="the engine's maximum shaft output (without --vehicle)")
+    p.add_argument("--time-shift", default="auto",
+                   help="'auto' (default: the shift within +-5 s on the record's samples that fits speed and torque "
+                        "best) or seconds, positive when the record lags the cycle (§9-3-1)")
+    p.add_argument("--table2-exclusions", choices=["on", "off"], default="on",
+                   help="leave out the points of Table 2's conditions (default on, §9-3-3 (3))")
+    p.add_argument("--channels", metavar="NAME=COLUMN,...",
+                   help="the record's names for time_s, engine_speed_rpm, engine_torque_nm")
+    p.add_argument("--emissions", metavar="MASSES.csv",
+                   help="CSV with component (CO, THC, NMHC, CH4, NOx, CO2, PM) and mass_g: their g/kWh over W_sys")
+    p.add_argument("--json", metavar="OUT.json", help="write the results as JSON")
+    p.add_argument("--report", metavar="DIR", help="write an HTML report with plots and a manifest")
+    p.set_defaults(func=cmd_emission_validate)

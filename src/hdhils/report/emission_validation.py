@@ -1,0 +1,96 @@
+"""Terminal text and HTML report of the engine-bench validation (Ch.4 §9-3, §11). Imports
+nothing of the simulation: a validation is a few seconds' work on two files."""
+from __future__ import annotations
+
+import numpy as np
+
+from hdhils.procedures.emission_validation import ITEMS, WORK_DIFFERENCE_RANGE_PCT
+from hdhils.report.html import Report
+
+UNITS = {"speed": "r/min", "torque": "Nm", "power": "kW"}
+VALID_ONLY_WITH_CYCLE = ("the bench run's verdict (§9-3-2-2, §9-3-4); the g/kWh are valid for approval only with a "
+                         "cycle whose 'hdhils emission-cycle' verdict is PASS (Ch.4 §8-1-1, §8-1-2)")
+
+
+def validation_criteria(v) -> list[tuple[str, str, str, bool]]:
+    lo, hi = WORK_DIFFERENCE_RANGE_PCT
+    rows = [(f"W_eng_act against W_eng_ref: {lo:g} % to +{hi:g} %", "Ch.4 §9-3-2-2",
+             f"{v.work_difference_pct:+.2f} % ({v.w_eng_act_kwh:.4f} / {v.w_eng_ref_kwh:.4f} kWh)", v.work_ok)]
+    for item in ITEMS:
+        f, lim, ok = v.fits[item], v.limits[item], v.verdicts[item]
+        unit = UNITS[item]
+        rows += [(f"{item}: SE <= {lim.se_max:.4g} {unit}", "Ch.4 §9-3-4 Table 3", f"{f.see:.4g}", ok["se"]),
+                 (f"{item}: slope a {lim.slope[0]:g} - {lim.slope[1]:g}", "Ch.4 §9-3-4 Table 3", f"{f.slope:.4f}",
+                  ok["slope"]),
+                 (f"{item}: r² >= {lim.r2_min:.4f}", "Ch.4 §9-3-4 Table 3", f"{f.r2:.4f}", ok["r2"]),
+                 (f"{item}: |b| <= {lim.intercept_max:.4g} {unit}", "Ch.4 §9-3-4 Table 3", f"{f.intercept:+.4g}",
+                  ok["intercept"])]
+    return rows
+
+
+def validation_verdict(v) -> str:
+    return "PASS" if v.passed else "FAIL"
+
+
+def validation_text(v, cycle_path, bench_path) -> str:
+    lines = [f"Engine-bench validation (Ch.4 §9-3): {bench_path} against {cycle_path}",
+             f"  f {v.f_hz:g} Hz, time shift {v.time_shift_s:+g} s (positive: the record lags the cycle, §9-3-1)",
+             f"  Table 3 maxima: {v.max_torque_nm:g} Nm, {v.max_power_kw:.2f} kW; Table 2 exclusions "
+             f"{'on' if v.table2 else 'off'}"]
+    lines += [f"  {'pass' if ok else 'FAIL'}  {crit:<44} {found}  ({clause})"
+              for crit, clause, found, ok in validation_criteria(v)]
+    lines.append("  excluded points: " + ", ".join(f"{k} {n}" for k, n in v.exclusion_counts().items()))
+    lines.append(f"  W_sys_ref {v.w_sys_ref_kwh:.4f} kWh -> W_sys {v.w_sys_kwh:.4f} kWh (§11)")
+    for k, g in (v.emissions_g_per_kwh or {}).items():
+        lines.append(f"  {k:<5} {v.emissions_g[k]:10.4g} g  {g:10.4g} g/kWh")
+    lines.append(f"note: {VALID_ONLY_WITH_CYCLE}")
+    lines.append(f"overall: {validation_verdict(v)}")
+    return "\n".join(lines) + "\n"
+
+
+def validation_report(v, inputs) -> Report:
+    report = Report("Engine-bench validation of the exhaust-gas measurement cycle (Kokujikan No. 281, Ch.4 §9-3)",
+                    rows=validation_criteria(v), inputs=list(inputs), verdict=validation_verdict(v))
+    report.notes += [f"sampling rate {v.f_hz:g} Hz; time shift {v.time_shift_s:+g} s (positive: the measured record "
+                     "lags the cycle; one shift for speed and torque, §9-3-1)",
+                     f"W_eng_act {v.w_eng_act_kwh:.4f} kWh (negative measured torque as zero, §9-3-2-1), W_eng_ref "
+                     f"{v.w_eng_ref_kwh:.4f} kWh, W_sys_ref {v.w_sys_ref_kwh:.4f} kWh, W_sys {v.w_sys_kwh:.4f} kWh "
+                     "(§11)", VALID_ONLY_WITH_CYCLE]
+    report.manifest.update(time_shift_s=v.time_shift_s, w_sys_kwh=v.w_sys_kwh,
+                           emissions_g_per_kwh=v.emissions_g_per_kwh)
+    report.tables.append(("Points excluded from the regressions (§9-3-3 (3), Table 2)", ["condition", "points"],
+                          [[k, str(n)] for k, n in v.exclusion_counts().items()]))
+    if v.emissions_g:
+        report.tables.append(("Emissions per unit work (§10, §11)", ["component", "g", "g/kWh"],
+                              [[k, f"{v.emissions_g[k]:.4g}", f"{g:.4g}"] for k, g in v.emissions_g_per_kwh.items()]))
+    report.figures.append(lambda fig: _scatter(fig, v))
+    report.figures.append(lambda fig: _traces(fig, v))
+    return report
+
+
+def _scatter(fig, v):
+    for ax, item in zip(fig.subplots(1, 3), ITEMS):
+        x, y, out = v.reference[item], v.measured[item], v.excluded[item]
+        f = v.fits[item]
+        ax.plot(x[~out], y[~out], ".", ms=2, color="#246", label="used")
+        ax.plot(x[out], y[out], "x", ms=3, color="#c40", label="excluded")
+        line = np.array([x.min(), x.max()])
+        ax.plot(line, f.slope * line + f.intercept, color="black", lw=1,
+                label=f"y = {f.slope:.4f} x {f.intercept:+.3g}, r² {f.r2:.4f}")
+        ax.set_xlabel(f"test {item} [{UNITS[item]}]")
+        ax.set_ylabel(f"measured {item} [{UNITS[item]}]")
+        ax.legend(loc="upper left", fontsize=7, markerscale=3)
+    fig.suptitle("Measured against test values, 1 s (§9-3-3)")
+
+
+def _traces(fig, v):
+    axes = fig.subplots(3, 1, sharex=True)
+    for ax, item in zip(axes, ITEMS):
+        ax.plot(v.cycle_time_s, v.reference[item], color="#246", lw=0.6, label="cycle")
+        ax.plot(v.cycle_time_s, v.measured[item], color="#c40", lw=0.6, label="measured (shifted)")
+        out = v.excluded[item]
+        ax.plot(v.cycle_time_s[out], v.measured[item][out], "x", ms=2, color="#c40")
+        ax.set_ylabel(f"{item} [{UNITS[item]}]")
+    axes[0].legend(loc="upper right", fontsize=8)
+    axes[0].set_title("Cycle and measured record over time (excluded points marked x)")
+    axes[-1].set_xlabel("time [s]")
