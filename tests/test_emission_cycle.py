@@ -145,4 +145,8 @@ def test_bad_emission_cycle_input_is_refused_before_the_work(tmp_path):
     assert_user_error(hdhils("emission-cycle", "--operation-check", tmp_path / "none.csv", "-o", tmp_path / "c.csv"),
                       "none.csv: cannot read")
     assert_user_error(hdhils("emission-cycle", "--nominal-voltage", "-5", "-o", tmp_path / "c.csv"), "expected a number")
-    assert list(tmp_path.iterdir()) == []
+    not_verify = tmp_path / "v.json"
+    not_verify.write_text("{}")
+    assert_user_error(hdhils("emission-cycle", "--verification", not_verify, "-o", tmp_path / "c.csv"),
+                      "v.json: expected the JSON that 'hdhils verify --json' writes")
+    assert list(tmp_path.iterdir()) == [not_verify]

@@ -241,7 +241,7 @@ def test_every_stand_in_is_named_with_how_to_give_the_real_thing():
 
 def test_the_reference_ecus_fitted_constants_are_listed():
     from hdhils.control import ecu_parallel, ecu_series
-    from hdhils.procedures.fuel_economy import fitted_constants
+    from hdhils.control.ecu_constants import used as fitted_constants
 
     parallel = fitted_constants(reference("parallel"))
     assert parallel["throttle_pct"] == ecu_parallel.THROTTLE_PCT == 50.0  # Attached Sheet 3's 50 %

@@ -36,10 +36,15 @@ def test_a_result_one_per_mille_fast_fails_the_slope_only():
 
 
 def test_finer_time_base_is_interpolated_onto_the_sheet():
+    """Results at 0.5 ms are read at the sheet's 0.1 s times: the sheet's own values, resampled,
+    pass; the same 0.1 s late (read one sheet row off) do not: the check reads the times, not the
+    rows."""
     ref = reference_results("series")
     fine_t = np.arange(0.0, ref.time_s[-1] + 1e-9, 0.0005)
     cols = {n: np.interp(fine_t, ref.time_s, ref[n]) for n in ref.names}
     assert check_results("series", fine_t, cols).passed
+    late = {n: np.interp(fine_t - 0.1, ref.time_s, ref[n]) for n in ref.names}
+    assert not check_results("series", fine_t, late).passed
 
 
 def test_bad_results_tables():

@@ -159,9 +159,12 @@ def cmd_check(args) -> int:
     else:
         from hdhils.procedures import sils
 
+        from hdhils.params import reference
+
+        constants = _constants(args, reference(args.model))
         with Progress().stage(f"running the {args.model} model with its reference ECU and the driver (SILS)"):
-            time_s, channels = (sils.run_parallel_sils(matched_shifts=args.shifts == "matched")
-                                if args.model == "parallel" else sils.run_series_sils())
+            time_s, channels = (sils.run_parallel_sils(matched_shifts=args.shifts == "matched", ecu_constants=constants)
+                                if args.model == "parallel" else sils.run_series_sils(ecu_constants=constants))
     check = oc.check_results(args.model, time_s, channels, include_initial_row=args.include_initial_row,
                              inputs=inputs)
     files = {}
@@ -251,6 +254,19 @@ def _check_ecu(ps, ecu: str | None) -> None:
                           "in real time (Ch.1 §3-4); run the reference ECU model for SILS with --ecu reference")
 
 
+def channel_map(text: str | None, allowed) -> dict[str, str]:
+    """``--channels engine_speed_rpm=Ne,time_s=t``: our name (one of ``allowed``) -> the record's."""
+    mapping = {}
+    for part in (text or "").split(",") if text else ():
+        ours, _, theirs = part.partition("=")
+        ours, theirs = ours.strip(), theirs.strip()
+        if ours not in allowed or not theirs:
+            raise HdhilsError(f"--channels: expected NAME=COLUMN with NAME one of {', '.join(allowed)}, found "
+                              f"{part.strip()!r}")
+        mapping[ours] = theirs
+    return mapping
+
+
 def _driver_options(args) -> dict:
     """The driver model's tuning from ``--driver-response-s`` / ``--driver-preview-s`` (their ranges
     checked when the command line is read)."""
@@ -285,7 +301,8 @@ def cmd_simulate(args) -> int:
         if args.model != "parallel":
             raise HdhilsError("--motor-clutch-nm: the series model has no motor clutch")
         options["motor_clutch_nm"] = args.motor_clutch_nm
-    options.update(soc_pct=args.soc, log_rate_hz=args.log_rate, ress=args.ress, capacitor_soc=args.capacitor_soc)
+    options.update(soc_pct=args.soc, log_rate_hz=args.log_rate, ress=args.ress, capacitor_soc=args.capacitor_soc,
+                   ecu_constants=_constants(args, ps))
     driver = _driver_options(args)
     if driver:
         options["driver_options"] = driver
@@ -333,14 +350,10 @@ def _soc_search_progress():
 
 
 def cmd_fuel_economy(args) -> int:
-    from importlib import resources
-
     from hdhils.params import load
-    from hdhils.params.io import MODELS
     from hdhils.procedures.categories import category_spec
     from hdhils.procedures.fuel_economy import DEFAULT_CATEGORY, default_transmission, fuel_economy
     from hdhils.report.fuel_economy import build_report, table_text
-    from hdhils.report.html import render
 
     check_outputs([args.json], [args.report])
     ps = load(args.vehicle)
@@ -356,25 +369,50 @@ def cmd_fuel_economy(args) -> int:
         result = fuel_economy(ps, spec, transmission, intercity_file=args.intercity,
                               nominal_v=args.nominal_voltage, density_kg_l=args.density,
                               lower_heating_value_j_kg=args.lhv * 1e6, progress=show, jobs=args.jobs,
-                              shift_schedule=args.shift_schedule, operation_check_file=args.operation_check)
+                              shift_schedule=args.shift_schedule, operation_check_file=args.operation_check,
+                              verification_file=args.verification, ecu_constants=_constants(args, ps))
     finally:
         clear()
-    files = {}
+    inputs = (args.intercity, args.shift_schedule, args.operation_check, args.verification, args.fitted_constants)
+    return finish_procedure(args, result, table_text(result), {},
+                            lambda: build_report(result, ps, vehicle_inputs(args.vehicle, inputs),
+                                                 vehicle_name(args.vehicle)))
+
+
+def vehicle_inputs(vehicle: str, files) -> list[Path]:
+    """A report's inputs: the vehicle's set (the embedded set's TOML, or the file given) and the
+    ``files`` given (None: an option not used)."""
+    from importlib import resources
+
+    from hdhils.params.io import MODELS
+
+    path = Path(str(resources.files("hdhils.params.data") / f"{vehicle}.toml")) if vehicle in MODELS else Path(vehicle)
+    return [path] + [Path(f) for f in files if f]
+
+
+def vehicle_name(vehicle: str) -> str:
+    """The short name a report's title gives a vehicle argument."""
+    from hdhils.params.io import MODELS
+
+    return f"the embedded {vehicle} vehicle" if vehicle in MODELS else Path(vehicle).name
+
+
+def finish_procedure(args, result, text: str, files: dict, report=None, warnings=None) -> int:
+    """The end of every procedure command: ``files`` (path -> content), the JSON (``--json``) and the
+    report (``--report``, ``report()`` builds it) written together after the work, nothing if one
+    fails; the text printed, the set's warnings on stderr; exit 0 on PASS, else 3."""
+    from hdhils.report.html import render
+
     if args.json:
         files[Path(args.json)] = json.dumps(result.to_json(), indent=1) + "\n"
     if args.report:
-        vehicle_file = resources.files("hdhils.params.data") / f"{args.vehicle}.toml" if args.vehicle in MODELS \
-            else Path(args.vehicle)
-        inputs = [Path(str(vehicle_file))] + [Path(p) for p in (args.intercity, args.shift_schedule,
-                                                                 args.operation_check) if p]
-        name = f"the embedded {args.vehicle} vehicle" if args.vehicle in MODELS else Path(args.vehicle).name
-        report = build_report(result, ps, inputs, name)
-        report.outputs = [str(p) for p in files]
-        for name, text in render(report).items():
-            files[Path(args.report) / name] = text
+        built = report()
+        built.outputs = [str(p) for p in files]
+        for name, content in render(built).items():
+            files[Path(args.report) / name] = content
     write_files_atomically(files, [args.report])
-    print(table_text(result), end="")
-    _warn(result.warnings)  # the procedure's own (hdhils.params.plausibility), after the work
+    print(text, end="")
+    _warn(result.warnings if warnings is None else warnings)  # the procedure's own, after the work
     return 0 if result.passed else 3
 
 
@@ -471,6 +509,19 @@ def _add_component_outputs(p) -> None:
     p.add_argument("--model", choices=["parallel", "series"], help="model whose layout and units to use "
                                                                   "(default: that of --merge, else parallel)")
     p.add_argument("--report", metavar="DIR", help="write an HTML report with plots and the rules checked")
+
+
+# the reference ECU's constants not from the set (hdhils.control.ecu_constants, docs/reference_ecu.md)
+CONSTANTS_OPTION = (["--fitted-constants"], dict(metavar="FILE.toml", help="the reference ECU's constants (fitted to "
+                                                 "Attached Sheets 3-4 by default) and generator_inertia, as name = "
+                                                 "value (docs/reference_ecu.md)"))
+
+
+def _constants(args, ps) -> dict | None:
+    """The constants file of ``--fitted-constants``, read and checked against ``ps``'s ECU."""
+    from hdhils.control.ecu_constants import read_constants
+
+    return read_constants(args.fitted_constants, ps) if args.fitted_constants else None
 
 
 # the ECU of the closed-loop runs (Ch.1 §7; the set's switch ECU, checked by _check_ecu)
@@ -618,6 +669,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="parallel --mode sils: the reference ECU's clutch after a shift as Attached Sheet 3 shows "
                         "(sheet, the default) or as in the procedures' runs (matched: the configuration behind the "
                         "fuel-economy figures)")
+    p.add_argument(*CONSTANTS_OPTION[0], **CONSTANTS_OPTION[1])
     p.set_defaults(func=cmd_check)
 
     p = sub.add_parser("simulate", help="run a model over a speed trace with the reference ECU and the driver "
@@ -630,6 +682,7 @@ def build_parser() -> argparse.ArgumentParser:
                                               "model, optionally shift_p, clutch_pct, motor_clutch_pct; grade_pct")
     p.add_argument("--vehicle", help="parameter set (default: the embedded reference set)")
     p.add_argument(*ECU_OPTION[0], **ECU_OPTION[1])
+    p.add_argument(*CONSTANTS_OPTION[0], **CONSTANTS_OPTION[1])
     p.add_argument("--soc", type=PERCENT, help="initial SOC [%%] (default: initial_batt_capacity, or "
                                              "initial_capa_capacity with --ress capacitor)")
     p.add_argument("--ress", choices=["battery", "capacitor"], default="battery",
@@ -659,6 +712,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "(default: parallel)")
     p.add_argument("--category", help="fuel-economy category T1..T11, TT1, TT2, BR1..BR5, B1..B7 (Ch.3 Attached Sheet 1)")
     p.add_argument(*ECU_OPTION[0], **ECU_OPTION[1])
+    p.add_argument(*CONSTANTS_OPTION[0], **CONSTANTS_OPTION[1])
     p.add_argument("--transmission", choices=["MT", "AT", "AMT"],
                    help="AMT: the ECU shifts (Ch.1 §11 (2)); MT, AT: gear positions from --shift-schedule or "
                         "hdhils's full-load strategy (§11 (1); TRIAS 5-8-2006 is not public); default AMT for a "
@@ -678,6 +732,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="results of your HILS with the SILS reference ECU model and parameters (a file 'hdhils check "
                         "--results' accepts): the operation check of Ch.3 §3-1 (default: hdhils's own model, "
                         "checked now)")
+    p.add_argument("--verification", metavar="VERIFY.json",
+                   help="the JSON of 'hdhils verify' for this vehicle's HILS, to show the prerequisite of Ch.3 §3-2")
     p.add_argument("--jobs", type=COUNT, help="processes for the running modes (default: the machine's cores)")
     p.add_argument("--json", metavar="OUT.json", help="write the results as JSON")
     p.add_argument("--report", metavar="DIR", help="write an HTML report with plots and a manifest")
@@ -718,9 +774,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--extrapolate", action="store_true", help="allow grid values outside the data")
     p.set_defaults(func=cmd_hermite)
 
-    from hdhils import cli_emission  # after this module is whole: it takes the shared options from here
+    from hdhils import cli_emission, cli_verify  # after this module is whole: they take the shared options from it
 
     cli_emission.add_commands(sub)
+    cli_verify.add_commands(sub)
     return parser
 
 

@@ -3,35 +3,24 @@
 user error (nothing written)."""
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
-from hdhils.cli import COUNT, ECU_OPTION, POSITIVE, _check_ecu, _warn
+from hdhils.cli import (CONSTANTS_OPTION, COUNT, ECU_OPTION, POSITIVE, _check_ecu, _constants, channel_map,
+                        finish_procedure, vehicle_inputs, vehicle_name)
 from hdhils.errors import HdhilsError
-from hdhils.fileio import check_outputs, write_files_atomically
+from hdhils.fileio import check_outputs
 
 CYCLE_JSON_KEYS = ("initial_soc_pct", "delta_ah", "dE_over_W", "speed_violations", "w_eng_ref_kwh", "w_sys_ref_kwh",
                    "max_torque_nm", "max_power_kw", "n", "duration_s", "valid", "pass")
 
 
-def _vehicle_file(vehicle: str) -> Path:
-    """The file behind a vehicle argument: the embedded set's TOML, or the file given."""
-    from importlib import resources
-
-    from hdhils.params.io import MODELS
-
-    return Path(str(resources.files("hdhils.params.data") / f"{vehicle}.toml")) if vehicle in MODELS else Path(vehicle)
-
-
 def cmd_emission_cycle(args) -> int:
     from hdhils.csvio import check_columns_output, columns_file
     from hdhils.params import load
-    from hdhils.params.io import MODELS
     from hdhils.procedures.emission_cycle import emission_cycle
     from hdhils.procedures.fuel_economy import default_transmission
     from hdhils.progress import Progress
     from hdhils.report.emission_cycle import cycle_report, cycle_text
-    from hdhils.report.html import render
 
     out = Path(args.output)
     check_columns_output(out)
@@ -43,44 +32,18 @@ def cmd_emission_cycle(args) -> int:
         result = emission_cycle(ps, args.transmission or default_transmission(ps.model),
                                 shift_schedule=args.shift_schedule, hold_shifts=args.hold_shifts,
                                 nominal_v=args.nominal_voltage, operation_check_file=args.operation_check,
-                                jobs=args.jobs,
+                                jobs=args.jobs, verification_file=args.verification,
+                                ecu_constants=_constants(args, ps),
                                 progress=lambda run, f: progress.update(f"JE05: SOC search run {run + 1}", "",
                                                                         f"JE05 run {run + 1} {f * 100:3.0f} %"))
     finally:
         progress.clear()
     c = result.cycle
     files = {out: columns_file(out, c.time_s, c.columns, {"hdhils_emission_cycle": ps.source})}
-    doc = result.to_json()
-    if args.json:
-        files[Path(args.json)] = json.dumps(doc, indent=1) + "\n"
-    if args.report:
-        inputs = [_vehicle_file(args.vehicle)] + [Path(p) for p in (args.shift_schedule, args.operation_check) if p]
-        name = f"the embedded {args.vehicle} vehicle" if args.vehicle in MODELS else Path(args.vehicle).name
-        report = cycle_report(result, inputs, name)
-        report.outputs = [str(p) for p in files]
-        for name, text in render(report).items():
-            files[Path(args.report) / name] = text
-    write_files_atomically(files, [args.report])
-    print(cycle_text(result, out), end="")
-    _warn(result.warnings)
-    return 0 if result.passed else 3
-
-
-def _channel_map(text: str | None) -> dict[str, str]:
-    """``--channels engine_speed_rpm=Ne,engine_torque_nm=Tq,time_s=t``: our name -> the record's."""
-    from hdhils.procedures.emission_validation import MEASURED_NAMES
-
-    if not text:
-        return {}
-    mapping = {}
-    for part in text.split(","):
-        ours, _, theirs = part.partition("=")
-        ours, theirs = ours.strip(), theirs.strip()
-        if ours not in MEASURED_NAMES or not theirs:
-            raise HdhilsError(f"--channels: expected NAME=COLUMN with NAME one of {', '.join(MEASURED_NAMES)}, found "
-                              f"{part.strip()!r}")
-        mapping[ours] = theirs
-    return mapping
+    inputs = vehicle_inputs(args.vehicle, (args.shift_schedule, args.operation_check, args.verification,
+                                           args.fitted_constants))
+    return finish_procedure(args, result, cycle_text(result, out), files,
+                            lambda: cycle_report(result, inputs, vehicle_name(args.vehicle)))
 
 
 def _maxima(args) -> tuple[float, float]:
@@ -105,10 +68,9 @@ def cmd_emission_validate(args) -> int:
     from hdhils.procedures.measurement_cycle import read_cycle
     from hdhils.records import read_record
     from hdhils.report.emission_validation import validation_report, validation_text
-    from hdhils.report.html import render
 
     check_outputs([args.json], [args.report])
-    names = _channel_map(args.channels)
+    names = channel_map(args.channels, ev.MEASURED_NAMES)
     max_nm, max_kw = _maxima(args)
     cycle = read_cycle(args.cycle)
     bench = ev.bench_record(read_record(args.measured, time_names=(names.get("time_s", "time_s"),)), names)
@@ -116,20 +78,11 @@ def cmd_emission_validate(args) -> int:
     shift = None if args.time_shift == "auto" else _seconds(args.time_shift)
     v = ev.validate(cycle.time_s, cycle.columns, bench, max_torque_nm=max_nm, max_power_kw=max_kw,
                     time_shift_s=shift, table2=args.table2_exclusions == "on", emissions_g=emissions)
-    files = {}
-    if args.json:
-        files[Path(args.json)] = json.dumps(v.to_json(), indent=1) + "\n"
-    if args.report:
-        inputs = [Path(p) for p in (args.cycle, args.measured, args.emissions) if p]
-        if args.vehicle:
-            inputs.append(_vehicle_file(args.vehicle))
-        report = validation_report(v, inputs)
-        report.outputs = [str(p) for p in files]
-        for name, text in render(report).items():
-            files[Path(args.report) / name] = text
-    write_files_atomically(files, [args.report])
-    print(validation_text(v, args.cycle, args.measured), end="")
-    return 0 if v.passed else 3
+    inputs = [Path(p) for p in (args.cycle, args.measured, args.emissions) if p]
+    if args.vehicle:
+        inputs += vehicle_inputs(args.vehicle, ())
+    return finish_procedure(args, v, validation_text(v, args.cycle, args.measured), {},
+                            lambda: validation_report(v, inputs), warnings=())
 
 
 def _seconds(text: str) -> float:
@@ -151,6 +104,7 @@ def add_commands(sub) -> None:
                    help="'parallel', 'series' (embedded) or a parameter file; its own mass and road load are used "
                         "(default: parallel)")
     p.add_argument(*ECU_OPTION[0], **ECU_OPTION[1])
+    p.add_argument(*CONSTANTS_OPTION[0], **CONSTANTS_OPTION[1])
     p.add_argument("--transmission", choices=["MT", "AT", "AMT"],
                    help="parallel vehicles: gear positions by the ECU (AMT, default) or, for MT/AT, --shift-schedule "
                         "or hdhils's full-load strategy (Ch.1 §11)")
@@ -162,6 +116,8 @@ def add_commands(sub) -> None:
     p.add_argument("--operation-check", metavar="RESULTS",
                    help="results of your HILS with the SILS reference ECU model (as 'hdhils check --results' takes) "
                         "to show the prerequisite of Ch.4 §8-1-1 (default: hdhils's own model is checked)")
+    p.add_argument("--verification", metavar="VERIFY.json",
+                   help="the JSON of 'hdhils verify --purpose emission' for this vehicle's HILS (Ch.4 §8-1-2)")
     p.add_argument("--jobs", type=COUNT, default=2,
                    help="processes: with 2 or more the operation check runs beside the JE05 runs (default 2)")
     p.add_argument("--json", metavar="OUT.json", help="write the results as JSON")

@@ -34,6 +34,25 @@ class Record:
             return f"{self.path}: {'sample' if suffix in MDF4 else 'row'} {index + 1}"
         return f"{self.path}:{index + 2}"
 
+    def sampling_step_s(self, tolerance: float = 0.01) -> float:
+        """The record's constant time step [s]: the time increasing, every step within ``tolerance``
+        of the median step (a test cell's clock jitter); else an error naming the sample."""
+        t = self.time_s
+        if t.size < 3:
+            raise HdhilsError(f"{self.path}: {t.size} samples; expected a record of the whole test")
+        steps = np.diff(t)
+        bad = np.flatnonzero(steps <= 0.0)
+        if bad.size:
+            raise HdhilsError(f"{self.where(bad[0] + 1)}: the time does not increase ({t[bad[0]]:g} s, then "
+                              f"{t[bad[0] + 1]:g} s)")
+        step = float(np.median(steps))
+        off = np.flatnonzero(np.abs(steps - step) > tolerance * step)
+        if off.size:
+            k = off[0]
+            raise HdhilsError(f"{self.where(k + 1)}: the time step is {steps[k]:g} s; expected a constant sampling "
+                              f"rate ({step:g} s, {1.0 / step:g} Hz, within {tolerance:.0%})")
+        return step
+
     def column(self, label: str, names, option: str | None = None, required: bool = True):
         """The first of ``names`` the record has; else an error naming what was looked for (and the
         option that names another column), or None if not ``required``."""

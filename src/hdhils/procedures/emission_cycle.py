@@ -39,11 +39,13 @@ Decisions where the document is silent (docs/emission_cycle.md has them all):
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from hdhils.control.ecu_constants import applied, used
 from hdhils.control.ecu_series import series_ecu_params
 from hdhils.cycles import load_cycle
 from hdhils.errors import HdhilsError
@@ -90,7 +92,7 @@ def gear_change_mask(time_s, clutch_pct, gear, speed_kmh) -> np.ndarray:
     return mask
 
 
-def cycle_from_run(ps, run, cycle_time_s, hold_shifts: bool = False) -> MeasurementCycle:
+def cycle_from_run(ps, run, cycle_time_s, hold_shifts: bool = False, ecu_constants=None) -> MeasurementCycle:
     """The run's values at the cycle's whole seconds as the measurement cycle (see the module)."""
     t, ch = run.time_s, run.channels
     names = CHANNELS[ps.model]
@@ -111,7 +113,7 @@ def cycle_from_run(ps, run, cycle_time_s, hold_shifts: bool = False) -> Measurem
         "full_load": (throttle >= THROTTLE_OPEN_PCT) | ((max_nm > 0.0) & (raw >= FULL_LOAD_SHARE * max_nm)),
         "closed_throttle": (throttle <= THROTTLE_CLOSED_PCT) | unloaded,
         "idle": unloaded & (speed > 0.0) & (np.abs(speed - idle_speed_rpm(ps)) <= IDLE_BAND_RPM),
-        "generation_fixed_point": _fixed_point(ps, speed, at(ch["Gen_Tq"])) if series else np.zeros(rows.size, bool),
+        "generation_fixed_point": _fixed_point(ps, speed, at(ch["Gen_Tq"]), ecu_constants) if series else np.zeros(rows.size, bool),
     }
     positive = np.maximum(system_power_kw(ps.model, ch), 0.0)
     work = np.concatenate(([0.0], np.cumsum(0.5 * (positive[1:] + positive[:-1]) * np.diff(t)))) / 3600.0  # trapezoids
@@ -134,8 +136,8 @@ def hold_gear_changes(columns: dict) -> dict:
     return {name: (values if name in kept else values[source]) for name, values in columns.items()}
 
 
-def _fixed_point(ps, speed_rpm, generator_nm):
-    q = series_ecu_params(ps)
+def _fixed_point(ps, speed_rpm, generator_nm, ecu_constants=None):
+    q = applied(series_ecu_params(ps), ecu_constants)
     return ((np.abs(speed_rpm - q.generation_rpm) <= FIXED_POINT_SHARE * q.generation_rpm)
             & (np.abs(np.abs(generator_nm) - q.gen_torque_nm) <= FIXED_POINT_SHARE * q.gen_torque_nm))
 
@@ -169,6 +171,7 @@ class EmissionCycleResult:
     warnings: list = field(default_factory=list)
     stand_ins: list = field(default_factory=list)
     fitted: dict = field(default_factory=dict)
+    fitted_given: list = field(default_factory=list)
 
     @property
     def valid(self) -> bool:
@@ -202,7 +205,7 @@ class EmissionCycleResult:
                 "valid": self.valid, "pass": self.passed, "valid_for_approval": self.passed,
                 "prerequisites": [p.to_json() for p in self.prerequisites], "stand_ins": self.stand_ins,
                 "provisional": bool(self.stand_ins), "warnings": self.warnings,
-                "reference_ecu_constants": self.fitted}
+                "reference_ecu_constants": self.fitted, "reference_ecu_constants_given": self.fitted_given}
 
 
 SYSTEM_SHAFT = {"parallel": "transmission input shaft: clutch torque x input speed + motor torque x motor speed",
@@ -211,16 +214,17 @@ SYSTEM_SHAFT = {"parallel": "transmission input shaft: clutch torque x input spe
 
 def emission_cycle(ps, transmission: str, *, shift_schedule=None, hold_shifts: bool = False,
                    nominal_v: float | None = None, operation_check_file=None, progress=None,
-                   strategy=None, jobs: int = 1) -> EmissionCycleResult:
+                   strategy=None, jobs: int = 1, verification_file=None,
+                   ecu_constants=None) -> EmissionCycleResult:
     """Ch.4 §8 for one vehicle (``transmission`` "none" for a series one). Gear positions as in
     Ch.3 (Ch.1 §11): ``shift_schedule`` a file, else for MT and AT ``strategy(ps, cycle)``
     (:func:`hdhils.procedures.gears.full_load_schedule`), else (AMT) the ECU shifts.
     ``progress(run, fraction)`` after every chunk of every SOC-search run. With ``jobs`` > 1 the
     operation check of hdhils's own model (no ``operation_check_file``) runs in a forked process
-    beside the JE05 runs; the results are the same."""
+    beside the JE05 runs; the results are the same. ``ecu_constants``: the reference ECU's constants
+    in place of its defaults, for the runs and the own model's check (:mod:`hdhils.control.ecu_constants`)."""
     from hdhils.params.plausibility import conversion_warnings
     from hdhils.procedures import gears, prerequisites
-    from hdhils.procedures.fuel_economy import fitted_constants
     from hdhils.sim import simulator
 
     allowed = (NO_TRANSMISSION,) if ps.model == "series" else TRANSMISSIONS
@@ -235,9 +239,12 @@ def emission_cycle(ps, transmission: str, *, shift_schedule=None, hold_shifts: b
         schedule = gears.read_shift_schedule(shift_schedule, ps, je05)
     elif transmission in ("MT", "AT"):
         schedule = (strategy or gears.full_load_schedule)(ps, je05)
+    verified = prerequisites.hils_verification("Ch.4 §8-1-2", verification_file, ps.model, "emission")
     simulate = simulator(ps.model)
+    if ecu_constants:
+        simulate = functools.partial(simulate, ecu_constants=ecu_constants)
     check = _beside(jobs if operation_check_file is None else 1, ps, prerequisites.operation_check, ps.model,
-                    operation_check_file, "Ch.4 §8-1-1")  # a results file is read (and refused) before the work
+                    operation_check_file, "Ch.4 §8-1-1", ecu_constants)  # a results file is read (and refused) before the work
     nominal = nominal_voltage_v(ps) if nominal_v is None else float(nominal_v)
     iterations: list[Iteration] = []
     runs = {}
@@ -246,7 +253,7 @@ def emission_cycle(ps, transmission: str, *, shift_schedule=None, hold_shifts: b
         report = None if progress is None else (lambda f: progress(len(iterations), f))
         run = simulate(ps, je05.time_s, je05.speed_kmh, grade_pct=je05.grade_pct, soc_pct=soc, progress=report,
                        **({} if schedule is None else {"gear_schedule": schedule}))
-        cycle = cycle_from_run(ps, run, je05.time_s, hold_shifts)
+        cycle = cycle_from_run(ps, run, je05.time_s, hold_shifts, ecu_constants)
         w = cycle.w_eng_ref_kwh
         ratio = run.delta_ah * nominal / 1000.0 / w if w > 0.0 else math.copysign(1.0, run.delta_ah)
         iterations.append(Iteration(soc, run.delta_ah, ratio if w > 0.0 else math.nan))
@@ -257,7 +264,7 @@ def emission_cycle(ps, transmission: str, *, shift_schedule=None, hold_shifts: b
     best = found if found is not None else min(
         iterations, key=lambda i: abs(i.dE_over_W) if math.isfinite(i.dE_over_W) else math.inf).initial_soc_pct
     run, cycle = runs[best]
-    checks = [check(), prerequisites.hils_verification(clause="Ch.4 §8-1-2")]
+    checks = [check(), verified]
     last = next(i for i in reversed(iterations) if i.initial_soc_pct == best)
     excluded, exempt = trace_masks(run, je05)
     speed = run.channels[CHANNELS[ps.model].speed]
@@ -273,7 +280,8 @@ def emission_cycle(ps, transmission: str, *, shift_schedule=None, hold_shifts: b
                  "them in the set")
     return EmissionCycleResult(ps.source, ps.model, transmission, cycle, run, trace, best, last.delta_ah,
                                last.dE_over_W, found is not None, iterations, nominal, hold_shifts, exempt_s,
-                               max_nm, max_kw, checks, conversion_warnings(ps), stand, fitted_constants(ps))
+                               max_nm, max_kw, checks, conversion_warnings(ps), stand, used(ps, ecu_constants),
+                               sorted(ecu_constants or ()))
 
 
 def _beside(jobs: int, ps, function, *args):

@@ -176,7 +176,7 @@ def best_time_shift(ref_t, ref_speed, ref_torque, meas_t, meas_speed, meas_torqu
         e_t = resample(meas_t, meas_torque, ref_t + s) - ref_torque
         return float(np.mean(e_s * e_s) / vs + np.mean(e_t * e_t) / vt)
 
-    return float(min(inside, key=cost))
+    return round(float(min(inside, key=cost)), 9)  # the grid's k x step, without its float noise
 
 
 # --- the whole validation (§9-3, §11) on a cycle file and a bench record -------------------------------------
@@ -205,21 +205,8 @@ def bench_record(record, names: dict[str, str] | None = None) -> BenchRecord:
     names = names or {}
     speed = record.column("measured engine speed", [names.get("engine_speed_rpm", "engine_speed_rpm")], "--channels")
     torque = record.column("measured engine torque", [names.get("engine_torque_nm", "engine_torque_nm")], "--channels")
-    t = record.time_s
-    steps = np.diff(t)
-    if t.size < 3:
-        raise HdhilsError(f"{record.path}: {t.size} samples; expected a bench record of the whole cycle")
-    bad = np.flatnonzero(steps <= 0.0)
-    if bad.size:
-        raise HdhilsError(f"{record.where(bad[0] + 1)}: the time does not increase ({t[bad[0]]:g} s, then "
-                          f"{t[bad[0] + 1]:g} s)")
-    step = float(np.median(steps))
-    off = np.flatnonzero(np.abs(steps - step) > SAMPLING_TOLERANCE * step)
-    if off.size:
-        k = off[0]
-        raise HdhilsError(f"{record.where(k + 1)}: the time step is {steps[k]:g} s; expected a constant sampling "
-                          f"rate ({step:g} s, {1.0 / step:g} Hz, within {SAMPLING_TOLERANCE:.0%})")
-    return BenchRecord(record.path, t, speed, torque, 1.0 / step)
+    step = record.sampling_step_s(SAMPLING_TOLERANCE)
+    return BenchRecord(record.path, record.time_s, speed, torque, 1.0 / step)
 
 
 @dataclass

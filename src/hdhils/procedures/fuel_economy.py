@@ -45,6 +45,7 @@ Decisions where the document is silent (docs/fuel_economy.md has them all):
 """
 from __future__ import annotations
 
+import functools
 import math
 import multiprocessing
 import os
@@ -54,6 +55,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from hdhils.control.ecu_constants import used
 from hdhils.control.ecu_parallel import SOC_WINDOW_PCT
 from hdhils.params.plausibility import conversion_warnings
 from hdhils.cycles import load_cycle
@@ -285,7 +287,8 @@ class FuelEconomyResult:
     prerequisites: list = field(default_factory=list)  # hdhils.procedures.prerequisites.Prerequisite
     warnings: list = field(default_factory=list)  # physically impossible maps of the set (params.plausibility)
     stand_ins: list = field(default_factory=list)  # what the figures rest on in place of the official thing
-    fitted: dict = field(default_factory=dict)  # the reference ECU's constants not from the set (fitted_constants)
+    fitted: dict = field(default_factory=dict)  # the reference ECU's constants not from the set (ecu_constants.used)
+    fitted_given: list = field(default_factory=list)  # those of them a constants file gave
 
     @property
     def provisional(self) -> bool:
@@ -313,14 +316,15 @@ class FuelEconomyResult:
                 "electricity_balance": {"nominal_voltage_v": self.nominal_voltage_v, "density_kg_l": self.density_kg_l,
                                         "lower_heating_value_j_kg": self.lower_heating_value_j_kg,
                                         "limit": ELECTRICITY_BALANCE_LIMIT},
-                "notes": self.notes, "warnings": self.warnings, "reference_ecu_constants": self.fitted}
+                "notes": self.notes, "warnings": self.warnings, "reference_ecu_constants": self.fitted,
+                "reference_ecu_constants_given": self.fitted_given}
 
 
 def fuel_economy(ps, spec: CategorySpec, transmission: str, *, intercity_file=None, nominal_v: float | None = None,
                  density_kg_l: float = DIESEL_DENSITY_KG_L,
                  lower_heating_value_j_kg: float = DIESEL_LOWER_HEATING_VALUE_J_KG, progress=None,
                  jobs: int | None = None, shift_schedule=None, strategy=None,
-                 operation_check_file=None) -> FuelEconomyResult:
+                 operation_check_file=None, verification_file=None, ecu_constants=None) -> FuelEconomyResult:
     """The whole procedure of Ch.3 §3 for one vehicle (``transmission`` "none" for a series one).
 
     Gear positions (Ch.1 §11): ``shift_schedule`` a file for the city mode (and the urban segment
@@ -332,7 +336,9 @@ def fuel_economy(ps, spec: CategorySpec, transmission: str, *, intercity_file=No
 
     The prerequisites (:mod:`hdhils.procedures.prerequisites`): the operation check shown by
     ``operation_check_file`` (results ``hdhils check --results`` accepts) or run on hdhils's own
-    model; the Chapter 5 verification, not shown in this version."""
+    model; the Chapter 5 verification shown by ``verification_file`` (the JSON of ``hdhils verify``).
+    ``ecu_constants``: the reference ECU's constants in place of its defaults, for the runs and the
+    own model's operation check alike (:mod:`hdhils.control.ecu_constants`)."""
     from hdhils.procedures import gears, prerequisites
     from hdhils.sim import simulator
 
@@ -340,6 +346,8 @@ def fuel_economy(ps, spec: CategorySpec, transmission: str, *, intercity_file=No
         raise HdhilsError(f"{shift_schedule}: a series HEV has no transmission, so no gear positions (Ch.1 §11)")
 
     simulate = simulator(ps.model)
+    if ecu_constants:
+        simulate = functools.partial(simulate, ecu_constants=ecu_constants)
     vehicle, notes = apply_category(ps, spec, transmission)
     nominal = nominal_voltage_v(vehicle) if nominal_v is None else float(nominal_v)
     settings = dict(simulate=simulate, nominal_v=nominal, density_kg_l=density_kg_l,
@@ -352,37 +360,15 @@ def fuel_economy(ps, spec: CategorySpec, transmission: str, *, intercity_file=No
         elif transmission in ("MT", "AT"):
             schedules[mode.name] = (strategy or gears.full_load_schedule)(vehicle, mode.cycle)
     # before the modes: a results file with a mistake is refused before the long work
-    checks = [prerequisites.operation_check(ps.model, operation_check_file), prerequisites.hils_verification()]
+    verified = prerequisites.hils_verification(verification_file=verification_file, model=ps.model)  # a file: read
+    checks = [prerequisites.operation_check(ps.model, operation_check_file, ecu_constants=ecu_constants), verified]  # first, then the own check
     results = _run_modes(vehicle, modes, transmission, settings, schedules, progress, jobs or os.cpu_count() or 1)
     intercity_km_per_l = results["intercity"].km_per_l if "intercity" in results else math.nan  # not used at 0 %
     combined = combined_km_per_l(results["city"].km_per_l, intercity_km_per_l, spec.intercity_ratio_pct)
     return FuelEconomyResult(ps.source, ps.model, spec, transmission, results, combined, notes, nominal,
                              density_kg_l, lower_heating_value_j_kg, checks, conversion_warnings(ps),
                              stand_ins(results, spec, transmission, shift_schedule is not None, strategy),
-                             fitted_constants(vehicle))
-
-
-# the reference ECUs' fields taken from the vehicle's set (or its engine), not fitted: left out of the list
-_FROM_THE_SET = {"shift_open_s", "idle_rpm", "matched_shifts", "engine_at_zero_nm", "engine_at_set_nm",
-                 "engine_at_full_nm", "fire_rpm", "starter_nm", "upper_rev_rpm"}
-
-
-def fitted_constants(ps) -> dict:
-    """The reference ECU's constants a run of ``ps`` used that do not come from the set: fitted to
-    Attached Sheet 3 or 4, or chosen for long cycles (docs/parallel_model_notes.md,
-    docs/series_model_notes.md), the same for every vehicle; and, for a series set with a generator
-    inertia, that it was left out (``generator_inertia=False``, :func:`hdhils.plant.series.compile_series`)."""
-    if ps.model == "series":
-        from hdhils.control.ecu_series import series_ecu_params
-        q = series_ecu_params(ps)
-    else:
-        from hdhils.control.ecu_parallel import ecu_params
-        q = ecu_params(ps)
-    constants = {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in q._asdict().items()
-                 if k not in _FROM_THE_SET}
-    if ps.model == "series" and float(ps["generator_j"]) > 0.0:
-        constants["generator_j_unused_kgm2"] = float(ps["generator_j"])  # Attached Sheet 4 is reproduced without it
-    return constants
+                             used(vehicle, ecu_constants), sorted(ecu_constants or ()))
 
 
 def stand_ins(results: dict, spec: CategorySpec, transmission: str, schedule_given: bool, strategy) -> list[str]:

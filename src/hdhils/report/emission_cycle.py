@@ -8,7 +8,7 @@ from hdhils.procedures.emission_cycle import BALANCE_LIMIT, SYSTEM_SHAFT
 from hdhils.procedures.fuel_economy import CHANNELS
 from hdhils.procedures.measurement_cycle import FLAGS
 from hdhils.procedures.speed_trace import CUMULATIVE_DEVIATION_MAX_S, ONE_DEVIATION_MAX_S
-from hdhils.report.fuel_economy import caveat_lines, deviation_lines
+from hdhils.report.fuel_economy import caveat_lines, constants_table, deviation_lines
 from hdhils.report.html import Report
 
 CYCLE_MET = "Ch.4 §8-1-3, §8-1-4"
@@ -77,8 +77,7 @@ def cycle_report(r, inputs, vehicle_name: str) -> Report:
                            for k, i in enumerate(r.iterations)]))
     report.tables.append(("Rows flagged for Table 2 (§9-3-3)", ["flag", "rows"],
                           [[k, str(int(np.sum(c.columns[k] > 0.5)))] for k in FLAGS]))
-    report.tables.append(("The reference ECU's constants not from the vehicle's set", ["constant", "value"],
-                          [[k, str(v)] for k, v in r.fitted.items()]))
+    report.tables.append(constants_table(r))
     report.figures.append(lambda fig: _cycle_traces(fig, r))
     return report
 

@@ -67,6 +67,14 @@ def table_text(result) -> str:
     return "\n".join(lines) + "\n"
 
 
+def constants_table(result) -> tuple[str, list[str], list[list[str]]]:
+    """The reference ECU's constants a run used, each with where it came from."""
+    return ("The reference ECU's constants not from the vehicle's set (docs/reference_ecu.md; --fitted-constants "
+            "FILE to give others)", ["constant", "value", "source"],
+            [[k, str(v), "given (--fitted-constants)" if k in result.fitted_given else "default: fitted to Attached "
+              "Sheet 3 or 4 or chosen for long cycles, the same for every vehicle"] for k, v in result.fitted.items()])
+
+
 def deviation_lines(trace, prefix: str = "") -> list[str]:
     """One line per speed deviation of a :class:`hdhils.procedures.speed_trace.TraceCheck`."""
     return [f"  {prefix}speed deviation at {d.start_s:.1f} s for {d.duration_s:.1f} s, {d.side} the band by "
@@ -118,9 +126,7 @@ def build_report(result, vehicle_ps, inputs, vehicle_name: str) -> Report:
     report.tables.append(("Initial SOC search (Ch.3 §3-4)", ["mode", "run", "initial SOC %", "dAh", "dE/C"],
                           [[n, str(k + 1), f"{i.initial_soc_pct:.4f}", f"{i.delta_ah:+.4f}", ratio_text(i.dE_over_C)]
                            for n, m in result.modes.items() for k, i in enumerate(m.iterations)]))
-    report.tables.append(("The reference ECU's constants not from the vehicle's set (fitted to Attached Sheet 3 or 4, "
-                          "or chosen for long cycles; the same for every vehicle)", ["constant", "value"],
-                          [[k, str(v)] for k, v in result.fitted.items()]))
+    report.tables.append(constants_table(result))
     deviations = [[n, f"{d.start_s:.1f}", f"{d.duration_s:.1f}", d.side, f"{d.worst_kmh:.2f}",
                    "yes" if d.excluded else "no"] for n, m in result.modes.items() for d in m.trace.deviations]
     report.tables.append(("Speed deviations (Ch.3 §3-3)", ["mode", "start s", "duration s", "side", "worst km/h",

@@ -28,3 +28,14 @@ def drive(model: str, ps, commands, **options):
 
     return simulator(model)(ps, commands.time_s, np.zeros_like(commands.time_s), grade_pct=commands.grade_pct,
                             driver_commands=commands, **options)
+
+
+def pedal_scales_n(ps) -> tuple[float, float]:
+    """(accelerator 100 %, brake 100 %) of dot-sequential commands (:mod:`hdhils.control.pedals`)
+    as forces at the tyres [N] for the vehicle ``ps``: a driver's demand turned into pedal positions
+    by them drives the model as the driver model did."""
+    if ps.model == "parallel":
+        from hdhils.sim.parallel_sils import pedal_scales_n as scales
+    else:
+        from hdhils.sim.series_sils import pedal_scales_n as scales
+    return scales(ps)

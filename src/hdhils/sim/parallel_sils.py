@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from hdhils.control.ecu_constants import applied
 from hdhils.control.driver import driver_params, held_uniform, interp_uniform
 from hdhils.control.ecu_parallel import (C_GEAR, choose_gear, ecu_params, ecu_state, ecu_step, rolling_start,
                                         scheduled_gear)
@@ -93,12 +94,26 @@ def run_closed_loop(plant, e, m, mc, q, d, pd, x, es, cs, ms, integral, ref_t0, 
     return pos, 0, n_steps
 
 
+def _pedal_scales_n(ps, p, q) -> tuple[float, float]:
+    """The pedals' full scales [N at the tyres]: the accelerator's in the lowest gear the ECU uses
+    (the axis searched in numpy: a compiled function called from Python is one more cache load,
+    ~0.1 s at every run), the brake's the vehicle's weight (:mod:`hdhils.control.pedals`)."""
+    k_low = int(np.append(np.flatnonzero(p.shift_axis == q.gears[0]), -1)[0])  # -1 as gear_index's miss
+    return (full_drive_force_n(ps, p.ratio[k_low], p.tm_eff[k_low] * p.diff_eff, p.motor_ratio, p.reduce_eff),
+            ps["ms"] * ps["g"])
+
+
+def pedal_scales_n(ps) -> tuple[float, float]:
+    """(accelerator 100 %, brake 100 %) of dot-sequential commands as forces at the tyres [N]."""
+    return _pedal_scales_n(ps, P.compile_parallel(ps).drive, ecu_params(ps, engine=compile_engine(ps)))
+
+
 def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | None = None,
              log_rate_hz: float = 10.0, chunk_s: float = CHUNK_S, ress: str = "battery",
              capacitor_soc: str = "voltage", fluid_coupling: bool = False, motor_switches: dict | None = None,
              engine_switches: dict | None = None, matched_shifts: bool = True, gear_schedule=None,
              driver_commands=None, motor_clutch_nm: float | None = None, driver_options: dict | None = None,
-             progress=None) -> Run:
+             ecu_constants: dict | None = None, progress=None) -> Run:
     """Follow the speed trace (and the road's ``grade_pct``, the ``koubai`` input, on the same time
     base) with the reference ECU and the driver model (``driver_options``: its ``response_s`` and
     ``preview_s``, :func:`hdhils.control.driver.driver_params`; ``matched_shifts``: see
@@ -115,7 +130,8 @@ def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | 
     clutch if it has them, in place of the driver model and the ECU's choices. ``motor_clutch_nm``:
     a motor clutch of that capacity (Table 2 ``Clutch_position`` 1,
     :func:`hdhils.plant.parallel.compile_driveline`), engaged unless ``driver_commands`` work it
-    (``motor_clutch_pct``). ``progress(fraction)`` is called after every chunk."""
+    (``motor_clutch_pct``). ``ecu_constants``: the reference ECU's constants in place of its defaults
+    (:mod:`hdhils.control.ecu_constants`). ``progress(fraction)`` is called after every chunk."""
     if driver_commands is not None and driver_commands.motor_clutch_pct is not None and motor_clutch_nm is None:
         raise HdhilsError(f"{driver_commands.source}: column 'motor_clutch_pct': the run has no motor clutch "
                           f"(Clutch_position 0); give its capacity (--motor-clutch-nm)")
@@ -125,18 +141,14 @@ def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | 
     trace = checked_trace(p.dt, ref_time_s, ref_speed_kmh, grade_pct, log_rate_hz)
     e, m, d = compile_engine(ps, **(engine_switches or {})), compile_motor_limits(ps), \
         driver_params(ps, **(driver_options or {}))
-    q = ecu_params(ps, matched_shifts=matched_shifts, engine=e)
+    q = applied(ecu_params(ps, matched_shifts=matched_shifts, engine=e), ecu_constants)
     mc, ms = motor_control(ps, **(motor_switches or {})), motor_control_state()
     soc = initial_soc_pct(ps, ress) if soc_pct is None else soc_pct
     check_initial_soc(soc)
     es, cs, integral = engine_state(e), ecu_state(2.0), np.zeros(1)
     if driver_commands is not None and driver_commands.shift_p is not None:
         gear_schedule = driver_commands.shift_p
-    # the accelerator's full scale in the lowest gear used (the axis searched in numpy: a compiled
-    # function called from Python is one more cache load, ~0.1 s at every run)
-    k_low = int(np.append(np.flatnonzero(p.shift_axis == q.gears[0]), -1)[0])  # -1 as gear_index's miss
-    pd = pedal_inputs(driver_commands, full_drive_force_n(ps, p.ratio[k_low], p.tm_eff[k_low] * p.diff_eff,
-                                                          p.motor_ratio, p.reduce_eff), ps["ms"] * ps["g"])
+    pd = pedal_inputs(driver_commands, *_pedal_scales_n(ps, p, q))
     gears = np.zeros(0) if gear_schedule is None else np.ascontiguousarray(gear_schedule, dtype=float)
     if gears.size and gears.shape != trace.time_s.shape:
         raise HdhilsError("the gear schedule must give a gear for every sample of the reference speed")

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from hdhils.control.ecu_constants import applied
 from hdhils.control.driver import driver_params, interp_uniform
 from hdhils.control.ecu_series import series_ecu_params, series_ecu_state, series_ecu_step
 from hdhils.control.pedals import demand_n, full_drive_force_n, pedal_inputs
@@ -88,21 +89,37 @@ def run_closed_loop(sp, e, m, mc, q, d, pd, x, es, gs, cs, ms, integral, ref_t0,
     return pos, 0, n_steps
 
 
+def _pedal_scales_n(ps, sp) -> tuple[float, float]:
+    """The pedals' full scales [N at the tyres]: the traction motors' largest drive torque through
+    the reduction, the vehicle's weight (:mod:`hdhils.control.pedals`)."""
+    p = sp.drive
+    return full_drive_force_n(ps, p.ratio[0], p.tm_eff[0] * p.diff_eff, 1.0, 1.0, sp.motor_num), ps["ms"] * ps["g"]
+
+
+def pedal_scales_n(ps) -> tuple[float, float]:
+    """(accelerator 100 %, brake 100 %) of dot-sequential commands as forces at the tyres [N]."""
+    return _pedal_scales_n(ps, S.compile_series(ps))
+
+
 def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | None = None,
              log_rate_hz: float = 10.0, chunk_s: float = CHUNK_S, ress: str = "battery",
              capacitor_soc: str = "voltage", motor_switches: dict | None = None, engine_switches: dict | None = None,
-             driver_commands=None, driver_options: dict | None = None, progress=None) -> Run:
+             driver_commands=None, driver_options: dict | None = None, ecu_constants: dict | None = None,
+             progress=None) -> Run:
     """Follow the speed trace (and the road's ``grade_pct``, the ``koubai`` input, on the same time
     base) with the reference ECU and the driver model (``driver_options``: its ``response_s`` and
     ``preview_s``, :func:`hdhils.control.driver.driver_params`). A trace that starts above 0 km/h starts
     rolling at that speed. ``motor_switches``, ``engine_switches``: as for the parallel model
     (:func:`hdhils.plant.motor_control.motor_control`, :func:`hdhils.plant.engine.compile_engine`);
     ``driver_commands``: the pedals in place of the driver model (as for the parallel model, no gear
-    or clutch). ``progress(fraction)`` is called after every chunk."""
-    sp = S.compile_series(ps, ress=ress, capacitor_soc=capacitor_soc)
+    or clutch). ``ecu_constants``: the reference ECU's constants in place of its defaults, and
+    ``generator_inertia`` (:mod:`hdhils.control.ecu_constants`). ``progress(fraction)`` is called
+    after every chunk."""
+    sp = S.compile_series(ps, ress=ress, capacitor_soc=capacitor_soc,
+                          generator_inertia=bool((ecu_constants or {}).get("generator_inertia", False)))
     p = sp.drive
     trace = checked_trace(p.dt, ref_time_s, ref_speed_kmh, grade_pct, log_rate_hz)
-    e, m, q = compile_engine(ps, **(engine_switches or {})), compile_motor_limits(ps), series_ecu_params(ps)
+    e, m, q = compile_engine(ps, **(engine_switches or {})), compile_motor_limits(ps), applied(series_ecu_params(ps), ecu_constants)
     mc, ms = motor_control(ps, **(motor_switches or {})), motor_control_state()
     ratio = p.ratio[0]
     mass_eq = (p.j_wheel + p.j_diff + p.gear_j[0] * p.nf ** 2 + p.j_input * ratio ** 2) / p.rd ** 2
@@ -111,8 +128,7 @@ def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | 
     check_initial_soc(soc)
     es, integral = engine_state(e), np.zeros(1)
     gs, cs = np.zeros(N_GENERATOR_STATE), series_ecu_state()
-    pd = pedal_inputs(driver_commands, full_drive_force_n(ps, ratio, p.tm_eff[0] * p.diff_eff, 1.0, 1.0, sp.motor_num),
-                      ps["ms"] * ps["g"])
+    pd = pedal_inputs(driver_commands, *_pedal_scales_n(ps, sp))
     x = S.series_initial_state(sp, soc, trace.speed_kmh[0], trace.grade_pct[0])
     log = trace.new_log(len(CHANNELS))
     S.initial_outputs(log[0], sp, x)

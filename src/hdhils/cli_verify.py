@@ -1,0 +1,58 @@
+"""``hdhils verify``: the HILS verification against the actual vehicle (Ch.5). Exit 0 when every
+criterion and prerequisite holds, 3 when one does not, 1 on a user error (nothing written)."""
+from __future__ import annotations
+
+from hdhils.cli import POSITIVE, _check_ecu, channel_map, finish_procedure, vehicle_inputs, vehicle_name
+from hdhils.fileio import check_outputs
+
+
+def cmd_verify(args) -> int:
+    from hdhils.params import load
+    from hdhils.procedures import verification as vf
+    from hdhils.progress import Progress
+    from hdhils.report.verification import build_report, table_text
+
+    check_outputs([args.json], [args.report])
+    ps = load(args.vehicle)
+    _check_ecu(ps, args.ecu)
+    names = channel_map(args.channels, vf.NAMES)
+    one_heap = vf.read_measured(args.one_heap, ps, names)
+    full = vf.read_measured(args.full, ps, names)
+    hils = {key: vf.read_hils(path, ps.model) if path else None
+            for key, path in (("hils_one_heap", args.hils_one_heap), ("hils_full", args.hils_full))}
+    vf.check_records(one_heap, full, hils["hils_one_heap"], hils["hils_full"])  # refused before the runs
+    with Progress().stage("comparing" if any(hils.values()) else "running the HILS side of both test conditions"):
+        result = vf.verify(ps, one_heap, full, **hils, reference_speed=args.reference_speed, purpose=args.purpose,
+                           omit_shifts=args.omit_shifts, nominal_v=args.nominal_voltage)
+    inputs = vehicle_inputs(args.vehicle, (args.one_heap, args.full, args.hils_one_heap, args.hils_full))
+    return finish_procedure(args, result, table_text(result), {},
+                            lambda: build_report(result, inputs, vehicle_name(args.vehicle)))
+
+
+def add_commands(sub) -> None:
+    from hdhils.cli import ECU_OPTION
+
+    p = sub.add_parser("verify", help="verify the HILS system against the actual vehicle: one heap and entire JE05 "
+                                      "(Ch.5); exit 3 if a criterion fails")
+    p.add_argument("vehicle", nargs="?", default="parallel",
+                   help="'parallel', 'series' (embedded) or a parameter file: the same parameters as the vehicle "
+                        "test's (§5-1)")
+    p.add_argument("--one-heap", required=True, metavar="MEASURED_1",
+                   help="the vehicle test of JE05's 1st to 121st second (§4-2 (1)): CSV, Parquet or MDF4, every "
+                        "0.2 s or faster")
+    p.add_argument("--full", required=True, metavar="MEASURED_2", help="the vehicle test of the entire JE05 (§4-2 (2))")
+    p.add_argument("--hils-one-heap", metavar="RESULT_1", help="your HILS's run of the one heap (hdhils simulate's "
+                                                               "channel names); default: hdhils runs its model")
+    p.add_argument("--hils-full", metavar="RESULT_2", help="your HILS's run of the entire JE05")
+    p.add_argument("--reference-speed", choices=["measured", "je05"], default="measured",
+                   help="the speed the driver model follows on the entire JE05 (§5-2 (2); default: measured)")
+    p.add_argument("--purpose", choices=["fuel", "emission"], default="fuel",
+                   help="the test the HILS serves: the engine torque r² is judged for 'emission' only (§6-2-4)")
+    p.add_argument("--omit-shifts", action="store_true",
+                   help="leave out the gear changes and 1 s before and after (§6-1, §6-2-1)")
+    p.add_argument("--channels", metavar="NAME=COLUMN,...", help="the records' names for time_s, speed_kmh, ...")
+    p.add_argument("--nominal-voltage", type=POSITIVE, help="V_nominal [V] for dE (§6-2-3; default as in Ch.3)")
+    p.add_argument(*ECU_OPTION[0], **ECU_OPTION[1])
+    p.add_argument("--json", metavar="OUT.json", help="write the results as JSON")
+    p.add_argument("--report", metavar="DIR", help="write an HTML report with plots and a manifest")
+    p.set_defaults(func=cmd_verify)

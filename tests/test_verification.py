@@ -1,0 +1,231 @@
+"""HILS verification against the actual vehicle (Ch.5): ``hdhils verify`` on the example vehicle
+test, on records whose verdicts are known, and on bad input."""
+import json
+
+import numpy as np
+import pytest
+
+from conftest import ROOT
+from hdhils.csvio import columns_csv
+from hdhils.params import reference
+from hdhils.procedures import verification as vf
+from hdhils.records import read_record
+from test_cli import assert_user_error, hdhils
+
+EXAMPLE = ROOT / "examples" / "verification"
+ONE_HEAP, FULL = EXAMPLE / "one_heap.csv", EXAMPLE / "full.csv"
+
+
+def as_hils(path, out, model="parallel", torque_scale=1.0, shift_s=0.0, stride=1, from_zero=False):
+    """A measured record written as a HILS run in hdhils simulate's names (the record read at
+    t - ``shift_s``: a HILS that leads the record by that), every ``stride``-th sample; its clock
+    from 0 s with ``from_zero``."""
+    r = read_record(path)
+    t = r.time_s[::stride]
+    columns = {theirs: np.interp(t + shift_s, r.time_s, r.columns[ours])
+               for ours, theirs in vf.HILS_NAMES[model].items()}
+    columns[vf.HILS_NAMES[model]["engine_torque_nm"]] *= torque_scale
+    out.write_text(columns_csv("time_s", t - t[0] if from_zero else t, columns, ".3f"))
+    return out
+
+
+@pytest.fixture(scope="module")
+def example(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("verify")
+    out, report = folder / "v.json", folder / "report"
+    r = hdhils("verify", "--one-heap", ONE_HEAP, "--full", FULL, "--json", out, "--report", report)
+    return r, json.loads(out.read_text()), report
+
+
+def test_the_example_meets_the_criteria_but_hdhils_model_is_not_a_hils(example):
+    """The example vehicle (the embedded set with 8 Nm more accessory load, a 0.2 s sensor lag and
+    noise) against hdhils's own runs: every criterion of §6-1 and §6-2 holds, the lag is found;
+    the HILS side is hdhils's SILS model, so the verdict is not PASS."""
+    r, doc, report = example
+    assert r.returncode == 3, r.stderr
+    assert "overall: NOT VALID FOR APPROVAL (Ch.5 §6-1, §6-2 met; not met: HILS side not shown)" in r.stdout
+    assert doc["criteria_met"] is True and doc["pass"] is False
+    assert doc["one_heap"]["lag_s"] == pytest.approx(0.2) and doc["one_heap"]["pass"] is True
+    assert set(doc["one_heap"]["items"]) == {"vehicle_speed", "engine_speed", "motor_torque", "motor_output",
+                                             "engine_torque", "engine_output", "storage_output"}
+    assert all(i["r2"] > 0.95 for i in doc["one_heap"]["items"].values())
+    full = doc["full"]
+    assert full["items"]["vehicle_speed"]["r2"] > 0.999 and full["items"]["engine_torque"]["judged"] is False
+    assert 0.97 <= full["work_ratio"] and full["fe_ratio"] <= 1.03 and full["balance"] < 0.003
+    assert full["fe_ratio"] == pytest.approx(full["fe_hils_km_per_l"] / full["fe_vehicle_km_per_l"])
+    manifest = json.loads((report / "manifest.json").read_text())
+    assert manifest["criteria_met"] is True and str(FULL) in manifest["inputs"]
+    assert "Ch.5 §6-2-3" in (report / "index.html").read_text()
+
+
+def test_for_the_emission_test_the_engine_torque_is_judged(tmp_path):
+    out = tmp_path / "e.json"
+    r = hdhils("verify", "--one-heap", ONE_HEAP, "--full", FULL, "--purpose", "emission", "--json", out)
+    doc = json.loads(out.read_text())
+    torque = doc["full"]["items"]["engine_torque"]
+    assert torque["judged"] is True and torque["r2"] < 0.88  # the driver model on a lagged, noisy speed
+    assert r.returncode == 3 and "overall: FAIL" in r.stdout and doc["full"]["pass"] is False
+
+
+def test_a_hils_that_is_the_record_itself_passes(tmp_path):
+    """Given HILS runs equal to the records (§6: r² 1, ratios 1, no lag): PASS, exit 0. The one
+    heap's run starts at 0 s, its record at JE05's 1 s: placed on the record's clock."""
+    one, full = as_hils(ONE_HEAP, tmp_path / "h1.csv", from_zero=True), as_hils(FULL, tmp_path / "h2.csv")
+    out = tmp_path / "same.json"
+    r = hdhils("verify", "--one-heap", ONE_HEAP, "--full", FULL, "--hils-one-heap", one, "--hils-full", full,
+               "--purpose", "emission", "--json", out)
+    doc = json.loads(out.read_text())
+    assert r.returncode == 0 and "overall: PASS" in r.stdout, r.stdout + r.stderr
+    assert all(i["r2"] == pytest.approx(1.0, abs=1e-6) for c in ("one_heap", "full") for i in doc[c]["items"].values())
+    assert doc["full"]["work_ratio"] == pytest.approx(1.0, abs=1e-4) and doc["full"]["balance"] < 1e-5
+    assert doc["one_heap"]["lag_s"] == 0.0 and doc["prerequisites"][0]["status"] == "pass"
+
+
+def test_known_scale_and_lag_give_the_known_verdict(tmp_path):
+    """A HILS whose engine torque is 0.9 of the vehicle's: W ratio 0.9 < 0.97 fails, r² unchanged;
+    a HILS that leads the record by 0.6 s: the lag is found."""
+    one = as_hils(ONE_HEAP, tmp_path / "h1.csv", shift_s=0.6)
+    full = as_hils(FULL, tmp_path / "h2.csv", torque_scale=0.9)
+    out = tmp_path / "k.json"
+    r = hdhils("verify", "--one-heap", ONE_HEAP, "--full", FULL, "--hils-one-heap", one, "--hils-full", full,
+               "--json", out)
+    doc = json.loads(out.read_text())
+    assert r.returncode == 3 and doc["full"]["work_ratio_pass"] is False
+    assert doc["full"]["work_ratio"] == pytest.approx(0.9, abs=0.005)
+    assert doc["full"]["items"]["engine_torque"]["r2"] == pytest.approx(1.0, abs=1e-6)
+    assert doc["one_heap"]["lag_s"] == pytest.approx(0.6) and doc["one_heap"]["pass"] is True
+
+
+def test_omitting_the_gear_changes(tmp_path):
+    out = tmp_path / "o.json"
+    hdhils("verify", "--one-heap", ONE_HEAP, "--full", FULL, "--omit-shifts", "--json", out)
+    doc = json.loads(out.read_text())
+    assert doc["one_heap"]["omitted_points"] > 50 and doc["full"]["omitted_points"] > 500
+
+
+def test_engine_torque_from_the_map_when_not_measured(tmp_path):
+    """§6-2-2 (1): without engine_torque_nm, the torque map at the measured speed and command."""
+    ps = reference("parallel")
+    r = read_record(ONE_HEAP)
+    columns = {k: v for k, v in r.columns.items() if k != "engine_torque_nm"}
+    columns["engine_command_pct"] = np.full(r.time_s.size, 50.0)
+    path = tmp_path / "cmd.csv"
+    path.write_text(columns_csv("time_s", r.time_s, columns, ".2f"))
+    side = vf.read_measured(path, ps)
+    from hdhils.maps import Table
+
+    expected = Table.from_parameters(ps, "eg_tq_map")(columns["engine_speed_rpm"], columns["engine_command_pct"])
+    assert np.array_equal(side.columns["engine_torque_nm"], expected)
+    assert "§6-2-2 (1)" in side.notes[0]
+
+
+def _record(tmp_path, drop=(), extra=None, stride=1, until=None, name="m.csv"):
+    r = read_record(ONE_HEAP)
+    keep = slice(None, until, stride)
+    columns = {k: v[keep] for k, v in r.columns.items() if k not in drop}
+    columns.update({k: v[keep] for k, v in (extra or {}).items()})
+    path = tmp_path / name
+    path.write_text(columns_csv("time_s", r.time_s[keep], columns, ".2f"))
+    return path
+
+
+@pytest.mark.parametrize("case", ["missing", "period", "short", "gear", "series gear", "one hils", "channels"])
+def test_bad_input_is_one_line_exit_1_and_nothing_written(tmp_path, case):
+    n = read_record(ONE_HEAP).time_s.size
+    model, full = [], FULL
+    if case == "missing":
+        one, words = _record(tmp_path, drop=("motor_torque_nm",)), ("m.csv:1: no motor_torque_nm column",)
+    elif case == "period":
+        one, words = _record(tmp_path, stride=15), ("sampled every 0.3 s; expected 0.2 s or less (Ch.5 §4-3)",)
+    elif case == "short":
+        one, words = _record(tmp_path, until=3000), ("m.csv: the record covers 1-60.98 s; expected the one heap",)
+    elif case == "gear":
+        gear = read_record(ONE_HEAP).columns["gear"].copy()
+        gear[7] = 11.0
+        one = _record(tmp_path, extra={"gear": gear})
+        words = ("m.csv:9: column 'gear': gear 11 is not one of the vehicle's",)
+    elif case == "series gear":
+        model, one, words = ["series"], ONE_HEAP, ("one_heap.csv:1: column 'gear': a series HEV has no gears",)
+    elif case == "one hils":
+        one = ONE_HEAP
+        words = ("--hils-one-heap and --hils-full: give both",)
+        full = FULL
+        model = ["--hils-full", as_hils(FULL, tmp_path / "h2.csv", stride=10)]
+    else:
+        one, words = ONE_HEAP, ("--channels: expected NAME=COLUMN with NAME one of time_s",)
+        model = ["--channels", "rpm=Ne"]
+    assert n > 0
+    out, report = tmp_path / "never.json", tmp_path / "never"
+    result = hdhils("verify", *model, "--one-heap", one, "--full", full, "--json", out, "--report", report)
+    assert_user_error(result, *words)
+    assert not out.exists() and not report.exists()
+
+
+def test_a_record_that_is_the_models_own_run_verifies_with_r2_near_1(tmp_path):
+    """The series model's own runs as the vehicle test (pedals from its driver's demand, 50 Hz for
+    the one heap, 5 Hz for the entire JE05, which the driver model follows on JE05's own speed):
+    every r² above 0.9999 but the entire JE05's engine torque, 0.9972 (the 5 Hz record read
+    linearly at the HILS side's 10 Hz points across the torque's steps); the ratios within 0.2 %.
+    (On the 5 Hz measured speed the driver's demand differs a little and the engine starts at
+    other times: engine speed r² 0.989.)"""
+    from hdhils.cycles import load_cycle
+    from hdhils.sim import pedal_scales_n, simulator
+
+    ps = reference("series")
+    je05 = load_cycle("je05")
+    paths = {}
+    for name, keep, rate in (("one", (je05.time_s >= 1) & (je05.time_s <= 121), 50.0), ("full", je05.time_s >= 0, 5.0)):
+        t, v = je05.time_s[keep], je05.speed_kmh[keep]
+        run = simulator("series")(ps, t - t[0], v, log_rate_hz=rate)
+        full_drive_n, full_brake_n = pedal_scales_n(ps)
+        force = run.channels["driver_force_N"]
+        columns = {ours: run.channels[theirs] for ours, theirs in vf.HILS_NAMES["series"].items()}
+        columns.update(accelerator_pct=np.clip(force / full_drive_n * 100, 0, 100) + 0.0,
+                       brake_pct=np.clip(-force / full_brake_n * 100, 0, 100) + 0.0)
+        paths[name] = tmp_path / f"{name}.csv"
+        paths[name].write_text(columns_csv("time_s", run.time_s + t[0], columns, ".2f"))
+    result = vf.verify(ps, vf.read_measured(paths["one"], ps), vf.read_measured(paths["full"], ps), purpose="emission",
+                       reference_speed="je05")
+    doc = result.to_json()
+    r2 = {(c, k): i["r2"] for c in ("one_heap", "full") for k, i in doc[c]["items"].items()}
+    assert r2.pop(("full", "engine_torque")) > 0.995 and all(v > 0.9999 for v in r2.values()), r2
+    # the ratios: trapezoids over 10 Hz (HILS) and 5 Hz (record) samples of the same run, 0.1 % apart
+    assert doc["full"]["work_ratio"] == pytest.approx(1.0, abs=2e-3) and doc["full"]["fe_ratio"] == pytest.approx(
+        1.0, abs=1e-3)
+    assert doc["one_heap"]["lag_s"] == 0.0 and result.criteria_met and not result.passed  # the HILS side: hdhils's
+
+
+def test_a_verification_shows_the_prerequisite_of_chapters_3_and_4(tmp_path, example):
+    """Ch.3 §3-2, Ch.4 §8-1-2 by the JSON of hdhils verify: PASS only from a passed verification
+    of a HILS of one's own, for the emission test only with --purpose emission (§6-2-4)."""
+    from hdhils.errors import HdhilsError
+    from hdhils.procedures.prerequisites import hils_verification
+
+    one, full = as_hils(ONE_HEAP, tmp_path / "h1.csv"), as_hils(FULL, tmp_path / "h2.csv")
+    docs = {}
+    for purpose in ("fuel", "emission"):
+        docs[purpose] = tmp_path / f"{purpose}.json"
+        hdhils("verify", "--one-heap", ONE_HEAP, "--full", FULL, "--hils-one-heap", one, "--hils-full", full,
+               "--purpose", purpose, "--json", docs[purpose])
+    assert hils_verification(verification_file=docs["fuel"], model="parallel").status == "pass"
+    assert hils_verification("Ch.4 §8-1-2", docs["emission"], "parallel", "emission").status == "pass"
+    shown = hils_verification("Ch.4 §8-1-2", docs["fuel"], "parallel", "emission")
+    assert shown.status == "not shown" and "--purpose emission" in shown.evidence
+    _, _, report = example  # the criteria met on hdhils's own runs: not shown
+    own = tmp_path / "own.json"
+    hdhils("verify", "--one-heap", ONE_HEAP, "--full", FULL, "--json", own)
+    assert hils_verification(verification_file=own, model="parallel").status == "not shown"
+    low = tmp_path / "low.json"
+    hdhils("verify", "--one-heap", ONE_HEAP, "--full", FULL, "--hils-one-heap", one, "--hils-full",
+           as_hils(FULL, tmp_path / "h3.csv", torque_scale=0.9), "--json", low)
+    assert hils_verification(verification_file=low, model="parallel").status == "FAIL"
+    with pytest.raises(HdhilsError, match="a verification of a parallel vehicle; expected a series one"):
+        hils_verification(verification_file=docs["fuel"], model="series")
+    not_ours = tmp_path / "other.json"
+    not_ours.write_text('{"pass": true}')
+    with pytest.raises(HdhilsError, match="other.json: expected the JSON that 'hdhils verify --json' writes"):
+        hils_verification(verification_file=not_ours)
+    # refused before the work, one line, exit 1
+    assert_user_error(hdhils("fuel-economy", "--verification", not_ours, "--json", tmp_path / "x.json"),
+                      "other.json: expected the JSON")
+    assert not (tmp_path / "x.json").exists()
