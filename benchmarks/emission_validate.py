@@ -17,7 +17,7 @@ and prints the best of ``--repeat`` runs of each as JSON. Targets of the Chapter
 cores: ``wall_s`` <= 1 s warm, ``emission_cycle_s`` <= 10 s warm.
 
 Measured here (2 cores, 2026-12-16, a machine whose speed varies by ~40 % between runs):
-emission_cycle_s 7.4-8.6 s, wall_s 0.67-0.8 s, wall_mdf4_s 2.0-2.3 s, validate_call_s 0.03-0.05 s.
+emission_cycle_s 4.6-8.6 s, wall_s 0.48-0.8 s, wall_mdf4_s 1.1-2.3 s, validate_call_s 0.02-0.05 s.
 """
 import argparse
 import json

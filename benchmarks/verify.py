@@ -9,7 +9,7 @@ driven by the record's pedals, gear and clutch; the entire JE05 by the driver mo
 measured speed), the lag searched, every item and ratio computed. The best of ``--repeat`` runs,
 as JSON. Target of the Chapter 5 issue on two cores: <= 10 s warm.
 
-Measured here (2 cores, 2026-12-16): 4.7-5.8 s.
+Measured here (2 cores, 2026-12-16, the machine's speed varying by ~40 %): 3.5-5.8 s.
 """
 import argparse
 import json
