@@ -229,3 +229,18 @@ def test_a_verification_shows_the_prerequisite_of_chapters_3_and_4(tmp_path, exa
     assert_user_error(hdhils("fuel-economy", "--verification", not_ours, "--json", tmp_path / "x.json"),
                       "other.json: expected the JSON")
     assert not (tmp_path / "x.json").exists()
+
+
+def test_a_gear_mismatch_fails_the_one_heap(tmp_path):
+    """The one heap's record with every gear one position up (6th the highest): hdhils's HILS side,
+    driven in those gears by the same pedals, no longer matches the vehicle: engine speed r² 0.82,
+    motor torque 0.39 (this version), the one heap fails; vehicle speed still follows (0.99)."""
+    r = read_record(ONE_HEAP)
+    columns = dict(r.columns, gear=np.minimum(r.columns["gear"] + 1, 6))
+    wrong = tmp_path / "wrong_gears.csv"
+    wrong.write_text(columns_csv("time_s", r.time_s, columns, ".2f"))
+    out = tmp_path / "g.json"
+    assert hdhils("verify", "--one-heap", wrong, "--full", FULL, "--json", out).returncode == 3
+    items = json.loads(out.read_text())["one_heap"]["items"]
+    assert items["vehicle_speed"]["pass"] and not items["engine_speed"]["pass"]
+    assert not items["motor_torque"]["pass"] and not items["storage_output"]["pass"]
