@@ -72,3 +72,17 @@ def test_channels_on_another_raster_are_named_not_resampled(tmp_path):
     assert list(record.columns) == ["engine_speed_rpm", "x"] and record.elsewhere == ("engine_torque_nm",)
     with pytest.raises(HdhilsError, match=r"channel 'engine_torque_nm' \(torque\) is sampled on another time raster"):
         record.column("torque", ["engine_torque_nm"])
+
+
+def test_convert_between_the_formats(runs, tmp_path):
+    """hdhils convert: MDF4 -> CSV -> Parquet -> MDF4 keeps every channel (CSV: 6 digits)."""
+    csv, parquet, back = tmp_path / "r.csv", tmp_path / "r.parquet", tmp_path / "r.mf4"
+    r = hdhils("convert", runs[".mf4"], "-o", csv)
+    assert r.returncode == 0 and "rows" in r.stdout, r.stderr
+    assert hdhils("convert", csv, "-o", parquet).returncode == 0
+    assert hdhils("convert", parquet, "-o", back).returncode == 0
+    a, b = read_record(runs[".mf4"]), read_record(back)
+    assert list(a.columns) == list(b.columns)
+    assert all(np.allclose(a.columns[k], b.columns[k], rtol=1e-5, atol=1e-9) for k in a.columns)
+    assert_user_error(hdhils("convert", runs[".mf4"], "-o", tmp_path / "r.xlsx"), "expected a .csv, .parquet or .mf4")
+    assert_user_error(hdhils("convert", back, "-o", back), "the output is the input")

@@ -125,6 +125,24 @@ def cmd_hermite(args) -> int:
     return 0
 
 
+def cmd_convert(args) -> int:
+    """A logged or measured record from one format to another (CSV, Parquet, MDF4): the time and
+    every numeric column on it; an MDF file's channels on other rasters are named and left out."""
+    from hdhils.csvio import check_columns_output, columns_file
+    from hdhils.records import read_record
+
+    out = Path(args.output)
+    check_columns_output(out)
+    check_outputs([out])
+    if out.resolve() == Path(args.input).resolve():
+        raise HdhilsError(f"{out}: the output is the input; expected another file")
+    record = read_record(args.input, time_names=(args.time_column,))
+    write_files_atomically({out: columns_file(out, record.time_s, record.columns, {"hdhils_converted_from": args.input})})
+    left = f"; left out, on other time rasters: {', '.join(record.elsewhere)}" if record.elsewhere else ""
+    print(f"wrote {out}: {record.time_s.size} rows, {len(record.columns)} columns{left}")
+    return 0
+
+
 def cmd_signals(args) -> int:
     from hdhils.sim.signals import signals
 
@@ -756,6 +774,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--vehicle-speed-col", help="vehicle speed column [km/h] for the distance")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_fuel_calc)
+
+    p = sub.add_parser("convert", help="a run or measured record from CSV, Parquet or MDF4 into another of them")
+    p.add_argument("input", help="the record: .csv, .parquet or .mf4")
+    p.add_argument("-o", "--output", required=True, help="the file to write: .csv, .parquet or .mf4")
+    p.add_argument("--time-column", default="time_s", help="the input's time column (CSV, Parquet; default time_s)")
+    p.set_defaults(func=cmd_convert)
 
     p = sub.add_parser("signals", help="the models' input and output signals (Ch.1 §9, Tables 2 and 3)")
     p.add_argument("model", choices=["parallel", "series"])

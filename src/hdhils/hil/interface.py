@@ -1,0 +1,262 @@
+"""The interface conversion model (Kokujikan No. 281, Ch.1 §9: "level tuning of the signal and the
+fail release correspondence ... by using a unique interface conversion model"): a TOML file that
+binds the signals of a DBC (read with cantools) to the ports of Table 2 / Table 3.
+
+    model = "parallel"
+    dbc = "vehicle.dbc"            # beside this file; "default": hdhils's (hdhils.hil.defaults)
+
+    [messages.HILS_Driver]
+    period_ms = 10                 # how often the HILS sends it (to_ecu) or expects it (from_ecu)
+
+    [[to_ecu]]                     # model -> ECU: a Table 2 / 3 output, or the driver model's
+    port = "Speed_Out"             #   accelerator_pct, brake_pct, v_ref_kmh
+    signal = "VehicleSpeed"        # bus value = (model value - offset) / scale
+    scale = 1.0
+    offset = 0.0
+
+    [[from_ecu]]                   # ECU -> model: a Table 2 / 3 input
+    port = "ACCkaido"
+    signal = "ThrottleCmd"         # model value = scale x bus value + offset
+    min = 0.0                      # beyond the limits: fail release
+    max = 100.0
+    default = 0.0                  # the safe value, or "hold" (the last valid one; "initial" before any)
+    timeout_ms = 50                # no frame for longer: fail release
+
+Fail release (:class:`CommandState`): a command whose message is missing beyond its timeout, whose
+value is outside its limits or whose frame cannot be decoded takes its safe default; each onset
+and each recovery is an event (time, port, signal, cause), and a run with any event is invalid.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from hdhils.errors import HdhilsError
+
+DRIVER_PORTS = ("accelerator_pct", "brake_pct", "v_ref_kmh")  # the driver model's: Table 2 / 3 have none
+HOLD = "hold"
+
+
+@dataclass(frozen=True)
+class Binding:
+    port: str
+    signal: str
+    message: str
+    scale: float = 1.0
+    offset: float = 0.0
+    minimum: float = -math.inf
+    maximum: float = math.inf
+    default: float | str = 0.0  # a number, or HOLD
+    initial: float = 0.0  # with HOLD: before any valid value
+    timeout_s: float = math.inf
+
+
+@dataclass(frozen=True)
+class Interface:
+    model: str
+    source: str
+    database: object  # cantools.database.can.Database
+    to_ecu: tuple[Binding, ...]
+    from_ecu: tuple[Binding, ...]
+    periods_s: dict  # message name -> period
+
+    def messages(self, direction: str) -> list[str]:
+        bindings = self.to_ecu if direction == "to_ecu" else self.from_ecu
+        return list(dict.fromkeys(b.message for b in bindings))
+
+    def encode(self, values: dict) -> list[tuple[int, bytes]]:
+        """The model -> ECU frames (frame id, data) for the model's ``values`` by port; a value
+        beyond its DBC signal's range is sent at the range's end."""
+        frames = []
+        for name in self.messages("to_ecu"):
+            message = self.database.get_message_by_name(name)
+            bus = {}
+            for b in (b for b in self.to_ecu if b.message == name):
+                if b.port not in values:
+                    raise HdhilsError(f"{self.source}: port {b.port!r} (signal {b.signal}): the model gave no value")
+                signal = message.get_signal_by_name(b.signal)
+                value = (float(values[b.port]) - b.offset) / b.scale
+                low = -math.inf if signal.minimum is None else signal.minimum
+                high = math.inf if signal.maximum is None else signal.maximum
+                bus[b.signal] = min(max(value, low), high)
+            for signal in message.signals:  # signals of the message no port is bound to: 0
+                bus.setdefault(signal.name, 0)
+            frames.append((message.frame_id, message.encode(bus, strict=False)))
+        return frames
+
+
+def _number(where: str, key: str, value, default=None):
+    if value is None:
+        return default
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise HdhilsError(f"{where}: {key}: expected a finite number, found {value!r}")
+    return float(value)
+
+
+def load_interface(path) -> Interface:
+    """The interface of a TOML file and the DBC it names, checked against the model's ports."""
+    import tomllib
+
+    from hdhils.fileio import read_text
+
+    path = Path(path)
+    try:
+        doc = tomllib.loads(read_text(path, "TOML"))
+    except tomllib.TOMLDecodeError as e:
+        raise HdhilsError(f"{path}: expected TOML, {e}") from None
+    model = doc.get("model")
+    if model not in ("parallel", "series"):
+        raise HdhilsError(f"{path}: model: expected 'parallel' or 'series', found {model!r}")
+    dbc = doc.get("dbc", "default")
+    return parse_interface(doc, str(path), _database(model, dbc, path))
+
+
+def default_interface(model: str) -> Interface:
+    """hdhils's default interface of ``model`` (:mod:`hdhils.hil.defaults`)."""
+    import tomllib
+
+    from hdhils.hil.defaults import default_database, default_toml
+
+    return parse_interface(tomllib.loads(default_toml(model)), f"the default {model} interface",
+                           default_database(model))
+
+
+def _database(model: str, dbc: str, path: Path):
+    import cantools
+
+    if dbc == "default":
+        from hdhils.hil.defaults import default_database
+
+        return default_database(model)
+    file = path.parent / dbc
+    try:
+        return cantools.database.load_file(str(file), database_format="dbc")
+    except FileNotFoundError:
+        raise HdhilsError(f"{path}: dbc: {file} does not exist") from None
+    except Exception as e:  # cantools raises its parser's own errors, all user mistakes in the file
+        raise HdhilsError(f"{file}: expected a DBC file, {str(e).splitlines()[0]}") from None
+
+
+def parse_interface(doc: dict, source: str, database) -> Interface:
+    from hdhils.sim.signals import signals
+
+    model = doc["model"]
+    ports = {(s.key, s.direction) for s in signals(model)}
+    signal_message = {s.name: m.name for m in database.messages for s in m.signals}
+    periods = {}
+    for name, table in (doc.get("messages") or {}).items():
+        if name not in {m.name for m in database.messages}:
+            raise HdhilsError(f"{source}: messages.{name}: no such message in the DBC")
+        periods[name] = _number(f"{source}: messages.{name}", "period_ms", table.get("period_ms"), 10.0) / 1000.0
+    out = {}
+    for direction, kind in (("to_ecu", "output"), ("from_ecu", "input")):
+        bindings = []
+        for k, entry in enumerate(doc.get(direction) or []):
+            where = f"{source}: {direction}[{k}]"
+            port, signal = entry.get("port"), entry.get("signal")
+            allowed = (port, kind) in ports or (direction == "to_ecu" and port in DRIVER_PORTS)
+            if not allowed:
+                raise HdhilsError(f"{where}: port {port!r} is not an {kind} of the {model} model (hdhils signals "
+                                  f"{model})" + (" or a driver port (" + ", ".join(DRIVER_PORTS) + ")"
+                                                 if direction == "to_ecu" else ""))
+            if signal not in signal_message:
+                raise HdhilsError(f"{where}: signal {signal!r} is not in the DBC")
+            scale = _number(where, "scale", entry.get("scale"), 1.0)
+            if scale == 0.0:
+                raise HdhilsError(f"{where}: scale: expected a number other than 0, found 0")
+            default = entry.get("default", 0.0)
+            if default != HOLD:
+                default = _number(where, "default", default)
+            binding = Binding(port, signal, signal_message[signal], scale, _number(where, "offset", entry.get("offset"),
+                                                                                    0.0),
+                              _number(where, "min", entry.get("min"), -math.inf),
+                              _number(where, "max", entry.get("max"), math.inf), default,
+                              _number(where, "initial", entry.get("initial"), 0.0),
+                              _number(where, "timeout_ms", entry.get("timeout_ms"), math.inf) / 1000.0)
+            if binding.minimum > binding.maximum:
+                raise HdhilsError(f"{where}: min {binding.minimum:g} is above max {binding.maximum:g}")
+            if default != HOLD and not binding.minimum <= default <= binding.maximum:
+                raise HdhilsError(f"{where}: default {default:g} is outside min-max")
+            bindings.append(binding)
+        out[direction] = tuple(bindings)
+    both = {b.message for b in out["to_ecu"]} & {b.message for b in out["from_ecu"]}
+    if both:
+        raise HdhilsError(f"{source}: message {sorted(both)[0]} carries signals both ways; expected one direction")
+    return Interface(model, source, database, out["to_ecu"], out["from_ecu"],
+                     {m: periods.get(m, 0.01) for m in [b.message for b in out["to_ecu"] + out["from_ecu"]]})
+
+
+@dataclass(frozen=True)
+class Event:
+    time_s: float
+    port: str
+    signal: str
+    cause: str  # "timeout", "out of limits", "undecodable frame", or "recovered"
+
+    def to_json(self) -> dict:
+        return {"time_s": self.time_s, "port": self.port, "signal": self.signal, "cause": self.cause}
+
+
+@dataclass
+class CommandState:
+    """The ECU's newest commands and their fail release."""
+    interface: Interface
+    started_s: float = 0.0  # before a message's first frame its timeout counts from here
+    received: dict = field(default_factory=dict)  # message name -> (time, decoded signals)
+    last_valid: dict = field(default_factory=dict)  # port -> value
+    failed: dict = field(default_factory=dict)  # port -> cause, while failed
+    events: list = field(default_factory=list)
+    undecodable: dict = field(default_factory=dict)  # message name -> time of its last bad frame
+
+    @property
+    def valid(self) -> bool:
+        """No command has been released to its default (a run is invalid after the first)."""
+        return not self.events
+
+    def receive(self, frame_id: int, data: bytes, time_s: float) -> None:
+        """A frame from the bus; frames of other ids are ignored."""
+        try:
+            message = self.interface.database.get_message_by_frame_id(frame_id)
+        except KeyError:
+            return
+        if message.name not in self.interface.messages("from_ecu"):
+            return
+        try:
+            decoded = message.decode(bytes(data), decode_choices=False)
+        except Exception:  # cantools' decode errors (wrong length, bad multiplexer): a frame that cannot be read
+            self.undecodable[message.name] = time_s
+            return
+        self.undecodable.pop(message.name, None)
+        self.received[message.name] = (time_s, decoded)
+
+    def commands(self, time_s: float) -> dict:
+        """Every command port's value at ``time_s``: the newest valid, or its safe default."""
+        out = {}
+        for b in self.interface.from_ecu:
+            cause, value = self._check(b, time_s)
+            if cause is None:
+                self.last_valid[b.port] = value
+                if b.port in self.failed:
+                    del self.failed[b.port]
+                    self.events.append(Event(time_s, b.port, b.signal, "recovered"))
+            else:
+                if cause != "waiting" and self.failed.get(b.port) != cause:
+                    self.failed[b.port] = cause
+                    self.events.append(Event(time_s, b.port, b.signal, cause))
+                value = self.last_valid.get(b.port, b.initial) if b.default == HOLD else b.default
+            out[b.port] = value
+        return out
+
+    def _check(self, b: Binding, time_s: float):
+        if b.message in self.undecodable:
+            return "undecodable frame", None
+        got = self.received.get(b.message)
+        if time_s - (self.started_s if got is None else got[0]) > b.timeout_s + 1e-9:
+            return "timeout", None
+        if got is None:  # not yet due: the safe value, no event
+            return "waiting", None
+        value = b.scale * float(got[1][b.signal]) + b.offset
+        if not b.minimum <= value <= b.maximum:
+            return "out of limits", None
+        return None, value
