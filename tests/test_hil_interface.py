@@ -84,8 +84,8 @@ def test_level_tuning_scale_and_offset(tmp_path):
     """model value = scale x bus value + offset (from the ECU); bus value = (model - offset) / scale."""
     dbc = tmp_path / "v.dbc"
     dbc.write_text(default_dbc("parallel"))
-    text = default_toml("parallel", "v.dbc").replace('port = "ACCkaido"\nsignal = "ThrottleCmd"\nscale = 1.0\noffset = 0.0',
-                                                      'port = "ACCkaido"\nsignal = "ThrottleCmd"\nscale = 0.5\noffset = 10.0')
+    binding = 'port = "ACCkaido"\nsignal = "ThrottleCmd"\nscale = {}\noffset = {}'
+    text = default_toml("parallel", "v.dbc").replace(binding.format(1.0, 0.0), binding.format(0.5, 10.0))
     path = tmp_path / "v.toml"
     path.write_text(text)
     iface = load_interface(path)

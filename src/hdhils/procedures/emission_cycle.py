@@ -113,7 +113,8 @@ def cycle_from_run(ps, run, cycle_time_s, hold_shifts: bool = False, ecu_constan
         "full_load": (throttle >= THROTTLE_OPEN_PCT) | ((max_nm > 0.0) & (raw >= FULL_LOAD_SHARE * max_nm)),
         "closed_throttle": (throttle <= THROTTLE_CLOSED_PCT) | unloaded,
         "idle": unloaded & (speed > 0.0) & (np.abs(speed - idle_speed_rpm(ps)) <= IDLE_BAND_RPM),
-        "generation_fixed_point": _fixed_point(ps, speed, at(ch["Gen_Tq"]), ecu_constants) if series else np.zeros(rows.size, bool),
+        "generation_fixed_point": _fixed_point(ps, speed, at(ch["Gen_Tq"]), ecu_constants) if series
+        else np.zeros(rows.size, bool),
     }
     positive = np.maximum(system_power_kw(ps.model, ch), 0.0)
     work = np.concatenate(([0.0], np.cumsum(0.5 * (positive[1:] + positive[:-1]) * np.diff(t)))) / 3600.0  # trapezoids
@@ -243,8 +244,9 @@ def emission_cycle(ps, transmission: str, *, shift_schedule=None, hold_shifts: b
     simulate = simulator(ps.model)
     if ecu_constants:
         simulate = functools.partial(simulate, ecu_constants=ecu_constants)
+    # a results file is read (and refused) before the work; the own model's check may run beside it
     check = _beside(jobs if operation_check_file is None else 1, ps, prerequisites.operation_check, ps.model,
-                    operation_check_file, "Ch.4 §8-1-1", ecu_constants)  # a results file is read (and refused) before the work
+                    operation_check_file, "Ch.4 §8-1-1", ecu_constants)
     nominal = nominal_voltage_v(ps) if nominal_v is None else float(nominal_v)
     iterations: list[Iteration] = []
     runs = {}
