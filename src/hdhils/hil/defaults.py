@@ -6,7 +6,8 @@ The HILS sends the model's state every 10 ms (sender ``HILS``); the ECU answers 
 every 10 ms (sender ``ECU``), each command with its limits, a safe default and a 50 ms timeout. The
 driver model's demand travels as ``accelerator_pct`` and ``brake_pct`` (the pedals of
 :mod:`hdhils.control.pedals`) and its reference speed as ``v_ref_kmh``: Table 2 / 3 name no driver
-ports.
+ports; ``twist_rate_rad_s`` is the drive shaft's twist rate that the reference ECU's active damping
+reads.
 """
 from __future__ import annotations
 
@@ -54,7 +55,8 @@ PARALLEL = [
                                    Sig("SOC", "RESS_SOC", "%", 0.01, 0, 100)]),
     ("HILS_RESS", 0x103, "HILS", [Sig("RESSVoltage", "RESS_Voltage", "V", 0.1, 0, 6000),
                                   Sig("RESSCurrent", "RESS_Current", "A", 0.1, -3000, 3000, True),
-                                  Sig("GearPosition", "shift_p", "", 1, 0, 20)]),
+                                  Sig("GearPosition", "shift_p", "", 1, 0, 20),
+                                  Sig("ShaftTwistRate", "twist_rate_rad_s", "rad/s", 0.001, -32, 32, True)]),
     ("ECU_Engine", 0x200, "ECU", [Sig("ThrottleCmd", "ACCkaido", "%", 0.01, 0, 100, default=0.0),
                                   Sig("RevDemand", "Rev_demand", "r/min", 0.25, 0, 16000, default=0.0),
                                   Sig("MotorTorqueCmd", "Tq_Ref", "Nm", 0.1, -3000, 3000, True, default=0.0),

@@ -34,7 +34,9 @@ from pathlib import Path
 
 from hdhils.errors import HdhilsError
 
-DRIVER_PORTS = ("accelerator_pct", "brake_pct", "v_ref_kmh")  # the driver model's: Table 2 / 3 have none
+# ports to the ECU that Table 2 / 3 do not have: the driver model's pedals and reference speed, and the
+# drive shaft's twist rate the reference ECU's active damping reads (an actual ECU has its own sensors)
+DRIVER_PORTS = ("accelerator_pct", "brake_pct", "v_ref_kmh", "twist_rate_rad_s")
 HOLD = "hold"
 
 

@@ -30,23 +30,34 @@ CHANNELS = P.OUTPUTS + EXTRA
 MOTOR_POWER = P.OUTPUTS.index("Motor_Power")
 
 
+# ``io`` of a run whose ECU is outside the compiled loop (hdhils.hil.frames): its commands, held over a
+# frame: throttle %, firing, starter, revolution control, its speed, motor torque, clutch %, brake N, gear
+IO_COMMANDS = ("throttle_pct", "firing", "starter", "rev_control", "rev_ref_rpm", "motor_nm", "clutch_pct", "brake_n",
+               "gear")
+NO_IO = np.zeros(0)
+
+
 @kernel
-def run_closed_loop(plant, e, m, mc, q, d, pd, x, es, cs, ms, integral, ref_t0, ref_step, ref_v, ref_grade, ref_gear, t0,
-                    n_steps, log_every, log, pos):
+def run_closed_loop(plant, e, m, mc, q, d, pd, x, es, cs, ms, integral, ref_t0, ref_step, ref_v, ref_grade, ref_gear, io,
+                    t0, n_steps, log_every, log, pos):
     """Advance the closed loop ``n_steps`` from time ``t0``; returns (next log row, status, steps).
 
     ``integral`` (1 element) is the driver's integral, ``ms`` the state of the motor's input block
     and torque lag (``mc``, :mod:`hdhils.plant.motor_control`);
     ``ref_gear`` the gear positions on the trace's time base, or nothing (the ECU shifts); ``pd`` the
     dot-sequential pedals and clutch (:class:`hdhils.control.pedals.PedalInputs`) in place of the driver
-    model and the ECU's clutch, or empty."""
+    model and the ECU's clutch, or empty; ``io`` (:data:`IO_COMMANDS`) the commands of an ECU outside the
+    loop, or empty (the reference ECU steps inside)."""
     p, b, mm = plant.drive, plant.storage, plant.motor
     check_log_room(log, pos, n_steps, log_every)
+    external = io.shape[0] > 0
     for s in range(n_steps):
         t = t0 + (s + 1) * p.dt
         v_kmh = x[P.W_WHEEL] * p.rd * 3.6
         force, v_ref = demand_n(pd, d, integral, t, x[P.W_WHEEL] * p.rd, ref_t0, ref_step, ref_v, p.dt)
-        if ref_gear.shape[0]:
+        if external:
+            gear = io[8]
+        elif ref_gear.shape[0]:
             gear = scheduled_gear(q, cs, held_uniform(ref_t0, ref_step, ref_gear, t))
         else:
             gear = choose_gear(q, cs, v_kmh, p.dt)
@@ -60,9 +71,13 @@ def run_closed_loop(plant, e, m, mc, q, d, pd, x, es, cs, ms, integral, ref_t0, 
         max_drive, max_regen = motor_limits_nm(m, motor_rpm, volt)
         ne_b = speed_interval(e, ne)
         engine_now = es[E_LAG]
-        throttle, firing, starter, rev_control, rev_ref, motor_cmd, clutch_pct, brake = ecu_step(
-            q, e, cs, force, v_kmh, v_ref, ne, ne_b, ni, x[P.W_DIFF] - x[P.W_WHEEL], engine_now, max_drive, max_regen,
-            p.rd, ratio, eff, p.motor_ratio, p.reduce_eff, x[P.SOC], p.dt)
+        if external:
+            throttle, firing, starter, rev_control, rev_ref = io[0], io[1] > 0.5, io[2] > 0.5, io[3] > 0.5, io[4]
+            motor_cmd, clutch_pct, brake = io[5], io[6], io[7]
+        else:
+            throttle, firing, starter, rev_control, rev_ref, motor_cmd, clutch_pct, brake = ecu_step(
+                q, e, cs, force, v_kmh, v_ref, ne, ne_b, ni, x[P.W_DIFF] - x[P.W_WHEEL], engine_now, max_drive,
+                max_regen, p.rd, ratio, eff, p.motor_ratio, p.reduce_eff, x[P.SOC], p.dt)
         if pd.clutch_pct.shape[0]:
             clutch_pct = interp_uniform(ref_t0, ref_step, pd.clutch_pct, t)
         # the reference ECU is made for a motor that is always connected: its motor clutch engaged
@@ -94,6 +109,29 @@ def run_closed_loop(plant, e, m, mc, q, d, pd, x, es, cs, ms, integral, ref_t0, 
     return pos, 0, n_steps
 
 
+# the commands an external ECU gives, by port (Table 2; firing is IG_In and not Fuel_cut), in io's order
+COMMAND_PORTS = ("ACCkaido", "firing", "ST_In", "Rev_control_demand", "Rev_demand", "Tq_Ref", "CL_q_1", "BR_TQ_N",
+                 "shift_p")
+_ROW = {name: k for k, name in enumerate(CHANNELS)}
+
+
+def frame_values(row, x, full_drive_n: float, full_brake_n: float) -> dict:
+    """The model's state an external ECU reads, by port: Table 2's outputs from the log ``row`` at the
+    frame's start, the driver model's demand as pedals (:mod:`hdhils.control.pedals`) and its
+    reference speed, and the drive shaft's twist rate (the differential's speed less the wheel's,
+    rad/s) for the reference ECU's active damping."""
+    values = {port: float(row[_ROW[name]]) for port, name in (
+        ("Speed_Out", "Speed_Out"), ("Ne_out", "Ne_rpm_Out"), ("Ni_rpm", "Ni_rpm"), ("No_rpm", "No_rpm"),
+        ("Eng_Tq", "Eng_Tq"), ("Motor_Rev", "Motor_Rev"), ("MotorDriveTqMax", "MotorDriveTqMax"),
+        ("MotorRegenTqMax", "MotorRegenTqMax"), ("RESS_SOC", "RESS_SOC"), ("RESS_Voltage", "RESS_Voltage"),
+        ("RESS_Current", "RESS_Current"), ("shift_p", "shift_p"), ("v_ref_kmh", "v_ref_kmh"))}
+    force = float(row[_ROW["driver_force_N"]])
+    values["accelerator_pct"] = min(max(force / full_drive_n * 100.0, 0.0), 100.0)
+    values["brake_pct"] = min(max(-force / full_brake_n * 100.0, 0.0), 100.0)
+    values["twist_rate_rad_s"] = float(x[P.W_DIFF] - x[P.W_WHEEL])
+    return values
+
+
 def _pedal_scales_n(ps, p, q) -> tuple[float, float]:
     """The pedals' full scales [N at the tyres]: the accelerator's in the lowest gear the ECU uses
     (the axis searched in numpy: a compiled function called from Python is one more cache load,
@@ -113,7 +151,7 @@ def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | 
              capacitor_soc: str = "voltage", fluid_coupling: bool = False, motor_switches: dict | None = None,
              engine_switches: dict | None = None, matched_shifts: bool = True, gear_schedule=None,
              driver_commands=None, motor_clutch_nm: float | None = None, driver_options: dict | None = None,
-             ecu_constants: dict | None = None, progress=None) -> Run:
+             ecu_constants: dict | None = None, external_ecu=None, frame_s: float = 0.01, progress=None) -> Run:
     """Follow the speed trace (and the road's ``grade_pct``, the ``koubai`` input, on the same time
     base) with the reference ECU and the driver model (``driver_options``: its ``response_s`` and
     ``preview_s``, :func:`hdhils.control.driver.driver_params`; ``matched_shifts``: see
@@ -131,13 +169,22 @@ def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | 
     a motor clutch of that capacity (Table 2 ``Clutch_position`` 1,
     :func:`hdhils.plant.parallel.compile_driveline`), engaged unless ``driver_commands`` work it
     (``motor_clutch_pct``). ``ecu_constants``: the reference ECU's constants in place of its defaults
-    (:mod:`hdhils.control.ecu_constants`). ``progress(fraction)`` is called after every chunk."""
+    (:mod:`hdhils.control.ecu_constants`). ``external_ecu(t, values) -> commands``: an ECU outside
+    the compiled loop, called every ``frame_s`` with the model's state by port name
+    (:func:`frame_values`) and giving its commands by port name (:data:`COMMAND_PORTS`), held over
+    the frame (:mod:`hdhils.hil.frames`). ``progress(fraction)`` is called after every chunk."""
     if driver_commands is not None and driver_commands.motor_clutch_pct is not None and motor_clutch_nm is None:
         raise HdhilsError(f"{driver_commands.source}: column 'motor_clutch_pct': the run has no motor clutch "
                           f"(Clutch_position 0); give its capacity (--motor-clutch-nm)")
     plant = P.compile_parallel(ps, ress=ress, capacitor_soc=capacitor_soc, fluid_coupling=fluid_coupling,
                                motor_clutch_nm=motor_clutch_nm)
     p = plant.drive
+    every = 1
+    if external_ecu is not None:
+        every = int(round(1.0 / (frame_s * log_rate_hz)))
+        if every < 1 or abs(every * frame_s * log_rate_hz - 1.0) > 1e-9:
+            raise HdhilsError(f"log rate {log_rate_hz:g} Hz is not a whole number of {frame_s * 1000:g} ms frames")
+        log_rate_hz = 1.0 / frame_s
     trace = checked_trace(p.dt, ref_time_s, ref_speed_kmh, grade_pct, log_rate_hz)
     e, m, d = compile_engine(ps, **(engine_switches or {})), compile_motor_limits(ps), \
         driver_params(ps, **(driver_options or {}))
@@ -148,7 +195,8 @@ def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | 
     es, cs, integral = engine_state(e), ecu_state(2.0), np.zeros(1)
     if driver_commands is not None and driver_commands.shift_p is not None:
         gear_schedule = driver_commands.shift_p
-    pd = pedal_inputs(driver_commands, *_pedal_scales_n(ps, p, q))
+    full_drive_n, full_brake_n = _pedal_scales_n(ps, p, q)
+    pd = pedal_inputs(driver_commands, full_drive_n, full_brake_n)
     gears = np.zeros(0) if gear_schedule is None else np.ascontiguousarray(gear_schedule, dtype=float)
     if gears.size and gears.shape != trace.time_s.shape:
         raise HdhilsError("the gear schedule must give a gear for every sample of the reference speed")
@@ -161,14 +209,21 @@ def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | 
     P.initial_outputs(log[0], plant, x, cs[C_GEAR])
     log[0, CHANNELS.index("v_ref_kmh")] = trace.speed_kmh[0]  # the reference at the start, before any step
 
-    def advance(t0, n, pos):
-        return run_closed_loop(plant, e, m, mc, q, d, pd, x, es, cs, ms, integral, trace.time_s[0], trace.step_s,
-                               trace.speed_kmh, trace.grade_pct, gears, t0, n, trace.steps_per_log, log, pos)
+    io = NO_IO if external_ecu is None else np.zeros(len(IO_COMMANDS))
 
-    rows = run_chunks(trace, p.dt, chunk_s, advance, P.check_status, progress)
-    channels = {name: log[:rows, j] for j, name in enumerate(CHANNELS)}
+    def advance(t0, n, pos):
+        if external_ecu is not None:  # one frame: the ECU's commands for it from the state at its start
+            commands = external_ecu(t0, frame_values(log[pos - 1], x, full_drive_n, full_brake_n))
+            io[:] = [float(commands[port]) for port in COMMAND_PORTS]
+        return run_closed_loop(plant, e, m, mc, q, d, pd, x, es, cs, ms, integral, trace.time_s[0], trace.step_s,
+                               trace.speed_kmh, trace.grade_pct, gears, io, t0, n, trace.steps_per_log, log, pos)
+
+    rows = run_chunks(trace, p.dt, frame_s if external_ecu is not None else chunk_s, advance, P.check_status, progress)
+    keep = slice(0, rows, every)  # an external ECU's run is logged every frame, kept at the rate asked for
+    rows = len(range(rows)[keep])
+    channels = {name: log[keep, j] for j, name in enumerate(CHANNELS)}
     channels.update(P.derived_outputs(ps, channels))
     if driver_commands is not None:
         del channels["v_ref_kmh"]  # no reference speed: the pedals drive
-    return Run(log_time_s(trace, p.dt, rows), channels, float(es[E_FUEL_L]), float(x[P.AH_OUT]),
+    return Run(log_time_s(trace, p.dt, rows * every)[::every], channels, float(es[E_FUEL_L]), float(x[P.AH_OUT]),
                float(x[P.STORAGE_LIMITED_S]))
