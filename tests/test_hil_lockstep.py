@@ -65,3 +65,34 @@ def test_fail_release_keeps_the_run_going_and_marks_it_invalid(fault, port, caus
     assert result.run.time_s[-1] == pytest.approx(40.0)  # the log goes on to the end
     released = result.run.channels["Eng_Tq"][result.run.time_s > 31.0]
     assert np.all(released <= 1.0)  # fuel cut, throttle 0: the engine no longer drives
+
+
+def test_the_hil_command_in_lockstep_with_the_emulator(tmp_path):
+    """hdhils hil --lockstep --with-emulator: the one-command demo; the log as MDF4 with the
+    tables' units, the summary with frames and fail-release events; the default interface printed,
+    and written back as a file the command accepts."""
+    import json
+
+    from asammdf import MDF
+
+    from test_cli import assert_user_error, hdhils
+
+    out, summary = tmp_path / "run.mf4", tmp_path / "s.json"
+    r = hdhils("hil", "--cycle", "je05", "--duration", "20", "--lockstep", "--with-emulator", "-o", out,
+               "--json", summary)
+    doc = json.loads(summary.read_text())
+    assert r.returncode == 0 and "run valid" in r.stdout, r.stdout + r.stderr
+    assert doc["frames"] == 2000 and doc["valid"] is True and doc["events"] == []
+    with MDF(out) as f:
+        assert f.get("Speed_Out").unit == "km/h" and f.get("Speed_Out").samples.size == 201
+    iface, dbc = tmp_path / "iface.toml", tmp_path / "v.dbc"
+    assert hdhils("hil", "--write-default-dbc", "parallel", dbc).returncode == 0
+    iface.write_text(hdhils("hil", "--print-default-interface", "parallel").stdout.replace('dbc = "default"',
+                                                                                         'dbc = "v.dbc"'))
+    r = hdhils("hil", "--cycle", "je05", "--duration", "5", "--lockstep", "--with-emulator", "--interface", iface,
+               "-o", tmp_path / "run2.csv")
+    assert r.returncode == 0, r.stderr
+    assert_user_error(hdhils("hil", "--cycle", "je05", "-o", tmp_path / "r.mf4"), "--lockstep --with-emulator")
+    assert_user_error(hdhils("hil", "series", "--cycle", "je05", "--lockstep", "--with-emulator", "-o",
+                             tmp_path / "r.mf4"), "links the parallel model only")
+    assert not (tmp_path / "r.mf4").exists()

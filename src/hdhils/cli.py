@@ -798,10 +798,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--extrapolate", action="store_true", help="allow grid values outside the data")
     p.set_defaults(func=cmd_hermite)
 
-    from hdhils import cli_emission, cli_verify  # after this module is whole: they take the shared options from it
+    from hdhils import cli_emission, cli_hil, cli_verify  # after this module is whole: they take its shared options
 
     cli_emission.add_commands(sub)
     cli_verify.add_commands(sub)
+    cli_hil.add_commands(sub)
     return parser
 
 
