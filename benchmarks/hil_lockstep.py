@@ -10,7 +10,9 @@ interface's encode and decode, the bus, the emulator's step, one call into the c
 
 Measured here (2 cores, 2026-12-16), 300 s: vehicle speed r² 0.999999, |dv| 0.31 km/h, engine speed
 r² 0.99989, fuel +0.03 %, no events; 30000 frames in 24.7 s, 1217 frames/s (0.82 ms of work per
-10 ms frame: the lock-step loop runs 12x faster than real time).
+10 ms frame: the lock-step loop runs 12x faster than real time). The whole of JE05 (``--seconds
+1829``): vehicle speed r² 0.999999, |dv| 0.31 km/h, engine speed r² 0.99985, fuel +0.10 %, no
+events, 182900 frames in 152 s (1202 frames/s, with a test suite running beside it).
 """
 import argparse
 import json
