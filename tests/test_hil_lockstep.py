@@ -93,6 +93,8 @@ def test_the_hil_command_in_lockstep_with_the_emulator(tmp_path):
                "-o", tmp_path / "run2.csv")
     assert r.returncode == 0, r.stderr
     assert_user_error(hdhils("hil", "--cycle", "je05", "-o", tmp_path / "r.mf4"), "--lockstep --with-emulator")
+    assert_user_error(hdhils("hil", "--write-default-dbc", "hybrid", tmp_path / "h.dbc"),
+                      "--write-default-dbc: expected the model parallel or series, found 'hybrid'")
     assert_user_error(hdhils("hil", "series", "--cycle", "je05", "--lockstep", "--with-emulator", "-o",
                              tmp_path / "r.mf4"), "links the parallel model only")
     assert not (tmp_path / "r.mf4").exists()

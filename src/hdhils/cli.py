@@ -275,7 +275,7 @@ def _check_ecu(ps, ecu: str | None) -> None:
 def channel_map(text: str | None, allowed) -> dict[str, str]:
     """``--channels engine_speed_rpm=Ne,time_s=t``: our name (one of ``allowed``) -> the record's."""
     mapping = {}
-    for part in (text or "").split(",") if text else ():
+    for part in text.split(",") if text else ():
         ours, _, theirs = part.partition("=")
         ours, theirs = ours.strip(), theirs.strip()
         if ours not in allowed or not theirs:

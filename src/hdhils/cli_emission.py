@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from hdhils.cli import (CONSTANTS_OPTION, COUNT, ECU_OPTION, POSITIVE, _check_ecu, _constants, channel_map,
+from hdhils.cli import (CONSTANTS_OPTION, COUNT, ECU_OPTION, POSITIVE, _check_ecu, _constants, _number, channel_map,
                         finish_procedure, vehicle_inputs, vehicle_name)
 from hdhils.errors import HdhilsError
 from hdhils.fileio import check_outputs
@@ -75,9 +75,8 @@ def cmd_emission_validate(args) -> int:
     cycle = read_cycle(args.cycle)
     bench = ev.bench_record(read_record(args.measured, time_names=(names.get("time_s", "time_s"),)), names)
     emissions = ev.read_emissions(args.emissions) if args.emissions else None
-    shift = None if args.time_shift == "auto" else _seconds(args.time_shift)
     v = ev.validate(cycle.time_s, cycle.columns, bench, max_torque_nm=max_nm, max_power_kw=max_kw,
-                    time_shift_s=shift, table2=args.table2_exclusions == "on", emissions_g=emissions)
+                    time_shift_s=args.time_shift, table2=args.table2_exclusions == "on", emissions_g=emissions)
     inputs = [Path(p) for p in (args.cycle, args.measured, args.emissions) if p]
     if args.vehicle:
         inputs += vehicle_inputs(args.vehicle, ())
@@ -85,16 +84,17 @@ def cmd_emission_validate(args) -> int:
                             lambda: validation_report(v, inputs), warnings=())
 
 
-def _seconds(text: str) -> float:
-    import math
+def _time_shift(text: str):
+    """``--time-shift``: "auto" (None: searched) or a finite number of seconds, checked when the
+    command line is read."""
+    import argparse
 
+    if text == "auto":
+        return None
     try:
-        value = float(text)
-    except ValueError:
-        value = math.nan
-    if not math.isfinite(value):
-        raise HdhilsError(f"--time-shift: expected 'auto' or a number of seconds, found {text!r}")
-    return value
+        return _number()(text)
+    except argparse.ArgumentTypeError:
+        raise argparse.ArgumentTypeError(f"expected 'auto' or a number of seconds, found {text!r}") from None
 
 
 def add_commands(sub) -> None:
@@ -134,7 +134,7 @@ def add_commands(sub) -> None:
     p.add_argument("--vehicle", help="parameter set whose full-load curve gives Table 3's maximum torque and power")
     p.add_argument("--max-torque-nm", type=POSITIVE, help="the engine's maximum shaft torque (without --vehicle)")
     p.add_argument("--max-power-kw", type=POSITIVE, help="the engine's maximum shaft output (without --vehicle)")
-    p.add_argument("--time-shift", default="auto",
+    p.add_argument("--time-shift", type=_time_shift, default="auto",
                    help="'auto' (default: the shift within +-5 s on the record's samples that fits speed and torque "
                         "best) or seconds, positive when the record lags the cycle (§9-3-1)")
     p.add_argument("--table2-exclusions", choices=["on", "off"], default="on",

@@ -18,8 +18,11 @@ def cmd_hil(args) -> int:
         print(default_toml(args.print_default_interface), end="")
         return 0
     if args.write_default_dbc:
-        check_outputs([args.write_default_dbc[1]])
-        write_files_atomically({Path(args.write_default_dbc[1]): default_dbc(args.write_default_dbc[0])})
+        model, out = args.write_default_dbc
+        if model not in ("parallel", "series"):
+            raise HdhilsError(f"--write-default-dbc: expected the model parallel or series, found {model!r}")
+        check_outputs([out])
+        write_files_atomically({Path(out): default_dbc(model)})
         return 0
     return _run(args)
 

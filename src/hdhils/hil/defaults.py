@@ -38,13 +38,18 @@ def switch(name: str, default: float) -> Sig:
     return Sig(name, name, "", 1, 0, 1, default=default, length=1)
 
 
+def driver_message(speed_port: str):
+    """The driver model's frame, the same for both models but for the name of the vehicle speed."""
+    return ("HILS_Driver", 0x100, "HILS", [Sig("AccelPedal", "accelerator_pct", "%", 0.01, 0, 100),
+                                           Sig("BrakePedal", "brake_pct", "%", 0.01, 0, 100),
+                                           Sig("VehicleSpeed", speed_port, "km/h", 0.01, 0, 655),
+                                           Sig("RefSpeed", "v_ref_kmh", "km/h", 0.01, 0, 655)])
+
+
 # (message, frame id, sender, signals) in 8-byte frames. Safe defaults: no torque, clutch open,
 # motor off (mode 0), ignition off and fuel cut, the gear held
 PARALLEL = [
-    ("HILS_Driver", 0x100, "HILS", [Sig("AccelPedal", "accelerator_pct", "%", 0.01, 0, 100),
-                                    Sig("BrakePedal", "brake_pct", "%", 0.01, 0, 100),
-                                    Sig("VehicleSpeed", "Speed_Out", "km/h", 0.01, 0, 655),
-                                    Sig("RefSpeed", "v_ref_kmh", "km/h", 0.01, 0, 655)]),
+    driver_message("Speed_Out"),
     ("HILS_Powertrain", 0x101, "HILS", [Sig("EngineSpeed", "Ne_out", "r/min", 0.25, 0, 16000),
                                         Sig("InputSpeed", "Ni_rpm", "r/min", 0.25, -8000, 8000, True),
                                         Sig("OutputSpeed", "No_rpm", "r/min", 0.25, -8000, 8000, True),
@@ -69,10 +74,7 @@ PARALLEL = [
 ]
 
 SERIES = [
-    ("HILS_Driver", 0x100, "HILS", [Sig("AccelPedal", "accelerator_pct", "%", 0.01, 0, 100),
-                                    Sig("BrakePedal", "brake_pct", "%", 0.01, 0, 100),
-                                    Sig("VehicleSpeed", "Vehicle_Speed", "km/h", 0.01, 0, 655),
-                                    Sig("RefSpeed", "v_ref_kmh", "km/h", 0.01, 0, 655)]),
+    driver_message("Vehicle_Speed"),
     ("HILS_Powertrain", 0x101, "HILS", [Sig("EngineSpeed", "Eng_Ne", "r/min", 0.25, 0, 16000),
                                         Sig("GeneratorSpeed", "Gen_speed", "r/min", 0.5, -16000, 16000, True),
                                         Sig("MotorSpeed", "Motor_Speed", "r/min", 0.5, -16000, 16000, True),

@@ -53,6 +53,13 @@ class Binding:
     initial: float = 0.0  # with HOLD: before any valid value
     timeout_s: float = math.inf
 
+    def model_value(self, bus_value) -> float:
+        """The level tuning: model value = scale x bus value + offset."""
+        return self.scale * float(bus_value) + self.offset
+
+    def bus_value(self, model_value) -> float:
+        return (float(model_value) - self.offset) / self.scale
+
 
 @dataclass(frozen=True)
 class Interface:
@@ -67,23 +74,24 @@ class Interface:
         bindings = self.to_ecu if direction == "to_ecu" else self.from_ecu
         return list(dict.fromkeys(b.message for b in bindings))
 
-    def encode(self, values: dict) -> list[tuple[int, bytes]]:
-        """The model -> ECU frames (frame id, data) for the model's ``values`` by port; a value
-        beyond its DBC signal's range is sent at the range's end."""
+    def encode(self, values: dict, direction: str = "to_ecu") -> list[tuple[int, bytes]]:
+        """The frames (frame id, data) of ``direction`` for ``values`` by port. The model's own
+        (to_ecu) are sent at their DBC signal's range's end when beyond it; an ECU's (from_ecu, the
+        emulator's) go as given, so that the fail release sees a value beyond the limits."""
         frames = []
-        for name in self.messages("to_ecu"):
+        for name in self.messages(direction):
             message = self.database.get_message_by_name(name)
-            bus = {}
-            for b in (b for b in self.to_ecu if b.message == name):
+            bus = {signal.name: 0 for signal in message.signals}  # signals no port is bound to: 0
+            for b in (b for b in (self.to_ecu if direction == "to_ecu" else self.from_ecu) if b.message == name):
                 if b.port not in values:
-                    raise HdhilsError(f"{self.source}: port {b.port!r} (signal {b.signal}): the model gave no value")
-                signal = message.get_signal_by_name(b.signal)
-                value = (float(values[b.port]) - b.offset) / b.scale
-                low = -math.inf if signal.minimum is None else signal.minimum
-                high = math.inf if signal.maximum is None else signal.maximum
-                bus[b.signal] = min(max(value, low), high)
-            for signal in message.signals:  # signals of the message no port is bound to: 0
-                bus.setdefault(signal.name, 0)
+                    raise HdhilsError(f"{self.source}: port {b.port!r} (signal {b.signal}): no value given")
+                value = b.bus_value(values[b.port])
+                if direction == "to_ecu":
+                    signal = message.get_signal_by_name(b.signal)
+                    low = -math.inf if signal.minimum is None else signal.minimum
+                    high = math.inf if signal.maximum is None else signal.maximum
+                    value = min(max(value, low), high)
+                bus[b.signal] = value
             frames.append((message.frame_id, message.encode(bus, strict=False)))
         return frames
 
@@ -258,7 +266,7 @@ class CommandState:
             return "timeout", None
         if got is None:  # not yet due: the safe value, no event
             return "waiting", None
-        value = b.scale * float(got[1][b.signal]) + b.offset
+        value = b.model_value(got[1][b.signal])
         if not b.minimum <= value <= b.maximum:
             return "out of limits", None
         return None, value

@@ -56,7 +56,7 @@ class EmulatorNode:
             decoded = message.decode(msg.data)
             for b in self.interface.to_ecu:
                 if b.message == message.name:
-                    self.values[b.port] = b.scale * float(decoded[b.signal]) + b.offset
+                    self.values[b.port] = b.model_value(decoded[b.signal])
             seen.add(message.name)
         commands = self.ecu.step(self.values)
         if commands is None:  # a silent ECU (fault injection: it stopped)
@@ -64,14 +64,7 @@ class EmulatorNode:
         if isinstance(commands, list):  # raw frames (fault injection: garbage)
             _send(self.bus, commands)
             return
-        frames = []
-        for name in self.interface.messages("from_ecu"):
-            message = db.get_message_by_name(name)
-            bus_values = {s.name: 0 for s in message.signals}
-            for b in (b for b in self.interface.from_ecu if b.message == name):
-                bus_values[b.signal] = (float(commands[b.port]) - b.offset) / b.scale
-            frames.append((message.frame_id, message.encode(bus_values, strict=False)))
-        _send(self.bus, frames)
+        _send(self.bus, self.interface.encode(commands, "from_ecu"))
 
 
 def run_lockstep(ps, time_s, speed_kmh, *, interface: Interface | None = None, frame_s: float = 0.01,

@@ -79,13 +79,18 @@ def system_power_kw(model: str, channels: dict) -> np.ndarray:
     return power_kw(channels["Motor_Speed"], channels["Motor_Tq"])
 
 
+def true_runs(mask) -> list[tuple[int, int]]:
+    """The (start, end) index pairs, end exclusive, of the runs of True in ``mask``."""
+    edges = np.flatnonzero(np.diff(np.concatenate(([0], np.asarray(mask).astype(np.int8), [0]))))
+    return list(zip(edges[::2].tolist(), edges[1::2].tolist()))
+
+
 def gear_change_mask(time_s, clutch_pct, gear, speed_kmh) -> np.ndarray:
     """§8-1-3's gear-change periods (clutch disengagement to engagement) on the run's samples:
     runs of a fully disengaged clutch in which the gear changes and the vehicle does not stop."""
     open_ = np.asarray(clutch_pct) <= 0.0
     mask = np.zeros(open_.size, bool)
-    edges = np.flatnonzero(np.diff(np.concatenate(([0], open_.astype(np.int8), [0]))))
-    for start, end in zip(edges[::2], edges[1::2]):
+    for start, end in true_runs(open_):
         before, after = gear[max(start - 1, 0)], gear[min(end, gear.size - 1)]
         if (before != after or np.any(gear[start:end] != before)) and np.all(speed_kmh[start:end] > MOVING_KMH):
             mask[start:end] = True

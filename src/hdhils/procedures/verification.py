@@ -281,13 +281,11 @@ def compare(condition: str, hils: Side, measured: Side, limits: dict, omit_shift
 def _near_gear_changes(measured: Side, at_s) -> np.ndarray:
     """§6-1, §6-2-1: inside a gear change of the record (clutch disengagement to engagement) or
     within 1 s of one."""
-    from hdhils.procedures.emission_cycle import gear_change_mask
+    from hdhils.procedures.emission_cycle import gear_change_mask, true_runs
 
     c = measured.columns
-    mask = gear_change_mask(measured.time_s, c["clutch_pct"], c["gear"], c["speed_kmh"])
-    edges = np.flatnonzero(np.diff(np.concatenate(([0], mask.astype(np.int8), [0]))))
     out = np.zeros(np.size(at_s), bool)
-    for start, end in zip(edges[::2], edges[1::2]):
+    for start, end in true_runs(gear_change_mask(measured.time_s, c["clutch_pct"], c["gear"], c["speed_kmh"])):
         out |= (at_s >= measured.time_s[start] - SHIFT_MARGIN_S) & (at_s <= measured.time_s[end - 1] + SHIFT_MARGIN_S)
     return out
 
