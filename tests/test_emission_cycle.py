@@ -150,3 +150,14 @@ def test_bad_emission_cycle_input_is_refused_before_the_work(tmp_path):
     assert_user_error(hdhils("emission-cycle", "--verification", not_verify, "-o", tmp_path / "c.csv"),
                       "v.json: expected the JSON that 'hdhils verify --json' writes")
     assert list(tmp_path.iterdir()) == [not_verify]
+
+
+def test_the_shipped_example_cycle_is_what_emission_cycle_writes(made):
+    """examples/emissions/cycle.csv stays the embedded parallel vehicle's cycle of this version
+    (regenerate it with examples/emissions/make_bench_record.py when the model changes)."""
+    from conftest import ROOT
+
+    model, _, cycle, _, _ = made
+    shipped = read_cycle(ROOT / "examples" / "emissions" / "cycle.csv")
+    same = all(np.array_equal(shipped.columns[k], cycle.columns[k]) for k in CYCLE_COLUMNS)
+    assert same == (model == "parallel")  # the example is the parallel vehicle's, not the series one's

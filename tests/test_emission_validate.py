@@ -276,3 +276,19 @@ def test_a_shift_that_leaves_the_record_is_refused_by_name():
     record = ev.bench_record(Record("b.csv", tb, {"engine_speed_rpm": speed, "engine_torque_nm": torque}))
     with pytest.raises(HdhilsError, match=r"b.csv: the record covers -1-600 s; expected the whole cycle, 3-602 s"):
         ev.validate(t, cycle, record, max_torque_nm=600.0, max_power_kw=150.0, time_shift_s=3.0)
+
+
+def test_the_shipped_example_validates(tmp_path):
+    """examples/emissions: the bench record (MDF4, 10 Hz, 1.2 s late, torque 2 % short) passes §9-3
+    against the shipped cycle, its lag found; the g/kWh of the example masses over W_sys."""
+    from conftest import ROOT
+
+    folder = ROOT / "examples" / "emissions"
+    out = tmp_path / "e.json"
+    r = hdhils("emission-validate", folder / "cycle.csv", folder / "bench.mf4", "--vehicle", "parallel",
+               "--emissions", folder / "masses.csv", "--json", out)
+    doc = json.loads(out.read_text())
+    assert r.returncode == 0 and doc["pass"] is True, r.stdout + r.stderr
+    assert doc["time_shift_s"] == pytest.approx(1.2) and doc["f_hz"] == pytest.approx(10.0)
+    assert doc["regression"]["torque"]["a"] == pytest.approx(0.98, abs=0.005)
+    assert doc["emissions_g_per_kwh"]["NOx"] == pytest.approx(12.5 / doc["w_sys_kwh"])

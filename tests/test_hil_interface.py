@@ -107,3 +107,15 @@ def test_bad_interfaces_are_named(tmp_path, edit, words):
     path.write_text(default_toml("parallel").replace(*edit, 1))
     with pytest.raises(HdhilsError, match=words.replace("[", r"\[").replace("(", r"\(")):
         load_interface(path)
+
+
+def test_a_malformed_dbc_is_named(tmp_path):
+    (tmp_path / "bad.dbc").write_text('VERSION ""\nBO_ abc\n')
+    path = tmp_path / "i.toml"
+    path.write_text(default_toml("parallel", "bad.dbc"))
+    with pytest.raises(HdhilsError, match=r"bad.dbc: expected a DBC file, .*line 2"):
+        load_interface(path)
+    # a DBC that parses but lacks the interface's messages: named by the interface's entry
+    (tmp_path / "bad.dbc").write_text("BO_ 256 HILS_Driver: 8 HILS\n")
+    with pytest.raises(HdhilsError, match=r"i.toml: messages.HILS_Powertrain: no such message in the DBC"):
+        load_interface(path)
