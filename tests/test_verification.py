@@ -244,3 +244,18 @@ def test_a_gear_mismatch_fails_the_one_heap(tmp_path):
     items = json.loads(out.read_text())["one_heap"]["items"]
     assert items["vehicle_speed"]["pass"] and not items["engine_speed"]["pass"]
     assert not items["motor_torque"]["pass"] and not items["storage_output"]["pass"]
+
+
+def test_balance_and_positive_work_by_hand():
+    """§6-2-3: dE = dAh x V_nominal x 3600 J, dAh the integral of the current; 100 A for 36 s is
+    1 Ah, at 282.5 V 1017000 J. §6-2-1's positive engine work: 62.83 kW for 36 s, negative power
+    not counted: 0.6283 kWh."""
+    t = np.arange(0.0, 72.1, 0.1)
+    first = t <= 36.0
+    side = vf.Side("hand", t, {"ress_current_a": np.where(first, 100.0, 0.0),
+                               "engine_speed_rpm": np.full(t.size, 1200.0),
+                               "engine_torque_nm": np.where(first, 500.0, -100.0)})
+    # the step at 36 s is integrated by trapezoids: half of the 0.1 s after it counts
+    assert vf.delta_e_j(side, 282.5) == pytest.approx((1.0 + 100 * 0.05 / 3600) * 282.5 * 3600, rel=1e-9)
+    p = 2 * np.pi * 500 * 1200 / 60000
+    assert vf.positive_work_kwh(side) == pytest.approx(p * (36.0 + 0.05) / 3600, rel=1e-9)
