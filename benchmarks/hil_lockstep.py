@@ -1,9 +1,9 @@
 """A lock-step HILS run against the reference ECU emulator over python-can's virtual bus, against
 the SILS run of the same model (the equivalence of the HIL issue).
 
-    python benchmarks/hil_lockstep.py [--seconds 300] [--frame-ms 10]
+    python benchmarks/hil_lockstep.py [--model parallel|series] [--seconds 300] [--frame-ms 10]
 
-Runs the parallel model over the first ``--seconds`` of JE05 both ways and prints JSON: vehicle
+Runs the model over the first ``--seconds`` of JE05 both ways and prints JSON: vehicle
 speed and engine speed r² and largest difference, fuel difference, fail-release events, the frames
 and the lock-step run's wall time and frames per second (the Python work per frame: the
 interface's encode and decode, the bus, the emulator's step, one call into the compiled loop).
@@ -23,19 +23,21 @@ import numpy as np
 from hdhils.cycles import load_cycle
 from hdhils.hil.lockstep import run_lockstep
 from hdhils.params import load
-from hdhils.sim.parallel_sils import simulate
+from hdhils.sim import simulator
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--model", choices=["parallel", "series"], default="parallel")
     parser.add_argument("--seconds", type=float, default=300.0)
     parser.add_argument("--frame-ms", type=float, default=10.0)
     args = parser.parse_args()
-    ps = load("parallel")
+    ps = load(args.model)
+    speed, engine = ("Speed_Out", "Ne_rpm_Out") if args.model == "parallel" else ("Vehicle_Speed", "Eng_Ne")
     je05 = load_cycle("je05")
     keep = je05.time_s <= args.seconds
     t, v = je05.time_s[keep], je05.speed_kmh[keep]
-    sils = simulate(ps, t, v)
+    sils = simulator(args.model)(ps, t, v)
     run_lockstep(ps, t[:3], v[:3], frame_s=args.frame_ms / 1000.0)  # compiles the emulator's functions
     t0 = time.perf_counter()
     result = run_lockstep(ps, t, v, frame_s=args.frame_ms / 1000.0)
@@ -44,8 +46,8 @@ def main() -> None:
     r2 = lambda k: float(np.corrcoef(run.channels[k], sils.channels[k])[0, 1] ** 2)  # noqa: E731
     diff = lambda k: float(np.max(np.abs(run.channels[k] - sils.channels[k])))  # noqa: E731
     print(json.dumps({"seconds": float(t[-1] - t[0]), "frames": result.frames, "wall_s": round(wall, 2),
-                      "frames_per_s": round(result.frames / wall), "speed_r2": round(r2("Speed_Out"), 6),
-                      "speed_max_diff_kmh": round(diff("Speed_Out"), 3), "engine_speed_r2": round(r2("Ne_rpm_Out"), 6),
+                      "frames_per_s": round(result.frames / wall), "speed_r2": round(r2(speed), 6),
+                      "speed_max_diff_kmh": round(diff(speed), 3), "engine_speed_r2": round(r2(engine), 6),
                       "fuel_diff_pct": round(100 * (run.fuel_l / sils.fuel_l - 1), 3),
                       "events": [e.to_json() for e in result.state.events]}, indent=1))
 

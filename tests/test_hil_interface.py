@@ -8,9 +8,10 @@ from hdhils.hil.defaults import default_dbc, default_toml
 from hdhils.hil.interface import CommandState, default_interface, load_interface
 
 PARALLEL_COMMANDS = {"ACCkaido", "Rev_demand", "Tq_Ref", "IG_In", "ST_In", "Fuel_cut", "Rev_control_demand", "CL_q_1",
-                     "BR_TQ_N", "shift_p", "Reduction_ON"}  # what the reference ECU gives (ecu_step's outputs)
-SERIES_COMMANDS = {"Rev_demand", "ECU_ref_Power", "Gen_ref_rev", "Keyon_In", "ST_In", "Fuel_cut",
-                   "Rev_control_demand", "Engine_Start_active", "ECU_Tq_ref_In", "BR_TQ_In", "Reduction_ON"}
+                     "BR_TQ_N", "shift_p", "Reduction_ON", "EXHB_In"}  # what the reference ECU gives, and EXHB
+SERIES_COMMANDS = {"Rev_demand", "ECU_ref_Power", "Gen_ref_rev", "Keyon_In", "Fuel_cut", "Rev_control_demand",
+                   "Engine_Start_active", "ECU_Tq_ref_In", "BR_TQ_In", "Reduction_ON", "EXHB_In"}  # no ST_In: the
+# generator cranks
 
 
 def test_the_defaults_cover_the_reference_ecus_commands_and_inputs():
@@ -19,6 +20,26 @@ def test_the_defaults_cover_the_reference_ecus_commands_and_inputs():
     assert {"accelerator_pct", "brake_pct", "Speed_Out", "Ne_out", "Ni_rpm", "No_rpm", "Eng_Tq", "MotorDriveTqMax",
             "MotorRegenTqMax", "RESS_SOC"} <= {b.port for b in p.to_ecu}
     assert all(b.timeout_s == 0.05 for b in p.from_ecu) and all(v == 0.01 for v in p.periods_s.values())
+
+
+def test_the_frame_commands_are_the_models_own_and_all_bound(tmp_path):
+    """An ECU commands frame by frame what the model takes per frame (the defaults: all of it); an
+    input the model holds for a run, a missing command, an output derived after the run: refused."""
+    from hdhils.sim.parallel_sils import FRAME_INPUTS
+    from hdhils.sim.series_sils import FRAME_INPUTS as SERIES_INPUTS
+
+    assert set(FRAME_INPUTS) == PARALLEL_COMMANDS and set(SERIES_INPUTS) == SERIES_COMMANDS
+    (tmp_path / "v.dbc").write_text(default_dbc("parallel"))
+    text = default_toml("parallel", "v.dbc")
+    cases = [(text.replace('port = "CL_q_1"', 'port = "Tq_limit_switch"'), "port 'Tq_limit_switch': an input the parallel model "
+              "holds for the run"),
+             (text.replace('port = "CL_q_1"', 'port = "BR_TQ_N"'), "from_ecu: no binding for CL_q_1"),
+             (text.replace('port = "No_rpm"', 'port = "Nc_rpm"'), "port 'Nc_rpm': an output the parallel model "
+              "derives after the run")]
+    for k, (doc, words) in enumerate(cases):
+        (tmp_path / f"i{k}.toml").write_text(doc)
+        with pytest.raises(HdhilsError, match=words.replace("(", r"\(").replace(")", r"\)")):
+            load_interface(tmp_path / f"i{k}.toml")
 
 
 def test_a_frame_round_trip_over_the_virtual_bus():

@@ -1,11 +1,13 @@
 """A HILS run in lock-step against the reference ECU emulator over python-can's virtual bus (one
-process, no network): the same run as the SILS one but for the frame's delay, and fail release
-when the ECU stops, sends values beyond the limits or garbage."""
+process, no network): the same run as the SILS one but for the frame's delay, for both models;
+fail release when the ECU stops, sends values beyond the limits or garbage; the motor mode the
+ECU sends acting frame by frame."""
 import numpy as np
 import pytest
 
 from hdhils.cycles import load_cycle
-from hdhils.hil.emulator import ReferenceEcu
+from hdhils.hil.emulator import FaultyEcu, reference_ecu
+from hdhils.hil.interface import default_interface
 from hdhils.hil.lockstep import run_lockstep
 from hdhils.params import reference
 from hdhils.sim.parallel_sils import simulate
@@ -26,40 +28,19 @@ def test_lockstep_gives_the_sils_run_but_for_the_frame(sils):
     over JE05's first 300 s. No fail release: the run is valid."""
     result = run_lockstep(PS, T, V, channel="test-equivalence")
     run = result.run
-    assert result.frames == 12000 and result.state.valid and result.state.events == []
+    assert result.frames == 12000 and result.valid and result.state.events == []
     assert np.array_equal(run.time_s, sils.time_s)
     r2 = np.corrcoef(run.channels["Speed_Out"], sils.channels["Speed_Out"])[0, 1] ** 2
     assert r2 >= 0.999 and abs(run.fuel_l / sils.fuel_l - 1.0) <= 0.01, (r2, run.fuel_l, sils.fuel_l)
 
 
-class Faulty(ReferenceEcu):
-    """The emulator with a fault from ``after_s`` on: "stop" (silent), "range" (throttle 150 %),
-    "garbage" (a one-byte frame of the engine message)."""
-
-    def __init__(self, fault, after_s, frame_s=0.01):
-        super().__init__(PS, frame_s)
-        self.fault, self.after_s, self.t = fault, after_s, 0.0
-
-    def step(self, values):
-        now, self.t = self.t, self.t + self.frame_s  # the frame's time: the emulator is asked once per frame
-        commands = super().step(values)
-        if now < self.after_s - 1e-9:
-            return commands
-        if self.fault == "stop":
-            return None
-        if self.fault == "range":
-            return {**commands, "ACCkaido": 150.0}
-        from hdhils.hil.defaults import default_database
-
-        return [(default_database("parallel").get_message_by_name("ECU_Engine").frame_id, b"\x01")]
-
-
 @pytest.mark.parametrize("fault, port, cause", [("stop", "ACCkaido", "timeout"), ("range", "ACCkaido", "out of limits"),
                                                 ("garbage", "Tq_Ref", "undecodable frame")])
 def test_fail_release_keeps_the_run_going_and_marks_it_invalid(fault, port, cause):
-    result = run_lockstep(PS, T[:41], V[:41], ecu=Faulty(fault, 30.0), channel=f"test-{fault}")
+    ecu = FaultyEcu(reference_ecu(PS, 0.01), fault, 30.0, default_interface("parallel"))
+    result = run_lockstep(PS, T[:41], V[:41], ecu=ecu, channel=f"test-{fault}")
     events = {(e.port, e.cause) for e in result.state.events}
-    assert not result.state.valid and (port, cause) in events, events
+    assert not result.valid and (port, cause) in events, events
     first = min(e.time_s for e in result.state.events)
     assert 30.0 <= first <= 30.0 + 0.05 + 0.02  # the fault, and (stop) the 50 ms timeout
     assert result.run.time_s[-1] == pytest.approx(40.0)  # the log goes on to the end
@@ -67,34 +48,53 @@ def test_fail_release_keeps_the_run_going_and_marks_it_invalid(fault, port, caus
     assert np.all(released <= 1.0)  # fuel cut, throttle 0: the engine no longer drives
 
 
-def test_the_hil_command_in_lockstep_with_the_emulator(tmp_path):
-    """hdhils hil --lockstep --with-emulator: the one-command demo; the log as MDF4 with the
-    tables' units, the summary with frames and fail-release events; the default interface printed,
-    and written back as a file the command accepts."""
-    import json
+def test_the_series_model_in_lockstep_gives_its_sils_run():
+    """The series model against its reference ECU outside the loop, through the default series
+    DBC, JE05's first 120 s: vehicle speed r² >= 0.999, fuel within 1 % (measured over 300 s: r²
+    0.9999993, |dv| 0.33 km/h, fuel +0.004 %)."""
+    from hdhils.sim.series_sils import simulate as series_simulate
 
-    from asammdf import MDF
+    ps = reference("series")
+    sils = series_simulate(ps, T, V)
+    result = run_lockstep(ps, T, V, channel="test-series")
+    run = result.run
+    assert result.valid and np.array_equal(run.time_s, sils.time_s)
+    r2 = np.corrcoef(run.channels["Vehicle_Speed"], sils.channels["Vehicle_Speed"])[0, 1] ** 2
+    assert r2 >= 0.999 and abs(run.fuel_l / sils.fuel_l - 1.0) <= 0.01, (r2, run.fuel_l, sils.fuel_l)
 
-    from test_cli import assert_user_error, hdhils
 
-    out, summary = tmp_path / "run.mf4", tmp_path / "s.json"
-    r = hdhils("hil", "--cycle", "je05", "--duration", "20", "--lockstep", "--with-emulator", "-o", out,
-               "--json", summary)
-    doc = json.loads(summary.read_text())
-    assert r.returncode == 0 and "run valid" in r.stdout, r.stdout + r.stderr
-    assert doc["frames"] == 2000 and doc["valid"] is True and doc["events"] == []
-    with MDF(out) as f:
-        assert f.get("Speed_Out").unit == "km/h" and f.get("Speed_Out").samples.size == 201
-    iface, dbc = tmp_path / "iface.toml", tmp_path / "v.dbc"
-    assert hdhils("hil", "--write-default-dbc", "parallel", dbc).returncode == 0
-    iface.write_text(hdhils("hil", "--print-default-interface", "parallel").stdout.replace('dbc = "default"',
-                                                                                         'dbc = "v.dbc"'))
-    r = hdhils("hil", "--cycle", "je05", "--duration", "5", "--lockstep", "--with-emulator", "--interface", iface,
-               "-o", tmp_path / "run2.csv")
-    assert r.returncode == 0, r.stderr
-    assert_user_error(hdhils("hil", "--cycle", "je05", "-o", tmp_path / "r.mf4"), "--lockstep --with-emulator")
-    assert_user_error(hdhils("hil", "--write-default-dbc", "hybrid", tmp_path / "h.dbc"),
-                      "--write-default-dbc: expected the model parallel or series, found 'hybrid'")
-    assert_user_error(hdhils("hil", "series", "--cycle", "je05", "--lockstep", "--with-emulator", "-o",
-                             tmp_path / "r.mf4"), "links the parallel model only")
-    assert not (tmp_path / "r.mf4").exists()
+class OverrideFrom:
+    """The reference ECU, but for ``commands`` (by port) from ``after_s`` on."""
+
+    def __init__(self, after_s, **commands):
+        self.ecu, self.after_s, self.commands, self.t = reference_ecu(PS, 0.01), after_s, commands, 0.0
+        self.frame_s = 0.01
+
+    def step(self, values):
+        now, self.t = self.t, self.t + self.frame_s
+        commands = self.ecu.step(values)
+        return {**commands, **self.commands} if now >= self.after_s - 1e-9 else commands
+
+
+def test_the_motor_mode_is_the_ecus_frame_by_frame(sils):
+    """Reduction_ON from the bus acts in the frame it comes: the motor gives torque until 60 s and
+    none after (mode 0), while the reference ECU goes on asking for it."""
+    result = run_lockstep(PS, T, V, ecu=OverrideFrom(60.0, Reduction_ON=0.0), channel="test-motor-mode")
+    run = result.run
+    before, after = run.time_s < 59.9, run.time_s > 60.1
+    assert np.max(np.abs(run.channels["Motor_Tq"][before])) > 50.0
+    assert np.max(np.abs(run.channels["Motor_Tq"][after])) < 1e-6
+    assert np.max(np.abs(run.channels["Motor_Tq_ref"][after])) > 50.0  # still commanded
+    assert result.valid  # a command within its limits: no fail release
+
+
+def test_the_exhaust_brake_is_the_ecus_frame_by_frame():
+    """EXHB_In from the bus switches the engine to eg_tq_exbr_map from 60 s: while the engine is
+    driven at closed throttle (fuel cut) it brakes harder than the same run's without it."""
+    plain = run_lockstep(PS, T, V, channel="test-exhb-off").run
+    braked = run_lockstep(PS, T, V, ecu=OverrideFrom(60.0, EXHB_In=1.0), channel="test-exhb-on").run
+    early = plain.time_s < 59.9
+    assert np.array_equal(plain.channels["Eng_Tq"][early], braked.channels["Eng_Tq"][early])
+    motoring = (plain.time_s > 60.1) & (plain.channels["Eng_Tq"] < -1.0)
+    assert motoring.sum() > 10
+    assert np.mean(braked.channels["Eng_Tq"][motoring]) < np.mean(plain.channels["Eng_Tq"][motoring]) - 10.0

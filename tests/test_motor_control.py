@@ -14,7 +14,8 @@ DT = 0.0005
 
 
 def _command(tq_ref, speed_rpm=1000.0, ref_rpm=0.0, **switches):
-    return motor_command_nm(motor_control(PS, **switches), motor_control_state(), tq_ref, ref_rpm, speed_rpm, DT)
+    c = motor_control(PS, **switches)
+    return motor_command_nm(c, c.mode, motor_control_state(), tq_ref, ref_rpm, speed_rpm, DT)
 
 
 def test_table_4_sample_settings_pass_the_signed_command():
@@ -40,15 +41,15 @@ def test_revolution_control_by_hand():
     assert _command(0.0, speed_rpm=1000.0, ref_rpm=9000.0, mode=3) == 100.0  # held at Motor_Tq_Max
     c = motor_control(PS, mode=3)._replace(asr_i=0.01)
     s = motor_control_state()
-    motor_command_nm(c, s, 0.0, 1100.0, 1000.0, DT)  # 100 r/min for one step: integral 0.05 r/min s
+    motor_command_nm(c, c.mode, s, 0.0, 1100.0, 1000.0, DT)  # 100 r/min for one step: integral 0.05 r/min s
     assert s[0] == pytest.approx(100.0 * DT)
-    assert motor_command_nm(c, s, 0.0, 9000.0, 1000.0, DT) == 100.0 and s[0] == pytest.approx(100.0 * DT)  # held
+    assert motor_command_nm(c, c.mode, s, 0.0, 9000.0, 1000.0, DT) == 100.0 and s[0] == pytest.approx(100.0 * DT)  # held
 
 
 def test_the_generated_torque_follows_the_command_behind_tcm1():
     # tcm1 = 0.01 s at a 0.5 ms step: each step closes 5 % of the gap, 50 (1 - 0.95^k) Nm after k steps
     c, s = motor_control(PS), motor_control_state()
-    torques = [motor_torque_nm(c, s, 50.0, 0.0, 1000.0, DT) for _ in range(20)]
+    torques = [motor_torque_nm(c, c.mode, s, 50.0, 0.0, 1000.0, DT) for _ in range(20)]
     assert torques[0] == pytest.approx(2.5) and torques[-1] == pytest.approx(50.0 * (1.0 - 0.95 ** 20), rel=1e-12)
 
 

@@ -1,19 +1,37 @@
-"""``hdhils hil``: the HEV model for approval against an ECU over CAN (Ch.1 §1, §3-4, §9). This
-version runs in lock-step against the reference ECU emulator over python-can's virtual bus
-(``--lockstep --with-emulator``): the demo and the test of the interface without hardware. Exit 0
-for a valid run, 3 when fail release acted (the run is invalid), 1 on a user error."""
+"""``hdhils hil`` and ``hdhils ecu-emulator``: the HEV model for approval against an ECU over CAN
+(Ch.1 §1, §3-4, §9), in real time or in lock-step, on any python-can bus; the reference ECU model as
+an ECU of its own on a bus. ``hil`` exits 0 for a valid run, 3 for an invalid one (fail release
+acted, or more overruns than the limit), 1 on a user error."""
 from __future__ import annotations
 
 import json
+import os
+import subprocess
+import sys
+import tempfile
+from contextlib import ExitStack, contextmanager
 from pathlib import Path
 
 from hdhils.errors import HdhilsError
 from hdhils.fileio import check_outputs, write_files_atomically
 
+WAIT_FOR_EMULATOR_S = 120.0  # a first run's emulator loads (or compiles) the reference ECU's functions
+WAIT_FOR_ECU_S = 10.0
+
+
+def _need_hil_extra() -> None:
+    from importlib.util import find_spec
+
+    missing = [name for name, module in (("python-can", "can"), ("cantools", "cantools"),
+                                         ("python-can-remote", "can_remote")) if find_spec(module) is None]
+    if missing:
+        raise HdhilsError(f"this command needs {', '.join(missing)}: python -m pip install 'hdhils[hil]'")
+
 
 def cmd_hil(args) -> int:
     from hdhils.hil.defaults import default_dbc, default_toml
 
+    _need_hil_extra()
     if args.print_default_interface:
         print(default_toml(args.print_default_interface), end="")
         return 0
@@ -27,72 +45,252 @@ def cmd_hil(args) -> int:
     return _run(args)
 
 
-def _run(args) -> int:
-    from hdhils.csvio import check_columns_output, columns_file
-    from hdhils.cycles import load_cycle
+def _can_options(pairs) -> dict:
+    """``--can-option KEY=VALUE`` as python-can keywords (numbers and true/false converted)."""
+    out = {}
+    for pair in pairs or ():
+        key, sep, text = pair.partition("=")
+        if not sep or not key:
+            raise HdhilsError(f"--can-option: expected KEY=VALUE, found {pair!r}")
+        value: object = text
+        if text.lower() in ("true", "false"):
+            value = text.lower() == "true"
+        else:
+            for kind in (int, float):
+                try:
+                    value = kind(text)
+                    break
+                except ValueError:
+                    pass
+        out[key] = value
+    return out
+
+
+def _vehicle_and_interface(vehicle: str, interface_file: str | None):
     from hdhils.hil.interface import default_interface, load_interface
-    from hdhils.hil.lockstep import run_lockstep
     from hdhils.params import load
+
+    ps = load(vehicle)
+    interface = load_interface(interface_file) if interface_file else default_interface(ps.model)
+    if interface.model != ps.model:
+        raise HdhilsError(f"{interface_file}: an interface of the {interface.model} model; the vehicle is {ps.model}")
+    return ps, interface
+
+
+def _trace(args, ps):
+    """(name, source, time, speed, options) of ``--cycle`` or ``--driver-file``, cut to ``--duration``."""
+    import numpy as np
+
+    if args.driver_file:
+        from hdhils.control.pedals import load_driver_commands
+
+        commands = load_driver_commands(args.driver_file, ps.model, ps["shift_p"] if ps.model == "parallel" else None)
+        if commands.shift_p is not None or commands.clutch_pct is not None:
+            raise HdhilsError(f"{args.driver_file}: columns shift_p / clutch_pct: in a HILS run the ECU gives the gear "
+                              "and the clutch; give the pedals (and grade_pct) only")
+        if args.duration is not None:
+            raise HdhilsError("--duration: with --driver-file the file's time base is the run's; cut the file")
+        t = commands.time_s
+        return Path(args.driver_file).stem, commands.source, t, np.zeros_like(t), \
+            {"driver_commands": commands, "grade_pct": commands.grade_pct}
+    from hdhils.cycles import load_cycle
+
+    cycle = load_cycle(args.cycle)
+    keep = cycle.time_s <= cycle.time_s[0] + (args.duration if args.duration is not None else cycle.duration_s)
+    return cycle.name, cycle.source, cycle.time_s[keep], cycle.speed_kmh[keep], {}
+
+
+@contextmanager
+def _emulator_child(vehicle: str, interface_file: str | None, frame_ms: float, constants: str | None):
+    """The reference ECU emulator as a process of its own on a loopback bus (python-can-remote on
+    127.0.0.1): ``(bus, description)`` of the HILS's side."""
+    from hdhils.hil.bus import loopback_bus
+
+    with loopback_bus(f"hdhils-hil-{os.getpid()}") as (bus, url), tempfile.TemporaryFile("w+") as errors:
+        cmd = [sys.executable, "-m", "hdhils", "ecu-emulator", vehicle, "--can-interface", "remote", "--channel", url,
+               "--frame-ms", f"{frame_ms:g}"]
+        if interface_file:
+            cmd += ["--interface", interface_file]
+        if constants:
+            cmd += ["--fitted-constants", constants]
+        child = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=errors)
+        try:
+            yield bus, f"the reference ECU emulator (process {child.pid}) over {url}", child, errors
+        finally:
+            if child.poll() is None:
+                child.terminate()
+                try:
+                    child.wait(5)
+                except subprocess.TimeoutExpired:
+                    child.kill()
+
+
+def _run(args) -> int:
+    from hdhils.cli import _constants
+    from hdhils.hil.bus import open_bus
+    from hdhils.hil.log import PieceLog
+    from hdhils.hil.loop import run_hil
     from hdhils.progress import Progress
     from hdhils.sim.signals import channel_units
 
-    if not (args.lockstep and args.with_emulator):
-        raise HdhilsError("hil: this version runs in lock-step against the reference ECU emulator only: give "
-                          "--lockstep --with-emulator (the wall-clock loop and a bus of your own are not in it yet)")
-    if args.output is None or args.cycle is None:
-        raise HdhilsError("hil: give --cycle and -o OUT.mf4 (or --print-default-interface MODEL)")
+    if args.output is None or (args.cycle is None and args.driver_file is None):
+        raise HdhilsError("hil: give --cycle or --driver-file, and -o OUT.mf4 (or --print-default-interface MODEL)")
+    if args.with_emulator == (args.can_interface is not None):
+        raise HdhilsError("hil: give the ECU's bus (--can-interface NAME --channel CH) or --with-emulator, one of them")
+    if args.can_interface is not None and args.channel is None:
+        raise HdhilsError("--can-interface: give the bus's --channel too (python-can's channel of that interface)")
     out = Path(args.output)
-    check_columns_output(out)
+    if out.suffix.lower() != ".mf4":
+        raise HdhilsError(f"{out}: hil logs to ASAM MDF4 (.mf4); `hdhils convert` makes CSV or Parquet of it")
     check_outputs([out, args.json])
-    ps = load(args.vehicle)
-    if ps.model != "parallel":
-        raise HdhilsError(f"{args.vehicle}: a {ps.model} vehicle; this version links the parallel model only")
-    interface = load_interface(args.interface) if args.interface else default_interface(ps.model)
-    if interface.model != ps.model:
-        raise HdhilsError(f"{args.interface}: an interface of the {interface.model} model; the vehicle is {ps.model}")
-    cycle = load_cycle(args.cycle)
-    keep = cycle.time_s <= cycle.time_s[0] + (args.duration if args.duration is not None else cycle.duration_s)
-    with Progress().stage(f"{cycle.name}: lock-step against the reference ECU emulator over a virtual CAN bus"):
-        result = run_lockstep(ps, cycle.time_s[keep], cycle.speed_kmh[keep], interface=interface,
-                              frame_s=args.frame_ms / 1000.0)
-    run, state = result.run, result.state
-    summary = {"vehicle": ps.source, "cycle": cycle.source, "interface": interface.source, "frames": result.frames,
-               "frame_ms": args.frame_ms, "mode": "lockstep, reference ECU emulator, virtual bus",
-               "duration_s": float(run.time_s[-1] - run.time_s[0]), "fuel_l": run.fuel_l,
-               "distance_km": float(run.channels["Distance"][-1]), "events": [e.to_json() for e in state.events],
-               "valid": state.valid}
-    files = {out: columns_file(out, run.time_s, run.channels, {"hdhils_hil": summary["mode"],
-                                                               "hdhils_vehicle": ps.source},
-                               channel_units(ps.model))}
+    ps, interface = _vehicle_and_interface(args.vehicle, args.interface)
+    constants = _constants(args, ps)
+    name, source, t, v, options = _trace(args, ps)
+    if args.soc is not None:
+        options["soc_pct"] = args.soc
+    frame_s = args.frame_ms / 1000.0
+    _warm_up(ps)
+    progress = Progress()
+    mode = "lock-step" if args.lockstep else "real time"
+    with ExitStack() as stack:
+        if args.with_emulator:
+            bus, ecu, child, child_errors = stack.enter_context(_emulator_child(
+                args.vehicle, args.interface, args.frame_ms, args.fitted_constants))
+            wait = args.wait_for_ecu if args.wait_for_ecu is not None else WAIT_FOR_EMULATOR_S
+        else:
+            bus = stack.enter_context(open_bus(args.can_interface, args.channel, args.bitrate,
+                                               _can_options(args.can_option)))
+            ecu, child, child_errors = f"the ECU on {args.can_interface} {args.channel}", None, None
+            wait = args.wait_for_ecu if args.wait_for_ecu is not None else WAIT_FOR_ECU_S
+        comment = f"hdhils hil: {ps.source}; {source}; {interface.source}; {mode}, {args.frame_ms:g} ms frames; {ecu}"
+        log = PieceLog(out, {**channel_units(ps.model)}, comment, args.log_piece_s)
+        try:
+            with progress.stage(f"{name}: {mode} against {ecu}, {args.frame_ms:g} ms frames"):
+                result = run_hil(ps, t, v, bus=bus, interface=interface, frame_s=frame_s, realtime=not args.lockstep,
+                                 log=log, overrun_limit=args.overrun_limit, wait_for_ecu_s=wait,
+                                 ecu_constants=constants, **options)
+        except BaseException as e:
+            log.abandon()
+            if child is not None and child.poll() is not None and isinstance(e, HdhilsError):
+                child_errors.seek(0)
+                said = child_errors.read().strip().splitlines()
+                raise HdhilsError(f"{e}; the emulator ended (exit {child.returncode})"
+                                  + (f": {said[-1]}" if said else "")) from None
+            raise
+        run = result.run
+        log.close(run.time_s, run.channels)
+    state, timing = result.state, result.timing
+    summary = {"vehicle": ps.source, "trace": source, "interface": interface.source, "ecu": ecu, "mode": mode,
+               "frame_ms": args.frame_ms, **timing, "duration_s": float(run.time_s[-1] - run.time_s[0]),
+               "fuel_l": run.fuel_l, "distance_km": float(run.channels["Distance"][-1]),
+               "events": [e.to_json() for e in state.events], "fail_release_valid": state.valid,
+               "valid": result.valid, "log": str(out)}
     if args.json:
-        files[Path(args.json)] = json.dumps(summary, indent=1) + "\n"
-    write_files_atomically(files)
-    print(f"{cycle.name}: {summary['duration_s']:.1f} s, {result.frames} frames of {args.frame_ms:g} ms in lock-step, "
-          f"{summary['distance_km']:.3f} km, fuel {run.fuel_l:.4f} L; fail release: "
-          f"{len(state.events)} event(s); run {'valid' if state.valid else 'INVALID'}; wrote {out}")
+        write_files_atomically({Path(args.json): json.dumps(summary, indent=1) + "\n"})
+    jitter = "" if timing["jitter_p99_us"] is None else \
+        f", jitter p99 {timing['jitter_p99_us']:.0f} us (max {timing['jitter_max_us']:.0f})"
+    print(f"{name}: {summary['duration_s']:.1f} s, {result.frames} frames of {args.frame_ms:g} ms in {mode}, "
+          f"{summary['distance_km']:.3f} km, fuel {run.fuel_l:.4f} L; work p99 {timing['compute_p99_us']:.0f} us"
+          f"{jitter}, {timing['overruns']} overrun(s) (limit {args.overrun_limit}); fail release: "
+          f"{len(state.events)} event(s); run {'valid' if result.valid else 'INVALID'}; wrote {out}")
     for e in state.events:
         print(f"  {e.time_s:.2f} s  {e.port} ({e.signal}): {e.cause}")
-    return 0 if state.valid else 3
+    return 0 if result.valid else 3
+
+
+def _warm_up(ps) -> None:
+    """Load the compiled loop before the clock starts (its first call would be the first frame's)."""
+    import numpy as np
+
+    from hdhils.sim import simulator
+
+    simulator(ps.model)(ps, np.array([0.0, 1.0]), np.zeros(2))
+
+
+def cmd_ecu_emulator(args) -> int:
+    """The reference ECU model on a bus until the HILS's frames stop for ``--idle-exit`` seconds."""
+    from hdhils.cli import _constants
+    from hdhils.hil.bus import open_bus
+    from hdhils.hil.emulator import EmulatorNode, FaultyEcu, reference_ecu
+
+    _need_hil_extra()
+    ps, interface = _vehicle_and_interface(args.vehicle, args.interface)
+    constants = _constants(args, ps)
+    # its compiled functions loaded before it is on the bus: its first answer is as quick as the others
+    reference_ecu(ps, args.frame_ms / 1000.0, constants).step({b.port: 0.0 for b in interface.to_ecu})
+    ecu = reference_ecu(ps, args.frame_ms / 1000.0, constants)
+    if args.fault:
+        ecu = FaultyEcu(ecu, args.fault, args.fault_after, interface, args.late_ms / 1000.0)
+    with open_bus(args.can_interface, args.channel, args.bitrate, _can_options(args.can_option)) as bus:
+        node = EmulatorNode(interface, ecu, bus)
+        print(f"hdhils ecu-emulator: the {ps.model} reference ECU on {bus.channel_info}", file=sys.stderr, flush=True)
+        try:
+            node.serve(args.idle_exit)
+        except Exception as e:  # the bus went away (a remote server closed, an adapter unplugged)
+            raise HdhilsError(f"--can-interface {args.can_interface} --channel {args.channel}: the bus failed "
+                              f"after {node.steps} frames: {e or type(e).__name__}") from None
+    print(f"hdhils ecu-emulator: {node.steps} frames answered; no HILS frame for {args.idle_exit:g} s, stopped",
+          file=sys.stderr)
+    return 0
+
+
+def _bus_options(p, required: bool) -> None:
+    p.add_argument("--can-interface", metavar="NAME", required=required,
+                   help="python-can's interface: socketcan, pcan, vector, kvaser, remote, virtual, ...")
+    p.add_argument("--channel", metavar="CH", required=required, help="the interface's channel (can0, PCAN_USBBUS1, "
+                                                                      "ws://127.0.0.1:54701/, ...)")
+    p.add_argument("--bitrate", type=int, metavar="B", help="the bus's bit rate [bit/s]")
+    p.add_argument("--can-option", action="append", metavar="KEY=VALUE",
+                   help="a further keyword of the python-can interface (repeatable), e.g. app_name=CANalyzer")
 
 
 def add_commands(sub) -> None:
-    from hdhils.cli import POSITIVE
+    from hdhils.cli import CONSTANTS_OPTION, NON_NEGATIVE, PERCENT, POSITIVE, _number
 
-    p = sub.add_parser("hil", help="the model against an ECU over CAN (Ch.1 §1, §9); this version: lock-step "
-                                   "against the reference ECU emulator on a virtual bus")
+    p = sub.add_parser("hil", help="the model against an ECU over CAN, in real time or lock-step "
+                                   "(Ch.1 §1, §3-4, §9)")
     p.add_argument("vehicle", nargs="?", default="parallel", help="'parallel' (embedded) or a parameter file")
-    p.add_argument("--cycle", help="je05, whvc, hd-udds, urban, or a CSV with time_s, speed_kmh")
+    source = p.add_mutually_exclusive_group()
+    source.add_argument("--cycle", help="je05, whvc, hd-udds, urban, or a CSV with time_s, speed_kmh")
+    source.add_argument("--driver-file", help="the pedals in place of the driver model: a CSV with time_s, "
+                                              "accelerator_pct, brake_pct, optionally grade_pct")
     p.add_argument("--interface", metavar="IFACE.toml", help="the interface conversion model (default: hdhils's, "
                                                              "hdhils hil --print-default-interface parallel)")
+    _bus_options(p, required=False)
+    p.add_argument("--with-emulator", action="store_true", help="the reference ECU model as the ECU, a process of its "
+                                                               "own on a loopback bus (127.0.0.1): no hardware needed")
     p.add_argument("--frame-ms", type=POSITIVE, default=10.0, help="the frame [ms], a whole number of 0.5 ms steps")
     p.add_argument("--duration", type=POSITIVE, metavar="S", help="run only the cycle's first S seconds")
-    p.add_argument("--lockstep", action="store_true", help="frame by frame as fast as the ECU answers")
-    p.add_argument("--with-emulator", action="store_true", help="the reference ECU model as the ECU, on a virtual "
-                                                               "bus in this process")
+    p.add_argument("--lockstep", action="store_true", help="frame by frame as fast as the ECU answers (no wall clock)")
+    p.add_argument("--wait-for-ecu", type=NON_NEGATIVE, metavar="S",
+                   help=f"wait this long for the ECU's first answer (default {WAIT_FOR_ECU_S:g} s, "
+                        f"{WAIT_FOR_EMULATOR_S:g} s for --with-emulator)")
+    p.add_argument("--overrun-limit", type=_number(0, integer=True), default=0, metavar="N",
+                   help="a real-time run with more overruns is invalid (default 0)")
+    p.add_argument("--log-piece-s", type=POSITIVE, default=30.0, metavar="S",
+                   help="save the log every S seconds of the run: a killed run keeps its last piece (default 30)")
+    p.add_argument("--soc", type=PERCENT, help="initial SOC [%%] (default: the set's)")
+    p.add_argument(*CONSTANTS_OPTION[0], **CONSTANTS_OPTION[1])
     p.add_argument("--print-default-interface", choices=["parallel", "series"], metavar="MODEL",
                    help="print the default interface TOML of a model and stop")
     p.add_argument("--write-default-dbc", nargs=2, metavar=("MODEL", "OUT.dbc"),
                    help="write the default DBC of a model and stop")
-    p.add_argument("-o", "--output", help="the log: .mf4 (ASAM MDF4), .csv or .parquet")
-    p.add_argument("--json", metavar="OUT.json", help="the run's summary: frames, fail-release events, valid")
+    p.add_argument("-o", "--output", help="the log, ASAM MDF4 (.mf4): signals, commands, CAN frames, timing, events")
+    p.add_argument("--json", metavar="OUT.json", help="the run's summary: timing, fail-release events, valid")
     p.set_defaults(func=cmd_hil)
+
+    p = sub.add_parser("ecu-emulator", help="the reference ECU model as an ECU on a CAN bus (Ch.1 §7): the HILS's "
+                                            "'actual ECU' for demos, tests and commissioning")
+    p.add_argument("vehicle", help="'parallel' (embedded) or a parameter file")
+    p.add_argument("--interface", metavar="IFACE.toml", help="the interface conversion model (default: hdhils's)")
+    _bus_options(p, required=True)
+    p.add_argument("--frame-ms", type=POSITIVE, default=10.0, help="the HILS's frame [ms]: the ECU's timers' step")
+    p.add_argument("--idle-exit", type=POSITIVE, default=5.0, metavar="S",
+                   help="stop when no HILS frame has come for S seconds (default 5)")
+    p.add_argument("--fault", choices=["stop", "range", "garbage", "late"],
+                   help="misbehave from --fault-after on, to commission a rig's fail release: stop answering, a "
+                        "throttle of 150 %%, an undecodable frame, or answers --late-ms late")
+    p.add_argument("--fault-after", type=NON_NEGATIVE, default=0.0, metavar="S", help="the fault's start [s of frames]")
+    p.add_argument("--late-ms", type=NON_NEGATIVE, default=30.0, help="with --fault late: each answer's delay [ms]")
+    p.add_argument(*CONSTANTS_OPTION[0], **CONSTANTS_OPTION[1])
+    p.set_defaults(func=cmd_ecu_emulator)

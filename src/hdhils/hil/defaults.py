@@ -47,7 +47,7 @@ def driver_message(speed_port: str):
 
 
 # (message, frame id, sender, signals) in 8-byte frames. Safe defaults: no torque, clutch open,
-# motor off (mode 0), ignition off and fuel cut, the gear held
+# motor off (mode 0), ignition off and fuel cut, exhaust brake off, the gear held
 PARALLEL = [
     driver_message("Speed_Out"),
     ("HILS_Powertrain", 0x101, "HILS", [Sig("EngineSpeed", "Ne_out", "r/min", 0.25, 0, 16000),
@@ -66,7 +66,7 @@ PARALLEL = [
                                   Sig("RevDemand", "Rev_demand", "r/min", 0.25, 0, 16000, default=0.0),
                                   Sig("MotorTorqueCmd", "Tq_Ref", "Nm", 0.1, -3000, 3000, True, default=0.0),
                                   switch("IG_In", 0.0), switch("ST_In", 0.0), switch("Fuel_cut", 1.0),
-                                  switch("Rev_control_demand", 0.0)]),
+                                  switch("Rev_control_demand", 0.0), switch("EXHB_In", 0.0)]),
     ("ECU_Driveline", 0x201, "ECU", [Sig("ClutchCmd", "CL_q_1", "%", 0.01, 0, 100, default=0.0),
                                      Sig("BrakeCmd", "BR_TQ_N", "N", 1.0, 0, 65000, default=0.0),
                                      Sig("GearCmd", "shift_p", "", 1, 0, 20, default=HOLD, initial=2.0),
@@ -81,13 +81,14 @@ SERIES = [
                                         Sig("SOC", "RESS_SOC", "%", 0.01, 0, 100)]),
     ("HILS_Motor", 0x102, "HILS", [Sig("MotorDriveMax", "MotorDriveTqMax", "Nm", 0.1, 0, 6000),
                                    Sig("MotorRegenMax", "MotorRegenTqMax", "Nm", 0.1, 0, 6000),
-                                   Sig("RESSVoltage", "RESS_Voltage", "V", 0.1, 0, 6000),
-                                   Sig("RESSCurrent", "RESS_Current", "A", 0.1, -3000, 3000, True)]),
+                                   Sig("ShaftTwistRate", "twist_rate_rad_s", "rad/s", 0.001, -32, 32, True)]),
+    ("HILS_RESS", 0x103, "HILS", [Sig("RESSVoltage", "RESS_Voltage", "V", 0.1, 0, 6000),
+                                  Sig("RESSCurrent", "RESS_Current", "A", 0.1, -3000, 3000, True)]),
     ("ECU_Engine", 0x200, "ECU", [Sig("RevDemand", "Rev_demand", "r/min", 0.25, 0, 16000, default=0.0),
                                   Sig("GenPowerCmd", "ECU_ref_Power", "kW", 0.01, -300, 300, True, default=0.0),
                                   Sig("GenSpeedCmd", "Gen_ref_rev", "r/min", 0.5, 0, 16000, default=0.0),
-                                  switch("Keyon_In", 0.0), switch("ST_In", 0.0), switch("Fuel_cut", 1.0),
-                                  switch("Rev_control_demand", 0.0), switch("Engine_Start_active", 0.0)]),
+                                  switch("Keyon_In", 0.0), switch("Fuel_cut", 1.0), switch("Rev_control_demand", 0.0),
+                                  switch("Engine_Start_active", 0.0), switch("EXHB_In", 0.0)]),
     ("ECU_Drive", 0x201, "ECU", [Sig("MotorTorqueCmd", "ECU_Tq_ref_In", "Nm", 0.1, -3000, 3000, True, default=0.0),
                                  Sig("BrakeCmd", "BR_TQ_In", "N", 1.0, 0, 65000, default=0.0),
                                  Sig("MotorMode", "Reduction_ON", "", 1, 0, 3, default=0.0)]),

@@ -159,6 +159,7 @@ def parse_interface(doc: dict, source: str, database) -> Interface:
         if name not in {m.name for m in database.messages}:
             raise HdhilsError(f"{source}: messages.{name}: no such message in the DBC")
         periods[name] = _number(f"{source}: messages.{name}", "period_ms", table.get("period_ms"), 10.0) / 1000.0
+    state_ports, frame_inputs = frame_ports(model)
     out = {}
     for direction, kind in (("to_ecu", "output"), ("from_ecu", "input")):
         bindings = []
@@ -170,6 +171,12 @@ def parse_interface(doc: dict, source: str, database) -> Interface:
                 raise HdhilsError(f"{where}: port {port!r} is not an {kind} of the {model} model (hdhils signals "
                                   f"{model})" + (" or a driver port (" + ", ".join(DRIVER_PORTS) + ")"
                                                  if direction == "to_ecu" else ""))
+            if direction == "to_ecu" and port not in state_ports:
+                raise HdhilsError(f"{where}: port {port!r}: an output the {model} model derives after the run; the "
+                                  "HILS cannot send it frame by frame")
+            if direction == "from_ecu" and port not in frame_inputs:
+                raise HdhilsError(f"{where}: port {port!r}: an input the {model} model holds for the run (an option "
+                                  f"of the run); an ECU commands frame by frame: {', '.join(frame_inputs)}")
             if signal not in signal_message:
                 raise HdhilsError(f"{where}: signal {signal!r} is not in the DBC")
             scale = _number(where, "scale", entry.get("scale"), 1.0)
@@ -190,11 +197,24 @@ def parse_interface(doc: dict, source: str, database) -> Interface:
                 raise HdhilsError(f"{where}: default {default:g} is outside min-max")
             bindings.append(binding)
         out[direction] = tuple(bindings)
+    missing = [p for p in frame_inputs if p not in {b.port for b in out["from_ecu"]}]
+    if missing:
+        raise HdhilsError(f"{source}: from_ecu: no binding for {', '.join(missing)}; the {model} model takes "
+                          "every one of its frame commands from the ECU")
     both = {b.message for b in out["to_ecu"]} & {b.message for b in out["from_ecu"]}
     if both:
         raise HdhilsError(f"{source}: message {sorted(both)[0]} carries signals both ways; expected one direction")
     return Interface(model, source, database, out["to_ecu"], out["from_ecu"],
                      {m: periods.get(m, 0.01) for m in [b.message for b in out["to_ecu"] + out["from_ecu"]]})
+
+
+def frame_ports(model: str) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """(what the model sends an external ECU, the inputs it takes from it frame by frame)."""
+    if model == "parallel":
+        from hdhils.sim.parallel_sils import FRAME_INPUTS, STATE_PORTS
+    else:
+        from hdhils.sim.series_sils import FRAME_INPUTS, STATE_PORTS
+    return STATE_PORTS, FRAME_INPUTS
 
 
 @dataclass(frozen=True)

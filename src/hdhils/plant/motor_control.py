@@ -65,12 +65,13 @@ def motor_control_state() -> np.ndarray:
 
 
 @inlined
-def motor_command_nm(c, s, tq_ref_nm, ref_rpm, speed_rpm, dt):
+def motor_command_nm(c, mode, s, tq_ref_nm, ref_rpm, speed_rpm, dt):
     """The motor's torque command [Nm, drive > 0] for the inputs ``Tq_Ref`` and ``Ref_Rev`` at its
-    speed; ``s`` is the revolution control's state."""
-    if c.mode == MODE_OFF:
+    speed in the motor mode ``mode`` (``Reduction_ON``: ``c.mode``, or an external ECU's for the
+    frame); ``s`` is the revolution control's state."""
+    if mode == MODE_OFF:
         return 0.0
-    if c.mode == MODE_REVOLUTION:
+    if mode == MODE_REVOLUTION:
         error = ref_rpm - speed_rpm
         derivative = (error - s[M_ERR]) / dt
         s[M_ERR] = error
@@ -80,13 +81,13 @@ def motor_command_nm(c, s, tq_ref_nm, ref_rpm, speed_rpm, dt):
         return min(max(u, -c.tq_max_nm), c.tq_max_nm)
     if c.auto_direction and not c.unsigned:
         return tq_ref_nm
-    return abs(tq_ref_nm) if c.mode == MODE_DRIVE else -abs(tq_ref_nm)
+    return abs(tq_ref_nm) if mode == MODE_DRIVE else -abs(tq_ref_nm)
 
 
 @inlined
-def motor_torque_nm(c, s, tq_ref_nm, ref_rpm, speed_rpm, dt):
+def motor_torque_nm(c, mode, s, tq_ref_nm, ref_rpm, speed_rpm, dt):
     """The motor's generated torque for one step: the command of :func:`motor_command_nm` behind
     the time constant ``tcm1`` (§6-2)."""
-    command = motor_command_nm(c, s, tq_ref_nm, ref_rpm, speed_rpm, dt)
+    command = motor_command_nm(c, mode, s, tq_ref_nm, ref_rpm, speed_rpm, dt)
     s[M_TORQUE] += (command - s[M_TORQUE]) * dt / max(c.tau_s, dt)
     return s[M_TORQUE]

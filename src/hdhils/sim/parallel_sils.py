@@ -22,7 +22,8 @@ from hdhils.plant.engine import (E_FUEL_L, E_LAG, E_THROTTLE, ENGINE_OUTPUTS, co
                                  engine_state, engine_step, speed_interval)
 from hdhils.plant.motor import compile_motor_limits, motor_limits_nm
 from hdhils.plant.motor_control import MODE_OFF, motor_control, motor_control_state, motor_torque_nm
-from hdhils.sim.trace import CHUNK_S, Run, checked_trace, log_time_s, run_chunks  # noqa: F401 (Run: the result type)
+from hdhils.sim.trace import (CHUNK_S, Run, checked_trace, external_commands, external_log_every,  # noqa: F401
+                               log_time_s, run_chunks)  # (Run: the result type)
 
 EXTRA = ("Fuel_Consumption", "driver_force_N", "throttle_pct", "v_ref_kmh", "Motor_Tq_ref", "EgDriveTq", "Motor_Current",
          "MotorDriveTqMax", "MotorRegenTqMax") + ENGINE_OUTPUTS
@@ -30,16 +31,17 @@ CHANNELS = P.OUTPUTS + EXTRA
 MOTOR_POWER = P.OUTPUTS.index("Motor_Power")
 
 
-# ``io`` of a run whose ECU is outside the compiled loop (hdhils.hil.frames): its commands, held over a
-# frame: throttle %, firing, starter, revolution control, its speed, motor torque, clutch %, brake N, gear
+# ``io`` of a run whose ECU is outside the compiled loop (hdhils.hil.loop): its commands, held over a
+# frame: throttle %, firing, starter, revolution control, its speed, motor torque, clutch %, brake N, gear,
+# motor mode, exhaust brake
 IO_COMMANDS = ("throttle_pct", "firing", "starter", "rev_control", "rev_ref_rpm", "motor_nm", "clutch_pct", "brake_n",
-               "gear")
+               "gear", "motor_mode", "exhaust_brake")
 NO_IO = np.zeros(0)
 
 
 @kernel
-def run_closed_loop(plant, e, m, mc, q, d, pd, x, es, cs, ms, integral, ref_t0, ref_step, ref_v, ref_grade, ref_gear, io,
-                    t0, n_steps, log_every, log, pos):
+def run_closed_loop(plant, e, e_brake, m, mc, q, d, pd, x, es, cs, ms, integral, ref_t0, ref_step, ref_v, ref_grade,
+                    ref_gear, io, t0, n_steps, log_every, log, pos):
     """Advance the closed loop ``n_steps`` from time ``t0``; returns (next log row, status, steps).
 
     ``integral`` (1 element) is the driver's integral, ``ms`` the state of the motor's input block
@@ -47,7 +49,8 @@ def run_closed_loop(plant, e, m, mc, q, d, pd, x, es, cs, ms, integral, ref_t0, 
     ``ref_gear`` the gear positions on the trace's time base, or nothing (the ECU shifts); ``pd`` the
     dot-sequential pedals and clutch (:class:`hdhils.control.pedals.PedalInputs`) in place of the driver
     model and the ECU's clutch, or empty; ``io`` (:data:`IO_COMMANDS`) the commands of an ECU outside the
-    loop, or empty (the reference ECU steps inside)."""
+    loop, or empty (the reference ECU steps inside); ``e_brake`` the engine with the exhaust brake on
+    (``EXHB_In``), which such an ECU switches frame by frame (otherwise ``e`` holds for the run)."""
     p, b, mm = plant.drive, plant.storage, plant.motor
     check_log_room(log, pos, n_steps, log_every)
     external = io.shape[0] > 0
@@ -71,7 +74,11 @@ def run_closed_loop(plant, e, m, mc, q, d, pd, x, es, cs, ms, integral, ref_t0, 
         max_drive, max_regen = motor_limits_nm(m, motor_rpm, volt)
         ne_b = speed_interval(e, ne)
         engine_now = es[E_LAG]
+        mode, ee = mc.mode, e
         if external:
+            mode = int(io[9])
+            if io[10] > 0.5:
+                ee = e_brake
             throttle, firing, starter, rev_control, rev_ref = io[0], io[1] > 0.5, io[2] > 0.5, io[3] > 0.5, io[4]
             motor_cmd, clutch_pct, brake = io[5], io[6], io[7]
         else:
@@ -83,13 +90,13 @@ def run_closed_loop(plant, e, m, mc, q, d, pd, x, es, cs, ms, integral, ref_t0, 
         # the reference ECU is made for a motor that is always connected: its motor clutch engaged
         motor_clutch_pct = interp_uniform(ref_t0, ref_step, pd.motor_clutch_pct, t) if pd.motor_clutch_pct.shape[0] \
             else 100.0
-        t_e = engine_step(e, es, ne, ne_b, throttle, firing, starter, rev_control, rev_ref, p.dt)
+        t_e = engine_step(ee, es, ne, ne_b, throttle, firing, starter, rev_control, rev_ref, p.dt)
         # Table 2: the mode and switches (the reference ECU gives no Ref_Rev: 0 r/min in mode 3)
-        motor_tq = motor_torque_nm(mc, ms, motor_cmd, 0.0, motor_rpm, p.dt)
+        motor_tq = motor_torque_nm(mc, mode, ms, motor_cmd, 0.0, motor_rpm, p.dt)
         write = (s + 1) % log_every == 0
         row = log[pos]  # read only if written
         grade = interp_uniform(ref_t0, ref_step, ref_grade, t)
-        status = P.powertrain_step(p, b, mm, x, t_e, motor_tq, mc.mode != MODE_OFF, gear, clutch_pct, brake, grade,
+        status = P.powertrain_step(p, b, mm, x, t_e, motor_tq, mode != MODE_OFF, gear, clutch_pct, brake, grade,
                                    motor_clutch_pct, row, write)
         if status:
             return pos, status, s + 1
@@ -104,28 +111,29 @@ def run_closed_loop(plant, e, m, mc, q, d, pd, x, es, cs, ms, integral, ref_t0, 
             row[n + 6] = row[MOTOR_POWER] / x[P.V_TERMINAL]
             row[n + 7] = max_drive
             row[n + 8] = max_regen
-            engine_outputs(e, es, ne, row, n + 9)
+            engine_outputs(ee, es, ne, row, n + 9)
             pos += 1
     return pos, 0, n_steps
 
 
 # the commands an external ECU gives, by port (Table 2; firing is IG_In and not Fuel_cut), in io's order
 COMMAND_PORTS = ("ACCkaido", "firing", "ST_In", "Rev_control_demand", "Rev_demand", "Tq_Ref", "CL_q_1", "BR_TQ_N",
-                 "shift_p")
-_ROW = {name: k for k, name in enumerate(CHANNELS)}
+                 "shift_p", "Reduction_ON", "EXHB_In")
+# what an external ECU can read: the logged channels (Table 2's outputs among them), the engine
+# model's speed output, the driver model's pedals, the drive shaft's twist rate
+STATE_PORTS = CHANNELS + ("Ne_out", "accelerator_pct", "brake_pct", "twist_rate_rad_s")
+# the Table 2 inputs an external ECU commands frame by frame (firing: IG_In and not Fuel_cut)
+FRAME_INPUTS = tuple(p for p in COMMAND_PORTS if p != "firing") + ("IG_In", "Fuel_cut")
 
 
 def frame_values(row, x, full_drive_n: float, full_brake_n: float) -> dict:
-    """The model's state an external ECU reads, by port: Table 2's outputs from the log ``row`` at the
-    frame's start, the driver model's demand as pedals (:mod:`hdhils.control.pedals`) and its
-    reference speed, and the drive shaft's twist rate (the differential's speed less the wheel's,
-    rad/s) for the reference ECU's active damping."""
-    values = {port: float(row[_ROW[name]]) for port, name in (
-        ("Speed_Out", "Speed_Out"), ("Ne_out", "Ne_rpm_Out"), ("Ni_rpm", "Ni_rpm"), ("No_rpm", "No_rpm"),
-        ("Eng_Tq", "Eng_Tq"), ("Motor_Rev", "Motor_Rev"), ("MotorDriveTqMax", "MotorDriveTqMax"),
-        ("MotorRegenTqMax", "MotorRegenTqMax"), ("RESS_SOC", "RESS_SOC"), ("RESS_Voltage", "RESS_Voltage"),
-        ("RESS_Current", "RESS_Current"), ("shift_p", "shift_p"), ("v_ref_kmh", "v_ref_kmh"))}
-    force = float(row[_ROW["driver_force_N"]])
+    """The model's state an external ECU reads, by port (:data:`STATE_PORTS`): the log ``row`` at
+    the frame's start, the driver model's demand as pedals (:mod:`hdhils.control.pedals`), and the
+    drive shaft's twist rate (the differential's speed less the wheel's, rad/s) for the reference
+    ECU's active damping."""
+    values = dict(zip(CHANNELS, row.tolist()))
+    values["Ne_out"] = values["Ne_rpm_Out"]
+    force = values["driver_force_N"]
     values["accelerator_pct"] = min(max(force / full_drive_n * 100.0, 0.0), 100.0)
     values["brake_pct"] = min(max(-force / full_brake_n * 100.0, 0.0), 100.0)
     values["twist_rate_rad_s"] = float(x[P.W_DIFF] - x[P.W_WHEEL])
@@ -151,7 +159,8 @@ def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | 
              capacitor_soc: str = "voltage", fluid_coupling: bool = False, motor_switches: dict | None = None,
              engine_switches: dict | None = None, matched_shifts: bool = True, gear_schedule=None,
              driver_commands=None, motor_clutch_nm: float | None = None, driver_options: dict | None = None,
-             ecu_constants: dict | None = None, external_ecu=None, frame_s: float = 0.01, progress=None) -> Run:
+             ecu_constants: dict | None = None, external_ecu=None, frame_s: float = 0.01, frame_row=None,
+             progress=None) -> Run:
     """Follow the speed trace (and the road's ``grade_pct``, the ``koubai`` input, on the same time
     base) with the reference ECU and the driver model (``driver_options``: its ``response_s`` and
     ``preview_s``, :func:`hdhils.control.driver.driver_params`; ``matched_shifts``: see
@@ -172,7 +181,9 @@ def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | 
     (:mod:`hdhils.control.ecu_constants`). ``external_ecu(t, values) -> commands``: an ECU outside
     the compiled loop, called every ``frame_s`` with the model's state by port name
     (:func:`frame_values`) and giving its commands by port name (:data:`COMMAND_PORTS`), held over
-    the frame (:mod:`hdhils.hil.frames`). ``progress(fraction)`` is called after every chunk."""
+    the frame (:mod:`hdhils.hil.loop`); ``frame_row(t, row)``, if given, is called before it with the
+    logged row (:data:`CHANNELS`) at the frame's start. ``progress(fraction)`` is called after every
+    chunk."""
     if driver_commands is not None and driver_commands.motor_clutch_pct is not None and motor_clutch_nm is None:
         raise HdhilsError(f"{driver_commands.source}: column 'motor_clutch_pct': the run has no motor clutch "
                           f"(Clutch_position 0); give its capacity (--motor-clutch-nm)")
@@ -181,10 +192,7 @@ def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | 
     p = plant.drive
     every = 1
     if external_ecu is not None:
-        every = int(round(1.0 / (frame_s * log_rate_hz)))
-        if every < 1 or abs(every * frame_s * log_rate_hz - 1.0) > 1e-9:
-            raise HdhilsError(f"log rate {log_rate_hz:g} Hz is not a whole number of {frame_s * 1000:g} ms frames")
-        log_rate_hz = 1.0 / frame_s
+        every, log_rate_hz = external_log_every(frame_s, log_rate_hz), 1.0 / frame_s
     trace = checked_trace(p.dt, ref_time_s, ref_speed_kmh, grade_pct, log_rate_hz)
     e, m, d = compile_engine(ps, **(engine_switches or {})), compile_motor_limits(ps), \
         driver_params(ps, **(driver_options or {}))
@@ -210,13 +218,15 @@ def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | 
     log[0, CHANNELS.index("v_ref_kmh")] = trace.speed_kmh[0]  # the reference at the start, before any step
 
     io = NO_IO if external_ecu is None else np.zeros(len(IO_COMMANDS))
+    e_brake = e if external_ecu is None else compile_engine(ps, **{**(engine_switches or {}), "exhaust_brake": True})
 
     def advance(t0, n, pos):
         if external_ecu is not None:  # one frame: the ECU's commands for it from the state at its start
-            commands = external_ecu(t0, frame_values(log[pos - 1], x, full_drive_n, full_brake_n))
-            io[:] = [float(commands[port]) for port in COMMAND_PORTS]
-        return run_closed_loop(plant, e, m, mc, q, d, pd, x, es, cs, ms, integral, trace.time_s[0], trace.step_s,
-                               trace.speed_kmh, trace.grade_pct, gears, io, t0, n, trace.steps_per_log, log, pos)
+            external_commands(external_ecu, frame_row, t0, log[pos - 1],
+                              frame_values(log[pos - 1], x, full_drive_n, full_brake_n), COMMAND_PORTS, io)
+        return run_closed_loop(plant, e, e_brake, m, mc, q, d, pd, x, es, cs, ms, integral, trace.time_s[0],
+                               trace.step_s, trace.speed_kmh, trace.grade_pct, gears, io, t0, n, trace.steps_per_log,
+                               log, pos)
 
     rows = run_chunks(trace, p.dt, frame_s if external_ecu is not None else chunk_s, advance, P.check_status, progress)
     keep = slice(0, rows, every)  # an external ECU's run is logged every frame, kept at the rate asked for

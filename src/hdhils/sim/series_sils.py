@@ -23,25 +23,36 @@ from hdhils.kernel import check_log_room, kernel
 from hdhils.plant.driveline import check_initial_soc, initial_soc_pct
 from hdhils.plant.motor import compile_motor_limits, motor_limits_nm
 from hdhils.plant.motor_control import MODE_OFF, motor_control, motor_control_state, motor_torque_nm
-from hdhils.sim.trace import CHUNK_S, Run, checked_trace, log_time_s, run_chunks
+from hdhils.sim.trace import CHUNK_S, Run, checked_trace, external_commands, external_log_every, log_time_s, run_chunks
 
 EXTRA = ("Fuel_Consumption", "driver_force_N", "v_ref_kmh", "Motor_Tq_ref", "MotorDriveTqMax", "MotorRegenTqMax",
          "ECU_ref_Power", "Gen_ref_rev", "Engine_Start_active", "full_demand") + ENGINE_OUTPUTS
 CHANNELS = S.OUTPUTS + EXTRA
 
 
+# ``io`` of a run whose ECU is outside the compiled loop (hdhils.hil.loop): its commands, held over a
+# frame: motor torque per motor Nm, brake N, firing, revolution control, its speed, generator speed
+# control, its speed r/min, generator power kW, motor mode, exhaust brake
+IO_COMMANDS = ("motor_nm", "brake_n", "firing", "rev_control", "rev_ref_rpm", "speed_mode", "gen_ref_rpm", "power_kw",
+               "motor_mode", "exhaust_brake")
+NO_IO = np.zeros(0)
+
+
 @kernel
-def run_closed_loop(sp, e, m, mc, q, d, pd, x, es, gs, cs, ms, integral, ref_t0, ref_step, ref_v, ref_grade, t0, n_steps,
-                    log_every, log, pos):
+def run_closed_loop(sp, e, e_brake, m, mc, q, d, pd, x, es, gs, cs, ms, integral, ref_t0, ref_step, ref_v, ref_grade,
+                    io, t0, n_steps, log_every, log, pos):
     """Advance the closed loop ``n_steps`` from time ``t0``; returns (next log row, status, steps).
 
     ``integral`` (1 element) is the driver's integral, ``ms`` the state of the motor's input block
     and torque lag (``mc``, :mod:`hdhils.plant.motor_control`); ``pd`` the dot-sequential pedals in
-    place of the driver model, or empty (:class:`hdhils.control.pedals.PedalInputs`)."""
+    place of the driver model, or empty (:class:`hdhils.control.pedals.PedalInputs`); ``io``
+    (:data:`IO_COMMANDS`) the commands of an ECU outside the loop, or empty (the reference ECU
+    steps inside); ``e_brake`` the engine with the exhaust brake on, as for the parallel model."""
     p, b, mm, g, motor_num = sp.drive, sp.storage, sp.motor, sp.gen, sp.motor_num
     check_log_room(log, pos, n_steps, log_every)
     ratio = p.ratio[0]
     eff = p.tm_eff[0] * p.diff_eff
+    external = io.shape[0] > 0
     for s in range(n_steps):
         t = t0 + (s + 1) * p.dt
         v_kmh = x[S.W_WHEEL] * p.rd * 3.6
@@ -53,10 +64,18 @@ def run_closed_loop(sp, e, m, mc, q, d, pd, x, es, gs, cs, ms, integral, ref_t0,
         max_drive, max_regen = motor_limits_nm(m, motor_rpm, volt)
         if motor_rpm >= q.upper_rev_rpm:
             max_drive = 0.0  # the positive rotation limit upper_rev (Attached Sheet 2)
-        motor_cmd, brake, firing, rev_control, rev_ref, speed_mode, gen_ref, power_kw, full = series_ecu_step(
-            q, cs, force, v_kmh, v_ref, ne, gen_rpm, x[S.W_DIFF] - x[S.W_WHEEL], max_drive, max_regen, p.rd, ratio, eff,
-            motor_num, x[S.SOC], p.dt)
-        t_e = engine_step(e, es, ne, speed_interval(e, ne), 0.0, firing, False, rev_control, rev_ref, p.dt)
+        mode, ee = mc.mode, e
+        if external:
+            motor_cmd, brake, firing, rev_control, rev_ref = io[0], io[1], io[2] > 0.5, io[3] > 0.5, io[4]
+            speed_mode, gen_ref, power_kw, mode = io[5] > 0.5, io[6], io[7], int(io[8])
+            if io[9] > 0.5:
+                ee = e_brake
+            full = force > 0.0 and force * p.rd / (ratio * eff) / motor_num >= max_drive  # as the reference ECU's
+        else:
+            motor_cmd, brake, firing, rev_control, rev_ref, speed_mode, gen_ref, power_kw, full = series_ecu_step(
+                q, cs, force, v_kmh, v_ref, ne, gen_rpm, x[S.W_DIFF] - x[S.W_WHEEL], max_drive, max_regen, p.rd, ratio,
+                eff, motor_num, x[S.SOC], p.dt)
+        t_e = engine_step(ee, es, ne, speed_interval(ee, ne), 0.0, firing, False, rev_control, rev_ref, p.dt)
         if speed_mode:
             gen_cmd = speed_control_nm(g, gs, gen_rpm, gen_ref, q.starter_nm, p.dt)
         else:
@@ -64,11 +83,11 @@ def run_closed_loop(sp, e, m, mc, q, d, pd, x, es, gs, cs, ms, integral, ref_t0,
         gen_tq = generator_torque_nm(g, gen_rpm, gen_cmd, volt)
         t_gen = generator_step(g, gs, gen_tq, p.dt)
         # Table 3: the mode and switches (the reference ECU gives no Ref_Rev: 0 r/min in mode 3)
-        motor_tq = motor_torque_nm(mc, ms, motor_cmd, 0.0, motor_rpm, p.dt)
+        motor_tq = motor_torque_nm(mc, mode, ms, motor_cmd, 0.0, motor_rpm, p.dt)
         write = (s + 1) % log_every == 0
         row = log[pos]  # read only if written
         grade = interp_uniform(ref_t0, ref_step, ref_grade, t)
-        status = S.series_step(p, b, mm, g, motor_num, x, t_e, t_gen, motor_tq, mc.mode != MODE_OFF, brake, grade, row,
+        status = S.series_step(p, b, mm, g, motor_num, x, t_e, t_gen, motor_tq, mode != MODE_OFF, brake, grade, row,
                                write)
         if status:
             return pos, status, s + 1
@@ -84,9 +103,28 @@ def run_closed_loop(sp, e, m, mc, q, d, pd, x, es, gs, cs, ms, integral, ref_t0,
             row[n + 7] = gen_ref if speed_mode else 0.0
             row[n + 8] = 1.0 if speed_mode else 0.0
             row[n + 9] = 1.0 if full else 0.0
-            engine_outputs(e, es, ne, row, n + 10)
+            engine_outputs(ee, es, ne, row, n + 10)
             pos += 1
     return pos, 0, n_steps
+
+
+# the commands an external ECU gives, by port (Table 3; firing is Keyon_In and not Fuel_cut), in io's order
+COMMAND_PORTS = ("ECU_Tq_ref_In", "BR_TQ_In", "firing", "Rev_control_demand", "Rev_demand", "Engine_Start_active",
+                 "Gen_ref_rev", "ECU_ref_Power", "Reduction_ON", "EXHB_In")
+STATE_PORTS = CHANNELS + ("accelerator_pct", "brake_pct", "twist_rate_rad_s")  # what an external ECU reads
+FRAME_INPUTS = tuple(p for p in COMMAND_PORTS if p != "firing") + ("Keyon_In", "Fuel_cut")  # what it commands
+
+
+def frame_values(row, x, full_drive_n: float, full_brake_n: float) -> dict:
+    """The model's state an external ECU reads, by port (:data:`STATE_PORTS`): the log ``row`` at
+    the frame's start, the driver model's demand as pedals, and the drive shaft's twist rate (rad/s)
+    for the reference ECU's active damping."""
+    values = dict(zip(CHANNELS, row.tolist()))
+    force = values["driver_force_N"]
+    values["accelerator_pct"] = min(max(force / full_drive_n * 100.0, 0.0), 100.0)
+    values["brake_pct"] = min(max(-force / full_brake_n * 100.0, 0.0), 100.0)
+    values["twist_rate_rad_s"] = float(x[S.W_DIFF] - x[S.W_WHEEL])
+    return values
 
 
 def _pedal_scales_n(ps, sp) -> tuple[float, float]:
@@ -105,7 +143,7 @@ def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | 
              log_rate_hz: float = 10.0, chunk_s: float = CHUNK_S, ress: str = "battery",
              capacitor_soc: str = "voltage", motor_switches: dict | None = None, engine_switches: dict | None = None,
              driver_commands=None, driver_options: dict | None = None, ecu_constants: dict | None = None,
-             progress=None) -> Run:
+             external_ecu=None, frame_s: float = 0.01, frame_row=None, progress=None) -> Run:
     """Follow the speed trace (and the road's ``grade_pct``, the ``koubai`` input, on the same time
     base) with the reference ECU and the driver model (``driver_options``: its ``response_s`` and
     ``preview_s``, :func:`hdhils.control.driver.driver_params`). A trace that starts above 0 km/h starts
@@ -113,11 +151,16 @@ def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | 
     (:func:`hdhils.plant.motor_control.motor_control`, :func:`hdhils.plant.engine.compile_engine`);
     ``driver_commands``: the pedals in place of the driver model (as for the parallel model, no gear
     or clutch). ``ecu_constants``: the reference ECU's constants in place of its defaults, and
-    ``generator_inertia`` (:mod:`hdhils.control.ecu_constants`). ``progress(fraction)`` is called
+    ``generator_inertia`` (:mod:`hdhils.control.ecu_constants`). ``external_ecu``, ``frame_s``,
+    ``frame_row``: an ECU outside the compiled loop, as for the parallel model (its state by
+    :func:`frame_values`, its commands by :data:`COMMAND_PORTS`). ``progress(fraction)`` is called
     after every chunk."""
     sp = S.compile_series(ps, ress=ress, capacitor_soc=capacitor_soc,
                           generator_inertia=bool((ecu_constants or {}).get("generator_inertia", False)))
     p = sp.drive
+    every = 1
+    if external_ecu is not None:
+        every, log_rate_hz = external_log_every(frame_s, log_rate_hz), 1.0 / frame_s
     trace = checked_trace(p.dt, ref_time_s, ref_speed_kmh, grade_pct, log_rate_hz)
     e, m = compile_engine(ps, **(engine_switches or {})), compile_motor_limits(ps)
     q = applied(series_ecu_params(ps), ecu_constants)
@@ -129,19 +172,28 @@ def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | 
     check_initial_soc(soc)
     es, integral = engine_state(e), np.zeros(1)
     gs, cs = np.zeros(N_GENERATOR_STATE), series_ecu_state()
-    pd = pedal_inputs(driver_commands, *_pedal_scales_n(ps, sp))
+    full_drive_n, full_brake_n = _pedal_scales_n(ps, sp)
+    pd = pedal_inputs(driver_commands, full_drive_n, full_brake_n)
     x = S.series_initial_state(sp, soc, trace.speed_kmh[0], trace.grade_pct[0])
     log = trace.new_log(len(CHANNELS))
     S.initial_outputs(log[0], sp, x)
     log[0, CHANNELS.index("v_ref_kmh")] = trace.speed_kmh[0]  # the reference at the start, before any step
 
-    def advance(t0, n, pos):
-        return run_closed_loop(sp, e, m, mc, q, d, pd, x, es, gs, cs, ms, integral, trace.time_s[0], trace.step_s,
-                               trace.speed_kmh, trace.grade_pct, t0, n, trace.steps_per_log, log, pos)
+    io = NO_IO if external_ecu is None else np.zeros(len(IO_COMMANDS))
+    e_brake = e if external_ecu is None else compile_engine(ps, **{**(engine_switches or {}), "exhaust_brake": True})
 
-    rows = run_chunks(trace, p.dt, chunk_s, advance, S.check_status, progress)
-    channels = {name: log[:rows, j] for j, name in enumerate(CHANNELS)}
+    def advance(t0, n, pos):
+        if external_ecu is not None:  # one frame: the ECU's commands for it from the state at its start
+            external_commands(external_ecu, frame_row, t0, log[pos - 1],
+                              frame_values(log[pos - 1], x, full_drive_n, full_brake_n), COMMAND_PORTS, io)
+        return run_closed_loop(sp, e, e_brake, m, mc, q, d, pd, x, es, gs, cs, ms, integral, trace.time_s[0],
+                               trace.step_s, trace.speed_kmh, trace.grade_pct, io, t0, n, trace.steps_per_log, log, pos)
+
+    rows = run_chunks(trace, p.dt, frame_s if external_ecu is not None else chunk_s, advance, S.check_status, progress)
+    keep = slice(0, rows, every)  # an external ECU's run is logged every frame, kept at the rate asked for
+    rows = len(range(rows)[keep])
+    channels = {name: log[keep, j] for j, name in enumerate(CHANNELS)}
     if driver_commands is not None:
         del channels["v_ref_kmh"]  # no reference speed: the pedals drive
-    return Run(log_time_s(trace, p.dt, rows), channels, float(es[E_FUEL_L]), float(x[S.AH_OUT]),
+    return Run(log_time_s(trace, p.dt, rows * every)[::every], channels, float(es[E_FUEL_L]), float(x[S.AH_OUT]),
                float(x[S.STORAGE_LIMITED_S]))

@@ -77,3 +77,23 @@ def run_chunks(trace: Trace, dt: float, chunk_s: float, advance, check_status, p
 
 def log_time_s(trace: Trace, dt: float, rows: int) -> np.ndarray:
     return trace.time_s[0] + np.arange(rows) * trace.steps_per_log * dt
+
+
+def external_log_every(frame_s: float, log_rate_hz: float) -> int:
+    """A run with an ECU outside the compiled loop logs every frame (its state goes to the ECU from
+    the log's row) and keeps every ``n``-th row: the frames in a log interval, a whole number."""
+    from hdhils.errors import HdhilsError
+
+    every = int(round(1.0 / (frame_s * log_rate_hz)))
+    if every < 1 or abs(every * frame_s * log_rate_hz - 1.0) > 1e-9:
+        raise HdhilsError(f"log rate {log_rate_hz:g} Hz is not a whole number of {frame_s * 1000:g} ms frames")
+    return every
+
+
+def external_commands(external_ecu, frame_row, t0: float, row, values: dict, ports, io) -> None:
+    """One frame of an external ECU: ``frame_row(t0, row)`` if given, then its commands for the
+    frame into ``io`` by ``ports``."""
+    if frame_row is not None:
+        frame_row(t0, row)
+    commands = external_ecu(t0, values)
+    io[:] = [float(commands[port]) for port in ports]

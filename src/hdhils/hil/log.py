@@ -1,0 +1,218 @@
+"""The HILS run's log as ASAM MDF4 (asammdf), written in pieces: every ``piece_s`` of the run the
+log so far is saved to a temporary file beside the output and renamed over it, by a writer process
+of its own (a save of a long run takes longer than a frame and must not hold up the loop). A
+killed run leaves the file of its last piece, complete and readable; a killed save leaves the
+previous one.
+
+Channel groups, all on the model's time (the HILS's clock, s from the run's start):
+
+* ``signals``: every Table 2 / 3 signal at the log rate, with the tables' units;
+* ``commands``: each ECU command at the log rate, as received (``rx_<port>``, the newest frame's
+  value after the interface's level tuning, before fail release) and as applied
+  (``applied_<port>``);
+* ``timing`` (frame rate): ``frame_compute_us``, and in real time ``frame_jitter_us`` and
+  ``frame_overrun``;
+* ``CAN_DataFrame``: the CAN frames both ways in ASAM's bus-logging structure (``Dir`` 0 received,
+  1 sent), readable by asammdf's bus logging and python-can's MF4Reader;
+* ``events``: the fail-release events as text (``port (signal): cause``).
+"""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+from hdhils.errors import HdhilsError
+
+FRAME_DTYPE = np.dtype([("CAN_DataFrame.BusChannel", "<u1"), ("CAN_DataFrame.ID", "<u4"),
+                        ("CAN_DataFrame.IDE", "<u1"), ("CAN_DataFrame.DLC", "<u1"),
+                        ("CAN_DataFrame.DataLength", "<u1"), ("CAN_DataFrame.DataBytes", "(8,)u1"),
+                        ("CAN_DataFrame.Dir", "<u1")])
+EVENT_BYTES = 120
+SEND_S = 1.0  # the buffer goes to the writer this often (model time)
+GROUPS = ("signals", "commands", "timing")
+
+
+def frames_array(direction, frame_id, data) -> np.ndarray:
+    """Frames (direction 0 rx / 1 tx, id, data bytes) as the bus-logging structure."""
+    out = np.zeros(len(data), dtype=FRAME_DTYPE)
+    out["CAN_DataFrame.ID"] = frame_id
+    out["CAN_DataFrame.Dir"] = direction
+    out["CAN_DataFrame.DLC"] = out["CAN_DataFrame.DataLength"] = [min(len(d), 8) for d in data]
+    padded = b"".join(bytes(d)[:8].ljust(8, b"\0") for d in data)
+    out["CAN_DataFrame.DataBytes"] = np.frombuffer(padded, dtype=np.uint8).reshape(-1, 8)
+    return out
+
+
+class Accumulated:
+    """The log so far: per group a time list and channel lists; the frames and events."""
+
+    def __init__(self):
+        self.groups = {g: {"time_s": [], "columns": {}} for g in GROUPS}
+        self.frames_t, self.frames = [], []
+        self.events: list[tuple[float, str]] = []
+
+    def add(self, piece: dict) -> None:
+        for g in GROUPS:
+            if g in piece:
+                t, columns = piece[g]
+                self.groups[g]["time_s"].append(np.asarray(t, dtype=float))
+                for name, v in columns.items():
+                    self.groups[g]["columns"].setdefault(name, []).append(np.asarray(v))
+        if "frames" in piece:
+            t, direction, frame_id, data = piece["frames"]
+            self.frames_t.append(np.asarray(t, dtype=float))
+            self.frames.append(frames_array(direction, frame_id, data))
+        self.events += piece.get("events", [])
+
+    def replace_signals(self, time_s, columns) -> None:
+        self.groups["signals"] = {"time_s": [np.asarray(time_s, dtype=float)],
+                                  "columns": {k: [np.asarray(v)] for k, v in columns.items()}}
+
+    def mdf(self, units: dict, comment: str):
+        from asammdf import MDF, Signal
+        from asammdf.blocks.v4_blocks import SourceInformation
+        from asammdf.blocks.v4_constants import BUS_TYPE_CAN, SOURCE_BUS
+
+        mdf = MDF(version="4.10")
+        mdf.header.comment = comment
+        for g in GROUPS:
+            group = self.groups[g]
+            if not group["time_s"]:
+                continue
+            t = np.concatenate(group["time_s"])
+            mdf.append([Signal(np.concatenate(v), t, name=name, unit=units.get(name, ""))
+                        for name, v in group["columns"].items()], comment=g)
+        t = np.concatenate(self.frames_t) if self.frames_t else np.zeros(0)
+        frames = np.concatenate(self.frames) if self.frames else np.zeros(0, dtype=FRAME_DTYPE)
+        bus = SourceInformation(source_type=SOURCE_BUS, bus_type=BUS_TYPE_CAN)
+        mdf.append(Signal(frames, t, name="CAN_DataFrame", source=bus), comment="CAN frames")
+        text = np.array([e[1].encode()[:EVENT_BYTES] for e in self.events], dtype=f"S{EVENT_BYTES}")
+        mdf.append(Signal(text, np.array([e[0] for e in self.events], dtype=float), name="event", encoding="utf-8"),
+                   comment="events")
+        return mdf
+
+
+def save(acc: Accumulated, path: Path, units: dict, comment: str) -> None:
+    """The log so far to ``path``, through a temporary file beside it renamed over it."""
+    tmp = path.with_name(f".{path.stem}.piece.mf4")
+    mdf = acc.mdf(units, comment)
+    try:
+        mdf.save(tmp, overwrite=True)
+    finally:
+        mdf.close()
+    os.replace(tmp, path)
+
+
+def _writer(stream, path: str) -> None:
+    """The writer process (``python -m hdhils.hil.log PATH``, pieces pickled on its stdin): a piece
+    at a time until "close" or the end of its input (the run was killed: the pieces that came are
+    saved)."""
+    import pickle
+
+    units, comment = pickle.load(stream)
+    acc, dirty = Accumulated(), False
+    while True:
+        try:
+            kind, payload = pickle.load(stream)
+        except (EOFError, pickle.UnpicklingError):
+            if dirty:
+                save(acc, Path(path), units, comment)
+            return
+        if kind in ("data", "piece"):
+            acc.add(payload)
+            dirty = True
+        if kind == "piece":
+            save(acc, Path(path), units, comment)
+            dirty = False
+        elif kind == "close":
+            if payload is not None:
+                acc.replace_signals(*payload)
+            save(acc, Path(path), units, comment)
+            return
+
+
+class PieceLog:
+    """``add_*`` buffer the run's data; every second of model time the buffer goes to the writer
+    process (a small message: no frame waits for it), every ``piece_s`` the writer saves the whole
+    log so far. ``close(time_s, columns)`` saves the final log with
+    the run's complete signals in place of the pieces' and waits for it."""
+
+    def __init__(self, path, units: dict, comment: str, piece_s: float = 30.0):
+        import subprocess
+        import sys
+
+        self.path, self.piece_s = Path(path), float(piece_s)
+        # a process, not a thread: a save holds the interpreter for longer than a frame
+        self.process = subprocess.Popen([sys.executable, "-m", "hdhils.hil.log", str(self.path)], stdin=subprocess.PIPE)
+        self._send((units, comment))
+        self._clear()
+        self.next_send_s = self.next_piece_s = None
+
+    def _send(self, obj) -> None:
+        import pickle
+
+        pickle.dump(obj, self.process.stdin, protocol=pickle.HIGHEST_PROTOCOL)
+        self.process.stdin.flush()
+
+    def _clear(self):
+        self.buf = {g: ([], {}) for g in GROUPS}
+        self.frames = ([], [], [], [])  # time, direction, id, data
+        self.events: list[tuple[float, str]] = []
+
+    def add(self, group: str, time_s: float, values: dict) -> None:
+        t, columns = self.buf[group]
+        t.append(time_s)
+        for name, v in values.items():
+            columns.setdefault(name, []).append(v)
+
+    def add_frames(self, time_s: float, direction: int, frames) -> None:
+        t, dirs, ids, data = self.frames
+        for frame_id, payload in frames:
+            t.append(time_s)
+            dirs.append(direction)
+            ids.append(frame_id)
+            data.append(payload)
+
+    def add_event(self, time_s: float, text: str) -> None:
+        self.events.append((time_s, text))
+
+    def tick(self, time_s: float) -> None:
+        """Between frames: the buffer to the writer every second, and a piece when its time has come."""
+        if self.next_send_s is None:
+            self.next_send_s, self.next_piece_s = time_s + SEND_S, time_s + self.piece_s
+        elif time_s >= self.next_send_s - 1e-9:
+            piece = time_s >= self.next_piece_s - 1e-9
+            self.flush("piece" if piece else "data")
+            self.next_send_s += SEND_S
+            if piece:
+                self.next_piece_s += self.piece_s
+
+    def flush(self, kind: str = "data") -> None:
+        piece = {g: (np.array(t), {k: np.array(v) for k, v in cols.items()})
+                 for g, (t, cols) in self.buf.items() if t}
+        piece["frames"] = self.frames
+        piece["events"] = self.events
+        self._send((kind, piece))
+        self._clear()
+
+    def close(self, time_s=None, columns=None) -> None:
+        self.flush()
+        self._send(("close", None if columns is None else (time_s, columns)))
+        self.process.stdin.close()
+        if self.process.wait() != 0:
+            raise HdhilsError(f"{self.path}: the log's writer failed (exit {self.process.returncode})")
+
+    def abandon(self) -> None:
+        """A run that failed: the writer ends without saving, the partial file goes."""
+        self.process.kill()
+        self.process.wait()
+        for p in (self.path, self.path.with_name(f".{self.path.stem}.piece.mf4")):
+            p.unlink(missing_ok=True)
+
+
+if __name__ == "__main__":
+    import sys
+
+    _writer(sys.stdin.buffer, sys.argv[1])

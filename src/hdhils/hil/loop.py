@@ -1,0 +1,234 @@
+"""The HILS loop (Ch.1 §1, §3-4, §9): the driver model and the HEV model for approval against an ECU
+on a CAN bus, frame by frame, through the interface conversion model.
+
+Every frame (10 ms by default) the model's state at the frame's start goes to the ECU as the
+interface's frames; the newest commands from the ECU, after fail release, drive the model over the
+frame, which steps at its 0.5 ms inside one call into the compiled loop.
+
+* **Real time** (``realtime=True``): frame k starts at the wall clock's ``t0 + k x frame``. At its
+  start the state of that instant is sent (computed during the frame before, released on time),
+  and the commands received until then are applied: an ECU's answer to a frame acts from the next
+  frame on, as on a rig whose ECU answers within the frame. Per frame the start's lateness
+  (jitter), the work (the bus and interface, ``frame_io_us``; the model's frame,
+  ``frame_model_us``) and overruns (the work ending after the next frame's start) are measured;
+  more overruns than the limit make the run invalid. Between frames the loop sleeps, waking
+  0.3 ms early and spinning to the start (the sleep of a shared machine overshoots by ~0.15 ms).
+* **Lock-step** (``realtime=False``): no wall clock; after sending, the loop waits for the ECU's
+  answer (every ECU message, up to ``answer_timeout_s`` of wall time) and applies it over the same
+  frame. Deterministic with an ECU in this process (``node``: its ``service()`` answers at once);
+  with an ECU elsewhere, as fast as it answers. An ECU that missed an answer is not waited for again
+  until it answers (its messages' timeouts, on the model's clock, do the fail release).
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from hdhils.errors import HdhilsError
+from hdhils.hil.bus import send
+from hdhils.hil.interface import CommandState, Interface
+
+SPIN_S = 0.0003  # wake this early and spin to the frame's start
+
+
+@dataclass
+class Timing:
+    """Per frame: the start's lateness, the work on the bus and interface, the model's frame; the
+    frames whose work ended after the next one's start."""
+    realtime: bool
+    jitter_us: list = field(default_factory=list)
+    io_us: list = field(default_factory=list)
+    model_us: list = field(default_factory=list)
+    overruns: int = 0
+
+    def summary(self, overrun_limit: int) -> dict:
+        compute = np.add(self.io_us[:len(self.model_us)], self.model_us)
+        pct = (lambda v, q: round(float(np.percentile(v, q)), 1) if len(v) else None)  # noqa: E731
+        out = {"frames": len(self.io_us), "overruns": self.overruns, "overrun_limit": overrun_limit,
+               "jitter_p50_us": None, "jitter_p99_us": None, "jitter_max_us": None,
+               "compute_p50_us": pct(compute, 50), "compute_p99_us": pct(compute, 99),
+               "compute_max_us": round(float(compute.max()), 1) if compute.size else None,
+               "io_p99_us": pct(self.io_us, 99), "model_p99_us": pct(self.model_us, 99)}
+        if self.realtime and self.jitter_us:
+            j = np.asarray(self.jitter_us)
+            out.update(jitter_p50_us=pct(j, 50), jitter_p99_us=pct(j, 99), jitter_max_us=round(float(j.max()), 1))
+        return out
+
+
+class HilsSide:
+    """The HILS's side of the bus, called by the model at every frame's start
+    (``simulate(..., external_ecu=side)``) with the time and the state by port; gives the commands."""
+
+    def __init__(self, interface: Interface, bus, state: CommandState, *, frame_s: float, realtime: bool,
+                 node=None, log=None, log_every: int = 10, answer_timeout_s: float = 1.0,
+                 wait_for_ecu_s: float | None = None):
+        self.interface, self.bus, self.state, self.node, self.log = interface, bus, state, node, log
+        self.frame_s, self.realtime, self.log_every = frame_s, realtime, log_every
+        self.answer_timeout_s, self.wait_for_ecu_s = answer_timeout_s, wait_for_ecu_s
+        self.timing = Timing(realtime)
+        self.frames = 0
+        self.expected = set(interface.messages("from_ecu"))
+        self.ids = {interface.database.get_message_by_name(m).frame_id: m for m in self.expected}
+        self.answering = True
+        self.logged_events = 0
+        self.wall0 = self.start = self.returned = 0.0
+
+    def __call__(self, t: float, values: dict) -> dict:
+        entered = time.perf_counter()
+        k = self.frames
+        if k == 0:
+            if self.wait_for_ecu_s is not None:
+                self._wait_for_ecu(t, values)
+            self.wall0 = time.perf_counter()
+        else:
+            self._previous_frame(t, entered)
+        if self.log is not None:
+            self.log.tick(t)  # in the frame's slack, before its start
+        if self.realtime:
+            target = self.wall0 + k * self.frame_s
+            _sleep_until(target)
+            self.start = time.perf_counter()
+            self.timing.jitter_us.append(max(0.0, self.start - target) * 1e6)
+        else:
+            self.start = entered
+        frames = self.interface.encode(values)
+        send(self.bus, frames)
+        if self.log is not None:
+            self.log.add_frames(t, 1, frames)
+        if self.node is not None:
+            self.node.service()
+        elif not self.realtime:
+            self._await_answer(t)
+        self._drain(t)
+        commands = self.state.commands(t)
+        if self.log is not None:
+            self._log(t, commands)
+        commands["firing"] = float(commands.get("IG_In", commands.get("Keyon_In", 1.0)) > 0.5
+                                   and commands.get("Fuel_cut", 0.0) < 0.5)
+        self.frames += 1
+        self.returned = time.perf_counter()
+        self.timing.io_us.append((self.returned - self.start) * 1e6)
+        return commands
+
+    def _previous_frame(self, t: float, entered: float) -> None:
+        """The timing of the frame before, complete at this one's start."""
+        timing = self.timing
+        timing.model_us.append((entered - self.returned) * 1e6)
+        overrun = self.realtime and entered > self.wall0 + self.frames * self.frame_s
+        timing.overruns += overrun
+        if self.log is not None:
+            record = {"frame_io_us": timing.io_us[-1], "frame_model_us": timing.model_us[-1]}
+            if self.realtime:
+                record.update(frame_jitter_us=timing.jitter_us[-1], frame_overrun=float(overrun))
+            self.log.add("timing", t - self.frame_s, record)
+
+    def _receive(self, msg, t: float) -> str | None:
+        self.state.receive(msg.arbitration_id, msg.data, t)
+        if self.log is not None:
+            self.log.add_frames(t, 0, [(msg.arbitration_id, bytes(msg.data))])
+        return self.ids.get(msg.arbitration_id)
+
+    def _drain(self, t: float) -> None:
+        while (msg := self.bus.recv(timeout=0.0)) is not None:
+            self._receive(msg, t)
+
+    def _await_answer(self, t: float) -> None:
+        """Lock-step with an ECU elsewhere: every ECU message once, or the wall timeout."""
+        seen, deadline = set(), time.perf_counter() + (self.answer_timeout_s if self.answering else 0.0)
+        while seen != self.expected:
+            msg = self.bus.recv(timeout=max(0.0, deadline - time.perf_counter()))
+            if msg is None:
+                self.answering = False
+                return
+            if (name := self._receive(msg, t)) is not None:
+                seen.add(name)
+        self.answering = True
+
+    def _wait_for_ecu(self, t: float, values: dict) -> None:
+        """Before the first frame: the initial state every frame until every ECU message has come."""
+        seen, deadline = set(), time.perf_counter() + self.wait_for_ecu_s
+        while seen != self.expected:
+            if time.perf_counter() > deadline:
+                missing = ", ".join(sorted(self.expected - seen))
+                raise HdhilsError(f"no answer from the ECU within {self.wait_for_ecu_s:g} s (--wait-for-ecu): "
+                                  f"its messages {missing} did not come on {self.bus.channel_info}")
+            send(self.bus, self.interface.encode(values))
+            until = time.perf_counter() + self.frame_s
+            while (msg := self.bus.recv(timeout=max(0.0, until - time.perf_counter()))) is not None:
+                if (name := self.ids.get(msg.arbitration_id)) is not None:
+                    seen.add(name)
+                    self.state.receive(msg.arbitration_id, msg.data, t)
+
+    def _log(self, t: float, commands: dict) -> None:
+        for e in self.state.events[self.logged_events:]:
+            self.log.add_event(e.time_s, f"{e.port} ({e.signal}): {e.cause}")
+        self.logged_events = len(self.state.events)
+        if self.frames % self.log_every:
+            return
+        rx = {}
+        for b in self.interface.from_ecu:
+            got = self.state.received.get(b.message)
+            rx[f"rx_{b.port}"] = b.model_value(got[1][b.signal]) if got is not None else float("nan")
+        self.log.add("commands", t, {**rx, **{f"applied_{port}": v for port, v in commands.items()}})
+
+
+def _sleep_until(target: float) -> None:
+    remaining = target - time.perf_counter() - SPIN_S
+    if remaining > 0.0:
+        time.sleep(remaining)
+    while time.perf_counter() < target:
+        pass
+
+
+@dataclass
+class HilResult:
+    run: object
+    state: CommandState  # the fail release: events
+    timing: dict  # Timing.summary
+    frames: int
+
+    @property
+    def valid(self) -> bool:
+        """No fail release and no more overruns than the limit."""
+        return self.state.valid and self.timing["overruns"] <= self.timing["overrun_limit"]
+
+
+def run_hil(ps, time_s, speed_kmh, *, bus, interface: Interface, frame_s: float = 0.01, realtime: bool = True,
+            node=None, log=None, log_rate_hz: float = 10.0, overrun_limit: int = 0, answer_timeout_s: float = 1.0,
+            wait_for_ecu_s: float | None = None, **options) -> HilResult:
+    """The model over the speed trace (or ``driver_commands`` in ``options``, with its time base)
+    against the ECU on ``bus``; ``log`` a :class:`hdhils.hil.log.PieceLog` or None; ``options`` as
+    for the model's ``simulate`` (``soc_pct``, ``ecu_constants``, ``driver_commands``, ...)."""
+    from hdhils.sim import simulator
+
+    state = CommandState(interface, started_s=float(time_s[0]))
+    side = HilsSide(interface, bus, state, frame_s=frame_s, realtime=realtime, node=node, log=log,
+                    log_every=int(round(1.0 / (frame_s * log_rate_hz))), answer_timeout_s=answer_timeout_s,
+                    wait_for_ecu_s=wait_for_ecu_s)
+    signals = log_signals(ps, log, side) if log is not None else None
+    run = simulator(ps.model)(ps, time_s, speed_kmh, log_rate_hz=log_rate_hz, external_ecu=side, frame_s=frame_s,
+                              frame_row=signals, **options)
+    return HilResult(run, state, side.timing.summary(overrun_limit), side.frames)
+
+
+def log_signals(ps, log, side: HilsSide):
+    """The model's logged row at every frame's start, to the log at its rate (``frame_row`` of
+    ``simulate``), with the outputs that follow from it."""
+    if ps.model == "parallel":
+        from hdhils.plant.parallel import derived_outputs
+        from hdhils.sim.parallel_sils import CHANNELS
+    else:
+        from hdhils.sim.series_sils import CHANNELS
+
+        derived_outputs = None  # the series model logs all its outputs
+
+    def add(t: float, row) -> None:
+        if side.frames % side.log_every == 0:
+            columns = {name: np.array([row[j]]) for j, name in enumerate(CHANNELS)}
+            if derived_outputs is not None:
+                columns.update(derived_outputs(ps, columns))
+            log.add("signals", t, {k: float(v[0]) for k, v in columns.items()})
+
+    return add
