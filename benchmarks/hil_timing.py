@@ -36,6 +36,34 @@ PARTS = {  # the HILS side's work: functions (file name ending, function name) c
 }
 
 
+def machine_baseline(seconds: float, frame_ms: float) -> dict:
+    """What the machine gives any loop: the frame-start jitter of the same sleep-and-spin with no
+    work (``hdhils.hil.loop._sleep_until``), and the time of a fixed piece of Python (a million
+    additions), to read the HILS figures against (this machine's speed varies by ~40 %)."""
+    import time
+
+    import numpy as np
+
+    from hdhils.hil.loop import _sleep_until
+
+    t = time.perf_counter()
+    x = 0
+    for i in range(1_000_000):
+        x += i
+    python_ms = (time.perf_counter() - t) * 1e3
+    frame_s, late = frame_ms / 1000.0, []
+    t0 = time.perf_counter() + frame_s
+    for k in range(int(seconds / frame_s)):
+        target = t0 + k * frame_s
+        _sleep_until(target)
+        late.append((time.perf_counter() - target) * 1e6)
+    late = np.asarray(late)
+    return {"python_1m_additions_ms": round(python_ms, 1), "idle_loop_frames": late.size,
+            "idle_loop_jitter_p99_us": round(float(np.percentile(late, 99)), 1),
+            "idle_loop_jitter_max_us": round(float(late.max()), 1),
+            "idle_loop_frames_late_over_1ms": int((late > 1000).sum())}
+
+
 def real_time_run(duration_s: float, frame_ms: float) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         summary = Path(tmp) / "s.json"
@@ -96,7 +124,8 @@ def main() -> None:
     parser.add_argument("--duration", type=float, default=60.0)
     parser.add_argument("--frame-ms", type=float, default=10.0)
     args = parser.parse_args()
-    print(json.dumps({"real_time": real_time_run(args.duration, args.frame_ms),
+    print(json.dumps({"machine": machine_baseline(10.0, args.frame_ms),
+                      "real_time": real_time_run(args.duration, args.frame_ms),
                       "work_per_frame_us_profiled": profile(2000, args.frame_ms)}, indent=1))
 
 

@@ -46,10 +46,21 @@ def test_revolution_control_by_hand():
     assert motor_command_nm(c, c.mode, s, 0.0, 9000.0, 1000.0, DT) == 100.0 and s[0] == pytest.approx(100.0 * DT)  # held
 
 
+def test_a_command_beyond_the_motors_maps_gives_the_maps_torque():
+    """An ECU's 500 Nm with 300 Nm drivable (MotorDriveTqMax) gives 300 Nm behind tcm1; -500 Nm with
+    200 Nm regeneratable gives -200 Nm; above the series motor's upper_rev the kernel passes 0 Nm
+    drivable: no drive torque."""
+    c = motor_control(PS)
+    for command, expected, drive in ((500.0, 300.0, 300.0), (-500.0, -200.0, 300.0), (500.0, 0.0, 0.0)):
+        s = motor_control_state()
+        torques = [motor_torque_nm(c, c.mode, s, command, 0.0, 1000.0, 200.0, drive, DT) for _ in range(400)]
+        assert torques[0] == pytest.approx(0.05 * expected) and torques[-1] == pytest.approx(expected, rel=1e-6)
+
+
 def test_the_generated_torque_follows_the_command_behind_tcm1():
     # tcm1 = 0.01 s at a 0.5 ms step: each step closes 5 % of the gap, 50 (1 - 0.95^k) Nm after k steps
     c, s = motor_control(PS), motor_control_state()
-    torques = [motor_torque_nm(c, c.mode, s, 50.0, 0.0, 1000.0, DT) for _ in range(20)]
+    torques = [motor_torque_nm(c, c.mode, s, 50.0, 0.0, 1000.0, 400.0, 400.0, DT) for _ in range(20)]
     assert torques[0] == pytest.approx(2.5) and torques[-1] == pytest.approx(50.0 * (1.0 - 0.95 ** 20), rel=1e-12)
 
 

@@ -85,9 +85,10 @@ def motor_command_nm(c, mode, s, tq_ref_nm, ref_rpm, speed_rpm, dt):
 
 
 @inlined
-def motor_torque_nm(c, mode, s, tq_ref_nm, ref_rpm, speed_rpm, dt):
-    """The motor's generated torque for one step: the command of :func:`motor_command_nm` behind
-    the time constant ``tcm1`` (§6-2)."""
-    command = motor_command_nm(c, mode, s, tq_ref_nm, ref_rpm, speed_rpm, dt)
+def motor_torque_nm(c, mode, s, tq_ref_nm, ref_rpm, speed_rpm, max_regen_nm, max_drive_nm, dt):
+    """The motor's generated torque for one step: the command of :func:`motor_command_nm`, within
+    what the motor can drive and regenerate at its speed and voltage (its maximum torque maps,
+    §6-2: an ECU's command beyond them gives the map's torque), behind the time constant ``tcm1``."""
+    command = min(max(motor_command_nm(c, mode, s, tq_ref_nm, ref_rpm, speed_rpm, dt), -max_regen_nm), max_drive_nm)
     s[M_TORQUE] += (command - s[M_TORQUE]) * dt / max(c.tau_s, dt)
     return s[M_TORQUE]

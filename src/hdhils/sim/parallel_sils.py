@@ -92,7 +92,7 @@ def run_closed_loop(plant, e, e_brake, m, mc, q, d, pd, x, es, cs, ms, integral,
             else 100.0
         t_e = engine_step(ee, es, ne, ne_b, throttle, firing, starter, rev_control, rev_ref, p.dt)
         # Table 2: the mode and switches (the reference ECU gives no Ref_Rev: 0 r/min in mode 3)
-        motor_tq = motor_torque_nm(mc, mode, ms, motor_cmd, 0.0, motor_rpm, p.dt)
+        motor_tq = motor_torque_nm(mc, mode, ms, motor_cmd, 0.0, motor_rpm, max_regen, max_drive, p.dt)
         write = (s + 1) % log_every == 0
         row = log[pos]  # read only if written
         grade = interp_uniform(ref_t0, ref_step, ref_grade, t)
