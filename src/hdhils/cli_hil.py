@@ -235,11 +235,13 @@ def cmd_ecu_emulator(args) -> int:
 
 
 def _bus_options(p, required: bool) -> None:
+    from hdhils.cli import COUNT
+
     p.add_argument("--can-interface", metavar="NAME", required=required,
                    help="python-can's interface: socketcan, pcan, vector, kvaser, remote, virtual, ...")
     p.add_argument("--channel", metavar="CH", required=required, help="the interface's channel (can0, PCAN_USBBUS1, "
                                                                       "ws://127.0.0.1:54701/, ...)")
-    p.add_argument("--bitrate", type=int, metavar="B", help="the bus's bit rate [bit/s]")
+    p.add_argument("--bitrate", type=COUNT, metavar="B", help="the bus's bit rate [bit/s]")
     p.add_argument("--can-option", action="append", metavar="KEY=VALUE",
                    help="a further keyword of the python-can interface (repeatable), e.g. app_name=CANalyzer")
 
@@ -249,7 +251,7 @@ def add_commands(sub) -> None:
 
     p = sub.add_parser("hil", help="the model against an ECU over CAN, in real time or lock-step "
                                    "(Ch.1 §1, §3-4, §9)")
-    p.add_argument("vehicle", nargs="?", default="parallel", help="'parallel' (embedded) or a parameter file")
+    p.add_argument("vehicle", nargs="?", default="parallel", help="'parallel', 'series' (embedded) or a parameter file")
     source = p.add_mutually_exclusive_group()
     source.add_argument("--cycle", help="je05, whvc, hd-udds, urban, or a CSV with time_s, speed_kmh")
     source.add_argument("--driver-file", help="the pedals in place of the driver model: a CSV with time_s, "
@@ -281,15 +283,16 @@ def add_commands(sub) -> None:
 
     p = sub.add_parser("ecu-emulator", help="the reference ECU model as an ECU on a CAN bus (Ch.1 §7): the HILS's "
                                             "'actual ECU' for demos, tests and commissioning")
-    p.add_argument("vehicle", help="'parallel' (embedded) or a parameter file")
+    p.add_argument("vehicle", help="'parallel', 'series' (embedded) or a parameter file")
     p.add_argument("--interface", metavar="IFACE.toml", help="the interface conversion model (default: hdhils's)")
     _bus_options(p, required=True)
     p.add_argument("--frame-ms", type=POSITIVE, default=10.0, help="the HILS's frame [ms]: the ECU's timers' step")
     p.add_argument("--idle-exit", type=POSITIVE, default=5.0, metavar="S",
                    help="stop when no HILS frame has come for S seconds (default 5)")
     p.add_argument("--fault", choices=["stop", "range", "garbage", "late"],
-                   help="misbehave from --fault-after on, to commission a rig's fail release: stop answering, a "
-                        "throttle of 150 %%, an undecodable frame, or answers --late-ms late")
+                   help="misbehave from --fault-after on, to commission a rig's fail release: stop answering, the "
+                        "interface's first command beyond its limits (a throttle of 150 %% by default), an "
+                        "undecodable frame, or answers --late-ms late")
     p.add_argument("--fault-after", type=NON_NEGATIVE, default=0.0, metavar="S", help="the fault's start [s of frames]")
     p.add_argument("--late-ms", type=NON_NEGATIVE, default=30.0, help="with --fault late: each answer's delay [ms]")
     p.add_argument(*CONSTANTS_OPTION[0], **CONSTANTS_OPTION[1])
