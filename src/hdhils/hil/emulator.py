@@ -17,6 +17,7 @@ import numpy as np
 
 from hdhils.control.ecu_constants import applied
 from hdhils.control.ecu_parallel import choose_gear, ecu_params, ecu_state, ecu_step, rolling_start
+from hdhils.control.ecu_series import series_ecu_params, series_ecu_state, series_ecu_step
 from hdhils.errors import HdhilsError
 from hdhils.plant import parallel as P
 from hdhils.plant.engine import compile_engine, speed_interval
@@ -35,22 +36,19 @@ class ParallelEcu:
     :func:`hdhils.sim.parallel_sils.frame_values`, commands by its ``COMMAND_PORTS`` and Table 2's
     names (``IG_In``, ``Fuel_cut`` besides ``firing``)."""
 
-    def __init__(self, ps, frame_s: float = 0.01, ecu_constants: dict | None = None,
-                 start_speed_kmh: float | None = None):
+    def __init__(self, ps, frame_s: float = 0.01, ecu_constants: dict | None = None):
         self.p = P.compile_parallel(ps).drive
         self.e = compile_engine(ps)
         self.q = applied(ecu_params(ps, engine=self.e), ecu_constants)
         self.c = ecu_state(2.0)
         self.started = False
-        if start_speed_kmh is not None:
-            self._start(start_speed_kmh)
         self.frame_s = float(frame_s)
         self.full_drive_n, self.full_brake_n = _pedal_scales_n(ps, self.p, self.q)
         self.motor_mode = float(motor_control(ps).mode)  # Table 4's sample, which the reference ECU is made for
 
     def _start(self, speed_kmh: float) -> None:
-        """A run that starts rolling: gear and engine as the SILS run's (``None`` at construction:
-        from the first frame's vehicle speed, as an ECU on a bus learns it)."""
+        """A run that starts rolling: gear and engine as the SILS run's, from the first frame's
+        vehicle speed (as an ECU on a bus learns it)."""
         if speed_kmh > 0.0:
             rolling_start(self.q, self.c, speed_kmh)
         self.started = True
@@ -79,7 +77,6 @@ class SeriesEcu:
     of :func:`hdhils.sim.series_sils.frame_values`, commands by Table 3's names."""
 
     def __init__(self, ps, frame_s: float = 0.01, ecu_constants: dict | None = None):
-        from hdhils.control.ecu_series import series_ecu_params, series_ecu_state
         from hdhils.plant.series import compile_series
         from hdhils.sim.series_sils import _pedal_scales_n as series_scales
 
@@ -93,8 +90,6 @@ class SeriesEcu:
         self.motor_mode = float(motor_control(ps).mode)
 
     def step(self, values: dict) -> dict:
-        from hdhils.control.ecu_series import series_ecu_step
-
         force = values["accelerator_pct"] / 100.0 * self.full_drive_n - values["brake_pct"] / 100.0 * self.full_brake_n
         motor_nm, brake, firing, rev_control, rev_ref, speed_mode, gen_ref, power_kw, _ = series_ecu_step(
             self.q, self.c, force, values["Vehicle_Speed"], values["v_ref_kmh"], values["Eng_Ne"], values["Gen_speed"],

@@ -202,10 +202,11 @@ def run_hil(ps, time_s, speed_kmh, *, bus, interface: Interface, frame_s: float 
     against the ECU on ``bus``; ``log`` a :class:`hdhils.hil.log.PieceLog` or None; ``options`` as
     for the model's ``simulate`` (``soc_pct``, ``ecu_constants``, ``driver_commands``, ...)."""
     from hdhils.sim import simulator
+    from hdhils.sim.trace import external_log_every
 
     state = CommandState(interface, started_s=float(time_s[0]))
     side = HilsSide(interface, bus, state, frame_s=frame_s, realtime=realtime, node=node, log=log,
-                    log_every=int(round(1.0 / (frame_s * log_rate_hz))), answer_timeout_s=answer_timeout_s,
+                    log_every=external_log_every(frame_s, log_rate_hz), answer_timeout_s=answer_timeout_s,
                     wait_for_ecu_s=wait_for_ecu_s)
     signals = log_signals(ps, log, side) if log is not None else None
     run = simulator(ps.model)(ps, time_s, speed_kmh, log_rate_hz=log_rate_hz, external_ecu=side, frame_s=frame_s,

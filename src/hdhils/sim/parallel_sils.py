@@ -23,7 +23,7 @@ from hdhils.plant.engine import (E_FUEL_L, E_LAG, E_THROTTLE, ENGINE_OUTPUTS, co
 from hdhils.plant.motor import compile_motor_limits, motor_limits_nm
 from hdhils.plant.motor_control import MODE_OFF, motor_control, motor_control_state, motor_torque_nm
 from hdhils.sim.trace import (CHUNK_S, Run, checked_trace, external_commands, external_log_every,  # noqa: F401
-                               log_time_s, run_chunks)  # (Run: the result type)
+                               external_state, kept_log, run_chunks)  # (Run: the result type)
 
 EXTRA = ("Fuel_Consumption", "driver_force_N", "throttle_pct", "v_ref_kmh", "Motor_Tq_ref", "EgDriveTq", "Motor_Current",
          "MotorDriveTqMax", "MotorRegenTqMax") + ENGINE_OUTPUTS
@@ -131,12 +131,8 @@ def frame_values(row, x, full_drive_n: float, full_brake_n: float) -> dict:
     the frame's start, the driver model's demand as pedals (:mod:`hdhils.control.pedals`), and the
     drive shaft's twist rate (the differential's speed less the wheel's, rad/s) for the reference
     ECU's active damping."""
-    values = dict(zip(CHANNELS, row.tolist()))
+    values = external_state(CHANNELS, row, x[P.W_DIFF] - x[P.W_WHEEL], full_drive_n, full_brake_n)
     values["Ne_out"] = values["Ne_rpm_Out"]
-    force = values["driver_force_N"]
-    values["accelerator_pct"] = min(max(force / full_drive_n * 100.0, 0.0), 100.0)
-    values["brake_pct"] = min(max(-force / full_brake_n * 100.0, 0.0), 100.0)
-    values["twist_rate_rad_s"] = float(x[P.W_DIFF] - x[P.W_WHEEL])
     return values
 
 
@@ -229,11 +225,9 @@ def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | 
                                log, pos)
 
     rows = run_chunks(trace, p.dt, frame_s if external_ecu is not None else chunk_s, advance, P.check_status, progress)
-    keep = slice(0, rows, every)  # an external ECU's run is logged every frame, kept at the rate asked for
-    rows = len(range(rows)[keep])
-    channels = {name: log[keep, j] for j, name in enumerate(CHANNELS)}
+    time_s, channels = kept_log(trace, p.dt, log, rows, every, CHANNELS)
     channels.update(P.derived_outputs(ps, channels))
     if driver_commands is not None:
         del channels["v_ref_kmh"]  # no reference speed: the pedals drive
-    return Run(log_time_s(trace, p.dt, rows * every)[::every], channels, float(es[E_FUEL_L]), float(x[P.AH_OUT]),
+    return Run(time_s, channels, float(es[E_FUEL_L]), float(x[P.AH_OUT]),
                float(x[P.STORAGE_LIMITED_S]))

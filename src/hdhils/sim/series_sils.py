@@ -23,7 +23,8 @@ from hdhils.kernel import check_log_room, kernel
 from hdhils.plant.driveline import check_initial_soc, initial_soc_pct
 from hdhils.plant.motor import compile_motor_limits, motor_limits_nm
 from hdhils.plant.motor_control import MODE_OFF, motor_control, motor_control_state, motor_torque_nm
-from hdhils.sim.trace import CHUNK_S, Run, checked_trace, external_commands, external_log_every, log_time_s, run_chunks
+from hdhils.sim.trace import (CHUNK_S, Run, checked_trace, external_commands, external_log_every, external_state,
+                               kept_log, run_chunks)
 
 EXTRA = ("Fuel_Consumption", "driver_force_N", "v_ref_kmh", "Motor_Tq_ref", "MotorDriveTqMax", "MotorRegenTqMax",
          "ECU_ref_Power", "Gen_ref_rev", "Engine_Start_active", "full_demand") + ENGINE_OUTPUTS
@@ -119,11 +120,7 @@ def frame_values(row, x, full_drive_n: float, full_brake_n: float) -> dict:
     """The model's state an external ECU reads, by port (:data:`STATE_PORTS`): the log ``row`` at
     the frame's start, the driver model's demand as pedals, and the drive shaft's twist rate (rad/s)
     for the reference ECU's active damping."""
-    values = dict(zip(CHANNELS, row.tolist()))
-    force = values["driver_force_N"]
-    values["accelerator_pct"] = min(max(force / full_drive_n * 100.0, 0.0), 100.0)
-    values["brake_pct"] = min(max(-force / full_brake_n * 100.0, 0.0), 100.0)
-    values["twist_rate_rad_s"] = float(x[S.W_DIFF] - x[S.W_WHEEL])
+    values = external_state(CHANNELS, row, x[S.W_DIFF] - x[S.W_WHEEL], full_drive_n, full_brake_n)
     return values
 
 
@@ -190,10 +187,8 @@ def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | 
                                trace.step_s, trace.speed_kmh, trace.grade_pct, io, t0, n, trace.steps_per_log, log, pos)
 
     rows = run_chunks(trace, p.dt, frame_s if external_ecu is not None else chunk_s, advance, S.check_status, progress)
-    keep = slice(0, rows, every)  # an external ECU's run is logged every frame, kept at the rate asked for
-    rows = len(range(rows)[keep])
-    channels = {name: log[keep, j] for j, name in enumerate(CHANNELS)}
+    time_s, channels = kept_log(trace, p.dt, log, rows, every, CHANNELS)
     if driver_commands is not None:
         del channels["v_ref_kmh"]  # no reference speed: the pedals drive
-    return Run(log_time_s(trace, p.dt, rows * every)[::every], channels, float(es[E_FUEL_L]), float(x[S.AH_OUT]),
+    return Run(time_s, channels, float(es[E_FUEL_L]), float(x[S.AH_OUT]),
                float(x[S.STORAGE_LIMITED_S]))

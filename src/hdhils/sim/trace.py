@@ -97,3 +97,22 @@ def external_commands(external_ecu, frame_row, t0: float, row, values: dict, por
         frame_row(t0, row)
     commands = external_ecu(t0, values)
     io[:] = [float(commands[port]) for port in ports]
+
+
+def external_state(channels, row, twist_rate_rad_s: float, full_drive_n: float, full_brake_n: float) -> dict:
+    """What an ECU outside the compiled loop reads, by port: the logged ``row`` by ``channels``, the
+    driver model's demand (``driver_force_N``) as pedal positions (:mod:`hdhils.control.pedals`), and
+    the drive shaft's twist rate (rad/s) that the reference ECUs' active damping reads."""
+    values = dict(zip(channels, row.tolist()))
+    force = values["driver_force_N"]
+    values["accelerator_pct"] = min(max(force / full_drive_n * 100.0, 0.0), 100.0)
+    values["brake_pct"] = min(max(-force / full_brake_n * 100.0, 0.0), 100.0)
+    values["twist_rate_rad_s"] = float(twist_rate_rad_s)
+    return values
+
+
+def kept_log(trace: Trace, dt: float, log, rows: int, every: int, channels) -> tuple[np.ndarray, dict]:
+    """The run's time and channels from the first ``rows`` of ``log``, every ``every``-th kept (an
+    external ECU's run is logged every frame and kept at the rate asked for, :func:`external_log_every`)."""
+    keep = slice(0, rows, every)
+    return log_time_s(trace, dt, rows)[keep], {name: log[keep, j] for j, name in enumerate(channels)}
