@@ -13,10 +13,13 @@ touched) it times, each as a new process the way a user starts it:
   one (engine and motor maps rebuilt by ``hdhils components`` from examples/components, of other
   sizes and values, the motor's varying with the voltage; the example battery, a 6 Ah pack, is
   left out: with it the city mode's SOC leaves 0-100 % at 571 s);
-* ``warm_simulate_s``: ``hdhils simulate parallel --cycle je05 -o run.csv`` with the cache warm;
+* ``warm_simulate_s``: ``hdhils simulate parallel --cycle je05 -o run.csv`` with the cache warm,
+  the median of three runs (``warm_simulate_runs_s`` all three);
 * ``series_first_run_s``: the first ``hdhils fuel-economy series`` (the series kernel).
 
-and prints them as JSON. Targets of the first-hour issue on two cores: first run <= 60 s, a
+and prints them as JSON, with the time of a fixed piece of Python (``python_1m_additions_ms``,
+a million additions) to read them against: this virtual machine's speed varies 2-3x over a day.
+Targets of the first-hour issue on two cores: first run <= 60 s, a
 reinstall's first run <= 10 s, a user vehicle <= 10 s after the embedded one, the warm simulate
 <= 3 s.
 
@@ -47,6 +50,15 @@ def timed(args, env, cwd) -> float:
     if done.returncode not in (0, 3):  # 3: a verdict that is not PASS, still a complete run
         sys.exit(f"hdhils {' '.join(args)} failed ({done.returncode}):\n{done.stderr}")
     return round(wall, 2)
+
+
+def python_additions_ms() -> float:
+    """The time of a million Python additions [ms]: how fast the machine is at the moment."""
+    t0 = time.perf_counter()
+    x = 0
+    for i in range(1_000_000):
+        x += i
+    return round((time.perf_counter() - t0) * 1e3, 1)
 
 
 def user_vehicle(env, cwd) -> str:
@@ -80,9 +92,11 @@ def main():
 
     vehicle = user_vehicle(env, work)
     figures["user_vehicle_s"] = timed(["fuel-economy", vehicle, "--category", "T5"], env, work)
-    figures["warm_simulate_s"] = timed(["simulate", "parallel", "--cycle", "je05", "-o", "run.csv"], env, work)
+    runs = sorted(timed(["simulate", "parallel", "--cycle", "je05", "-o", "run.csv"], env, work) for _ in range(3))
+    figures["warm_simulate_s"], figures["warm_simulate_runs_s"] = runs[1], runs
     figures["series_first_run_s"] = timed(["fuel-economy", "series"], env, work)
     figures["cores"] = os.cpu_count()
+    figures["python_1m_additions_ms"] = python_additions_ms()
     print(json.dumps(figures))
     if not args.keep:
         shutil.rmtree(work, ignore_errors=True)

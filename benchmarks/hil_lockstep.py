@@ -12,7 +12,9 @@ Measured here (2 cores, 2026-12-16), 300 s: vehicle speed r² 0.999999, |dv| 0.3
 r² 0.99989, fuel +0.03 %, no events; 30000 frames in 24.7 s, 1217 frames/s (0.82 ms of work per
 10 ms frame: the lock-step loop runs 12x faster than real time). The whole of JE05 (``--seconds
 1829``): vehicle speed r² 0.999999, |dv| 0.31 km/h, engine speed r² 0.99985, fuel +0.10 %, no
-events, 182900 frames in 152 s (1202 frames/s, with a test suite running beside it).
+events, 182900 frames in 152 s (1202 frames/s, with a test suite running beside it). Series, the
+whole of JE05 (2026-12-17, the taper at the motor's rotation limit): vehicle speed r² 1.0, |dv|
+0.028 km/h, engine speed r² 0.99968, fuel +0.017 %, no events, 182900 frames in 77 s.
 """
 import argparse
 import json

@@ -24,6 +24,8 @@ import sys
 import tempfile
 from pathlib import Path
 
+from cold_start import python_additions_ms  # this folder's: the machine's speed of the moment
+
 PARTS = {  # the HILS side's work: functions (file name ending, function name) cProfile reports
     "interface encode (cantools)": [("interface.py", "encode")],
     "bus send (python-can)": [("bus.py", "send")],
@@ -46,11 +48,7 @@ def machine_baseline(seconds: float, frame_ms: float) -> dict:
 
     from hdhils.hil.loop import _sleep_until
 
-    t = time.perf_counter()
-    x = 0
-    for i in range(1_000_000):
-        x += i
-    python_ms = (time.perf_counter() - t) * 1e3
+    python_ms = python_additions_ms()
     frame_s, late = frame_ms / 1000.0, []
     t0 = time.perf_counter() + frame_s
     for k in range(int(seconds / frame_s)):
@@ -58,7 +56,7 @@ def machine_baseline(seconds: float, frame_ms: float) -> dict:
         _sleep_until(target)
         late.append((time.perf_counter() - target) * 1e6)
     late = np.asarray(late)
-    return {"python_1m_additions_ms": round(python_ms, 1), "idle_loop_frames": late.size,
+    return {"python_1m_additions_ms": python_ms, "idle_loop_frames": late.size,
             "idle_loop_jitter_p99_us": round(float(np.percentile(late, 99)), 1),
             "idle_loop_jitter_max_us": round(float(late.max()), 1),
             "idle_loop_frames_late_over_1ms": int((late > 1000).sum())}

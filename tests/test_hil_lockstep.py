@@ -63,6 +63,20 @@ def test_the_series_model_in_lockstep_gives_its_sils_run():
     assert r2 >= 0.999 and abs(run.fuel_l / sils.fuel_l - 1.0) <= 0.01, (r2, run.fuel_l, sils.fuel_l)
 
 
+def test_the_series_model_beyond_its_rotation_limit_in_lockstep_gives_its_sils_run():
+    """80 km/h asked of the series bus, whose motor reaches upper_rev at ~61 km/h, for 50 s: the
+    SOC at the end within 0.1 percentage point of the SILS run's (measured 0.02: 35.27 and 35.25 %).
+    With the hard cut at upper_rev (``upper_rev_taper_rpm`` 0) the ECU's rate decides the energy of
+    a full/none limit cycle: 34.98 % in SILS, 50.25 % with 10 ms frames (docs/hil.md)."""
+    from hdhils.sim.series_sils import simulate as series_simulate
+
+    ps, t = reference("series"), np.arange(0.0, 91.0)
+    v = np.minimum(2.0 * t, 80.0)
+    sils = series_simulate(ps, t, v, soc_pct=51.0).channels["RESS_SOC"][-1]
+    hil = run_lockstep(ps, t, v, soc_pct=51.0, channel="test-series-limit").run.channels["RESS_SOC"][-1]
+    assert sils < 40.0 and abs(hil - sils) <= 0.1, (hil, sils)
+
+
 class OverrideFrom:
     """The reference ECU, but for ``commands`` (by port) from ``after_s`` on."""
 

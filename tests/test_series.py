@@ -12,6 +12,7 @@ from hdhils.params import reference
 from hdhils.plant import series as S
 from hdhils.plant.driveline import through_gear
 from hdhils.plant.generator import generator_power_w, generator_torque_nm
+from hdhils.plant.motor import rev_limited_nm
 from hdhils.procedures.operation_check import check_results
 from hdhils.procedures.reference_results import reference_results
 from hdhils.procedures.replay import run_series_replay
@@ -109,6 +110,27 @@ def test_a_starter_rev_limit_below_the_firing_speed_ends_the_start_there():
     ne = np.concatenate([np.full(100, 0.0), np.full(100, 450.0), np.full(100, 450.0)])
     modes = _ecu_run(q, c, np.full(n, 51.0), ne, n, 0.0005)
     assert modes[99] == CRANKING and modes[100] == GENERATING  # at 450 r/min: above 400, below 500
+
+
+def test_the_drivable_torque_tapers_to_none_at_upper_rev():
+    # Sheet 2's upper_rev 13000 r/min, the default band 260 r/min: full below 12740, by hand
+    # 100 Nm x (13000 - 12870) / 260 = 50 Nm at 12870, none at and above 13000; band 0: the hard cut.
+    q = series_ecu_params(PS)
+    assert (q.upper_rev_rpm, q.upper_rev_taper_rpm) == (13000.0, 260.0)
+    limited = [rev_limited_nm(100.0, rpm, 13000.0, 260.0) for rpm in (12740.0, 12870.0, 13000.0, 14000.0)]
+    assert limited == [100.0, pytest.approx(50.0, abs=1e-12), 0.0, 0.0]
+    assert [rev_limited_nm(100.0, rpm, 13000.0, 0.0) for rpm in (12999.0, 13000.0)] == [100.0, 0.0]
+
+
+def test_beyond_the_rotation_limit_the_bus_holds_a_top_speed():
+    # 80 km/h asked from 40 s on, the motor's limit is reached at ~61 km/h: the drive torque meets
+    # the road load at a steady top speed (the 10 Hz log's torque constant over the last 30 s),
+    # where the hard cut switches between full and none from step to step (10 Hz jumps of ~14 Nm).
+    t = np.arange(0.0, 91.0)
+    run = simulate(PS, t, np.minimum(2.0 * t, 80.0), soc_pct=51.0)
+    late = run.time_s >= 60.0
+    assert 60.0 < run.channels["Vehicle_Speed"].max() < 61.0
+    assert np.ptp(run.channels["Motor_Tq"][late]) < 0.01 and np.all(run.channels["full_demand"][late] == 1.0)
 
 
 def test_replay_of_sheet_4_engine_generator_follows_the_recorded_speed():

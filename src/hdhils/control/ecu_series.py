@@ -4,7 +4,8 @@ The document gives no logic for the reference ECU; these rules are inferred from
 Sheet 4 (docs/series_model_notes.md has the numbers):
 
 * traction and braking: the motor gives the driver's demand at the tyres through the reduction
-  and final gears, within its limits (the closed loop gives none above ``upper_rev``); braking, it regenerates up to
+  and final gears, within its limits (the closed loop tapers the drivable torque to none at ``upper_rev``,
+  :func:`hdhils.plant.motor.rev_limited_nm`); braking, it regenerates up to
   its limit and the mechanical brake takes the rest (regeneration only below the SOC window's top);
 * engine start when the SOC falls below ``SOC_START_PCT`` (52 %: the sheet starts at 17.4 s,
   SOC 51.99 %), stop when it reaches ``SOC_STOP_PCT`` (60 %: the sheet stops at 35.0 s, 60.00 %);
@@ -43,6 +44,10 @@ FIRE_RPM = 500.0
 GENERATION_RPM = 1500.0
 GEN_TORQUE_NM, GEN_RAMP_NM_S = 120.0, 120.0
 STOP_KMH, HOLD_BRAKE_N = 0.5, 3000.0
+# the band below the motor's positive rotation limit upper_rev over which its drivable torque falls
+# to 0 (an assumption: the document names only the limit; 0 gives the hard cut, which the reference
+# ECU turns into a full/none limit cycle at the step's rate, docs/series_model_notes.md)
+UPPER_REV_TAPER_RPM = 260.0
 
 
 class SeriesEcuParams(NamedTuple):
@@ -56,6 +61,7 @@ class SeriesEcuParams(NamedTuple):
     gen_ramp_nm_s: float
     starter_nm: float
     upper_rev_rpm: float
+    upper_rev_taper_rpm: float
     stop_kmh: float
     hold_brake_n: float
     anti_jerk_nms: float
@@ -66,7 +72,7 @@ def series_ecu_params(ps) -> SeriesEcuParams:
                   SOC_START_PCT, SOC_STOP_PCT, SOC_WINDOW_PCT[1], CRANK_RAMP_RPM_S,
                   min(FIRE_RPM, float(ps["starter_rev_limit"])),
                   GENERATION_RPM, GEN_TORQUE_NM, GEN_RAMP_NM_S, float(ps["ST_TQ"]), float(ps["upper_rev"]),
-                  STOP_KMH, HOLD_BRAKE_N, ANTI_JERK_NMS)
+                  UPPER_REV_TAPER_RPM, STOP_KMH, HOLD_BRAKE_N, ANTI_JERK_NMS)
 
 
 # ECU state: engine-generator mode, the cranking speed reference, the generator torque command

@@ -170,3 +170,19 @@ def motor_limits_nm(m, motor_rpm, voltage_v):
     vb = bracket(m.voltage_axis, voltage_v, CLAMP)
     return (min(along2(m.drive_nm, sb, vb), abs(along2(m.full_drive_nm, sb, vb))),
             min(along2(m.regen_nm, sb, vb), abs(along2(m.full_regen_nm, sb, vb))))
+
+
+@inlined
+def rev_limited_nm(max_drive_nm, motor_rpm, upper_rev_rpm, taper_rpm):
+    """The maximum drive torque at the motor's positive rotation limit ``upper_rev`` (Attached
+    Sheet 2): none at or above it, falling linearly to none over the ``taper_rpm`` below it.
+
+    The document names the limit only. A hard cut (``taper_rpm`` 0) makes the drive torque jump
+    between full and none from one step to the next where a trace asks more speed than the limit
+    allows, an energy that depends on the rate the ECU decides at; the taper gives the vehicle a
+    top speed at which the torque meets the road load instead (docs/series_model_notes.md)."""
+    if motor_rpm >= upper_rev_rpm:
+        return 0.0
+    if motor_rpm > upper_rev_rpm - taper_rpm:
+        return max_drive_nm * (upper_rev_rpm - motor_rpm) / taper_rpm
+    return max_drive_nm

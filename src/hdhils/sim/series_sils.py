@@ -21,7 +21,7 @@ from hdhils.plant.generator import (N_GENERATOR_STATE, generator_step, generator
                                     speed_control_nm)
 from hdhils.kernel import check_log_room, kernel
 from hdhils.plant.driveline import check_initial_soc, initial_soc_pct
-from hdhils.plant.motor import compile_motor_limits, motor_limits_nm
+from hdhils.plant.motor import compile_motor_limits, motor_limits_nm, rev_limited_nm
 from hdhils.plant.motor_control import MODE_OFF, motor_control, motor_control_state, motor_torque_nm
 from hdhils.sim.trace import (CHUNK_S, Run, checked_trace, external_commands, external_log_every, external_state,
                                kept_log, run_chunks)
@@ -63,8 +63,7 @@ def run_closed_loop(sp, e, e_brake, m, mc, q, d, pd, x, es, gs, cs, ms, integral
         motor_rpm = x[S.W_INPUT] * S.RPM
         volt = x[S.V_TERMINAL]
         max_drive, max_regen = motor_limits_nm(m, motor_rpm, volt)
-        if motor_rpm >= q.upper_rev_rpm:
-            max_drive = 0.0  # the positive rotation limit upper_rev (Attached Sheet 2)
+        max_drive = rev_limited_nm(max_drive, motor_rpm, q.upper_rev_rpm, q.upper_rev_taper_rpm)
         mode, ee = mc.mode, e
         if external:
             motor_cmd, brake, firing, rev_control, rev_ref = io[0], io[1], io[2] > 0.5, io[3] > 0.5, io[4]
