@@ -133,7 +133,7 @@ def test_a_set_that_selects_the_actual_ecu_runs_only_on_request(tmp_path, refere
     cycle.write_text("time_s,speed_kmh\n" + "\n".join(f"{k},{min(k, 5) * 4}" for k in range(8)) + "\n")
     out = tmp_path / "run.csv"
     assert_user_error(hdhils("simulate", "parallel", "--vehicle", vehicle, "--cycle", cycle, "-o", out),
-                      "ECU = 1 selects the actual ECU", "--ecu reference")
+                      "ECU = 1 selects the actual ECU", "hdhils hil", "--ecu reference")
     assert not out.exists()
     assert_user_error(hdhils("fuel-economy", vehicle, "--category", "T5"), "ECU = 1", "--ecu reference")
     r = hdhils("simulate", "parallel", "--vehicle", vehicle, "--ecu", "reference", "--cycle", cycle, "-o", out)

@@ -27,7 +27,7 @@ def made(request, tmp_path_factory):
 
 def test_the_cycle_is_valid_but_not_for_approval(made):
     """§8-1-3, §8-1-4 hold on the embedded sets; the prerequisites do not (hdhils's own model fails
-    the operation check, Chapter 5 is not in this version): exit 3 and the verdict says which."""
+    the operation check, no Chapter 5 verification is given): exit 3 and the verdict says which."""
     model, r, cycle, doc, report = made
     assert r.returncode == 3, r.stderr
     assert all(k in doc for k in JSON_KEYS)

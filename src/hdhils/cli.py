@@ -265,11 +265,11 @@ FUEL_CALC_METHOD = ("the fuel efficiency calculation-assisting program (Ch.1 §2
 def _check_ecu(ps, ecu: str | None) -> None:
     """The set's ECU switch (Ch.1 §7: 0 the reference ECU model for SILS, 1 the actual ECU): the
     offline runs are made with the reference ECU model; a set that selects the actual ECU runs only
-    when ``--ecu reference`` says so (the real-time link to an actual ECU, Ch.1 §3-4, is not part of
-    this version)."""
+    when ``--ecu reference`` says so; the actual ECU is run against the model by ``hdhils hil``
+    (Ch.1 §3-4)."""
     if ecu is None and int(ps["ECU"]) == 1:
-        raise HdhilsError(f"{ps.source}: ECU = 1 selects the actual ECU (Ch.1 §7), which this version does not link "
-                          "in real time (Ch.1 §3-4); run the reference ECU model for SILS with --ecu reference")
+        raise HdhilsError(f"{ps.source}: ECU = 1 selects the actual ECU (Ch.1 §7), which 'hdhils hil' runs against "
+                          "the model over CAN (Ch.1 §3-4); run the reference ECU model for SILS with --ecu reference")
 
 
 def channel_map(text: str | None, allowed) -> dict[str, str]:

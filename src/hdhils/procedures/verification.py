@@ -342,7 +342,7 @@ def hils_side_prerequisite(given: bool) -> prerequisites.Prerequisite:
         "the HILS side is the HILS system under verification (actual ECU)", "HILS side", "Ch.5 §5-1, Ch.1 §3-4",
         prerequisites.PASS if given else prerequisites.NOT_SHOWN,
         "the runs given (--hils-one-heap, --hils-full)" if given else
-        "hdhils ran its own model with the reference ECU model for SILS (no actual ECU in this version); give "
+        "hdhils ran its own model with the reference ECU model for SILS (no actual ECU); give "
         "--hils-one-heap and --hils-full, your HILS's runs of the two conditions")
 
 
