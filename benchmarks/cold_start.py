@@ -25,7 +25,13 @@ reinstall's first run <= 10 s, a user vehicle <= 10 s after the embedded one, th
 
 Measured here (2 cores, 2026-12-16, five runs over the session; this machine's speed varies by
 ~40 % from one run to the next): first run 36-47 s, reinstall 5.5-8.2 s, user vehicle 5.1-8.7 s,
-warm simulate 3.3-5.2 s (the JE05 run itself 1.4-2.2 s of it), series first run 22-27 s.
+warm simulate 3.3-5.2 s (the JE05 run itself 1.4-2.2 s of it), series first run 22-27 s. On
+2026-12-17, the machine faster (1M additions 37-45 ms), two runs, one from a fresh clone: first run
+19.8-22.1 s, reinstall 2.9-3.0 s, user vehicle 2.9-3.6 s, warm simulate 1.7-2.1 s (medians 1.72,
+2.07), series first run 13.2-14.8 s. Where the warm simulate's time goes (cProfile, 2.1 s): the
+compiled JE05 loop 0.67 s, numba's loading of its implementation modules at the cached kernel's
+first call 0.52 s (its own cost for any cached function; scipy.linalg among them, by its BLAS
+check), the imports 0.35 s, the CSV 0.28 s.
 """
 import argparse
 import json
