@@ -48,6 +48,7 @@ def test_lockstep_against_the_emulator_process_gives_the_sils_run(tmp_path):
         direction = f.get("CAN_DataFrame.Dir").samples
         assert np.sum(direction == 1) == 4 * 6000 and np.sum(direction == 0) >= 2 * 6000 - 2
         assert f.get("event").samples.size == 0 and f.get("frame_io_us").samples.size == 5999
+        assert [g.channel_group.acq_name for g in f.groups] == ["signals", "commands", "timing", "CAN", "events"]
     csv = tmp_path / "run.csv"
     assert hdhils("convert", out, "-o", csv).returncode == 0 and "Speed_Out" in csv.read_text().splitlines()[0]
 

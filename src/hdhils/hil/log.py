@@ -83,14 +83,14 @@ class Accumulated:
                 continue
             t = np.concatenate(group["time_s"])
             mdf.append([Signal(np.concatenate(v), t, name=name, unit=units.get(name, ""))
-                        for name, v in group["columns"].items()], comment=g)
+                        for name, v in group["columns"].items()], acq_name=g, comment=g)
         t = np.concatenate(self.frames_t) if self.frames_t else np.zeros(0)
         frames = np.concatenate(self.frames) if self.frames else np.zeros(0, dtype=FRAME_DTYPE)
         bus = SourceInformation(source_type=SOURCE_BUS, bus_type=BUS_TYPE_CAN)
         mdf.append(Signal(frames, t, name="CAN_DataFrame", source=bus), comment="CAN frames")
         text = np.array([e[1].encode()[:EVENT_BYTES] for e in self.events], dtype=f"S{EVENT_BYTES}")
         mdf.append(Signal(text, np.array([e[0] for e in self.events], dtype=float), name="event", encoding="utf-8"),
-                   comment="events")
+                   acq_name="events", comment="events")
         return mdf
 
 
