@@ -119,8 +119,7 @@ def frame_values(row, x, full_drive_n: float, full_brake_n: float) -> dict:
     """The model's state an external ECU reads, by port (:data:`STATE_PORTS`): the log ``row`` at
     the frame's start, the driver model's demand as pedals, and the drive shaft's twist rate (rad/s)
     for the reference ECU's active damping."""
-    values = external_state(CHANNELS, row, x[S.W_DIFF] - x[S.W_WHEEL], full_drive_n, full_brake_n)
-    return values
+    return external_state(CHANNELS, row, x[S.W_DIFF] - x[S.W_WHEEL], full_drive_n, full_brake_n)
 
 
 def _pedal_scales_n(ps, sp) -> tuple[float, float]:
