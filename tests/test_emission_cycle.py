@@ -33,8 +33,10 @@ def test_the_cycle_is_valid_but_not_for_approval(made):
     assert all(k in doc for k in JSON_KEYS)
     assert doc["valid"] is True and doc["pass"] is False and doc["speed_violations"] == []
     assert "overall: NOT VALID FOR APPROVAL (Ch.4 §8-1-3, §8-1-4 met; not met: operation check FAIL, HILS " \
-           "verification not shown)" in r.stdout
-    assert [p["clause"] for p in doc["prerequisites"]] == ["Ch.4 §8-1-1, Ch.1 §8 Table 1", "Ch.4 §8-1-2, Ch.5"]
+           "verification not shown, HILS running not shown)" in r.stdout
+    assert [p["clause"] for p in doc["prerequisites"]] == ["Ch.4 §8-1-1, Ch.1 §8 Table 1", "Ch.4 §8-1-2, Ch.5",
+                                                           "Ch.4 §8-1-3, Ch.1 §3-4"]
+    assert doc["provenance"]["artefact"] == "emission-cycle" and doc["provenance"]["valid"] is False
     manifest = json.loads((report / "manifest.json").read_text())
     assert manifest["pass"] is False and manifest["verdict"].startswith("NOT VALID FOR APPROVAL")
     assert "Ch.4 §8-1-4" in (report / "index.html").read_text()
@@ -145,11 +147,9 @@ def test_bad_emission_cycle_input_is_refused_before_the_work(tmp_path):
     assert_user_error(hdhils("emission-cycle", "--operation-check", tmp_path / "none.csv", "-o", tmp_path / "c.csv"),
                       "none.csv: cannot read")
     assert_user_error(hdhils("emission-cycle", "--nominal-voltage", "-5", "-o", tmp_path / "c.csv"), "expected a number")
-    not_verify = tmp_path / "v.json"
-    not_verify.write_text("{}")
-    assert_user_error(hdhils("emission-cycle", "--verification", not_verify, "-o", tmp_path / "c.csv"),
-                      "v.json: expected the JSON that 'hdhils verify --json' writes")
-    assert list(tmp_path.iterdir()) == [not_verify]
+    assert_user_error(hdhils("emission-cycle", "--verification", tmp_path / "v.json", "-o", tmp_path / "c.csv"),
+                      "v.json: cannot read")
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_the_shipped_example_cycle_is_what_emission_cycle_writes(made):

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from scipy import stats
 
+from hdhils import provenance
 from hdhils.csvio import columns_file
 from hdhils.errors import HdhilsError
 from hdhils.procedures import emission_validation as ev
@@ -46,17 +47,34 @@ def bench(t, cycle, *, shift_s=0.0, f_hz=10.0, speed_scale=1.0, torque_scale=1.0
     return tb, speed, torque
 
 
-def write(path, t, columns):
+def write(path, t, columns, made=None):
+    """The columns as ``path``'s format; with the provenance ``made`` (:func:`cycle_made`) as hdhils
+    writes it."""
+    if made is not None:
+        from hdhils.fileio import write_files_atomically
+
+        write_files_atomically(provenance.columns_files(path, t, columns, made))
+        return path
     data = columns_file(path, t, columns)
     (path.write_bytes if isinstance(data, bytes) else path.write_text)(data)
     return path
+
+
+def cycle_made(valid=True, criteria_met=True, reasons=()):
+    """The provenance of an emission cycle as ``hdhils emission-cycle`` gives it: by default one
+    that passed (made on a HILS that met every prerequisite)."""
+    from hdhils.params import reference
+
+    return provenance.record("emission-cycle", command="hdhils emission-cycle -o cycle.csv",
+                             model=provenance.model_identity("parallel"), ecu=provenance.ecu("can"),
+                             ps=reference("parallel"), valid=valid, reasons=reasons, criteria_met=criteria_met)
 
 
 @pytest.fixture
 def files(tmp_path):
     t, cycle = synthetic_cycle()
     tb, speed, torque = bench(t, cycle, shift_s=1.3, torque_scale=0.97, noise=2.0)
-    return (write(tmp_path / "cycle.csv", t, cycle),
+    return (write(tmp_path / "cycle.csv", t, cycle, cycle_made()),
             write(tmp_path / "bench.csv", tb, {"engine_speed_rpm": speed, "engine_torque_nm": torque}), tmp_path)
 
 
@@ -83,6 +101,7 @@ def test_a_good_run_passes_with_its_shift_found(files):
     assert doc["w_sys_kwh"] == pytest.approx(doc["w_sys_ref_kwh"] * doc["w_eng_act_kwh"] / doc["w_eng_ref_kwh"])
     manifest = json.loads((tmp / "report" / "manifest.json").read_text())
     assert manifest["pass"] is True and str(measured) in manifest["inputs"]
+    assert doc["prerequisites"][0]["status"] == "pass" and doc["provenance"]["upstream"]["cycle"]["valid"] is True
     assert "Ch.4 §9-3-4 Table 3" in (tmp / "report" / "index.html").read_text()
 
 
@@ -179,13 +198,13 @@ def test_the_same_record_as_csv_parquet_and_mdf4_gives_the_same_figures(files):
         path = write(tmp / f"bench2{suffix}", r.time_s, r.columns) if suffix != ".csv" else measured
         out = tmp / f"{suffix[1:]}.json"
         assert hdhils("emission-validate", cycle, path, "--vehicle", "parallel", "--json", out).returncode == 0
-        docs.append(json.loads(out.read_text()))
+        docs.append({k: v for k, v in json.loads(out.read_text()).items() if k != "provenance"})  # its inputs differ
     assert docs[1] == docs[2]  # binary formats: the same float64 values
     assert docs[0]["regression"]["torque"]["a"] == pytest.approx(docs[2]["regression"]["torque"]["a"], rel=1e-6)
     assert docs[0]["max_torque_nm"] == 630.0  # the vehicle's full-load curve
     # the cycle itself as MDF4: read as the CSV is
     t, columns = synthetic_cycle()
-    cycle_mdf = write(tmp / "cycle.mf4", t, columns)
+    cycle_mdf = write(tmp / "cycle.mf4", t, columns, cycle_made())
     out = tmp / "mdf_cycle.json"
     assert hdhils("emission-validate", cycle_mdf, measured, "--vehicle", "parallel", "--json", out).returncode == 0
     assert json.loads(out.read_text())["w_eng_ref_kwh"] == pytest.approx(docs[0]["w_eng_ref_kwh"], rel=1e-5)
@@ -288,7 +307,42 @@ def test_the_shipped_example_validates(tmp_path):
     r = hdhils("emission-validate", folder / "cycle.csv", folder / "bench.mf4", "--vehicle", "parallel",
                "--emissions", folder / "masses.csv", "--json", out)
     doc = json.loads(out.read_text())
-    assert r.returncode == 0 and doc["pass"] is True, r.stdout + r.stderr
+    # the bench criteria hold; the shipped cycle is hdhils's SILS cycle, NOT VALID FOR APPROVAL: so is this
+    assert r.returncode == 3 and doc["criteria_met"] is True and doc["pass"] is False, r.stdout + r.stderr
+    cycle = doc["prerequisites"][0]
+    assert cycle["status"] == "not shown" and "NOT VALID FOR APPROVAL" in cycle["evidence"]
+    assert "overall: NOT VALID FOR APPROVAL (Ch.4 §9-3-2-2, §9-3-4 met; not met: cycle not shown)" in r.stdout
     assert doc["time_shift_s"] == pytest.approx(1.2) and doc["f_hz"] == pytest.approx(10.0)
     assert doc["regression"]["torque"]["a"] == pytest.approx(0.98, abs=0.005)
     assert doc["emissions_g_per_kwh"]["NOx"] == pytest.approx(12.5 / doc["w_sys_kwh"])
+
+
+def test_the_verdict_includes_the_cycles(files):
+    """A bench run that meets §9-3 is PASS only against a cycle that was valid for approval, as its
+    provenance shows: a cycle of one's own (no provenance), an edited one, one NOT VALID FOR
+    APPROVAL and one whose own criteria failed give no PASS, each with its reason."""
+    from hdhils.records import read_record
+
+    cycle, measured, tmp = files
+    r = read_record(cycle)
+    cases = {"own.csv": (None, "not shown", "carries no provenance"),
+             "unapproved.csv": (cycle_made(False, True, ["HILS running not shown"]), "not shown",
+                                "NOT VALID FOR APPROVAL (HILS running not shown)"),
+             "failed.csv": (cycle_made(False, False, ["the procedure's own criteria not met"]), "FAIL",
+                            "own criteria not met")}
+    for name, (made, status, words) in cases.items():
+        path = write(tmp / name, r.time_s, r.columns, made)
+        out = tmp / f"{name}.json"
+        result = hdhils("emission-validate", path, measured, "--vehicle", "parallel", "--json", out)
+        doc = json.loads(out.read_text())
+        assert result.returncode == 3 and doc["criteria_met"] and not doc["pass"], name
+        assert doc["prerequisites"][0]["status"] == status and words in doc["prerequisites"][0]["evidence"], name
+    edited = tmp / "edited.csv"
+    lines = cycle.read_text().splitlines()
+    fields = lines[3].split(",")
+    fields[2] = f"{float(fields[2]) + 1.0:g}"  # one torque 1 Nm more
+    edited.write_text("\n".join(lines[:3] + [",".join(fields)] + lines[4:]) + "\n")
+    (tmp / "edited.csv.provenance.json").write_text((tmp / "cycle.csv.provenance.json").read_text())
+    out = tmp / "edited.json"
+    assert hdhils("emission-validate", edited, measured, "--vehicle", "parallel", "--json", out).returncode == 3
+    assert "not what hdhils wrote" in json.loads(out.read_text())["prerequisites"][0]["evidence"]

@@ -74,8 +74,9 @@ def test_intercity_standin_is_20_km_at_80_kmh():
 def test_fuel_economy_of_the_embedded_parallel_vehicle(tmp_path):
     """The main job, end to end: every criterion of Ch.3 §3-3 to §3-5 holds (figures of this version
     in the docstring of hdhils.procedures.fuel_economy and docs/fuel_economy.md), but not the
-    prerequisites: hdhils's own model fails the operation check (Ch.3 §3-1) and there is no
-    Chapter 5 verification (§3-2), so the verdict is not PASS and the exit code 3."""
+    prerequisites: hdhils's own model fails the operation check (Ch.3 §3-1), there is no
+    Chapter 5 verification (§3-2) and the modes ran in SILS, not on the HILS system with the actual
+    ECU (§3-3), so the verdict is not PASS and the exit code 3."""
     out, report = tmp_path / "fe.json", tmp_path / "report"
     r = hdhils("fuel-economy", "--json", out, "--report", report)
     assert r.returncode == 3, r.stdout + r.stderr
@@ -83,7 +84,11 @@ def test_fuel_economy_of_the_embedded_parallel_vehicle(tmp_path):
     assert doc["category"] == "T5" and doc["criteria_met"] and doc["provisional"]
     assert doc["pass"] is False and doc["valid_for_approval"] is False
     assert [(p["short"], p["status"]) for p in doc["prerequisites"]] == [("operation check", "FAIL"),
-                                                                          ("HILS verification", "not shown")]
+                                                                          ("HILS verification", "not shown"),
+                                                                          ("HILS running", "not shown")]
+    made = doc["provenance"]
+    assert made["artefact"] == "fuel-economy" and made["ecu"]["kind"] == "reference" and made["valid"] is False
+    assert made["parameters_sha256"] == reference("parallel").sha256() and len(made["reasons"]) == 3
     assert "0 of 8 Table 1 items pass" in doc["prerequisites"][0]["evidence"]  # matched_shifts=True, the figures'
     # Sheet 1's regeneration map gives more than it takes (tests/test_plausibility.py): said beside the figures
     assert len(doc["warnings"]) == 1 and doc["warnings"][0].startswith("motor_tq_reduction / motor_elepower_reduction")
@@ -104,7 +109,7 @@ def test_fuel_economy_of_the_embedded_parallel_vehicle(tmp_path):
     assert doc["combined_km_per_l"] == pytest.approx(1 / (0.9 / e_u + 0.1 / e_h))
     assert "provisional" in r.stdout and "overall: PASS" not in r.stdout
     assert ("overall: NOT VALID FOR APPROVAL (Ch.3 §3-3 to §3-5 met; not met: operation check FAIL, HILS "
-            "verification not shown)") in r.stdout
+            "verification not shown, HILS running not shown)") in r.stdout
     html = (report / "index.html").read_text()
     assert "Ch.3 §3-4" in html and "Ch.3 §3-1" in html and html.count("data:image/png") == 4
     assert "NOT VALID FOR APPROVAL" in html and ">PASS<" not in html
@@ -113,6 +118,7 @@ def test_fuel_economy_of_the_embedded_parallel_vehicle(tmp_path):
     assert doc["reference_ecu_constants"]["shift_speeds_kmh"] == [20.0, 30.0, 40.0, 50.0]
     manifest = json.loads((report / "manifest.json").read_text())
     assert manifest["pass"] is False and manifest["verdict"].startswith("NOT VALID FOR APPROVAL")
+    assert manifest["provenance"]["artefact"] == "fuel-economy"
 
 
 def test_fuel_economy_bad_input(tmp_path):
@@ -191,31 +197,50 @@ def test_intercity_file_against_distance(tmp_path):
         load_cycle(path)
 
 
-def test_an_operation_check_of_ones_own_hils_is_taken_as_evidence(tmp_path):
-    """--operation-check RESULTS: the check of Ch.3 §3-1 on the user's results. Attached Sheet 3's
-    own columns pass it (a stand-in for a HILS that reproduces the sheet); the SILS results of
-    hdhils's model fail it; the file is listed among the report's inputs."""
+def test_an_operation_check_counts_only_on_its_provenance(tmp_path):
+    """--operation-check FILE (Ch.3 §3-1): a copy of Attached Sheet 3's own columns (it would pass
+    Table 1) carries no provenance and shows nothing; the check JSON of hdhils's model (the same
+    model, the SILS reference parameters and ECU) shows its FAIL; that JSON edited to pass, or made
+    by a replay, shows nothing; the same record sealed as hdhils writes it with pass true shows
+    PASS (the positive control of the rule). The file is listed among the report's inputs."""
+    from hdhils import provenance
     from hdhils.procedures import prerequisites
     from hdhils.procedures.operation_check import ITEMS
     from hdhils.procedures.reference_results import TIME, reference_results
 
     ref = reference_results("parallel")
-    good = tmp_path / "my_hils.csv"
+    copy = tmp_path / "sheet3_copy.csv"
     cols = list(ITEMS["parallel"].values())
-    good.write_text(f"{TIME}," + ",".join(cols) + "\n" + "".join(
+    copy.write_text(f"{TIME}," + ",".join(cols) + "\n" + "".join(
         f"{t:.1f}," + ",".join(f"{ref[c][k]:.10g}" for c in cols) + "\n" for k, t in enumerate(ref.time_s)))
-    shown = prerequisites.operation_check("parallel", good)
-    assert shown.passed and "8 of 8 Table 1 items pass" in shown.evidence and str(good) in shown.evidence
-    bad = tmp_path / "sils.csv"
-    assert hdhils("check", "parallel", "--mode", "sils", "--csv", bad).returncode == 3
-    failed = prerequisites.operation_check("parallel", bad)
-    assert failed.status == "FAIL" and "1 of 8 Table 1 items pass" in failed.evidence
+    shown = prerequisites.operation_check("parallel", copy)
+    assert shown.status == "not shown" and "carries no provenance" in shown.evidence
+    sils = tmp_path / "sils.json"
+    assert hdhils("check", "parallel", "--mode", "sils", "--json", sils).returncode == 3
+    failed = prerequisites.operation_check("parallel", sils)
+    assert failed.status == "FAIL" and "1 of 8 Table 1 items pass" in failed.evidence, failed.evidence
+    doc = json.loads(sils.read_text())
+    forged = tmp_path / "forged.json"
+    forged.write_text(json.dumps({**doc, "pass": True}))
+    assert "not what hdhils wrote" in prerequisites.operation_check("parallel", forged).evidence
+    replayed = tmp_path / "replay.json"
+    hdhils("check", "parallel", "--mode", "replay", "--json", replayed)
+    assert "not the reference ECU model" in prerequisites.operation_check("parallel", replayed).evidence
+    series = tmp_path / "series.json"  # a check of the other model
+    series.write_text(json.dumps(provenance.with_json(doc, {**doc["provenance"],
+                                                           "model": provenance.model_identity("series")})))
+    assert "is not the one behind these figures" in prerequisites.operation_check("parallel", series).evidence
+    passing = tmp_path / "passing.json"
+    body = {k: v for k, v in doc.items() if k != "provenance"}
+    body.update(items=[{**i, "pass": True} for i in body["items"]], **{"pass": True})
+    passing.write_text(json.dumps(provenance.with_json(body, doc["provenance"])))
+    assert prerequisites.operation_check("parallel", passing).status == "pass"
     out, report = tmp_path / "fe.json", tmp_path / "report"
-    r = hdhils("fuel-economy", "--operation-check", good, "--json", out, "--report", report)
+    r = hdhils("fuel-economy", "--operation-check", copy, "--json", out, "--report", report)
     doc = json.loads(out.read_text())
-    assert r.returncode == 3 and doc["prerequisites"][0]["status"] == "pass"  # Chapter 5 still not shown
-    assert "not met: HILS verification not shown" in r.stdout
-    assert str(good) in json.loads((report / "manifest.json").read_text())["inputs"]
+    assert r.returncode == 3 and doc["prerequisites"][0]["status"] == "not shown"
+    assert "not met: operation check not shown, HILS verification not shown" in r.stdout
+    assert str(copy) in json.loads((report / "manifest.json").read_text())["inputs"]
     assert_user_error(hdhils("fuel-economy", "--operation-check", tmp_path / "none.csv"), "none.csv: cannot read")
 
 

@@ -87,7 +87,7 @@ def test_fuel_economy_at_with_a_schedule_file_end_to_end(tmp_path):
     r = hdhils("fuel-economy", "--transmission", "AT", "--shift-schedule", schedule, "--json", out)
     assert r.returncode == 3, r.stderr  # hdhils's own model fails the operation check (Ch.3 §3-1): never PASS
     doc = json.loads(out.read_text())
-    assert not doc["pass"] and [p["status"] for p in doc["prerequisites"]] == ["FAIL", "not shown"]
+    assert not doc["pass"] and [p["status"] for p in doc["prerequisites"]] == ["FAIL", "not shown", "not shown"]
     assert doc["transmission"] == "AT"
     for mode, factor in (("city", 0.91), ("intercity", 0.96), ("urban", 0.91)):  # Ch.3 §3-5
         m = doc["modes"][mode]

@@ -13,11 +13,13 @@ import numpy as np
 import pytest
 from asammdf import MDF
 
+from hdhils import provenance
 from hdhils.cycles import load_cycle
 from hdhils.hil.bus import loopback_bus
 from hdhils.hil.interface import default_interface
 from hdhils.hil.loop import run_hil
 from hdhils.params import reference
+from hdhils.procedures.prerequisites import hils_run_reasons
 from hdhils.sim.parallel_sils import simulate
 from test_cli import assert_user_error, hdhils
 
@@ -51,6 +53,15 @@ def test_lockstep_against_the_emulator_process_gives_the_sils_run(tmp_path):
         assert [g.channel_group.acq_name for g in f.groups] == ["signals", "commands", "timing", "CAN", "events"]
     csv = tmp_path / "run.csv"
     assert hdhils("convert", out, "-o", csv).returncode == 0 and "Speed_Out" in csv.read_text().splitlines()[0]
+    # the provenance, in the log's header, in the summary and carried by convert: the emulator is no actual ECU
+    for path in (out, summary, csv):
+        made, why = provenance.read(path)
+        assert made is not None, why
+        assert made["artefact"] == "hil-run" and made["ecu"]["kind"] == "emulator" and made["mode"] == "lock-step"
+        assert made["valid"] is True and made["parameters_sha256"] == PS.sha256()
+        assert made["ecu"]["interface_sha256"] == default_interface("parallel").sha256()
+    assert hils_run_reasons(made, PS) == ["ECU: hdhils's reference ECU model as an ECU on a bus (the emulator), not "
+                                          "an actual ECU over CAN", "run in lock-step, not in real time"]
 
 
 def test_the_series_model_against_its_emulator_process(tmp_path):
@@ -130,6 +141,29 @@ def test_the_emulator_process_misbehaving_is_released(fault, cause):
     assert result.frames == 1200 and result.run.time_s[-1] == pytest.approx(12.0)
 
 
+def test_a_late_ecu_is_released_in_real_time():
+    """An ECU whose every answer comes 30 ms late from 1 s on (three 10 ms frames) falls behind the
+    frames: its commands are released ("late answer") and the run is invalid. (Before, a late
+    ECU was never released: 0 events and a "valid" run, the vehicle standing.) How far behind it
+    falls, and from when (a slow machine's emulator lags before its fault), is this machine's;
+    that it does is not."""
+    t, v = JE05.time_s[:4], JE05.speed_kmh[:4]
+    with loopback_bus("test-late-real-time") as (bus, url):
+        child = subprocess.Popen([sys.executable, "-m", "hdhils", "ecu-emulator", "parallel", "--can-interface",
+                                  "remote", "--channel", url, "--fault", "late", "--fault-after", "1",
+                                  "--late-ms", "30", "--idle-exit", "2"], stderr=subprocess.PIPE, text=True)
+        try:
+            result = run_hil(PS, t, v, bus=bus, interface=default_interface("parallel"), realtime=True,
+                             wait_for_ecu_s=120.0)
+        finally:
+            child.terminate()
+            child.wait(10)
+    late = [e for e in result.state.events if e.cause == "late answer"]
+    assert late and not result.valid
+    assert result.timing["answers_behind_max"] >= 2 and result.timing["latency_max_us"] > 20000
+    assert any(r.startswith("fail-release events") for r in result.reasons)
+
+
 def test_a_killed_run_leaves_a_readable_log(tmp_path):
     """SIGKILL in the middle of a run logging in 1 s pieces: the MDF4 file opens with asammdf and
     holds the run up to its last piece; no temporary file is left behind."""
@@ -160,7 +194,11 @@ def test_a_short_real_time_run_reports_its_timing(tmp_path):
     assert doc["mode"] == "real time" and doc["frames"] == 300
     assert all(doc[k] is not None for k in ("overruns", "jitter_p50_us", "jitter_p99_us", "jitter_max_us",
                                             "compute_p99_us"))
-    assert doc["valid"] == (doc["fail_release_valid"] and doc["overruns"] <= doc["overrun_limit"])
-    assert (r.returncode == 0) == doc["valid"]
+    assert [c["limit"] for c in doc["criteria"]] == [0, 0, 0] and doc["max_jitter_us"] == 1000.0
+    assert doc["valid"] == all(c["ok"] for c in doc["criteria"]) == (doc["reasons"] == [])
+    assert doc["valid"] == (doc["fail_release_valid"] and doc["overruns"] <= doc["overrun_limit"]
+                            and doc["late_starts"] == 0)
+    assert (r.returncode == 0) == doc["valid"] == doc["provenance"]["valid"]
+    assert doc["latency_p50_us"] > 0 and doc["answers_behind_max"] is not None
     with MDF(out) as f:
         assert f.get("frame_jitter_us").samples.size == 299 and f.get("frame_overrun").samples.size == 299

@@ -35,7 +35,11 @@ def test_a_run_as_mdf4_has_the_csvs_channels_with_their_units(runs):
         assert np.allclose(mdf.columns[name], csv.columns[name], rtol=1e-5, atol=1e-9), name
     with MDF(runs[".mf4"]) as f:
         assert f.get("Speed_Out").unit == "km/h" and f.get("Motor_Tq").unit == "Nm"
-        assert "hdhils_model: parallel" in f.header.comment
+    from hdhils import provenance
+
+    for path in runs.values():  # each format carries it, sealed by its content
+        made, why = provenance.read(path)
+        assert made is not None and made["model"]["name"] == "parallel" and made["ecu"]["kind"] == "reference", why
 
 
 def test_fuel_calc_and_check_read_mdf4_as_they_read_csv(runs):

@@ -6,7 +6,9 @@ import numpy as np
 import pytest
 
 from conftest import ROOT
+from hdhils import provenance
 from hdhils.csvio import columns_csv
+from hdhils.fileio import write_files_atomically
 from hdhils.params import reference
 from hdhils.procedures import verification as vf
 from hdhils.records import read_record
@@ -16,16 +18,30 @@ EXAMPLE = ROOT / "examples" / "verification"
 ONE_HEAP, FULL = EXAMPLE / "one_heap.csv", EXAMPLE / "full.csv"
 
 
-def as_hils(path, out, model="parallel", torque_scale=1.0, shift_s=0.0, stride=1, from_zero=False):
+def hil_run(ecu="can", valid=True, mode="real time", ps=None):
+    """The provenance ``hdhils hil`` gives a run (:mod:`hdhils.provenance`): by default a valid
+    real-time run of the embedded parallel set against an actual ECU over CAN."""
+    ps = ps or reference("parallel")
+    return provenance.record("hil-run", command="hdhils hil --can-interface socketcan --channel can0 ...",
+                             model=provenance.model_identity(ps.model), ecu=provenance.ecu(ecu, bus="socketcan can0"),
+                             ps=ps, valid=valid, reasons=[] if valid else ["overruns: 8 (limit 0)"], mode=mode)
+
+
+def as_hils(path, out, model="parallel", torque_scale=1.0, shift_s=0.0, stride=1, from_zero=False, made="hil"):
     """A measured record written as a HILS run in hdhils simulate's names (the record read at
     t - ``shift_s``: a HILS that leads the record by that), every ``stride``-th sample; its clock
-    from 0 s with ``from_zero``."""
+    from 0 s with ``from_zero``; with the provenance ``made`` ("hil": :func:`hil_run`'s; None: none,
+    a table of one's own)."""
     r = read_record(path)
     t = r.time_s[::stride]
     columns = {theirs: np.interp(t + shift_s, r.time_s, r.columns[ours])
                for ours, theirs in vf.HILS_NAMES[model].items()}
     columns[vf.HILS_NAMES[model]["engine_torque_nm"]] *= torque_scale
-    out.write_text(columns_csv("time_s", t - t[0] if from_zero else t, columns, ".3f"))
+    t = t - t[0] if from_zero else t
+    if made is None:
+        out.write_text(columns_csv("time_s", t, columns, ".3f"))
+    else:
+        write_files_atomically(provenance.columns_files(out, t, columns, hil_run() if made == "hil" else made))
     return out
 
 
@@ -197,39 +213,89 @@ def test_a_record_that_is_the_models_own_run_verifies_with_r2_near_1(tmp_path):
 
 def test_a_verification_shows_the_prerequisite_of_chapters_3_and_4(tmp_path, example):
     """Ch.3 §3-2, Ch.4 §8-1-2 by the JSON of hdhils verify: PASS only from a passed verification
-    of a HILS of one's own, for the emission test only with --purpose emission (§6-2-4)."""
-    from hdhils.errors import HdhilsError
+    of this vehicle's set whose HILS side was valid real-time runs with an actual ECU, for the
+    emission test only with --purpose emission (§6-2-4)."""
     from hdhils.procedures.prerequisites import hils_verification
 
+    ps = reference("parallel")
     one, full = as_hils(ONE_HEAP, tmp_path / "h1.csv"), as_hils(FULL, tmp_path / "h2.csv")
     docs = {}
     for purpose in ("fuel", "emission"):
         docs[purpose] = tmp_path / f"{purpose}.json"
         hdhils("verify", "--one-heap", ONE_HEAP, "--full", FULL, "--hils-one-heap", one, "--hils-full", full,
                "--purpose", purpose, "--json", docs[purpose])
-    assert hils_verification(verification_file=docs["fuel"], model="parallel").status == "pass"
-    assert hils_verification("Ch.4 §8-1-2", docs["emission"], "parallel", "emission").status == "pass"
-    shown = hils_verification("Ch.4 §8-1-2", docs["fuel"], "parallel", "emission")
+    made = json.loads(docs["fuel"].read_text())["provenance"]
+    assert made["artefact"] == "verification" and made["upstream"]["hils_full"]["ecu"]["kind"] == "can"
+    assert made["inputs"][str(full)] == provenance.file_sha256(full)
+    assert hils_verification(verification_file=docs["fuel"], ps=ps).status == "pass"
+    assert hils_verification("Ch.4 §8-1-2", docs["emission"], ps, "emission").status == "pass"
+    shown = hils_verification("Ch.4 §8-1-2", docs["fuel"], ps, "emission")
     assert shown.status == "not shown" and "--purpose emission" in shown.evidence
     _, _, report = example  # the criteria met on hdhils's own runs: not shown
     own = tmp_path / "own.json"
     hdhils("verify", "--one-heap", ONE_HEAP, "--full", FULL, "--json", own)
-    assert hils_verification(verification_file=own, model="parallel").status == "not shown"
+    assert hils_verification(verification_file=own, ps=ps).status == "not shown"
     low = tmp_path / "low.json"
     hdhils("verify", "--one-heap", ONE_HEAP, "--full", FULL, "--hils-one-heap", one, "--hils-full",
            as_hils(FULL, tmp_path / "h3.csv", torque_scale=0.9), "--json", low)
-    assert hils_verification(verification_file=low, model="parallel").status == "FAIL"
-    with pytest.raises(HdhilsError, match="a verification of a parallel vehicle; expected a series one"):
-        hils_verification(verification_file=docs["fuel"], model="series")
-    not_ours = tmp_path / "other.json"
-    not_ours.write_text('{"pass": true}')
-    with pytest.raises(HdhilsError, match="other.json: expected the JSON that 'hdhils verify --json' writes"):
-        hils_verification(verification_file=not_ours)
-    # refused before the work, one line, exit 1
-    assert_user_error(hdhils("fuel-economy", "--verification", not_ours, "--json", tmp_path / "x.json"),
-                      "other.json: expected the JSON")
-    assert not (tmp_path / "x.json").exists()
+    assert hils_verification(verification_file=low, ps=ps).status == "FAIL"
+    other = hils_verification(verification_file=docs["fuel"], ps=reference("series"))  # another vehicle's set
+    assert other.status == "not shown" and "a verification of another parameter set" in other.evidence
+    handwritten = tmp_path / "other.json"
+    handwritten.write_text(json.dumps({k: v for k, v in json.loads(docs["fuel"].read_text()).items()
+                                       if k != "provenance"}))
+    shown = hils_verification(verification_file=handwritten, ps=ps)
+    assert shown.status == "not shown" and "carries no hdhils provenance" in shown.evidence
+    edited = tmp_path / "edited.json"
+    doc = json.loads(low.read_text())
+    edited.write_text(json.dumps({**doc, "criteria_met": True, "pass": True}))
+    assert "not what hdhils wrote" in hils_verification(verification_file=edited, ps=ps).evidence
 
+
+def test_the_hils_side_counts_only_as_a_valid_real_time_run_with_an_actual_ecu(tmp_path):
+    """Ch.5 §5-1: a table of one's own, a run of hdhils simulate (the reference ECU model), an
+    emulator's, a lock-step's, an INVALID run's or another set's run meet the criteria as the
+    record itself, but the HILS side is "not shown", each with its reason; `hdhils convert` of a
+    valid run keeps its provenance."""
+    cases = {"own table": (None, "carries no provenance"),
+             "simulate": (provenance.record("run", command="hdhils simulate parallel --cycle je05 -o run.csv",
+                                            model=provenance.model_identity("parallel"),
+                                            ecu=provenance.ecu("reference"), ps=reference("parallel")),
+                          "not by hdhils hil"),
+             "emulator": (hil_run(ecu="emulator"), "not an actual ECU over CAN"),
+             "lock-step": (hil_run(mode="lock-step"), "not in real time"),
+             "invalid": (hil_run(valid=False), "the run was INVALID (overruns: 8 (limit 0))"),
+             "other set": (hil_run(ps=_heavier()), "of another parameter set")}
+    one = as_hils(ONE_HEAP, tmp_path / "h1.csv")
+    for name, (made, reason) in cases.items():
+        full = as_hils(FULL, tmp_path / f"{name}.csv", made=made)
+        out = tmp_path / f"{name}.json"
+        r = hdhils("verify", "--one-heap", ONE_HEAP, "--full", FULL, "--hils-one-heap", one, "--hils-full", full,
+                   "--json", out)
+        doc = json.loads(out.read_text())
+        side = doc["prerequisites"][0]
+        assert r.returncode == 3 and doc["criteria_met"] and side["status"] == "not shown", name
+        assert side["evidence"].startswith("full: ") and reason in side["evidence"], (name, side["evidence"])
+    valid = tmp_path / "valid.mf4"
+    write_files_atomically(provenance.columns_files(valid, *_columns(FULL), hil_run()))
+    converted = tmp_path / "valid.csv"
+    assert hdhils("convert", valid, "-o", converted).returncode == 0
+    out = tmp_path / "converted.json"
+    r = hdhils("verify", "--one-heap", ONE_HEAP, "--full", FULL, "--hils-one-heap", one, "--hils-full", converted,
+               "--json", out)
+    assert r.returncode == 0 and json.loads(out.read_text())["prerequisites"][0]["status"] == "pass", r.stdout
+
+
+def _heavier():
+    from hdhils.params.paramset import ParameterSet
+
+    ps = reference("parallel")
+    return ParameterSet(ps.model, {**dict(ps.items()), "ms": 9000.0}, "the embedded set, 9000 kg")
+
+
+def _columns(path):
+    r = read_record(path)
+    return r.time_s, {theirs: r.columns[ours] for ours, theirs in vf.HILS_NAMES["parallel"].items()}
 
 def test_a_gear_mismatch_fails_the_one_heap(tmp_path):
     """The one heap's record with every gear one position up (6th the highest): hdhils's HILS side,

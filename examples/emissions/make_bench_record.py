@@ -5,8 +5,9 @@ that a new user can validate without a test cell:
     hdhils emission-validate examples/emissions/cycle.csv examples/emissions/bench.mf4 --vehicle parallel \\
         --emissions examples/emissions/masses.csv
 
-``cycle.csv`` is what ``hdhils emission-cycle -o cycle.csv`` writes for the embedded parallel
-vehicle (a test holds the two equal). ``bench.mf4`` is an ASAM MDF4 record of a bench that follows
+``cycle.csv`` (with its provenance, ``cycle.csv.provenance.json``) is what ``hdhils emission-cycle
+-o cycle.csv`` writes for the embedded parallel vehicle (a test holds the two equal): a cycle of
+hdhils's SILS, NOT VALID FOR APPROVAL, so the validation's verdict is not PASS either. ``bench.mf4`` is an ASAM MDF4 record of a bench that follows
 it: 10 Hz, from 6 s before the cycle to 6 s after, the cycle read 1.2 s late (the dynamometer's lag,
 which ``--time-shift auto`` finds), the torque 2 % short, noise 8 r/min and 4 Nm (normal, seed 2007).
 ``masses.csv`` holds emission masses invented for the illustration (of the order of a diesel
@@ -16,10 +17,9 @@ from pathlib import Path
 
 import numpy as np
 
+from hdhils.cli import main as hdhils
 from hdhils.csvio import columns_file
-from hdhils.params import load
-from hdhils.procedures.emission_cycle import emission_cycle
-from hdhils.procedures.fuel_economy import default_transmission
+from hdhils.procedures.measurement_cycle import read_cycle
 
 HERE = Path(__file__).resolve().parent
 LAG_S, TORQUE_SCALE, RATE_HZ, PAD_S = 1.2, 0.98, 10.0, 6.0
@@ -27,9 +27,8 @@ NOISE_RPM, NOISE_NM = 8.0, 4.0
 
 
 def main() -> None:
-    ps = load("parallel")
-    cycle = emission_cycle(ps, default_transmission(ps.model)).cycle
-    (HERE / "cycle.csv").write_text(columns_file("cycle.csv", cycle.time_s, cycle.columns))
+    hdhils(["emission-cycle", "-o", str(HERE / "cycle.csv")])  # exit 3: the cycle is not valid for approval
+    cycle = read_cycle(HERE / "cycle.csv")
     t = np.round(np.arange(cycle.time_s[0] - PAD_S, cycle.time_s[-1] + PAD_S + 1e-9, 1.0 / RATE_HZ), 6)
     rng = np.random.default_rng(2007)
     speed = np.interp(t - LAG_S, cycle.time_s, cycle.columns["engine_speed_rpm"]) + rng.normal(0, NOISE_RPM, t.size)

@@ -136,10 +136,21 @@ def cmd_convert(args) -> int:
     check_outputs([out])
     if out.resolve() == Path(args.input).resolve():
         raise HdhilsError(f"{out}: the output is the input; expected another file")
+    from hdhils import provenance
+
     record = read_record(args.input, time_names=(args.time_column,))
-    write_files_atomically({out: columns_file(out, record.time_s, record.columns, {"hdhils_converted_from": args.input})})
+    prov, why = provenance.read(args.input)
+    if prov is None:
+        files = {out: columns_file(out, record.time_s, record.columns, {"hdhils_converted_from": args.input})}
+    else:  # the same artefact in another format: what made it stays, the conversion is added
+        prov = {**prov, "converted_by": args.command_line,
+                "converted_from": {"file": str(args.input), "sha256": provenance.file_sha256(args.input)}}
+        files = provenance.columns_files(out, record.time_s, record.columns, prov)
+    write_files_atomically(files)
     left = f"; left out, on other time rasters: {', '.join(record.elsewhere)}" if record.elsewhere else ""
     print(f"wrote {out}: {record.time_s.size} rows, {len(record.columns)} columns{left}")
+    if prov is None:
+        print(f"note: the output carries no provenance: {why}", file=sys.stderr)
     return 0
 
 
@@ -163,10 +174,15 @@ def cmd_check(args) -> int:
     from hdhils.procedures import operation_check as oc
     from hdhils.progress import Progress
 
+    from hdhils import provenance
+    from hdhils.params import reference
+
     check_outputs([args.csv, args.json])
     inputs = ()
+    made = dict(model=provenance.model_identity(args.model), ecu=provenance.ecu("reference"), ps=reference(args.model))
     if args.results is not None:
         time_s, channels = oc.read_results(args.results, args.model)
+        made = _results_provenance(args.results)
     elif args.mode == "replay":
         from hdhils.procedures import replay
 
@@ -174,10 +190,9 @@ def cmd_check(args) -> int:
                               f"{3 if args.model == 'parallel' else 4}'s recorded torques (replay)"):
             time_s, channels = (replay.run_parallel_replay if args.model == "parallel" else replay.run_series_replay)()
         inputs = replay.INPUT_ITEMS[args.model]
+        made["ecu"] = provenance.ecu("replay")
     else:
         from hdhils.procedures import sils
-
-        from hdhils.params import reference
 
         constants = _constants(args, reference(args.model))
         with Progress().stage(f"running the {args.model} model with its reference ECU and the driver (SILS)"):
@@ -189,10 +204,31 @@ def cmd_check(args) -> int:
     if args.csv:
         files[Path(args.csv)] = oc.results_csv(check)
     if args.json:
-        files[Path(args.json)] = oc.json_text(check)
+        ps = made.pop("ps", None)
+        prov = provenance.record("operation-check", command=args.command_line, ps=ps,
+                                 inputs=input_files(args.results, args.fitted_constants), valid=check.passed,
+                                 reasons=[] if check.passed else ["a Table 1 item not met"], **made)
+        files[Path(args.json)] = json.dumps(provenance.with_json(check.to_json(), prov), indent=1) + "\n"
     write_files_atomically(files)
     print(oc.table_text(check), end="")
     return 0 if check.passed else 3
+
+
+def _results_provenance(path) -> dict:
+    """What made a results file, from its provenance (an unknown model and ECU without one), for
+    the check's own record."""
+    from hdhils import provenance
+
+    prov, why = provenance.read(path)
+    if prov is None:
+        return {"model": None, "ecu": None, "upstream": {"results": None}, "results_provenance": why}
+    return {"model": prov.get("model"), "ecu": prov.get("ecu"), "upstream": {"results": prov},
+            "parameters_sha256": prov.get("parameters_sha256"), "parameters_source": prov.get("parameters_source")}
+
+
+def input_files(*names) -> list[Path]:
+    """The files among ``names`` (None, and embedded names such as 'parallel' or 'je05', skipped)."""
+    return [Path(n) for n in names if n is not None and Path(n).is_file()]
 
 
 def cmd_category(args) -> int:
@@ -301,7 +337,7 @@ def _driver_options(args) -> dict:
 def cmd_simulate(args) -> int:
     from hdhils.cycles import load_cycle
     from hdhils.params import load
-    from hdhils.csvio import check_columns_output, columns_file
+    from hdhils.csvio import check_columns_output
     from hdhils.progress import Progress
     from hdhils.sim import simulator
     from hdhils.sim.signals import channel_units
@@ -342,10 +378,13 @@ def cmd_simulate(args) -> int:
                            progress=lambda f: progress.update(stage, "", f"{cycle.name}: {f * 100:3.0f} %"))
         finally:
             progress.clear()
-    content = columns_file(out, run.time_s, run.channels,
-                           {"hdhils_model": args.model, "hdhils_vehicle": ps.source, "hdhils_cycle": source},
-                           channel_units(args.model))
-    write_files_atomically({out: content})
+    from hdhils import provenance
+
+    prov = provenance.record("run", command=args.command_line, model=provenance.model_identity(args.model),
+                             ecu=provenance.ecu("driver-file" if args.driver_file else "reference"), ps=ps,
+                             inputs=input_files(args.vehicle, args.cycle, args.driver_file, args.fitted_constants),
+                             trace=source)
+    write_files_atomically(provenance.columns_files(out, run.time_s, run.channels, prov, channel_units(args.model)))
     distance = run.channels["Distance"][-1]
     limited = f" ({run.storage_limited_s:.1f} s at its limit)" if run.storage_limited_s > 0.0 else ""
     print(f"{name}: {run.time_s[-1] - run.time_s[0]:.1f} s, {distance:.3f} km, fuel {run.fuel_l:.4f} L "
@@ -392,9 +431,24 @@ def cmd_fuel_economy(args) -> int:
     finally:
         clear()
     inputs = (args.intercity, args.shift_schedule, args.operation_check, args.verification, args.fitted_constants)
+    prov = procedure_provenance(args, "fuel-economy", result, ps, vehicle_inputs(args.vehicle, inputs),
+                                result.criteria_met)
     return finish_procedure(args, result, table_text(result), {},
                             lambda: build_report(result, ps, vehicle_inputs(args.vehicle, inputs),
-                                                 vehicle_name(args.vehicle)))
+                                                 vehicle_name(args.vehicle)), prov=prov)
+
+
+def procedure_provenance(args, artefact: str, result, ps, inputs, criteria_met: bool, ecu_kind: str = "reference",
+                         upstream: dict | None = None) -> dict:
+    """The provenance of a procedure's result: valid when it passed (``result.passed``: its criteria
+    and every prerequisite), the reasons naming what did not hold."""
+    from hdhils import provenance
+
+    reasons = ([] if criteria_met else ["the procedure's own criteria not met"]) + \
+        [f"{p.short} {p.status}: {p.evidence}" for p in result.prerequisites if not p.passed]
+    return provenance.record(artefact, command=args.command_line, model=provenance.model_identity(ps.model),
+                             ecu=provenance.ecu(ecu_kind), ps=ps, inputs=inputs, valid=result.passed,
+                             reasons=reasons, upstream=upstream, criteria_met=bool(criteria_met))
 
 
 def vehicle_inputs(vehicle: str, files) -> list[Path]:
@@ -415,16 +469,21 @@ def vehicle_name(vehicle: str) -> str:
     return f"the embedded {vehicle} vehicle" if vehicle in MODELS else Path(vehicle).name
 
 
-def finish_procedure(args, result, text: str, files: dict, report=None, warnings=None) -> int:
-    """The end of every procedure command: ``files`` (path -> content), the JSON (``--json``) and the
-    report (``--report``, ``report()`` builds it) written together after the work, nothing if one
-    fails; the text printed, the set's warnings on stderr; exit 0 on PASS, else 3."""
+def finish_procedure(args, result, text: str, files: dict, report=None, warnings=None, prov=None) -> int:
+    """The end of every procedure command: ``files`` (path -> content), the JSON (``--json``, with
+    the provenance ``prov``) and the report (``--report``, ``report()`` builds it; ``prov`` in its
+    manifest) written together after the work, nothing if one fails; the text printed, the set's
+    warnings on stderr; exit 0 on PASS, else 3."""
+    from hdhils import provenance
     from hdhils.report.html import render
 
     if args.json:
-        files[Path(args.json)] = json.dumps(result.to_json(), indent=1) + "\n"
+        doc = result.to_json() if prov is None else provenance.with_json(result.to_json(), prov)
+        files[Path(args.json)] = json.dumps(doc, indent=1) + "\n"
     if args.report:
         built = report()
+        if prov is not None:
+            built.manifest["provenance"] = prov
         built.outputs = [str(p) for p in files]
         for name, content in render(built).items():
             files[Path(args.report) / name] = content
@@ -540,6 +599,13 @@ def _constants(args, ps) -> dict | None:
     from hdhils.control.ecu_constants import read_constants
 
     return read_constants(args.fitted_constants, ps) if args.fitted_constants else None
+
+
+# the operation check a procedure's prerequisite takes (Ch.3 §3-1, Ch.4 §8-1-1; docs/provenance.md)
+OPERATION_CHECK_OPTION = (["--operation-check"], dict(
+    metavar="CHECK.json", help="an operation check ('hdhils check --json') or a run whose provenance shows the model "
+                               "behind these figures with the SILS reference parameters and ECU (Ch.1 §8, "
+                               "docs/provenance.md); default: hdhils's own model, checked now"))
 
 
 # the ECU of the closed-loop runs (Ch.1 §7; the set's switch ECU, checked by _check_ecu)
@@ -746,10 +812,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--lhv", type=POSITIVE, default=43.0, help="fuel lower heating value [MJ/kg] (default 43.0, diesel)")
     p.add_argument("--width-m", type=POSITIVE, help="overall width [m] for a tractor category (Table 2 prints "
                                                     "none; default 2.490, a stand-in marked provisional)")
-    p.add_argument("--operation-check", metavar="RESULTS",
-                   help="results of your HILS with the SILS reference ECU model and parameters (a file 'hdhils check "
-                        "--results' accepts): the operation check of Ch.3 §3-1 (default: hdhils's own model, "
-                        "checked now)")
+    p.add_argument(*OPERATION_CHECK_OPTION[0], **OPERATION_CHECK_OPTION[1])
     p.add_argument("--verification", metavar="VERIFY.json",
                    help="the JSON of 'hdhils verify' for this vehicle's HILS, to show the prerequisite of Ch.3 §3-2")
     p.add_argument("--jobs", type=COUNT, help="processes for the running modes (default: the machine's cores)")
@@ -809,7 +872,10 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     from hdhils import _numba_cache
 
+    import shlex
+
     args = build_parser().parse_args(argv)
+    args.command_line = "hdhils " + shlex.join(sys.argv[1:] if argv is None else argv)
     _numba_cache.announce_compiles(lambda text: print(f"hdhils: {text}", file=sys.stderr, flush=True))
     try:
         return args.func(args)

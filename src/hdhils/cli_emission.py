@@ -5,8 +5,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from hdhils.cli import (CONSTANTS_OPTION, COUNT, ECU_OPTION, POSITIVE, _check_ecu, _constants, _number, channel_map,
-                        finish_procedure, vehicle_inputs, vehicle_name)
+from hdhils.cli import (CONSTANTS_OPTION, COUNT, ECU_OPTION, OPERATION_CHECK_OPTION, POSITIVE, _check_ecu, _constants,
+                        _number, channel_map, finish_procedure, procedure_provenance, vehicle_inputs, vehicle_name)
 from hdhils.errors import HdhilsError
 from hdhils.fileio import check_outputs
 
@@ -15,7 +15,8 @@ CYCLE_JSON_KEYS = ("initial_soc_pct", "delta_ah", "dE_over_W", "speed_violations
 
 
 def cmd_emission_cycle(args) -> int:
-    from hdhils.csvio import check_columns_output, columns_file
+    from hdhils import provenance
+    from hdhils.csvio import check_columns_output
     from hdhils.params import load
     from hdhils.procedures.emission_cycle import emission_cycle
     from hdhils.procedures.fuel_economy import default_transmission
@@ -39,11 +40,12 @@ def cmd_emission_cycle(args) -> int:
     finally:
         progress.clear()
     c = result.cycle
-    files = {out: columns_file(out, c.time_s, c.columns, {"hdhils_emission_cycle": ps.source})}
     inputs = vehicle_inputs(args.vehicle, (args.shift_schedule, args.operation_check, args.verification,
                                            args.fitted_constants))
+    prov = procedure_provenance(args, "emission-cycle", result, ps, inputs, result.valid)
+    files = provenance.columns_files(out, c.time_s, c.columns, prov)
     return finish_procedure(args, result, cycle_text(result, out), files,
-                            lambda: cycle_report(result, inputs, vehicle_name(args.vehicle)))
+                            lambda: cycle_report(result, inputs, vehicle_name(args.vehicle)), prov=prov)
 
 
 def _maxima(args) -> tuple[float, float]:
@@ -64,7 +66,9 @@ def _maxima(args) -> tuple[float, float]:
 
 
 def cmd_emission_validate(args) -> int:
+    from hdhils import provenance
     from hdhils.procedures import emission_validation as ev
+    from hdhils.procedures import prerequisites
     from hdhils.procedures.measurement_cycle import read_cycle
     from hdhils.records import read_record
     from hdhils.report.emission_validation import validation_report, validation_text
@@ -77,11 +81,19 @@ def cmd_emission_validate(args) -> int:
     emissions = ev.read_emissions(args.emissions) if args.emissions else None
     v = ev.validate(cycle.time_s, cycle.columns, bench, max_torque_nm=max_nm, max_power_kw=max_kw,
                     time_shift_s=args.time_shift, table2=args.table2_exclusions == "on", emissions_g=emissions)
+    v.prerequisites = [prerequisites.cycle_prerequisite(args.cycle)]
     inputs = [Path(p) for p in (args.cycle, args.measured, args.emissions) if p]
     if args.vehicle:
         inputs += vehicle_inputs(args.vehicle, ())
+    cycle_prov, _ = provenance.read(args.cycle)
+    prov = provenance.record("emission-validation", command=args.command_line,
+                             model=(cycle_prov or {}).get("model"), ecu=(cycle_prov or {}).get("ecu"),
+                             inputs=inputs, valid=v.passed, criteria_met=v.criteria_met,
+                             reasons=([] if v.criteria_met else ["a criterion of Ch.4 §9-3 not met"])
+                             + [f"{p.short} {p.status}: {p.evidence}" for p in v.prerequisites if not p.passed],
+                             upstream={"cycle": cycle_prov})
     return finish_procedure(args, v, validation_text(v, args.cycle, args.measured), {},
-                            lambda: validation_report(v, inputs), warnings=())
+                            lambda: validation_report(v, inputs), warnings=(), prov=prov)
 
 
 def _time_shift(text: str):
@@ -113,9 +125,7 @@ def add_commands(sub) -> None:
                    help="replace the gear-change periods by the data immediately before (Ch.4 §8-1-3)")
     p.add_argument("--nominal-voltage", type=POSITIVE,
                    help="V_nominal [V] for dE (default: the discharge map's open voltage at 50 %% SOC)")
-    p.add_argument("--operation-check", metavar="RESULTS",
-                   help="results of your HILS with the SILS reference ECU model (as 'hdhils check --results' takes) "
-                        "to show the prerequisite of Ch.4 §8-1-1 (default: hdhils's own model is checked)")
+    p.add_argument(*OPERATION_CHECK_OPTION[0], **OPERATION_CHECK_OPTION[1])
     p.add_argument("--verification", metavar="VERIFY.json",
                    help="the JSON of 'hdhils verify --purpose emission' for this vehicle's HILS (Ch.4 §8-1-2)")
     p.add_argument("--jobs", type=COUNT, default=2,

@@ -126,7 +126,8 @@ def _emulator_child(vehicle: str, interface_file: str | None, frame_ms: float, c
 
 
 def _run(args) -> int:
-    from hdhils.cli import _constants
+    from hdhils import provenance
+    from hdhils.cli import _constants, input_files
     from hdhils.hil.bus import open_bus
     from hdhils.hil.log import PieceLog
     from hdhils.hil.loop import run_hil
@@ -162,12 +163,21 @@ def _run(args) -> int:
                                                _can_options(args.can_option)))
             ecu, child, child_errors = f"the ECU on {args.can_interface} {args.channel}", None, None
             wait = args.wait_for_ecu if args.wait_for_ecu is not None else WAIT_FOR_ECU_S
-        comment = f"hdhils hil: {ps.source}; {source}; {interface.source}; {mode}, {args.frame_ms:g} ms frames; {ecu}"
-        log = PieceLog(out, {**channel_units(ps.model)}, comment, args.log_piece_s)
+        prov = provenance.record(
+            "hil-run", command=args.command_line, model=provenance.model_identity(ps.model),
+            ecu=provenance.ecu("emulator" if args.with_emulator else "can", bus=ecu, interface=interface.source,
+                               interface_sha256=interface.sha256()),
+            ps=ps, inputs=input_files(args.vehicle, args.cycle, args.driver_file, args.interface,
+                                      args.fitted_constants),
+            valid=False, reasons=["the run had not ended when this log was saved"], mode=mode,
+            frame_ms=args.frame_ms, trace=source)
+        log = PieceLog(out, {**channel_units(ps.model)}, provenance.compact(prov), args.log_piece_s)
         try:
             with progress.stage(f"{name}: {mode} against {ecu}, {args.frame_ms:g} ms frames"):
                 result = run_hil(ps, t, v, bus=bus, interface=interface, frame_s=frame_s, realtime=not args.lockstep,
                                  log=log, overrun_limit=args.overrun_limit, wait_for_ecu_s=wait,
+                                 max_jitter_s=args.max_jitter_ms / 1000.0,
+                                 max_latency_s=None if args.max_latency_ms is None else args.max_latency_ms / 1000.0,
                                  ecu_constants=constants, **options)
         except BaseException as e:
             log.abandon()
@@ -178,15 +188,16 @@ def _run(args) -> int:
                                   + (f": {said[-1]}" if said else "")) from None
             raise
         run = result.run
-        log.close(run.time_s, run.channels)
+        prov.update(valid=result.valid, reasons=result.reasons, criteria=result.criteria)
+        log.close(run.time_s, run.channels, prov)
     state, timing = result.state, result.timing
     summary = {"vehicle": ps.source, "trace": source, "interface": interface.source, "ecu": ecu, "mode": mode,
                "frame_ms": args.frame_ms, **timing, "duration_s": float(run.time_s[-1] - run.time_s[0]),
                "fuel_l": run.fuel_l, "distance_km": float(run.channels["Distance"][-1]),
                "events": [e.to_json() for e in state.events], "fail_release_valid": state.valid,
-               "valid": result.valid, "log": str(out)}
+               "criteria": result.criteria, "valid": result.valid, "reasons": result.reasons, "log": str(out)}
     if args.json:
-        write_files_atomically({Path(args.json): json.dumps(summary, indent=1) + "\n"})
+        write_files_atomically({Path(args.json): json.dumps(provenance.with_json(summary, prov), indent=1) + "\n"})
     jitter = "" if timing["jitter_p99_us"] is None else \
         f", jitter p99 {timing['jitter_p99_us']:.0f} us (max {timing['jitter_max_us']:.0f})"
     print(f"{name}: {summary['duration_s']:.1f} s, {result.frames} frames of {args.frame_ms:g} ms in {mode}, "
@@ -195,6 +206,8 @@ def _run(args) -> int:
           f"{len(state.events)} event(s); run {'valid' if result.valid else 'INVALID'}; wrote {out}")
     for e in state.events:
         print(f"  {e.time_s:.2f} s  {e.port} ({e.signal}): {e.cause}")
+    for reason in result.reasons:
+        print(f"  invalid: {reason}")
     return 0 if result.valid else 3
 
 
@@ -269,6 +282,11 @@ def add_commands(sub) -> None:
                         f"{WAIT_FOR_EMULATOR_S:g} s for --with-emulator)")
     p.add_argument("--overrun-limit", type=_number(0, integer=True), default=0, metavar="N",
                    help="a real-time run with more overruns is invalid (default 0)")
+    p.add_argument("--max-jitter-ms", type=POSITIVE, default=1.0, metavar="MS",
+                   help="a real-time run with a frame started later than this is invalid (default 1)")
+    p.add_argument("--max-latency-ms", type=POSITIVE, metavar="MS",
+                   help="the ECU's answer to a frame must arrive within this (whole frames; default one frame: "
+                        "before the next frame's start); later, its commands are released as missing (real time)")
     p.add_argument("--log-piece-s", type=POSITIVE, default=30.0, metavar="S",
                    help="save the log every S seconds of the run: a killed run keeps its last piece (default 30)")
     p.add_argument("--soc", type=PERCENT, help="initial SOC [%%] (default: the set's)")

@@ -2,11 +2,13 @@
 criterion and prerequisite holds, 3 when one does not, 1 on a user error (nothing written)."""
 from __future__ import annotations
 
-from hdhils.cli import POSITIVE, _check_ecu, channel_map, finish_procedure, vehicle_inputs, vehicle_name
+from hdhils.cli import (POSITIVE, _check_ecu, channel_map, finish_procedure, procedure_provenance, vehicle_inputs,
+                        vehicle_name)
 from hdhils.fileio import check_outputs
 
 
 def cmd_verify(args) -> int:
+    from hdhils import provenance
     from hdhils.params import load
     from hdhils.procedures import verification as vf
     from hdhils.progress import Progress
@@ -21,12 +23,21 @@ def cmd_verify(args) -> int:
     hils = {key: vf.read_hils(path, ps.model) if path else None
             for key, path in (("hils_one_heap", args.hils_one_heap), ("hils_full", args.hils_full))}
     vf.check_records(one_heap, full, hils["hils_one_heap"], hils["hils_full"])  # refused before the runs
+    given = {}
+    for key, path in (("hils_one_heap", args.hils_one_heap), ("hils_full", args.hils_full)):
+        if path:
+            prov, why = provenance.read(path)
+            given[key] = prov if prov is not None else why
     with Progress().stage("comparing" if any(hils.values()) else "running the HILS side of both test conditions"):
         result = vf.verify(ps, one_heap, full, **hils, reference_speed=args.reference_speed, purpose=args.purpose,
-                           omit_shifts=args.omit_shifts, nominal_v=args.nominal_voltage)
+                           omit_shifts=args.omit_shifts, nominal_v=args.nominal_voltage, hils_provenance=given or None)
     inputs = vehicle_inputs(args.vehicle, (args.one_heap, args.full, args.hils_one_heap, args.hils_full))
+    runs = {k: v for k, v in given.items() if isinstance(v, dict)}
+    ecu = (runs.get("hils_full") or {}).get("ecu", {}).get("kind", "reference") if given else "reference"
+    prov = procedure_provenance(args, "verification", result, ps, inputs, result.criteria_met,
+                                ecu if ecu in provenance.ECU_KINDS else "reference", upstream=runs)
     return finish_procedure(args, result, table_text(result), {},
-                            lambda: build_report(result, inputs, vehicle_name(args.vehicle)))
+                            lambda: build_report(result, inputs, vehicle_name(args.vehicle)), prov=prov)
 
 
 def add_commands(sub) -> None:

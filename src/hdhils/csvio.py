@@ -142,13 +142,15 @@ def check_columns_output(path: Path | str) -> None:
 
 
 def columns_file(path: Path | str, time_s, columns: dict, metadata: dict[str, str] | None = None,
-                 units: dict[str, str] | None = None) -> str | bytes:
+                 units: dict[str, str] | None = None, comment: str | None = None) -> str | bytes:
     """The content of ``path`` by its suffix: CSV (``time_s`` and the columns), Parquet (with
-    ``metadata`` in its schema) or MDF4 (``units`` on the channels, ``metadata`` in the header's
-    comment)."""
+    ``metadata`` in its schema) or MDF4 (``units`` on the channels, ``comment`` in the header, else
+    ``metadata`` as its text)."""
     suffix = Path(path).suffix.lower()
     if suffix == ".parquet":
         return columns_parquet("time_s", time_s, columns, metadata)
     if suffix == ".mf4":
-        return columns_mdf(time_s, columns, units, "; ".join(f"{k}: {v}" for k, v in (metadata or {}).items()))
+        if comment is None:
+            comment = "; ".join(f"{k}: {v}" for k, v in (metadata or {}).items())
+        return columns_mdf(time_s, columns, units, comment)
     return columns_csv("time_s", time_s, columns)

@@ -23,7 +23,8 @@ binds the signals of a DBC (read with cantools) to the ports of Table 2 / Table 
     timeout_ms = 50                # no frame for longer: fail release
 
 Fail release (:class:`CommandState`): a command whose message is missing beyond its timeout, whose
-value is outside its limits or whose frame cannot be decoded takes its safe default; each onset
+value is outside its limits, whose frame cannot be decoded, or that comes from an ECU whose
+answers lag the frames beyond the latency limit (:mod:`hdhils.hil.loop`) takes its safe default; each onset
 and each recovery is an event (time, port, signal, cause), and a run with any event is invalid.
 """
 from __future__ import annotations
@@ -69,6 +70,13 @@ class Interface:
     to_ecu: tuple[Binding, ...]
     from_ecu: tuple[Binding, ...]
     periods_s: dict  # message name -> period
+
+    def sha256(self) -> str:
+        """The interface's identity: its bindings and the DBC's messages (as cantools writes them)."""
+        import hashlib
+
+        text = repr((self.model, self.to_ecu, self.from_ecu, sorted(self.periods_s.items())))
+        return hashlib.sha256((text + self.database.as_dbc_string()).encode()).hexdigest()
 
     def messages(self, direction: str) -> list[str]:
         bindings = self.to_ecu if direction == "to_ecu" else self.from_ecu
@@ -217,12 +225,15 @@ def frame_ports(model: str) -> tuple[tuple[str, ...], tuple[str, ...]]:
     return STATE_PORTS, FRAME_INPUTS
 
 
+LATE = "late answer"  # the cause of a release for an ECU whose answers lag the frames (hdhils.hil.loop)
+
+
 @dataclass(frozen=True)
 class Event:
     time_s: float
     port: str
     signal: str
-    cause: str  # "timeout", "out of limits", "undecodable frame", or "recovered"
+    cause: str  # "timeout", "out of limits", "undecodable frame", "late answer", or "recovered"
 
     def to_json(self) -> dict:
         return {"time_s": self.time_s, "port": self.port, "signal": self.signal, "cause": self.cause}
@@ -238,6 +249,7 @@ class CommandState:
     failed: dict = field(default_factory=dict)  # port -> cause, while failed
     events: list = field(default_factory=list)
     undecodable: dict = field(default_factory=dict)  # message name -> time of its last bad frame
+    late: bool = False  # the ECU's answers behind the frames beyond the latency limit (hdhils.hil.loop)
 
     @property
     def valid(self) -> bool:
@@ -279,6 +291,8 @@ class CommandState:
         return out
 
     def _check(self, b: Binding, time_s: float):
+        if self.late:
+            return LATE, None
         if b.message in self.undecodable:
             return "undecodable frame", None
         got = self.received.get(b.message)

@@ -127,17 +127,27 @@ def _writer(stream, path: str) -> None:
             save(acc, Path(path), units, comment)
             dirty = False
         elif kind == "close":
-            if payload is not None:
-                acc.replace_signals(*payload)
-            save(acc, Path(path), units, comment)
+            signals, prov = payload
+            if signals is not None:
+                acc.replace_signals(*signals)
+            if prov is None:
+                save(acc, Path(path), units, comment)
+            else:  # the record sealed by the data as saved and read back, then saved with it
+                from hdhils import provenance
+
+                save(acc, Path(path), units, provenance.compact(prov))
+                digest = provenance.record_digest(Path(path))
+                save(acc, Path(path), units, provenance.compact(provenance.sealed(prov, digest)))
             return
 
 
 class PieceLog:
     """``add_*`` buffer the run's data; every second of model time the buffer goes to the writer
     process (a small message: no frame waits for it), every ``piece_s`` the writer saves the whole
-    log so far. ``close(time_s, columns)`` saves the final log with
-    the run's complete signals in place of the pieces' and waits for it."""
+    log so far. ``close(time_s, columns, prov)`` saves the final log with the run's complete signals
+    in place of the pieces' and its provenance record (:mod:`hdhils.provenance`, sealed by the data
+    saved) in the header, and waits for it. ``comment``, the pieces' header, says the run is not
+    over."""
 
     def __init__(self, path, units: dict, comment: str, piece_s: float = 30.0):
         import subprocess
@@ -197,9 +207,9 @@ class PieceLog:
         self._send((kind, piece))
         self._clear()
 
-    def close(self, time_s=None, columns=None) -> None:
+    def close(self, time_s=None, columns=None, prov: dict | None = None) -> None:
         self.flush()
-        self._send(("close", None if columns is None else (time_s, columns)))
+        self._send(("close", (None if columns is None else (time_s, columns), prov)))
         self.process.stdin.close()
         if self.process.wait() != 0:
             raise HdhilsError(f"{self.path}: the log's writer failed (exit {self.process.returncode})")

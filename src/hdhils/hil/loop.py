@@ -13,6 +13,12 @@ frame, which steps at its 0.5 ms inside one call into the compiled loop.
   ``frame_model_us``) and overruns (the work ending after the next frame's start) are measured;
   more overruns than the limit make the run invalid. Between frames the loop sleeps, waking
   0.3 ms early and spinning to the start (the sleep of a shared machine overshoots by ~0.15 ms).
+  The ECU's answers are counted against the frames sent: the answer to frame j is the j-th complete
+  set of the ECU's messages after the run's start (an ECU that answers every frame, as the
+  emulator does), its latency the wall time from frame j's send to the set's arrival. An ECU
+  behind by more frames than ``max_latency_s`` allows (one frame by default: every answer in
+  before the next frame's start) is released like a missing one (a "late answer" event) until
+  it catches up.
 * **Lock-step** (``realtime=False``): no wall clock; after sending, the loop waits for the ECU's
   answer (every ECU message, up to ``answer_timeout_s`` of wall time) and applies it over the same
   frame. Deterministic with an ECU in this process (``node``: its ``service()`` answers at once);
@@ -38,10 +44,14 @@ class Timing:
     """Per frame: the start's lateness, the work on the bus and interface, the model's frame; the
     frames whose work ended after the next one's start."""
     realtime: bool
+    max_jitter_us: float = 1000.0
     jitter_us: list = field(default_factory=list)
     io_us: list = field(default_factory=list)
     model_us: list = field(default_factory=list)
+    latency_us: list = field(default_factory=list)  # per answer set: its frame's send to its arrival
     overruns: int = 0
+    late_starts: int = 0  # frames whose start was later than max_jitter_us
+    behind_max: int = 0  # the most frames the ECU's answers lagged at a frame's start
 
     def summary(self, overrun_limit: int) -> dict:
         compute = np.add(self.io_us[:len(self.model_us)], self.model_us)
@@ -50,7 +60,12 @@ class Timing:
                "jitter_p50_us": None, "jitter_p99_us": None, "jitter_max_us": None,
                "compute_p50_us": pct(compute, 50), "compute_p99_us": pct(compute, 99),
                "compute_max_us": round(float(compute.max()), 1) if compute.size else None,
-               "io_p99_us": pct(self.io_us, 99), "model_p99_us": pct(self.model_us, 99)}
+               "io_p99_us": pct(self.io_us, 99), "model_p99_us": pct(self.model_us, 99),
+               "max_jitter_us": self.max_jitter_us if self.realtime else None,
+               "late_starts": self.late_starts if self.realtime else None,
+               "latency_p50_us": pct(self.latency_us, 50), "latency_p99_us": pct(self.latency_us, 99),
+               "latency_max_us": round(float(max(self.latency_us)), 1) if self.latency_us else None,
+               "answers_behind_max": self.behind_max if self.realtime else None}
         if self.realtime and self.jitter_us:
             j = np.asarray(self.jitter_us)
             out.update(jitter_p50_us=pct(j, 50), jitter_p99_us=pct(j, 99), jitter_max_us=round(float(j.max()), 1))
@@ -63,11 +78,15 @@ class HilsSide:
 
     def __init__(self, interface: Interface, bus, state: CommandState, *, frame_s: float, realtime: bool,
                  node=None, log=None, log_every: int = 10, answer_timeout_s: float = 1.0,
-                 wait_for_ecu_s: float | None = None):
+                 wait_for_ecu_s: float | None = None, max_jitter_s: float = 0.001, max_latency_s: float | None = None):
         self.interface, self.bus, self.state, self.node, self.log = interface, bus, state, node, log
         self.frame_s, self.realtime, self.log_every = frame_s, realtime, log_every
         self.answer_timeout_s, self.wait_for_ecu_s = answer_timeout_s, wait_for_ecu_s
-        self.timing = Timing(realtime)
+        self.timing = Timing(realtime, max_jitter_s * 1e6)
+        # answers may lag the frames by this many frames beyond the one in which they act
+        self.allowed_behind = max(0, round((frame_s if max_latency_s is None else max_latency_s) / frame_s) - 1)
+        self.sent_wall: list[float] = []  # per frame: its send (perf_counter)
+        self.answered, self.answer_seen = 0, set()
         self.frames = 0
         self.expected = set(interface.messages("from_ecu"))
         self.ids = {interface.database.get_message_by_name(m).frame_id: m for m in self.expected}
@@ -81,6 +100,8 @@ class HilsSide:
         if k == 0:
             if self.wait_for_ecu_s is not None:
                 self._wait_for_ecu(t, values)
+            self._drain(t)  # answers to the wait's frames are not the run's
+            self.answered, self.answer_seen = 0, set()
             self.wall0 = time.perf_counter()
         else:
             self._previous_frame(t, entered)
@@ -90,11 +111,14 @@ class HilsSide:
             target = self.wall0 + k * self.frame_s
             _sleep_until(target)
             self.start = time.perf_counter()
-            self.timing.jitter_us.append(max(0.0, self.start - target) * 1e6)
+            jitter_us = max(0.0, self.start - target) * 1e6
+            self.timing.jitter_us.append(jitter_us)
+            self.timing.late_starts += jitter_us > self.timing.max_jitter_us
         else:
             self.start = entered
         frames = self.interface.encode(values)
         send(self.bus, frames)
+        self.sent_wall.append(time.perf_counter())
         if self.log is not None:
             self.log.add_frames(t, 1, frames)
         if self.node is not None:
@@ -102,6 +126,10 @@ class HilsSide:
         elif not self.realtime:
             self._await_answer(t)
         self._drain(t)
+        if self.realtime:  # the earlier frames' answers not in by this frame's start
+            behind = len(self.sent_wall) - 1 - self.answered
+            self.timing.behind_max = max(self.timing.behind_max, behind)
+            self.state.late = behind > self.allowed_behind
         commands = self.state.commands(t)
         if self.log is not None:
             self._log(t, commands)
@@ -128,7 +156,20 @@ class HilsSide:
         self.state.receive(msg.arbitration_id, msg.data, t)
         if self.log is not None:
             self.log.add_frames(t, 0, [(msg.arbitration_id, bytes(msg.data))])
-        return self.ids.get(msg.arbitration_id)
+        name = self.ids.get(msg.arbitration_id)
+        if name is not None:
+            self._count_answer(name)
+        return name
+
+    def _count_answer(self, name: str) -> None:
+        """A complete set of the ECU's messages answers the oldest frame not yet answered."""
+        self.answer_seen.add(name)
+        if self.answer_seen != self.expected:
+            return
+        self.answer_seen = set()
+        if self.answered < len(self.sent_wall):  # more sets than frames: an ECU sending on its own
+            self.timing.latency_us.append((time.perf_counter() - self.sent_wall[self.answered]) * 1e6)
+            self.answered += 1
 
     def _drain(self, t: float) -> None:
         while (msg := self.bus.recv(timeout=0.0)) is not None:
@@ -190,14 +231,32 @@ class HilResult:
     frames: int
 
     @property
+    def criteria(self) -> list[dict]:
+        """The run's validity criteria (docs/hil.md): no fail release (a late ECU included), no more
+        overruns than the limit, no frame started later than the jitter limit (real time)."""
+        t = self.timing
+        rows = [{"criterion": "fail-release events (timeouts, limits, undecodable frames, late answers)",
+                 "value": len(self.state.events), "limit": 0, "ok": self.state.valid},
+                {"criterion": "overruns (a frame's work ending after the next frame's start)",
+                 "value": t["overruns"], "limit": t["overrun_limit"], "ok": t["overruns"] <= t["overrun_limit"]}]
+        if t["late_starts"] is not None:
+            rows.append({"criterion": f"frames started later than {t['max_jitter_us'] / 1000:g} ms (jitter)",
+                         "value": t["late_starts"], "limit": 0, "ok": t["late_starts"] == 0})
+        return rows
+
+    @property
     def valid(self) -> bool:
-        """No fail release and no more overruns than the limit."""
-        return self.state.valid and self.timing["overruns"] <= self.timing["overrun_limit"]
+        return all(c["ok"] for c in self.criteria)
+
+    @property
+    def reasons(self) -> list[str]:
+        return [f"{c['criterion']}: {c['value']} (limit {c['limit']})" for c in self.criteria if not c["ok"]]
 
 
 def run_hil(ps, time_s, speed_kmh, *, bus, interface: Interface, frame_s: float = 0.01, realtime: bool = True,
             node=None, log=None, log_rate_hz: float = 10.0, overrun_limit: int = 0, answer_timeout_s: float = 1.0,
-            wait_for_ecu_s: float | None = None, **options) -> HilResult:
+            wait_for_ecu_s: float | None = None, max_jitter_s: float = 0.001, max_latency_s: float | None = None,
+            **options) -> HilResult:
     """The model over the speed trace (or ``driver_commands`` in ``options``, with its time base)
     against the ECU on ``bus``; ``log`` a :class:`hdhils.hil.log.PieceLog` or None; ``options`` as
     for the model's ``simulate`` (``soc_pct``, ``ecu_constants``, ``driver_commands``, ...)."""
@@ -207,7 +266,7 @@ def run_hil(ps, time_s, speed_kmh, *, bus, interface: Interface, frame_s: float 
     state = CommandState(interface, started_s=float(time_s[0]))
     side = HilsSide(interface, bus, state, frame_s=frame_s, realtime=realtime, node=node, log=log,
                     log_every=external_log_every(frame_s, log_rate_hz), answer_timeout_s=answer_timeout_s,
-                    wait_for_ecu_s=wait_for_ecu_s)
+                    wait_for_ecu_s=wait_for_ecu_s, max_jitter_s=max_jitter_s, max_latency_s=max_latency_s)
     signals = log_signals(ps, log, side) if log is not None else None
     run = simulator(ps.model)(ps, time_s, speed_kmh, log_rate_hz=log_rate_hz, external_ecu=side, frame_s=frame_s,
                               frame_row=signals, **options)

@@ -186,7 +186,7 @@ class EmissionCycleResult:
 
     @property
     def passed(self) -> bool:
-        """PASS: valid and every prerequisite (§8-1-1, §8-1-2) shown."""
+        """PASS: valid and every prerequisite (§8-1-1, §8-1-2, §8-1-3's HILS system) shown."""
         return self.valid and all(p.passed for p in self.prerequisites)
 
     def to_json(self) -> dict:
@@ -245,7 +245,7 @@ def emission_cycle(ps, transmission: str, *, shift_schedule=None, hold_shifts: b
         schedule = gears.read_shift_schedule(shift_schedule, ps, je05)
     elif transmission in ("MT", "AT"):
         schedule = (strategy or gears.full_load_schedule)(ps, je05)
-    verified = prerequisites.hils_verification("Ch.4 §8-1-2", verification_file, ps.model, "emission")
+    verified = prerequisites.hils_verification("Ch.4 §8-1-2", verification_file, ps, "emission")
     simulate = simulator(ps.model)
     if ecu_constants:
         simulate = functools.partial(simulate, ecu_constants=ecu_constants)
@@ -271,7 +271,7 @@ def emission_cycle(ps, transmission: str, *, shift_schedule=None, hold_shifts: b
     best = found if found is not None else min(
         iterations, key=lambda i: abs(i.dE_over_W) if math.isfinite(i.dE_over_W) else math.inf).initial_soc_pct
     run, cycle = runs[best]
-    checks = [check(), verified]
+    checks = [check(), verified, prerequisites.hils_running("Ch.4 §8-1-3")]
     last = next(i for i in reversed(iterations) if i.initial_soc_pct == best)
     excluded, exempt = trace_masks(run, je05)
     speed = run.channels[CHANNELS[ps.model].speed]

@@ -26,7 +26,7 @@ record gives the measured ones at its own constant rate f. Steps:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -228,6 +228,7 @@ class Validation:
     max_torque_nm: float
     max_power_kw: float
     emissions_g: dict = None
+    prerequisites: list = field(default_factory=list)  # the cycle's (prerequisites.cycle_prerequisite)
 
     @property
     def work_difference_pct(self) -> float:
@@ -247,8 +248,14 @@ class Validation:
         return None if self.emissions_g is None else {k: v / self.w_sys_kwh for k, v in self.emissions_g.items()}
 
     @property
-    def passed(self) -> bool:
+    def criteria_met(self) -> bool:
+        """§9-3-2 and §9-3-3: the work and every regression within Table 3."""
         return self.work_ok and all(all(v.values()) for v in self.verdicts.values())
+
+    @property
+    def passed(self) -> bool:
+        """The criteria, on a cycle valid for approval (its prerequisite)."""
+        return self.criteria_met and all(p.passed for p in self.prerequisites)
 
     def exclusion_counts(self) -> dict[str, int]:
         conditions = ("negative test torque",) + (TABLE2 if self.table2 else ())
@@ -268,7 +275,9 @@ class Validation:
                                for item, f in self.fits.items()},
                 "exclusions": self.exclusion_counts(), "table2_exclusions": self.table2,
                 "max_torque_nm": self.max_torque_nm, "max_power_kw": self.max_power_kw,
-                "emissions_g_per_kwh": self.emissions_g_per_kwh, "pass": self.passed}
+                "emissions_g_per_kwh": self.emissions_g_per_kwh, "criteria_met": self.criteria_met,
+                "prerequisites": [p.to_json() for p in self.prerequisites], "pass": self.passed,
+                "valid_for_approval": self.passed}
 
 
 def validate(cycle_time_s, cycle: dict, bench: BenchRecord, *, max_torque_nm: float, max_power_kw: float,

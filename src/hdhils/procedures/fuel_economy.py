@@ -302,7 +302,8 @@ class FuelEconomyResult:
 
     @property
     def passed(self) -> bool:
-        """PASS: the criteria and every prerequisite (Ch.3 §3-1, §3-2) hold: valid for approval."""
+        """PASS: the criteria and every prerequisite (Ch.3 §3-1, §3-2, §3-3's HILS system) hold: valid
+        for approval."""
         return self.criteria_met and all(p.passed for p in self.prerequisites)
 
     def to_json(self) -> dict:
@@ -360,9 +361,10 @@ def fuel_economy(ps, spec: CategorySpec, transmission: str, *, intercity_file=No
         elif transmission in ("MT", "AT"):
             schedules[mode.name] = (strategy or gears.full_load_schedule)(vehicle, mode.cycle)
     # before the modes: a results file with a mistake is refused before the long work
-    verified = prerequisites.hils_verification(verification_file=verification_file, model=ps.model)
+    verified = prerequisites.hils_verification(verification_file=verification_file, ps=ps)
     # the verification file read first (a mistake refused at once), then the own model's check
-    checks = [prerequisites.operation_check(ps.model, operation_check_file, ecu_constants=ecu_constants), verified]
+    checks = [prerequisites.operation_check(ps.model, operation_check_file, ecu_constants=ecu_constants), verified,
+              prerequisites.hils_running("Ch.3 §3-3")]
     results = _run_modes(vehicle, modes, transmission, settings, schedules, progress, jobs or os.cpu_count() or 1)
     intercity_km_per_l = results["intercity"].km_per_l if "intercity" in results else math.nan  # not used at 0 %
     combined = combined_km_per_l(results["city"].km_per_l, intercity_km_per_l, spec.intercity_ratio_pct)

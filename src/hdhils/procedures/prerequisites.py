@@ -4,11 +4,14 @@ Ch.3 §3-1 (and Ch.4 §8-1-1): the HEV model for approval passes the operation c
 (Table 1 against Attached Sheet 3 or 4) before the fuel consumption rate is calculated.
 Ch.3 §3-2 (Ch.4 §8-1-2): the HILS system is verified against the actual vehicle by Chapter 5.
 
+Ch.3 §3-3 (Ch.4 §8-1-3): the simulated running is made on the HILS system, with the actual ECU.
+
 A verdict says PASS only where these hold besides the procedure's own criteria
-(:class:`hdhils.procedures.fuel_economy.FuelEconomyResult`). The evidence is either a results
-file of the user's own HILS that ``hdhils check --results`` accepts, or, without one, the
-operation check of hdhils's own model run on the spot. The Chapter 5 verification is shown by the
-JSON of ``hdhils verify``, or "not shown".
+(:class:`hdhils.procedures.fuel_economy.FuelEconomyResult`), each shown by an artefact whose
+provenance (:mod:`hdhils.provenance`) shows that it qualifies: an operation check of the same
+model with the SILS reference parameters, or, without one, the operation check of hdhils's own
+model run on the spot; a verification of this vehicle's parameter set whose HILS side was valid
+real-time runs with an actual ECU. Anything else is "not shown", with the reason in one line.
 """
 from __future__ import annotations
 
@@ -48,16 +51,17 @@ def _items(check) -> str:
 
 def operation_check(model: str, results_file: Path | str | None = None, clause: str = "Ch.3 §3-1",
                     ecu_constants: dict | None = None) -> Prerequisite:
-    """Ch.3 §3-1 (Ch.4 §8-1-1 for the emission cycle: ``clause``) by ``results_file`` (the user's
-    HILS run with the SILS reference ECU model and parameters), or by hdhils's own model run now in
-    the configuration behind the figures (:func:`own_model_checks`, with the ``ecu_constants`` of the
-    figures' runs)."""
-    name, clause = "operation check of the HEV model for approval", f"{clause}, Ch.1 §8 Table 1"
-    name = (name, "operation check")
+    """Ch.3 §3-1 (Ch.4 §8-1-1 for the emission cycle: ``clause``) by ``results_file``, or by
+    hdhils's own model run now in the configuration behind the figures (:func:`own_model_checks`,
+    with the ``ecu_constants`` of the figures' runs).
+
+    ``results_file`` is an operation check (``hdhils check --json``) or a run (``hdhils simulate``,
+    ``hil``) whose provenance shows that it qualifies (:func:`check_reasons`): the HEV model behind
+    these figures, with the SILS reference parameters and the reference ECU model for SILS (Ch.1
+    §8). A file without provenance (a copy of Attached Sheet 3, a hand-made table) is "not shown"."""
+    name, clause = ("operation check of the HEV model for approval", "operation check"), f"{clause}, Ch.1 §8 Table 1"
     if results_file is not None:
-        check = oc.check_results(model, *oc.read_results(results_file, model))
-        return Prerequisite(*name, clause, PASS if check.passed else FAIL,
-                            f"results of the user's HILS in {results_file}: {_items(check)}")
+        return _shown_check(model, Path(results_file), name, clause)
     checks = own_model_checks(model, _key(ecu_constants))
     used = checks["figures"]
     if "sheet" in checks:
@@ -69,7 +73,55 @@ def operation_check(model: str, results_file: Path | str | None = None, clause: 
     if ecu_constants:
         evidence += f" (with the reference ECU constants given: {', '.join(sorted(ecu_constants))})"
     return Prerequisite(*name, clause, PASS if used.passed else FAIL,
-                        evidence + "; give --operation-check RESULTS to show a HILS of your own")
+                        evidence + "; give --operation-check CHECK.json to show another check")
+
+
+def check_reasons(prov: dict, model: str) -> list[str]:
+    """Why an artefact does not show the operation check of the model behind this version's figures
+    (empty: it does): Ch.1 §8 runs the HEV model for approval with the SILS reference parameters
+    (Attached Sheet 1 or 2) and the reference ECU model for SILS (in the simulation, or as the
+    emulator on a bus)."""
+    from hdhils import provenance
+    from hdhils.params import reference
+
+    reasons = []
+    if prov.get("artefact") not in ("operation-check", "run", "hil-run"):
+        reasons.append(f"it is a {prov.get('artefact')} record, not an operation check or a run")
+    made = prov.get("model") or {}
+    if not provenance.same_model(made, provenance.model_identity(model)):
+        reasons.append(f"its model, {provenance.describe_model(made) if made else 'unknown'}, is not the one behind "
+                       f"these figures ({provenance.describe_model(provenance.model_identity(model))})")
+    if prov.get("parameters_sha256") != reference(model).sha256():
+        reasons.append(f"its parameters ({prov.get('parameters_source')}) are not the SILS reference parameters of "
+                       f"Attached Sheet {1 if model == 'parallel' else 2}")
+    if (prov.get("ecu") or {}).get("kind") not in ("reference", "emulator"):
+        reasons.append(f"its ECU is {(prov.get('ecu') or {}).get('description', 'unknown')}, not the reference ECU "
+                       "model for SILS")
+    return reasons
+
+
+def _shown_check(model: str, path: Path, name, clause: str) -> Prerequisite:
+    import json
+
+    from hdhils import provenance
+
+    prov, why = provenance.read(path)
+    if prov is None:
+        return Prerequisite(*name, clause, NOT_SHOWN, why)
+    reasons = check_reasons(prov, model)
+    if reasons:
+        return Prerequisite(*name, clause, NOT_SHOWN, f"{path}: {'; '.join(reasons)}")
+    if prov["artefact"] == "operation-check":
+        doc = json.loads(path.read_text(encoding="utf-8"))
+        judged = [i for i in doc.get("items", []) if not i.get("input")]
+        failed = [i["item"] for i in judged if not i.get("pass")]
+        passed = bool(doc.get("pass")) and bool(judged)
+        found = (f"{len(judged) - len(failed)} of {len(judged)} Table 1 items pass"
+                 + (f" (not: {', '.join(failed)})" if failed else ""))
+    else:
+        check = oc.check_results(model, *oc.read_results(path, model))
+        passed, found = check.passed, _items(check)
+    return Prerequisite(*name, clause, PASS if passed else FAIL, f"{path} ({provenance.describe(prov)}): {found}")
 
 
 def _key(ecu_constants: dict | None) -> tuple:
@@ -92,40 +144,102 @@ def own_model_checks(model: str, constants: tuple = ()) -> dict:
             "sheet": oc.check_results(model, *sils.run_parallel_sils(matched_shifts=False, ecu_constants=given))}
 
 
-def hils_verification(clause: str = "Ch.3 §3-2", verification_file: Path | str | None = None, model: str = "",
+def hils_verification(clause: str = "Ch.3 §3-2", verification_file: Path | str | None = None, ps=None,
                       purpose: str = "fuel") -> Prerequisite:
     """Ch.3 §3-2 (Ch.4 §8-1-2): the Chapter 5 verification, shown by ``verification_file``, the
-    JSON ``hdhils verify --json`` wrote for this ``model`` (for the emission test with
-    ``--purpose emission``, §6-2-4); without one "not shown"."""
+    JSON ``hdhils verify --json`` wrote, if its provenance shows a verification of this vehicle's
+    parameter set ``ps`` whose HILS side was valid real-time ``hil`` runs with an actual ECU
+    (:func:`hils_run_reasons`); for the emission test one made with ``--purpose emission``
+    (§6-2-4). Else "not shown", with the reason."""
+    import json
+
+    from hdhils import provenance
+
     name = ("verification of the HILS system against the actual vehicle", "HILS verification", f"{clause}, Ch.5")
     if verification_file is None:
         return Prerequisite(*name, NOT_SHOWN, "no verification given (hdhils verify --json OUT; then "
                                               "--verification OUT)")
-    import json
-
-    from hdhils.errors import HdhilsError
-    from hdhils.fileio import read_text
-
-    try:
-        doc = json.loads(read_text(verification_file, "JSON"))
-        keys = {"pass", "criteria_met", "purpose", "model", "one_heap", "full", "vehicle"}
-        if not isinstance(doc, dict) or not keys <= set(doc):
-            raise ValueError("keys missing")
-    except ValueError:
-        raise HdhilsError(f"{verification_file}: expected the JSON that 'hdhils verify --json' writes") from None
-    if model and doc["model"] != model:
-        raise HdhilsError(f"{verification_file}: a verification of a {doc['model']} vehicle; expected a {model} one")
-    where = f"{verification_file} (hdhils verify of {doc['vehicle']}, {doc['purpose']} test)"
-    if purpose == "emission" and doc["purpose"] != "emission":
+    path = Path(verification_file)
+    prov, why = provenance.read(path)
+    if prov is None:
+        return Prerequisite(*name, NOT_SHOWN, why)
+    if prov.get("artefact") != "verification":
+        return Prerequisite(*name, NOT_SHOWN, f"{path}: a {prov.get('artefact')} record, not a verification "
+                                              "(hdhils verify --json)")
+    doc = json.loads(path.read_text(encoding="utf-8"))
+    where = f"{path} (hdhils verify of {prov.get('parameters_source')}, {doc.get('purpose')} test)"
+    if ps is not None and prov.get("parameters_sha256") != ps.sha256():
+        return Prerequisite(*name, NOT_SHOWN, f"{where}: a verification of another parameter set (sha256 "
+                                              f"{str(prov.get('parameters_sha256'))[:12]}) than this vehicle's "
+                                              f"({ps.source}, {ps.sha256()[:12]})")
+    if purpose == "emission" and doc.get("purpose") != "emission":
         return Prerequisite(*name, NOT_SHOWN, f"{where}: verified for the fuel economy test, the engine torque not "
                                               "judged; the emission test needs hdhils verify --purpose emission "
                                               "(Ch.5 §6-2-4)")
-    if doc["pass"]:
-        return Prerequisite(*name, PASS, f"{where}: every criterion of Ch.5 §6-1 and §6-2 met")
-    if not doc["criteria_met"]:
+    if not doc.get("criteria_met"):
         return Prerequisite(*name, FAIL, f"{where}: a criterion of Ch.5 §6-1 or §6-2 not met")
-    return Prerequisite(*name, NOT_SHOWN, f"{where}: the criteria met, but on HILS runs made by hdhils's own model, "
-                                          "not by the HILS system (hdhils verify --hils-one-heap --hils-full)")
+    side = [f"{key}: {'; '.join(r)}" for key in HILS_RUNS
+            if (r := hils_run_reasons(prov.get("upstream", {}).get(key), ps))]
+    if side:
+        return Prerequisite(*name, NOT_SHOWN, f"{where}: the criteria met, but its HILS side was not the HILS system "
+                                              f"(Ch.5 §5-1): {' / '.join(side)}")
+    if not doc.get("pass"):
+        return Prerequisite(*name, NOT_SHOWN, f"{where}: a prerequisite of the verification not met")
+    return Prerequisite(*name, PASS, f"{where}: every criterion of Ch.5 §6-1 and §6-2 met, on valid HILS runs with "
+                                     "the actual ECU")
+
+
+HILS_RUNS = ("hils_one_heap", "hils_full")
+
+
+def hils_run_reasons(prov: dict | None, ps=None) -> list[str]:
+    """Why a run is not a run of the HILS system of Ch.1 §3-4 (empty: it is): a ``hil`` run in real
+    time against an actual ECU over CAN, valid (:attr:`hdhils.hil.loop.HilResult.valid`), of the
+    parameter set ``ps`` (if given)."""
+    if prov is None:
+        return ["no provenance of the run"]
+    reasons = []
+    if prov.get("artefact") != "hil-run":
+        reasons.append(f"made by '{prov.get('command')}', not by hdhils hil")
+    kind = (prov.get("ecu") or {}).get("kind")
+    if kind != "can":
+        reasons.append(f"ECU: {(prov.get('ecu') or {}).get('description', 'unknown')}, not an actual ECU over CAN")
+    if prov.get("artefact") == "hil-run" and prov.get("mode") != "real time":
+        reasons.append(f"run in {prov.get('mode')}, not in real time")
+    if not prov.get("valid"):
+        reasons.append("the run was INVALID (" + "; ".join(prov.get("reasons") or ["no reason recorded"]) + ")")
+    if ps is not None and prov.get("parameters_sha256") != ps.sha256():
+        reasons.append(f"of another parameter set ({prov.get('parameters_source')}) than this vehicle's ({ps.source})")
+    return reasons
+
+
+def hils_running(clause: str) -> Prerequisite:
+    """Ch.3 §3-3, Ch.4 §8-1-3: the simulated running is made on the HILS system (the HEV model for
+    approval against the actual ECU). The procedures of this version run in SILS: the reference ECU
+    model inside the simulation."""
+    return Prerequisite("simulated running on the HILS system with the actual ECU", "HILS running",
+                        f"{clause}, Ch.1 §3-4", NOT_SHOWN,
+                        "the runs were made in SILS (hdhils's model with its reference ECU model for SILS inside the "
+                        "simulation), not on the HILS system with the actual ECU: the procedures on the HILS are not "
+                        "in this version")
+
+
+def cycle_prerequisite(path: Path | str) -> Prerequisite:
+    """Ch.4 §9-3: the bench run is judged against an exhaust gas measurement cycle of §8, valid for
+    approval: shown by the cycle's provenance (``hdhils emission-cycle``)."""
+    from hdhils import provenance
+
+    name = ("the exhaust gas measurement cycle valid for approval (Ch.4 §8)", "cycle", "Ch.4 §8, §9-3")
+    prov, why = provenance.read(path)
+    if prov is None:
+        return Prerequisite(*name, NOT_SHOWN, why)
+    if prov.get("artefact") != "emission-cycle":
+        return Prerequisite(*name, NOT_SHOWN, f"{path}: a {prov.get('artefact')} record, not an emission cycle")
+    where = f"{path} ({provenance.describe(prov)})"
+    if not prov.get("valid"):
+        status = FAIL if prov.get("criteria_met") is False else NOT_SHOWN
+        return Prerequisite(*name, status, f"{where}: NOT VALID FOR APPROVAL ({'; '.join(prov.get('reasons') or [])})")
+    return Prerequisite(*name, PASS, f"{where}: valid for approval")
 
 
 def verdict(criteria_met: bool, prerequisites, met: str) -> str:

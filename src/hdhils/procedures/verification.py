@@ -335,22 +335,35 @@ class VerificationResult:
                 "valid_for_approval": self.passed}
 
 
-def hils_side_prerequisite(given: bool) -> prerequisites.Prerequisite:
-    """Ch.5 §5-1: the HILS side is the HILS system of Ch.1 with the actual ECU; a run made here is
-    hdhils's model with the reference ECU model."""
-    return prerequisites.Prerequisite(
-        "the HILS side is the HILS system under verification (actual ECU)", "HILS side", "Ch.5 §5-1, Ch.1 §3-4",
-        prerequisites.PASS if given else prerequisites.NOT_SHOWN,
-        "the runs given (--hils-one-heap, --hils-full)" if given else
-        "hdhils ran its own model with the reference ECU model for SILS (no actual ECU); give "
-        "--hils-one-heap and --hils-full, your HILS's runs of the two conditions")
+def hils_side_prerequisite(ps, given: dict | None) -> prerequisites.Prerequisite:
+    """Ch.5 §5-1: the HILS side is the HILS system of Ch.1 with the actual ECU, shown by each run's
+    provenance (``given``: condition -> the run's provenance record, or the reason it has none;
+    :func:`hdhils.procedures.prerequisites.hils_run_reasons`). A run made here is hdhils's model
+    with the reference ECU model: not shown."""
+    name = ("the HILS side is the HILS system under verification (actual ECU)", "HILS side", "Ch.5 §5-1, Ch.1 §3-4")
+    if not given:
+        return prerequisites.Prerequisite(*name, prerequisites.NOT_SHOWN,
+                                          "hdhils ran its own model with the reference ECU model for SILS (no actual "
+                                          "ECU); give --hils-one-heap and --hils-full, your HILS's runs of the two "
+                                          "conditions")
+    problems = []
+    for key, prov in given.items():
+        reasons = [prov] if isinstance(prov, str) else prerequisites.hils_run_reasons(prov, ps)
+        if reasons:
+            problems.append(f"{key.removeprefix('hils_').replace('_', ' ')}: {'; '.join(reasons)}")
+    if problems:
+        return prerequisites.Prerequisite(*name, prerequisites.NOT_SHOWN, " / ".join(problems))
+    return prerequisites.Prerequisite(*name, prerequisites.PASS, "both runs are valid real-time hdhils hil runs of "
+                                                                 "this parameter set against an actual ECU over CAN")
 
 
 def verify(ps, one_heap: Side, full: Side, *, hils_one_heap: Side | None = None, hils_full: Side | None = None,
            reference_speed: str = "measured", purpose: str = "fuel", omit_shifts: bool = False,
            nominal_v: float | None = None, density_kg_l: float | None = None,
-           lower_heating_value_j_kg: float | None = None) -> VerificationResult:
-    """Ch.5 §5 and §6 on the two vehicle tests (see the module)."""
+           lower_heating_value_j_kg: float | None = None, hils_provenance: dict | None = None) -> VerificationResult:
+    """Ch.5 §5 and §6 on the two vehicle tests (see the module). ``hils_provenance``: for the HILS
+    runs given, condition (``hils_one_heap``, ``hils_full``) -> the run's provenance record, or the
+    reason it has none (:func:`hils_side_prerequisite`)."""
     from hdhils.procedures.fuel import (DIESEL_DENSITY_KG_L, DIESEL_LOWER_HEATING_VALUE_J_KG,
                                         fuel_from_operating_points)
     from hdhils.procedures.fuel_economy import nominal_voltage_v
@@ -391,5 +404,8 @@ def verify(ps, one_heap: Side, full: Side, *, hils_one_heap: Side | None = None,
     from hdhils.params.plausibility import conversion_warnings
 
     return VerificationResult(ps.source, ps.model, purpose, first, overall, fe["hils"].km_per_l,
-                              fe["vehicle"].km_per_l, given, notes, [hils_side_prerequisite(given)],
+                              fe["vehicle"].km_per_l, given, notes,
+                              [hils_side_prerequisite(ps, (hils_provenance or {"hils_one_heap": "no provenance given",
+                                                                              "hils_full": "no provenance given"})
+                                                      if given else None)],
                               conversion_warnings(ps))

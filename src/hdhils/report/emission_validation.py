@@ -8,8 +8,9 @@ from hdhils.procedures.emission_validation import ITEMS, WORK_DIFFERENCE_RANGE_P
 from hdhils.report.html import Report
 
 UNITS = {"speed": "r/min", "torque": "Nm", "power": "kW"}
-VALID_ONLY_WITH_CYCLE = ("the bench run's verdict (§9-3-2-2, §9-3-4); the g/kWh are valid for approval only with a "
-                         "cycle whose 'hdhils emission-cycle' verdict is PASS (Ch.4 §8-1-1, §8-1-2)")
+VALID_ONLY_WITH_CYCLE = ("the verdict holds the cycle's: the g/kWh are valid for approval only on a cycle whose "
+                         "'hdhils emission-cycle' verdict was PASS, as its provenance shows (Ch.4 §8)")
+MET = "Ch.4 §9-3-2-2, §9-3-4"
 
 
 def validation_criteria(v) -> list[tuple[str, str, str, bool]]:
@@ -29,7 +30,9 @@ def validation_criteria(v) -> list[tuple[str, str, str, bool]]:
 
 
 def validation_verdict(v) -> str:
-    return "PASS" if v.passed else "FAIL"
+    from hdhils.procedures import prerequisites
+
+    return prerequisites.verdict(v.criteria_met, v.prerequisites, MET)
 
 
 def validation_text(v, cycle_path, bench_path) -> str:
@@ -44,13 +47,18 @@ def validation_text(v, cycle_path, bench_path) -> str:
     for k, g in (v.emissions_g_per_kwh or {}).items():
         lines.append(f"  {k:<5} {v.emissions_g[k]:10.4g} g  {g:10.4g} g/kWh")
     lines.append(f"note: {VALID_ONLY_WITH_CYCLE}")
+    for p in v.prerequisites:
+        lines.append(f"prerequisite, {p.name} ({p.clause}): {p.status}")
+        lines.append(f"  {p.evidence}")
     lines.append(f"overall: {validation_verdict(v)}")
     return "\n".join(lines) + "\n"
 
 
 def validation_report(v, inputs) -> Report:
     report = Report("Engine-bench validation of the exhaust-gas measurement cycle (Kokujikan No. 281, Ch.4 §9-3)",
-                    rows=validation_criteria(v), inputs=list(inputs), verdict=validation_verdict(v))
+                    rows=[(f"prerequisite: {p.name}", p.clause, f"{p.status}: {p.evidence}", p.passed)
+                          for p in v.prerequisites] + validation_criteria(v),
+                    inputs=list(inputs), verdict=validation_verdict(v))
     report.notes += [f"sampling rate {v.f_hz:g} Hz; time shift {v.time_shift_s:+g} s (positive: the measured record "
                      "lags the cycle; one shift for speed and torque, §9-3-1)",
                      f"W_eng_act {v.w_eng_act_kwh:.4f} kWh (negative measured torque as zero, §9-3-2-1), W_eng_ref "
