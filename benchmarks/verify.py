@@ -3,10 +3,10 @@
     python benchmarks/verify.py [--repeat N]
 
 ``wall_s``: ``hdhils verify --one-heap examples/verification/one_heap.csv --full
-examples/verification/full.csv --json OUT`` in a new process, the compile cache warm (a first
-untimed run warms it): both records read and checked, both HILS runs made by hdhils (the one heap
-driven by the record's pedals, gear and clutch; the entire JE05 by the driver model on the
-measured speed), the lag searched, every item and ratio computed. The best of ``--repeat`` runs,
+examples/verification/full.csv --max-lag-s 0.5 --json OUT`` in a new process, the compile cache
+warm (a first untimed run warms it): both records read and checked, both HILS runs made by hdhils
+(the one heap driven by the record's pedals, gear and clutch; the entire JE05 by the driver model
+on JE05's speed), the lag searched, every item and ratio computed. The best of ``--repeat`` runs,
 as JSON. Target of the Chapter 5 issue on two cores: <= 10 s warm.
 
 Measured here (2 cores, 2026-12-16, the machine's speed varying by ~40 %): 3.5-5.8 s.
@@ -29,7 +29,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "v.json"
         command = [sys.executable, "-m", "hdhils", "verify", "--one-heap", str(EXAMPLE / "one_heap.csv"), "--full",
-                   str(EXAMPLE / "full.csv"), "--json", str(out)]
+                   str(EXAMPLE / "full.csv"), "--max-lag-s", "0.5", "--json", str(out)]
         walls = []
         for k in range(args.repeat + 1):
             t0 = time.perf_counter()

@@ -120,7 +120,8 @@ def test_the_regression_and_exclusions_against_an_independent_computation():
     assert v.exclusion_counts() == {"negative test torque": negative.sum(),
                                     "full load, torque not the test torque": full.sum(),
                                     "closed throttle, torque above the test torque": closed.sum(),
-                                    "idle, speed above the test speed": idle.sum(), "fixed-point generation": 0}
+                                    "idle, speed above the test speed": idle.sum(), "fixed-point generation": 0,
+                                    ev.UNCOVERED: 0}
     assert negative.sum() > 50 and full.sum() == 10 and idle.sum() > 5
     keep = {"speed": ~idle, "torque": ~(negative | full | closed), "power": ~(negative | full | closed | idle)}
     x = {"speed": cycle["engine_speed_rpm"], "torque": cycle["engine_torque_nm"],
@@ -183,7 +184,7 @@ def test_table2_exclusions_off_leaves_only_the_negative_torque_out(files):
         hdhils("emission-validate", cycle, measured, "--max-torque-nm", 600, "--max-power-kw", 150,
                "--table2-exclusions", option, "--json", out)
     a, b = json.loads(on.read_text()), json.loads(off.read_text())
-    assert list(b["exclusions"]) == ["negative test torque"]
+    assert list(b["exclusions"]) == ["negative test torque", ev.UNCOVERED]
     assert b["exclusions"]["negative test torque"] == a["exclusions"]["negative test torque"]
     assert b["regression"]["speed"]["n"] == N and a["regression"]["speed"]["n"] < N
 
@@ -259,7 +260,7 @@ def test_bad_input_is_one_line_exit_1_and_nothing_written(files, case):
     elif case == "short":
         keep = tb < 500
         path = write(tmp / "m.csv", tb[keep], {"engine_speed_rpm": speed[keep], "engine_torque_nm": torque[keep]})
-        words = ("m.csv", "does not cover the cycle")
+        words = ("m.csv", "expected the whole cycle, 0-599 s")
     elif case == "not a cycle":
         args = ["emission-validate", measured, measured, *limits]
         words = ("bench.csv: not a cycle that 'hdhils emission-cycle' wrote: no column 'gear_change'",)
@@ -289,12 +290,20 @@ def test_bad_input_is_one_line_exit_1_and_nothing_written(files, case):
     assert not out.exists() and not report.exists()
 
 
-def test_a_shift_that_leaves_the_record_is_refused_by_name():
+def test_a_shift_beyond_the_record_leaves_its_seconds_out_and_a_short_record_is_refused():
+    """A shift may uncover seconds at an end (counted, left out); a record that does not cover the
+    cycle itself, or covers less than half of it at the shift given, is refused by name."""
     t, cycle = synthetic_cycle()
     tb, speed, torque = bench(t, cycle, pad_s=1.0)
     record = ev.bench_record(Record("b.csv", tb, {"engine_speed_rpm": speed, "engine_torque_nm": torque}))
-    with pytest.raises(HdhilsError, match=r"b.csv: the record covers -1-600 s; expected the whole cycle, 3-602 s"):
-        ev.validate(t, cycle, record, max_torque_nm=600.0, max_power_kw=150.0, time_shift_s=3.0)
+    v = ev.validate(t, cycle, record, max_torque_nm=600.0, max_power_kw=150.0, time_shift_s=3.0)
+    assert v.exclusion_counts()[ev.UNCOVERED] == 2  # the cycle's 598 and 599 s, read at 601 and 602 s
+    with pytest.raises(HdhilsError, match=r"b.csv: at the time shift \+400 s the record covers less than half"):
+        ev.validate(t, cycle, record, max_torque_nm=600.0, max_power_kw=150.0, time_shift_s=400.0)
+    short = ev.bench_record(Record("s.csv", tb[tb < 500], {"engine_speed_rpm": speed[tb < 500],
+                                                           "engine_torque_nm": torque[tb < 500]}))
+    with pytest.raises(HdhilsError, match=r"s.csv: the record covers -1-\S+ s; expected the whole cycle, 0-599 s"):
+        ev.validate(t, cycle, short, max_torque_nm=600.0, max_power_kw=150.0, time_shift_s=0.0)
 
 
 def test_the_shipped_example_validates(tmp_path):
@@ -346,3 +355,62 @@ def test_the_verdict_includes_the_cycles(files):
     out = tmp / "edited.json"
     assert hdhils("emission-validate", edited, measured, "--vehicle", "parallel", "--json", out).returncode == 3
     assert "not what hdhils wrote" in json.loads(out.read_text())["prerequisites"][0]["evidence"]
+
+
+def test_a_record_that_covers_exactly_the_cycle_finds_its_shift():
+    """§9-3-1 on a 10 Hz record 0.6 s late that starts and ends with the cycle, as a bench records
+    it: the shift is found (it was 0.0, since only shifts at which the record covered the whole
+    cycle were tried, and speed r² 0.963), the one cycle second the shift uncovers is left out and
+    counted; a record 6 s late finds +5 s, the edge of the ±5 s window, and says so."""
+    t, cycle = synthetic_cycle()
+    tb, speed, torque = bench(t, cycle, shift_s=0.6, pad_s=0.0)
+    v = ev.validate(t, cycle, ev.BenchRecord("late.csv", tb, speed, torque, 10.0), max_torque_nm=600,
+                    max_power_kw=150)
+    assert v.time_shift_s == pytest.approx(0.6) and v.fits["speed"].r2 > 0.9999 and not v.shift_at_edge
+    assert v.exclusion_counts()[ev.UNCOVERED] == 1 and v.fits["speed"].n == N - 1
+    tb, speed, torque = bench(t, cycle, shift_s=6.0, pad_s=0.0)
+    v = ev.validate(t, cycle, ev.BenchRecord("later.csv", tb, speed, torque, 10.0), max_torque_nm=600,
+                    max_power_kw=150)
+    assert v.time_shift_s == pytest.approx(5.0) and v.shift_at_edge
+    from hdhils.report.emission_validation import shift_notes
+
+    assert any("at the edge of the search window" in n for n in shift_notes(v))
+
+
+def test_a_constant_record_has_no_r2(tmp_path, files):
+    """A record of zero torque: its torque regression has no r² (the document's formula divides by
+    n Σy² - (Σy)² = 0); before, r² 1.0 printed "pass". Undefined meets no limit."""
+    cycle, measured, tmp = files
+    t, c = synthetic_cycle()
+    tb, speed, _ = bench(t, c)
+    zero = write(tmp / "zero.csv", tb, {"engine_speed_rpm": speed, "engine_torque_nm": np.zeros(tb.size)})
+    out = tmp / "zero.json"
+    r = hdhils("emission-validate", cycle, zero, "--max-torque-nm", 600, "--max-power-kw", 150, "--json", out)
+    doc = json.loads(out.read_text())
+    assert r.returncode == 3 and doc["regression"]["torque"]["r2"] is None
+    assert doc["regression"]["torque"]["checks"]["r2"] is False
+    assert "r² >= 0.8800" in r.stdout and "undefined (constant)" in r.stdout
+
+
+def test_engine_stopped_seconds_count_or_are_left_out():
+    """A cycle with the engine stopped for two thirds of it (a series bus's): the (0, 0) seconds
+    count by default (§9-3-3 (1): every second) and are counted; --engine-stopped exclude leaves
+    them out, and the regressions are judged on the running engine alone."""
+    t, cycle = synthetic_cycle()
+    stopped = (t % 90) < 60
+    cycle = {**cycle, "engine_speed_rpm": np.where(stopped, 0.0, cycle["engine_speed_rpm"]),
+             "engine_torque_nm": np.where(stopped, 0.0, cycle["engine_torque_nm"])}
+    tb, speed, torque = bench(t, cycle, noise=30.0)
+    record = ev.BenchRecord("b.csv", tb, speed, torque, 10.0)
+    counted = ev.validate(t, cycle, record, max_torque_nm=600, max_power_kw=150, time_shift_s=0.0)
+    left = ev.validate(t, cycle, record, max_torque_nm=600, max_power_kw=150, time_shift_s=0.0,
+                       engine_stopped="exclude")
+    n_stopped = int(np.sum(counted.excluded[ev.ENGINE_STOPPED]))
+    assert 0.6 * N - 30 < n_stopped <= np.sum(stopped)  # noise lifts a few measured speeds above 50 r/min
+    assert ev.ENGINE_STOPPED not in counted.exclusion_counts()
+    assert left.exclusion_counts()[ev.ENGINE_STOPPED] == n_stopped
+    alone = int(np.sum(counted.excluded[ev.ENGINE_STOPPED] & ~counted.excluded["speed"]))  # not idle seconds too
+    assert counted.fits["speed"].n - left.fits["speed"].n == alone > 0.5 * n_stopped
+    assert left.fits["speed"].r2 < counted.fits["speed"].r2  # the stops made the regression look better
+    with pytest.raises(HdhilsError, match="engine_stopped: expected one of count, exclude"):
+        ev.validate(t, cycle, record, max_torque_nm=600, max_power_kw=150, engine_stopped="drop")

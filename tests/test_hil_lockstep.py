@@ -112,3 +112,28 @@ def test_the_exhaust_brake_is_the_ecus_frame_by_frame():
     motoring = (plain.time_s > 60.1) & (plain.channels["Eng_Tq"] < -1.0)
     assert motoring.sum() > 10
     assert np.mean(braked.channels["Eng_Tq"][motoring]) < np.mean(plain.channels["Eng_Tq"][motoring]) - 10.0
+
+
+def test_a_run_is_valid_only_within_every_criterion():
+    """docs/hil.md "When a run is valid": fail release (a late ECU's included), overruns beyond the
+    limit, a frame started later than the jitter limit each make it invalid, named in its reasons.
+    (Before, a run with jitter p99 2.3 ms and max 8.3 ms was "valid".)"""
+    from hdhils.hil.interface import LATE, CommandState
+    from hdhils.hil.loop import HilResult, Timing
+
+    def result(jitter_us, overruns=0, late=False):
+        timing = Timing(True, 1000.0, jitter_us=list(jitter_us), io_us=[100.0] * len(jitter_us),
+                        model_us=[50.0] * len(jitter_us), overruns=overruns)
+        timing.late_starts = sum(j > 1000.0 for j in jitter_us)
+        state = CommandState(default_interface("parallel"))
+        state.late = late
+        state.commands(0.0)  # a late ECU: every command released, an event each
+        return HilResult(None, state, timing.summary(0), len(jitter_us))
+
+    assert result([3.0] * 99 + [900.0]).valid
+    slow = result([3.0] * 98 + [2300.0, 8300.0])
+    assert not slow.valid and slow.reasons == ["frames started later than 1 ms (jitter): 2 (limit 0)"]
+    assert not result([3.0] * 100, overruns=1).valid
+    late = result([3.0] * 100, late=True)
+    assert not late.valid and {e.cause for e in late.state.events} == {LATE}
+    assert late.reasons[0].startswith("fail-release events (timeouts, limits, undecodable frames, late answers): ")

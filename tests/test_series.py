@@ -191,7 +191,8 @@ def test_cli_simulate_and_check_series(tmp_path):
     assert hdhils("simulate", "series", "--cycle", cycle, "-o", pq_out).returncode == 0
     table = pq.read_table(pq_out)
     csv_rows = np.genfromtxt(out, delimiter=",", names=True)
-    assert table.num_rows == csv_rows.size and json.loads(table.schema.metadata[b"hdhils_provenance"])["model"]["name"] == "series"
+    made = json.loads(table.schema.metadata[b"hdhils_provenance"])
+    assert table.num_rows == csv_rows.size and made["model"]["name"] == "series"
     assert np.allclose(table.column("Vehicle_Speed").to_numpy(), csv_rows["Vehicle_Speed"], rtol=1e-5, atol=1e-9)
     assert (pq_out.stat().st_mode & 0o777) != 0o600  # the umask's permissions, not the temporary's
     assert_user_error(hdhils("simulate", "series", "--cycle", cycle, "-o", tmp_path / "r.xlsx"),

@@ -49,7 +49,8 @@ def as_hils(path, out, model="parallel", torque_scale=1.0, shift_s=0.0, stride=1
 def example(tmp_path_factory):
     folder = tmp_path_factory.mktemp("verify")
     out, report = folder / "v.json", folder / "report"
-    r = hdhils("verify", "--one-heap", ONE_HEAP, "--full", FULL, "--json", out, "--report", report)
+    r = hdhils("verify", "--one-heap", ONE_HEAP, "--full", FULL, "--max-lag-s", "0.5", "--json", out,
+               "--report", report)
     return r, json.loads(out.read_text()), report
 
 
@@ -59,9 +60,15 @@ def test_the_example_meets_the_criteria_but_hdhils_model_is_not_a_hils(example):
     the HILS side is hdhils's SILS model, so the verdict is not PASS."""
     r, doc, report = example
     assert r.returncode == 3, r.stderr
-    assert "overall: NOT VALID FOR APPROVAL (Ch.5 §6-1, §6-2 met; not met: HILS side not shown)" in r.stdout
+    assert ("overall: NOT VALID FOR APPROVAL (Ch.5 §6-1, §6-2 met; not met: HILS side not shown, further "
+            "verification not shown)") in r.stdout
     assert doc["criteria_met"] is True and doc["pass"] is False
     assert doc["one_heap"]["lag_s"] == pytest.approx(0.2) and doc["one_heap"]["pass"] is True
+    # the lag moved the items: their r² at lag 0 beside, in the JSON and the text
+    assert doc["one_heap"]["items_at_zero_lag"]["motor_torque"]["r2"] < 0.88 < doc["one_heap"]["items"][
+        "motor_torque"]["r2"]
+    assert "lag +0.2 s found (--max-lag-s" in r.stdout and "(at lag 0: " in r.stdout
+    assert doc["full"]["items_at_zero_lag"] is None or doc["full"]["lag_s"] != 0.0
     assert set(doc["one_heap"]["items"]) == {"vehicle_speed", "engine_speed", "motor_torque", "motor_output",
                                              "engine_torque", "engine_output", "storage_output"}
     assert all(i["r2"] > 0.95 for i in doc["one_heap"]["items"].values())
@@ -76,7 +83,8 @@ def test_the_example_meets_the_criteria_but_hdhils_model_is_not_a_hils(example):
 
 def test_for_the_emission_test_the_engine_torque_is_judged(tmp_path):
     out = tmp_path / "e.json"
-    r = hdhils("verify", "--one-heap", ONE_HEAP, "--full", FULL, "--purpose", "emission", "--json", out)
+    r = hdhils("verify", "--one-heap", ONE_HEAP, "--full", FULL, "--purpose", "emission", "--reference-speed",
+               "measured", "--json", out)
     doc = json.loads(out.read_text())
     torque = doc["full"]["items"]["engine_torque"]
     assert torque["judged"] is True and torque["r2"] < 0.88  # the driver model on a lagged, noisy speed
@@ -104,7 +112,7 @@ def test_known_scale_and_lag_give_the_known_verdict(tmp_path):
     full = as_hils(FULL, tmp_path / "h2.csv", torque_scale=0.9)
     out = tmp_path / "k.json"
     r = hdhils("verify", "--one-heap", ONE_HEAP, "--full", FULL, "--hils-one-heap", one, "--hils-full", full,
-               "--json", out)
+               "--max-lag-s", "2", "--json", out)
     doc = json.loads(out.read_text())
     assert r.returncode == 3 and doc["full"]["work_ratio_pass"] is False
     assert doc["full"]["work_ratio"] == pytest.approx(0.9, abs=0.005)
@@ -180,8 +188,10 @@ def test_bad_input_is_one_line_exit_1_and_nothing_written(tmp_path, case):
 def test_a_record_that_is_the_models_own_run_verifies_with_r2_near_1(tmp_path):
     """The series model's own runs as the vehicle test (pedals from its driver's demand, 50 Hz for
     the one heap, 5 Hz for the entire JE05, which the driver model follows on JE05's own speed):
-    every r² above 0.9999 but the entire JE05's engine torque, 0.9972 (the 5 Hz record read
-    linearly at the HILS side's 10 Hz points across the torque's steps); the ratios within 0.2 %.
+    every r² above 0.9999 but the one heap's engine torque and output, 0.99953 (on the record's
+    50 Hz samples, where the engine's start steps show; above 0.9999 on the HILS side's 10 Hz
+    samples, the grid before); the entire JE05's engine torque 1.0 on the record's 5 Hz samples
+    (0.9972 with the record read between them at the HILS side's 10 Hz); the ratios within 0.2 %.
     (On the 5 Hz measured speed the driver's demand differs a little and the engine starts at
     other times: engine speed r² 0.989.)"""
     from hdhils.cycles import load_cycle
@@ -204,7 +214,8 @@ def test_a_record_that_is_the_models_own_run_verifies_with_r2_near_1(tmp_path):
                        reference_speed="je05")
     doc = result.to_json()
     r2 = {(c, k): i["r2"] for c in ("one_heap", "full") for k, i in doc[c]["items"].items()}
-    assert r2.pop(("full", "engine_torque")) > 0.995 and all(v > 0.9999 for v in r2.values()), r2
+    assert r2.pop(("one_heap", "engine_torque")) > 0.999 and r2.pop(("one_heap", "engine_output")) > 0.999, r2
+    assert all(v > 0.9999 for v in r2.values()), r2
     # the ratios: trapezoids over 10 Hz (HILS) and 5 Hz (record) samples of the same run, 0.1 % apart
     assert doc["full"]["work_ratio"] == pytest.approx(1.0, abs=2e-3) and doc["full"]["fe_ratio"] == pytest.approx(
         1.0, abs=1e-3)
@@ -227,17 +238,19 @@ def test_a_verification_shows_the_prerequisite_of_chapters_3_and_4(tmp_path, exa
     made = json.loads(docs["fuel"].read_text())["provenance"]
     assert made["artefact"] == "verification" and made["upstream"]["hils_full"]["ecu"]["kind"] == "can"
     assert made["inputs"][str(full)] == provenance.file_sha256(full)
-    assert hils_verification(verification_file=docs["fuel"], ps=ps).status == "pass"
+    fuel = hils_verification(verification_file=docs["fuel"], ps=ps)  # Ch.5 §7's further verification: not shown
+    assert fuel.status == "not shown" and "further verification not shown" in fuel.evidence, fuel.evidence
+    assert hils_verification(verification_file=docs["emission"], ps=ps).status == "pass"
     assert hils_verification("Ch.4 §8-1-2", docs["emission"], ps, "emission").status == "pass"
     shown = hils_verification("Ch.4 §8-1-2", docs["fuel"], ps, "emission")
     assert shown.status == "not shown" and "--purpose emission" in shown.evidence
     _, _, report = example  # the criteria met on hdhils's own runs: not shown
     own = tmp_path / "own.json"
-    hdhils("verify", "--one-heap", ONE_HEAP, "--full", FULL, "--json", own)
+    hdhils("verify", "--one-heap", ONE_HEAP, "--full", FULL, "--max-lag-s", "0.5", "--json", own)
     assert hils_verification(verification_file=own, ps=ps).status == "not shown"
     low = tmp_path / "low.json"
     hdhils("verify", "--one-heap", ONE_HEAP, "--full", FULL, "--hils-one-heap", one, "--hils-full",
-           as_hils(FULL, tmp_path / "h3.csv", torque_scale=0.9), "--json", low)
+           as_hils(FULL, tmp_path / "h3.csv", torque_scale=0.9), "--purpose", "emission", "--json", low)
     assert hils_verification(verification_file=low, ps=ps).status == "FAIL"
     other = hils_verification(verification_file=docs["fuel"], ps=reference("series"))  # another vehicle's set
     assert other.status == "not shown" and "a verification of another parameter set" in other.evidence
@@ -249,6 +262,7 @@ def test_a_verification_shows_the_prerequisite_of_chapters_3_and_4(tmp_path, exa
     edited = tmp_path / "edited.json"
     doc = json.loads(low.read_text())
     edited.write_text(json.dumps({**doc, "criteria_met": True, "pass": True}))
+    assert hils_verification("Ch.4 §8-1-2", docs["fuel"], ps, "emission").status == "not shown"
     assert "not what hdhils wrote" in hils_verification(verification_file=edited, ps=ps).evidence
 
 
@@ -282,7 +296,7 @@ def test_the_hils_side_counts_only_as_a_valid_real_time_run_with_an_actual_ecu(t
     assert hdhils("convert", valid, "-o", converted).returncode == 0
     out = tmp_path / "converted.json"
     r = hdhils("verify", "--one-heap", ONE_HEAP, "--full", FULL, "--hils-one-heap", one, "--hils-full", converted,
-               "--json", out)
+               "--purpose", "emission", "--json", out)
     assert r.returncode == 0 and json.loads(out.read_text())["prerequisites"][0]["status"] == "pass", r.stdout
 
 
@@ -325,3 +339,88 @@ def test_balance_and_positive_work_by_hand():
     assert vf.delta_e_j(side, 282.5) == pytest.approx((1.0 + 100 * 0.05 / 3600) * 282.5 * 3600, rel=1e-9)
     p = 2 * np.pi * 500 * 1200 / 60000
     assert vf.positive_work_kwh(side) == pytest.approx(p * (36.0 + 0.05) / 3600, rel=1e-9)
+
+
+def test_no_lag_is_searched_unless_asked(tmp_path):
+    """Ch.5 is silent on a time correction: by default none (the example's 0.2 s sensor lag then
+    fails the one heap's torques), and an item reported but not judged is printed "reported", not
+    "pass"."""
+    out = tmp_path / "d.json"
+    r = hdhils("verify", "--one-heap", ONE_HEAP, "--full", FULL, "--json", out)
+    doc = json.loads(out.read_text())
+    assert doc["one_heap"]["lag_s"] == 0.0 and doc["one_heap"]["items_at_zero_lag"] is None
+    assert doc["one_heap"]["items"]["motor_torque"]["r2"] < 0.88 and r.returncode == 3 and "overall: FAIL" in r.stdout
+    assert "no lag searched (--max-lag-s S to search one)" in r.stdout
+    line = next(t for t in r.stdout.splitlines() if "entire JE05: engine torque" in t)
+    assert line.split()[0] == "reported" and doc["full"]["items"]["engine_torque"]["pass"] is None
+
+
+def test_the_figures_do_not_depend_on_the_hils_log_rate(tmp_path):
+    """The grid is the record's own samples: a HILS run logged at 5 times the record's rate and the
+    same run at the record's rate give the same r² (here to 1e-9); the lag stays that of the run."""
+    r = read_record(FULL)
+    step = float(np.median(np.diff(r.time_s)))
+    docs = []
+    for name, factor in (("fast", 5), ("slow", 1)):
+        t = np.arange(r.time_s[0], r.time_s[-1] + 1e-9, step / factor)
+        columns = {theirs: np.interp(t - 0.3, r.time_s, r.columns[ours])  # a HILS that lags the record by 0.3 s
+                   for ours, theirs in vf.HILS_NAMES["parallel"].items()}
+        path = tmp_path / f"{name}.csv"
+        write_files_atomically(provenance.columns_files(path, t, columns, hil_run()))
+        out = tmp_path / f"{name}.json"
+        hdhils("verify", "--one-heap", ONE_HEAP, "--full", FULL, "--hils-one-heap",
+               as_hils(ONE_HEAP, tmp_path / "1.csv"), "--hils-full", path, "--json", out)
+        docs.append(json.loads(out.read_text())["full"]["items"])
+    for key in docs[0]:
+        assert docs[0][key]["r2"] == pytest.approx(docs[1][key]["r2"], abs=1e-9), key
+    assert docs[0]["vehicle_speed"]["r2"] < 0.9999  # the 0.3 s lag is there, not searched away
+
+
+def test_the_models_own_run_re_driven_on_je05_reproduces_it():
+    """The embedded parallel vehicle's own JE05 run as the record of the entire JE05: re-driven on
+    JE05 (the default) with the record's gears at the record's rate, it reproduces the run (W
+    ratio 0.9999, engine speed r² 0.999, torque 0.94; before, with the gears taken at JE05's 1 s
+    points, 0.971 and 0.760). On the record's own speed, which rings at every downshift, the
+    driver model chases the vehicle's transients: W 1.05 (docs/verification.md)."""
+    from hdhils.cycles import load_cycle
+    from hdhils.sim import simulator
+
+    ps = reference("parallel")
+    je05 = load_cycle("je05")
+    run = simulator("parallel")(ps, je05.time_s, je05.speed_kmh)
+    record = vf.Side("own run", run.time_s, {ours: run.channels[theirs]
+                                             for ours, theirs in vf.HILS_NAMES["parallel"].items()})
+    found = {}
+    for speed in ("je05", "measured"):
+        side = vf.run_full(ps, record, speed)
+        c = vf.compare("entire JE05", side, record, vf.TABLE2_R2, False)
+        found[speed] = (c.items["engine_speed"].r2, c.items["engine_torque"].r2,
+                        vf.positive_work_kwh(side) / vf.positive_work_kwh(record))
+    n, tq, w = found["je05"]
+    assert n > 0.998 and tq > 0.93 and w == pytest.approx(1.0, abs=1e-3), found
+    assert found["measured"][2] > 1.04 and found["measured"][1] < 0.85, found  # the documented limit
+
+
+def test_the_hils_must_hold_the_vehicle_tests_gears(tmp_path):
+    """§5-1, "the same gear positions (except ... gear change operations)": a HILS run that is the
+    record but one gear up for 20 s of the entire JE05 differs there (and fails), the record itself
+    does not; the gear changes' own ±1 s are not counted."""
+    one = as_hils(ONE_HEAP, tmp_path / "h1.csv")
+    r = read_record(FULL)
+    columns = {theirs: r.columns[ours].copy() for ours, theirs in vf.HILS_NAMES["parallel"].items()}
+    up = (r.time_s >= 600.0) & (r.time_s < 620.0) & (columns["shift_p"] < 5)
+    columns["shift_p"][up] += 1
+    wrong = tmp_path / "up.csv"
+    write_files_atomically(provenance.columns_files(wrong, r.time_s, columns, hil_run()))
+    docs = {}
+    for name, full in (("same", as_hils(FULL, tmp_path / "same.csv")), ("up", wrong)):
+        out = tmp_path / f"{name}.json"
+        result = hdhils("verify", "--one-heap", ONE_HEAP, "--full", FULL, "--hils-one-heap", one, "--hils-full", full,
+                        "--purpose", "emission", "--json", out)
+        docs[name] = (result, json.loads(out.read_text()))
+    (same, same_doc), (up_r, up_doc) = docs["same"], docs["up"]
+    assert same.returncode == 0 and same_doc["full"]["gear_mismatch_points"] == 0
+    assert same_doc["one_heap"]["gear_mismatch_points"] == 0
+    assert up_r.returncode == 3 and up_doc["full"]["gears_pass"] is False and not up_doc["criteria_met"]
+    assert 0 < up_doc["full"]["gear_mismatch_points"] <= up.sum()
+    assert "the vehicle test's gear positions" in up_r.stdout

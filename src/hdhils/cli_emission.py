@@ -80,7 +80,8 @@ def cmd_emission_validate(args) -> int:
     bench = ev.bench_record(read_record(args.measured, time_names=(names.get("time_s", "time_s"),)), names)
     emissions = ev.read_emissions(args.emissions) if args.emissions else None
     v = ev.validate(cycle.time_s, cycle.columns, bench, max_torque_nm=max_nm, max_power_kw=max_kw,
-                    time_shift_s=args.time_shift, table2=args.table2_exclusions == "on", emissions_g=emissions)
+                    time_shift_s=args.time_shift, table2=args.table2_exclusions == "on", emissions_g=emissions,
+                    engine_stopped=args.engine_stopped)
     v.prerequisites = [prerequisites.cycle_prerequisite(args.cycle)]
     inputs = [Path(p) for p in (args.cycle, args.measured, args.emissions) if p]
     if args.vehicle:
@@ -146,7 +147,11 @@ def add_commands(sub) -> None:
     p.add_argument("--max-power-kw", type=POSITIVE, help="the engine's maximum shaft output (without --vehicle)")
     p.add_argument("--time-shift", type=_time_shift, default="auto",
                    help="'auto' (default: the shift within +-5 s on the record's samples that fits speed and torque "
-                        "best) or seconds, positive when the record lags the cycle (§9-3-1)")
+                        "best over the seconds the shifted record covers) or seconds, positive when the record lags "
+                        "the cycle (§9-3-1)")
+    p.add_argument("--engine-stopped", choices=["count", "exclude"], default="count",
+                   help="the seconds with the engine stopped on both sides (a series HEV's cycle is mostly such): "
+                        "count them, as §9-3-3 (1) regresses every second (default), or leave them out")
     p.add_argument("--table2-exclusions", choices=["on", "off"], default="on",
                    help="leave out the points of Table 2's conditions (default on, §9-3-3 (3))")
     p.add_argument("--channels", metavar="NAME=COLUMN,...",

@@ -2,8 +2,8 @@
 criterion and prerequisite holds, 3 when one does not, 1 on a user error (nothing written)."""
 from __future__ import annotations
 
-from hdhils.cli import (POSITIVE, _check_ecu, channel_map, finish_procedure, procedure_provenance, vehicle_inputs,
-                        vehicle_name)
+from hdhils.cli import (POSITIVE, _check_ecu, _number, channel_map, finish_procedure, procedure_provenance,
+                        vehicle_inputs, vehicle_name)
 from hdhils.fileio import check_outputs
 
 
@@ -30,7 +30,8 @@ def cmd_verify(args) -> int:
             given[key] = prov if prov is not None else why
     with Progress().stage("comparing" if any(hils.values()) else "running the HILS side of both test conditions"):
         result = vf.verify(ps, one_heap, full, **hils, reference_speed=args.reference_speed, purpose=args.purpose,
-                           omit_shifts=args.omit_shifts, nominal_v=args.nominal_voltage, hils_provenance=given or None)
+                           omit_shifts=args.omit_shifts, nominal_v=args.nominal_voltage, hils_provenance=given or None,
+                           max_lag_s=args.max_lag_s)
     inputs = vehicle_inputs(args.vehicle, (args.one_heap, args.full, args.hils_one_heap, args.hils_full))
     runs = {k: v for k, v in given.items() if isinstance(v, dict)}
     ecu = (runs.get("hils_full") or {}).get("ecu", {}).get("kind", "reference") if given else "reference"
@@ -55,12 +56,16 @@ def add_commands(sub) -> None:
     p.add_argument("--hils-one-heap", metavar="RESULT_1", help="your HILS's run of the one heap (hdhils simulate's "
                                                                "channel names); default: hdhils runs its model")
     p.add_argument("--hils-full", metavar="RESULT_2", help="your HILS's run of the entire JE05")
-    p.add_argument("--reference-speed", choices=["measured", "je05"], default="measured",
-                   help="the speed the driver model follows on the entire JE05 (§5-2 (2); default: measured)")
+    p.add_argument("--reference-speed", choices=["measured", "je05"], default="je05",
+                   help="the speed the driver model follows on the entire JE05 (§5-2 (2); default: je05, since a "
+                        "measured speed carries the vehicle's own transients: docs/verification.md)")
     p.add_argument("--purpose", choices=["fuel", "emission"], default="fuel",
                    help="the test the HILS serves: the engine torque r² is judged for 'emission' only (§6-2-4)")
     p.add_argument("--omit-shifts", action="store_true",
                    help="leave out the gear changes and 1 s before and after (§6-1, §6-2-1)")
+    p.add_argument("--max-lag-s", type=_number(0.0, 10.0), default=0.0, metavar="S",
+                   help="search the record's lag against the HILS within +-S s (default 0: none, Ch.5 is silent; "
+                        "the r² at lag 0 are shown beside)")
     p.add_argument("--channels", metavar="NAME=COLUMN,...", help="the records' names for time_s, speed_kmh, ...")
     p.add_argument("--nominal-voltage", type=POSITIVE, help="V_nominal [V] for dE (§6-2-3; default as in Ch.3)")
     p.add_argument(*ECU_OPTION[0], **ECU_OPTION[1])

@@ -160,23 +160,33 @@ def resample(time_s, values, at_s):
     return np.interp(at_s, time_s, values)
 
 
+MIN_SHIFT_OVERLAP = 0.5  # a shift is tried only while the record covers half the reference or more
+
+
 def best_time_shift(ref_t, ref_speed, ref_torque, meas_t, meas_speed, meas_torque, max_shift_s: float = 5.0) -> float:
     """§9-3-1: the shift s (the measured record read at t + s) on the measured sample grid within
     +-``max_shift_s`` that minimises the squared errors of speed and torque, each over its cycle
-    variance. Positive: the measured record lags the cycle."""
+    variance, over the reference points the shifted record covers. Positive: the measured record
+    lags the cycle. A record that starts and ends with the cycle (as a bench records it) loses the
+    seconds at one end at any shift but 0: those shifts are tried on the rest, not refused."""
     step = float(np.median(np.diff(meas_t)))
     shifts = np.arange(-round(max_shift_s / step), round(max_shift_s / step) + 1) * step
-    inside = [s for s in shifts if ref_t[0] + s >= meas_t[0] - 1e-9 and ref_t[-1] + s <= meas_t[-1] + 1e-9]
-    if not inside:
-        raise HdhilsError("the measured record does not cover the cycle at any time shift")
     vs, vt = max(np.var(ref_speed), 1e-12), max(np.var(ref_torque), 1e-12)
 
     def cost(s):
-        e_s = resample(meas_t, meas_speed, ref_t + s) - ref_speed
-        e_t = resample(meas_t, meas_torque, ref_t + s) - ref_torque
+        t = ref_t + s
+        inside = (t >= meas_t[0] - 1e-9) & (t <= meas_t[-1] + 1e-9)
+        if inside.sum() < max(2, MIN_SHIFT_OVERLAP * ref_t.size):
+            return math.inf
+        e_s = resample(meas_t, meas_speed, t[inside]) - ref_speed[inside]
+        e_t = resample(meas_t, meas_torque, t[inside]) - ref_torque[inside]
         return float(np.mean(e_s * e_s) / vs + np.mean(e_t * e_t) / vt)
 
-    return round(float(min(inside, key=cost)), 9)  # the grid's k x step, without its float noise
+    costs = [cost(s) for s in shifts]
+    best = int(np.argmin(costs))
+    if not math.isfinite(costs[best]):
+        raise HdhilsError("the measured record does not cover the cycle at any time shift")
+    return round(float(shifts[best]), 9)  # the grid's k x step, without its float noise
 
 
 # --- the whole validation (§9-3, §11) on a cycle file and a bench record -------------------------------------
@@ -229,6 +239,9 @@ class Validation:
     max_power_kw: float
     emissions_g: dict = None
     prerequisites: list = field(default_factory=list)  # the cycle's (prerequisites.cycle_prerequisite)
+    engine_stopped: str = "count"  # how the seconds with the engine stopped on both sides count
+    shift_at_edge: bool = False  # the searched shift is at the window's edge: the lag may be larger
+    max_shift_s: float = 5.0
 
     @property
     def work_difference_pct(self) -> float:
@@ -258,7 +271,9 @@ class Validation:
         return self.criteria_met and all(p.passed for p in self.prerequisites)
 
     def exclusion_counts(self) -> dict[str, int]:
-        conditions = ("negative test torque",) + (TABLE2 if self.table2 else ())
+        """Per condition, the seconds it leaves out."""
+        conditions = ("negative test torque",) + (TABLE2 if self.table2 else ()) + (UNCOVERED,) \
+            + ((ENGINE_STOPPED,) if self.engine_stopped == "exclude" else ())
         return {c: int(np.sum(self.excluded[c])) for c in conditions}
 
     def to_json(self) -> dict:
@@ -266,7 +281,8 @@ class Validation:
                 "w_eng_ref_kwh": self.w_eng_ref_kwh, "work_difference_pct": self.work_difference_pct,
                 "work_range_pct": list(WORK_DIFFERENCE_RANGE_PCT), "work_ok": self.work_ok,
                 "w_sys_ref_kwh": self.w_sys_ref_kwh, "w_sys_kwh": self.w_sys_kwh,
-                "regression": {item: {"a": f.slope, "b": f.intercept, "se": f.see, "r2": f.r2, "n": f.n,
+                "regression": {item: {"a": f.slope, "b": f.intercept, "se": f.see,
+                                      "r2": f.r2 if math.isfinite(f.r2) else None, "n": f.n,
                                       "pass": all(self.verdicts[item].values()), "checks": self.verdicts[item],
                                       "limits": {"se_max": self.limits[item].se_max,
                                                  "a": list(self.limits[item].slope),
@@ -274,42 +290,69 @@ class Validation:
                                                  "b_max_abs": self.limits[item].intercept_max}}
                                for item, f in self.fits.items()},
                 "exclusions": self.exclusion_counts(), "table2_exclusions": self.table2,
+                "engine_stopped": self.engine_stopped, "time_shift_at_window_edge": self.shift_at_edge,
                 "max_torque_nm": self.max_torque_nm, "max_power_kw": self.max_power_kw,
                 "emissions_g_per_kwh": self.emissions_g_per_kwh, "criteria_met": self.criteria_met,
                 "prerequisites": [p.to_json() for p in self.prerequisites], "pass": self.passed,
                 "valid_for_approval": self.passed}
 
 
+UNCOVERED = "not covered by the record at the time shift"
+ENGINE_STOPPED = "engine stopped on both sides"
+STOPPED_RPM = 50.0  # below any idle: the engine is not turning
+ENGINE_STOPPED_READINGS = ("count", "exclude")
+
+
 def validate(cycle_time_s, cycle: dict, bench: BenchRecord, *, max_torque_nm: float, max_power_kw: float,
              time_shift_s: float | None = None, table2: bool = True, max_shift_s: float = 5.0,
-             emissions_g: dict | None = None) -> Validation:
+             emissions_g: dict | None = None, engine_stopped: str = "count") -> Validation:
     """§9-3 and §11: ``cycle`` the columns of an ``hdhils emission-cycle`` file on ``cycle_time_s``;
-    ``time_shift_s`` None searches the shift (:func:`best_time_shift`)."""
+    ``time_shift_s`` None searches the shift (:func:`best_time_shift`).
+
+    The cycle's seconds that the shifted record does not cover (a record that starts and ends with
+    the cycle, shifted) are left out of the regressions and of both works, and counted
+    (:data:`UNCOVERED`). ``engine_stopped``: the seconds at which the engine is stopped on both
+    sides (both speeds below :data:`STOPPED_RPM`; a series HEV's cycle is mostly such) "count", as
+    §9-3-3 (1) regresses every second and neither (3) nor Table 2 excludes them, or "exclude" (a
+    lab's stricter reading: they make the regressions trivially good); counted either way."""
+    if engine_stopped not in ENGINE_STOPPED_READINGS:
+        raise HdhilsError(f"engine_stopped: expected one of {', '.join(ENGINE_STOPPED_READINGS)}, found "
+                          f"{engine_stopped!r}")
     limits = table3_limits(max_torque_nm, max_power_kw)
     ref_t = np.asarray(cycle_time_s, dtype=float)
     ref_n, ref_tq = cycle["engine_speed_rpm"], cycle["engine_torque_nm"]
-    if time_shift_s is None:
+    searched = time_shift_s is None
+    if searched:
         try:
             time_shift_s = best_time_shift(ref_t, ref_n, ref_tq, bench.time_s, bench.speed_rpm, bench.torque_nm,
                                            max_shift_s)
         except HdhilsError as e:
             raise HdhilsError(f"{bench.path}: {e} (the cycle: {ref_t[0]:g}-{ref_t[-1]:g} s, the record: "
                               f"{bench.time_s[0]:g}-{bench.time_s[-1]:g} s)") from None
-    start, end = ref_t[0] + time_shift_s, ref_t[-1] + time_shift_s
     half = 0.5 / bench.f_hz
-    if bench.time_s[0] > start + 1e-9 or bench.time_s[-1] < end - 1e-9:
+    if bench.time_s[0] > ref_t[0] + half + 1e-9 or bench.time_s[-1] < ref_t[-1] - half - 1e-9:
         raise HdhilsError(f"{bench.path}: the record covers {bench.time_s[0]:g}-{bench.time_s[-1]:g} s; expected the "
-                          f"whole cycle, {start:g}-{end:g} s (the cycle's {ref_t[0]:g}-{ref_t[-1]:g} s shifted by "
-                          f"{time_shift_s:+g} s)")
+                          f"whole cycle, {ref_t[0]:g}-{ref_t[-1]:g} s (a time shift may uncover seconds at an end, "
+                          "not the record leave out part of the cycle)")
+    at = ref_t + time_shift_s
+    covered = (at >= bench.time_s[0] - 1e-9) & (at <= bench.time_s[-1] + 1e-9)
+    if covered.sum() < max(2, MIN_SHIFT_OVERLAP * ref_t.size):
+        raise HdhilsError(f"{bench.path}: at the time shift {time_shift_s:+g} s the record covers less than half of "
+                          f"the cycle ({bench.time_s[0]:g}-{bench.time_s[-1]:g} s against {at[0]:g}-{at[-1]:g} s)")
+    start, end = at[covered][0], at[covered][-1]
     inside = (bench.time_s >= start - half) & (bench.time_s <= end + half)
     w_act = w_eng_act_kwh(bench.speed_rpm[inside], bench.torque_nm[inside], bench.f_hz)
-    meas_n = resample(bench.time_s, bench.speed_rpm, ref_t + time_shift_s)
-    meas_tq = resample(bench.time_s, bench.torque_nm, ref_t + time_shift_s)
+    meas_n = resample(bench.time_s, bench.speed_rpm, at)
+    meas_tq = resample(bench.time_s, bench.torque_nm, at)
     flags = {k: np.asarray(cycle[k]) > 0.5 for k in ("full_load", "closed_throttle", "idle", "generation_fixed_point")}
     excluded = exclusions(ref_n, ref_tq, meas_n, meas_tq, flags)
     if not table2:  # only §9-3-3 (3)'s own: the negative test torque, out of torque and power
         negative = excluded["negative test torque"]
         excluded.update(speed=np.zeros(ref_t.size, bool), torque=negative.copy(), power=negative.copy())
+    stopped = (np.abs(ref_n) < STOPPED_RPM) & (np.abs(meas_n) < STOPPED_RPM)
+    excluded[UNCOVERED], excluded[ENGINE_STOPPED] = ~covered, stopped & covered
+    for item in ITEMS:
+        excluded[item] = excluded[item] | ~covered | (stopped if engine_stopped == "exclude" else False)
     reference = {"speed": ref_n, "torque": ref_tq, "power": power_kw(ref_n, ref_tq)}
     measured = {"speed": meas_n, "torque": meas_tq, "power": power_kw(meas_n, meas_tq)}
     fits, verdicts = {}, {}
@@ -320,9 +363,11 @@ def validate(cycle_time_s, cycle: dict, bench: BenchRecord, *, max_torque_nm: fl
         except HdhilsError as e:
             raise HdhilsError(f"{bench.path}: {item} regression (§9-3-3): {e}") from None
         verdicts[item] = limits[item].check(fits[item])
-    return Validation(float(time_shift_s), bench.f_hz, w_act, w_eng_ref_kwh(ref_n, ref_tq),
+    at_edge = searched and abs(time_shift_s) >= max_shift_s - 0.5 / bench.f_hz
+    return Validation(float(time_shift_s), bench.f_hz, w_act, w_eng_ref_kwh(ref_n[covered], ref_tq[covered]),
                       float(cycle["system_work_kwh"][-1]), fits, verdicts, limits, excluded, table2, reference,
-                      measured, ref_t, float(max_torque_nm), float(max_power_kw), emissions_g)
+                      measured, ref_t, float(max_torque_nm), float(max_power_kw), emissions_g,
+                      engine_stopped=engine_stopped, shift_at_edge=bool(at_edge), max_shift_s=max_shift_s)
 
 
 def read_emissions(path) -> dict[str, float]:

@@ -15,7 +15,9 @@ from hdhils.errors import HdhilsError
 from hdhils.procedures.emission_validation import w_eng_ref_kwh
 
 RECORD_HZ = 1.0  # §8-1-3
-FLAGS = ("gear_change", "motoring", "full_load", "closed_throttle", "idle", "generation_fixed_point")
+TABLE2_FLAGS = ("full_load", "closed_throttle", "idle", "generation_fixed_point")  # Ch.4 §9-3-3 Table 2's conditions
+OTHER_FLAGS = ("gear_change", "motoring")  # §8-1-3's gear-change periods, §8-2's friction replacement
+FLAGS = (*OTHER_FLAGS, *TABLE2_FLAGS)
 CYCLE_COLUMNS = ("engine_speed_rpm", "engine_torque_nm", *FLAGS, "system_work_kwh")
 
 

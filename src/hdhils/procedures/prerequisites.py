@@ -44,9 +44,11 @@ class Prerequisite:
 
 
 def _items(check) -> str:
-    failed = [i.item for i in check.items if not i.passed]
-    return (f"{len(check.items) - len(failed)} of {len(check.items)} Table 1 items pass"
-            + (f" (not: {', '.join(failed)})" if failed else ""))
+    return _items_text(len(check.items), [i.item for i in check.items if not i.passed])
+
+
+def _items_text(n: int, failed: list) -> str:
+    return f"{n - len(failed)} of {n} Table 1 items pass" + (f" (not: {', '.join(failed)})" if failed else "")
 
 
 def operation_check(model: str, results_file: Path | str | None = None, clause: str = "Ch.3 §3-1",
@@ -59,7 +61,8 @@ def operation_check(model: str, results_file: Path | str | None = None, clause: 
     ``hil``) whose provenance shows that it qualifies (:func:`check_reasons`): the HEV model behind
     these figures, with the SILS reference parameters and the reference ECU model for SILS (Ch.1
     §8). A file without provenance (a copy of Attached Sheet 3, a hand-made table) is "not shown"."""
-    name, clause = ("operation check of the HEV model for approval", "operation check"), f"{clause}, Ch.1 §8 Table 1"
+    name = ("operation check of the HEV model for approval", "operation check")
+    clause = f"{clause}, Ch.1 §8 Table 1"
     if results_file is not None:
         return _shown_check(model, Path(results_file), name, clause)
     checks = own_model_checks(model, _key(ecu_constants))
@@ -115,9 +118,7 @@ def _shown_check(model: str, path: Path, name, clause: str) -> Prerequisite:
         doc = json.loads(path.read_text(encoding="utf-8"))
         judged = [i for i in doc.get("items", []) if not i.get("input")]
         failed = [i["item"] for i in judged if not i.get("pass")]
-        passed = bool(doc.get("pass")) and bool(judged)
-        found = (f"{len(judged) - len(failed)} of {len(judged)} Table 1 items pass"
-                 + (f" (not: {', '.join(failed)})" if failed else ""))
+        passed, found = bool(doc.get("pass")) and bool(judged), _items_text(len(judged), failed)
     else:
         check = oc.check_results(model, *oc.read_results(path, model))
         passed, found = check.passed, _items(check)
@@ -184,7 +185,9 @@ def hils_verification(clause: str = "Ch.3 §3-2", verification_file: Path | str 
         return Prerequisite(*name, NOT_SHOWN, f"{where}: the criteria met, but its HILS side was not the HILS system "
                                               f"(Ch.5 §5-1): {' / '.join(side)}")
     if not doc.get("pass"):
-        return Prerequisite(*name, NOT_SHOWN, f"{where}: a prerequisite of the verification not met")
+        unmet = [f"{p.get('short')} {p.get('status')}" for p in doc.get("prerequisites", []) if not p.get("pass")]
+        return Prerequisite(*name, NOT_SHOWN, f"{where}: the criteria met, but not the verification's own "
+                                              f"prerequisites ({', '.join(unmet) or 'not recorded'})")
     return Prerequisite(*name, PASS, f"{where}: every criterion of Ch.5 §6-1 and §6-2 met, on valid HILS runs with "
                                      "the actual ECU")
 

@@ -13,8 +13,9 @@ from hdhils.errors import HdhilsError
 
 @dataclass(frozen=True)
 class Regression:
-    """Least-squares line y = slope * x + intercept, its coefficient of determination r2 and the
-    standard error of estimate ``see`` (residual standard deviation, n - 2 degrees of freedom)."""
+    """Least-squares line y = slope * x + intercept, its coefficient of determination r2 (NaN,
+    undefined, when y is constant) and the standard error of estimate ``see`` (residual standard
+    deviation, n - 2 degrees of freedom)."""
 
     slope: float
     intercept: float
@@ -40,9 +41,16 @@ def linear_regression(x, y) -> Regression:
     intercept = ym - slope * xm
     residual = y - (slope * x + intercept)
     ss_res = float(np.sum(residual ** 2))
-    r2 = 1.0 - ss_res / syy if syy > 0 else (1.0 if ss_res == 0 else 0.0)
+    # a y that does not vary has no r² (the document's formulas divide by n Σy² - (Σy)² = 0): NaN,
+    # which meets no limit; 1.0 here would pass a record of zeros
+    r2 = 1.0 - ss_res / syy if syy > 0 else float("nan")
     see = float(np.sqrt(ss_res / (x.size - 2))) if x.size > 2 else float("nan")
     return Regression(float(slope), float(intercept), float(r2), see, int(x.size))
+
+
+def r2_text(r2: float, digits: int = 4) -> str:
+    """r² as a report shows it: "undefined" for a constant series (:func:`linear_regression`)."""
+    return f"{r2:.{digits}f}" if np.isfinite(r2) else "undefined (constant)"
 
 
 @dataclass(frozen=True)

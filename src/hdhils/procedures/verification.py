@@ -22,11 +22,16 @@ Decisions where the document is silent (docs/verification.md has them all):
   vehicle but not less than 97 % of it, and give a fuel economy at most 3 % above the vehicle's
   (a HILS that is pessimistic on both passes).
 * Time alignment: a HILS run given is placed on the record's clock, its first sample at the
-  record's first (both start the test condition); the comparison grid is the HILS side's samples
-  (its log, 10 Hz for a run made here), the record read there linearly; the lag
-  of the measured record is the shift within +-2 s on its own samples that best fits vehicle and
-  engine speed together (:func:`hdhils.procedures.emission_validation.best_time_shift`), positive
-  when the record lags the HILS.
+  record's first (both start the test condition). The comparison grid is the record's own samples
+  (every 0.2 s or faster, §4-3) that the HILS run covers, the HILS run read there linearly: the
+  figures do not depend on the rate the HILS logs at (on the HILS side's samples, a 50 Hz log's
+  torque ringing that a 5 Hz record cannot show gave motor torque r² 0.902 where a 5 Hz log of the
+  same run gave 0.989). No lag is searched by default (Ch.5 is silent, and a search can only raise
+  the r²); ``--max-lag-s S`` searches the record's lag within +-S s on its own samples that best
+  fits vehicle and engine speed together (:func:`hdhils.procedures.emission_validation.best_time_shift`,
+  positive when the record lags the HILS), and the r² at lag 0 are shown beside those it moved.
+* Ch.5 §7's further verification for the fuel economy test ("a method specified separately") is a
+  prerequisite of a fuel verification, always "not shown": the method is not in the document.
 * dE of each side from its own storage current: dAh = integral of the current (discharge > 0)
   [Ah], dE = dAh x V_nominal x 3600 J (V_nominal as in Ch.3), C from the HILS side's fuel.
 * Engine torque not measured: from the set's torque map (Ch.2 §3-5, ``eg_tq_map``) at the measured
@@ -55,7 +60,7 @@ from hdhils.procedures.stats import linear_regression
 ONE_HEAP_S = (1.0, 121.0)  # §4-2 (1)
 MAX_PERIOD_S = 0.2  # §4-3
 SHIFT_MARGIN_S = 1.0  # §6-1, §6-2-1: the gear change and one second before and after may be omitted
-MAX_LAG_S = 2.0
+MAX_LAG_S = 2.0  # the window of --max-lag-s when a lab asks for the search (off by default)
 TABLE1_R2 = {"speed": 0.97, "motor_torque": 0.88, "motor_output": 0.88, "engine_torque": 0.88,
              "engine_output": 0.88, "storage_output": 0.88}
 TABLE2_R2 = {"speed": 0.97, "engine_torque": 0.88}
@@ -174,30 +179,53 @@ def run_one_heap(ps, measured: Side) -> Side:
     parallel = ps.model == "parallel"
     commands = DriverCommands(t, c["accelerator_pct"], c["brake_pct"], np.zeros(t.size),
                               c["gear"] if parallel else None, c["clutch_pct"] if parallel else None, measured.source)
-    run = drive(ps.model, ps, commands, soc_pct=_initial_soc(ps, measured))
+    run = drive(ps.model, ps, commands, soc_pct=_initial_soc(ps, measured), log_rate_hz=_log_rate_hz(measured))
     return _run_side(ps.model, run, measured.time_s[0], "hdhils's model, driven by the one heap's measured "
                                                          "manipulation quantities (Ch.5 §5-2 (1))")
 
 
-def run_full(ps, measured: Side, reference_speed: str = "measured") -> Side:
-    """§5-2 (2): the driver model on the measured vehicle speed (``reference_speed`` "je05": JE05's)
-    with the measured gear positions (parallel), on the record's time base from 0 s."""
-    from hdhils.cycles import load_cycle
+def run_full(ps, measured: Side, reference_speed: str = "je05") -> Side:
+    """§5-2 (2): the driver model on JE05's speed (``reference_speed`` "measured": the record's)
+    with the measured gear positions (parallel), on the record's time base from 0 s.
+
+    JE05 by default: §5-2 (2) allows "the actual vehicle speed or reference vehicle speed", and a
+    measured speed carries the vehicle's own transients, which a driver model then chases. The
+    embedded parallel vehicle's own JE05 run taken as the record and re-driven: on JE05, W ratio
+    0.9999, engine speed r² 0.999, torque 0.94; on its measured speed, W 1.050, torque 0.80 — at
+    each downshift the logged speed rings by +-3 km/h within 2 s (the driveline's torsion), and
+    following it costs 8.6 % more positive and 21 % more negative tractive work."""
     from hdhils.sim import simulator
 
     c, t = measured.columns, measured.time_s - measured.time_s[0]
-    if reference_speed == "je05":
-        je05 = load_cycle("je05")
-        t_ref, v_ref = je05.time_s, je05.speed_kmh
-    else:
-        t_ref, v_ref = t, c["speed_kmh"]
-    options = {"soc_pct": _initial_soc(ps, measured)}
-    if ps.model == "parallel":  # the gear of the record's last sample at or before each time (held)
-        options["gear_schedule"] = c["gear"][np.clip(np.searchsorted(t, t_ref + 1e-9) - 1, 0, t.size - 1)]
+    # on the record's time base either way: JE05's 1 s points read there (as the driver model reads any
+    # trace, linearly), so that the gears are the record's at its own rate; on JE05's 1 s points the
+    # gears changed up to 1 s late (engine speed r² 0.954, torque 0.689 against the model's own run)
+    t_ref = t
+    v_ref = np.interp(t, *_je05()) if reference_speed == "je05" else c["speed_kmh"]
+    options = {"soc_pct": _initial_soc(ps, measured), "log_rate_hz": _log_rate_hz(measured)}
+    if ps.model == "parallel":
+        options["gear_schedule"] = c["gear"]
     run = simulator(ps.model)(ps, t_ref, v_ref, **options)
     return _run_side(ps.model, run, measured.time_s[0], "hdhils's model, the driver model on the "
                                                          f"{'JE05' if reference_speed == 'je05' else 'measured'} "
                                                          "vehicle speed with the measured gears (Ch.5 §5-2 (2))")
+
+
+def _je05():
+    from hdhils.cycles import load_cycle
+
+    je05 = load_cycle("je05")
+    return je05.time_s, je05.speed_kmh
+
+
+def _log_rate_hz(measured: Side, least_hz: float = 10.0) -> float:
+    """A run made here logs at the record's rate times the smallest whole number that reaches
+    ``least_hz``: the comparison is on the record's samples, where a run logged slower would be
+    read between its samples (at 10 Hz, a 50 Hz record's one heap gave the motor torque r² 0.924
+    instead of 0.956), and the electricity balance integrates the logged current, which 5 Hz
+    samples do worse than 10 Hz ones (|dE| / C 0.0057 instead of 0.0008 on the example)."""
+    step = round(float(np.median(np.diff(measured.time_s))) / 0.0005) * 0.0005  # whole 0.5 ms steps
+    return math.ceil(least_hz * step - 1e-9) / step
 
 
 def _initial_soc(ps, measured: Side) -> float:
@@ -222,7 +250,8 @@ class Item:
         return self.r2 >= self.limit
 
     def to_json(self) -> dict:
-        return {"r2": self.r2, "limit": self.limit, "pass": self.passed, "judged": self.judged}
+        return {"r2": self.r2 if math.isfinite(self.r2) else None, "limit": self.limit,
+                "pass": self.passed if self.judged else None, "judged": self.judged}
 
 
 @dataclass
@@ -230,52 +259,86 @@ class Comparison:
     """One test condition: the two sides on one grid, the r² items and (whole JE05) the ratios."""
     condition: str
     lag_s: float
-    time_s: np.ndarray  # the comparison grid (the HILS side's samples inside the mode)
-    hils: dict  # item -> values on the grid
-    vehicle: dict  # item -> values on the grid (the record read at t + lag)
+    time_s: np.ndarray  # the comparison grid: the record's samples the HILS run covers (the record's clock)
+    hils: dict  # item -> values on the grid (the HILS run read at t - lag)
+    vehicle: dict  # item -> the record's values on the grid
     omitted: np.ndarray  # grid points left out (gear changes and 1 s around them)
     items: dict  # name -> Item
     ratios: dict = field(default_factory=dict)  # name -> (value, limit, passed, text)
+    items_at_zero_lag: dict | None = None  # with a lag found: the items without it
+    gear_mismatches: int | None = None  # grid points whose HILS gear is not the record's (§5-1); None: no gears
 
     @property
     def passed(self) -> bool:
         speed = [self.items[k] for k in ("vehicle_speed", "engine_speed")]
         others = [i for k, i in self.items.items() if k not in ("vehicle_speed", "engine_speed") and i.judged]
         return any(i.passed for i in speed) and all(i.passed for i in others) and \
-            all(r[2] for r in self.ratios.values())
+            all(r[2] for r in self.ratios.values()) and not self.gear_mismatches
 
     def to_json(self) -> dict:
         doc = {"items": {k: i.to_json() for k, i in self.items.items()}, "lag_s": self.lag_s,
+               "items_at_zero_lag": None if self.items_at_zero_lag is None else
+               {k: i.to_json() for k, i in self.items_at_zero_lag.items()},
                "omitted_points": int(self.omitted.sum()), "points": int(self.time_s.size),
                "speed_item": "vehicle speed or engine speed: either r2 >= 0.97"}
         doc.update({k: v[0] for k, v in self.ratios.items()})
         doc.update({f"{k}_pass": v[2] for k, v in self.ratios.items()})
+        if self.gear_mismatches is not None:
+            doc.update(gear_mismatch_points=self.gear_mismatches, gears_pass=self.gear_mismatches == 0)
         return {**doc, "pass": self.passed}
 
 
 def compare(condition: str, hils: Side, measured: Side, limits: dict, omit_shifts: bool,
-            judged: tuple = ()) -> Comparison:
-    """The two sides of one test condition on the HILS side's samples inside the record (after the
-    lag), the r² of each item of ``limits`` (``judged``: those in the verdict; all if empty)."""
-    # the lag on the HILS samples that stay inside the record at every shift tried
-    core = (hils.time_s >= measured.time_s[0] + MAX_LAG_S) & (hils.time_s <= measured.time_s[-1] - MAX_LAG_S)
-    lag = best_time_shift(hils.time_s[core], hils.columns["speed_kmh"][core], hils.columns["engine_speed_rpm"][core],
-                          measured.time_s, measured.columns["speed_kmh"], measured.columns["engine_speed_rpm"],
-                          MAX_LAG_S)
-    inside = (hils.time_s + lag >= measured.time_s[0] - 1e-9) & (hils.time_s + lag <= measured.time_s[-1] + 1e-9)
-    t = hils.time_s[inside]
-    h = {k: v[inside] for k, v in hils.items().items()}
-    m = {k: np.interp(t + lag, measured.time_s, v) for k, v in measured.items().items()}
-    omitted = np.zeros(t.size, bool)
-    if omit_shifts and "gear" in measured.columns:
-        omitted = _near_gear_changes(measured, t + lag)
-    keep = ~omitted
-    items = {}
-    for name, limit in limits.items():
-        for key in (("vehicle_speed", "engine_speed") if name == "speed" else (name,)):
-            fit = linear_regression(m[key][keep], h[key][keep])
-            items[key] = Item(key, fit.r2, limit, not judged or name in judged)
-    return Comparison(condition, lag, t, h, m, omitted, items)
+            judged: tuple = (), max_lag_s: float = 0.0) -> Comparison:
+    """The two sides of one test condition on the record's own samples that the HILS run covers, the
+    HILS run read there linearly (so that the figures do not depend on the HILS log's rate); the
+    r² of each item of ``limits`` (``judged``: those in the verdict; all if empty). With
+    ``max_lag_s`` > 0 the record's lag within +-``max_lag_s`` that best fits vehicle and engine speed
+    is searched (:func:`hdhils.procedures.emission_validation.best_time_shift`) and the items at
+    lag 0 are kept beside (``items_at_zero_lag``)."""
+    lag = 0.0
+    if max_lag_s > 0.0:
+        lag = best_time_shift(hils.time_s, hils.columns["speed_kmh"], hils.columns["engine_speed_rpm"],
+                              measured.time_s, measured.columns["speed_kmh"], measured.columns["engine_speed_rpm"],
+                              max_lag_s)
+
+    def at(shift: float):
+        on_hils = measured.time_s - shift
+        inside = (on_hils >= hils.time_s[0] - 1e-9) & (on_hils <= hils.time_s[-1] + 1e-9)
+        t = measured.time_s[inside]
+        m = {k: v[inside] for k, v in measured.items().items()}
+        h = {k: np.interp(t - shift, hils.time_s, v) for k, v in hils.items().items()}
+        omitted = _near_gear_changes(measured, t) if omit_shifts and "gear" in measured.columns else \
+            np.zeros(t.size, bool)
+        items = {}
+        for name, limit in limits.items():
+            for key in (("vehicle_speed", "engine_speed") if name == "speed" else (name,)):
+                fit = linear_regression(m[key][~omitted], h[key][~omitted])
+                items[key] = Item(key, fit.r2, limit, not judged or name in judged)
+        return t, h, m, omitted, items
+
+    t, h, m, omitted, items = at(lag)
+    comparison = Comparison(condition, lag, t, h, m, omitted, items)
+    if "gear" in hils.columns and "gear" in measured.columns:
+        comparison.gear_mismatches = gear_mismatches(hils, measured, t, lag)
+    if lag != 0.0:
+        comparison.items_at_zero_lag = at(0.0)[4]
+    return comparison
+
+
+def gear_mismatches(hils: Side, measured: Side, at_s, lag_s: float = 0.0) -> int:
+    """§5-1: "the same gear positions (except the difference in gear positions involved in gear
+    change operations) as those in the actual vehicle test": the points of ``at_s`` (the record's
+    clock) where the HILS's gear (held from its last sample at or before, read at t - lag) is not
+    the record's, outside 1 s around each change of the record's gear (the gear change operation,
+    as §6-1 omits it)."""
+    t_m, g_m = measured.time_s, measured.columns["gear"]
+    k = np.clip(np.searchsorted(t_m, at_s + 1e-9) - 1, 0, t_m.size - 1)
+    j = np.clip(np.searchsorted(hils.time_s, at_s - lag_s + 1e-9) - 1, 0, hils.time_s.size - 1)
+    differ = hils.columns["gear"][j] != g_m[k]
+    for change in t_m[1:][np.diff(g_m) != 0]:
+        differ &= np.abs(at_s - change) > SHIFT_MARGIN_S
+    return int(np.sum(differ))
 
 
 def _near_gear_changes(measured: Side, at_s) -> np.ndarray:
@@ -357,10 +420,22 @@ def hils_side_prerequisite(ps, given: dict | None) -> prerequisites.Prerequisite
                                                                  "this parameter set against an actual ECU over CAN")
 
 
+def further_verification() -> prerequisites.Prerequisite:
+    """Ch.5 §7: "For the time being, when the fuel economy test pursuant to Chapter 3 is used, ...
+    further verification shall be performed according to a method specified separately": the
+    method is in neither the document nor this tool."""
+    return prerequisites.Prerequisite(
+        "further verification for the fuel economy test, by a method specified separately", "further verification",
+        "Ch.5 §7", prerequisites.NOT_SHOWN,
+        "Ch.5 §7 asks it for the fuel economy test 'according to a method specified separately', a method that "
+        "Kokujikan No. 281 does not give: not in this tool")
+
+
 def verify(ps, one_heap: Side, full: Side, *, hils_one_heap: Side | None = None, hils_full: Side | None = None,
-           reference_speed: str = "measured", purpose: str = "fuel", omit_shifts: bool = False,
+           reference_speed: str = "je05", purpose: str = "fuel", omit_shifts: bool = False,
            nominal_v: float | None = None, density_kg_l: float | None = None,
-           lower_heating_value_j_kg: float | None = None, hils_provenance: dict | None = None) -> VerificationResult:
+           lower_heating_value_j_kg: float | None = None, hils_provenance: dict | None = None,
+           max_lag_s: float = 0.0) -> VerificationResult:
     """Ch.5 §5 and §6 on the two vehicle tests (see the module). ``hils_provenance``: for the HILS
     runs given, condition (``hils_one_heap``, ``hils_full``) -> the run's provenance record, or the
     reason it has none (:func:`hils_side_prerequisite`)."""
@@ -377,9 +452,11 @@ def verify(ps, one_heap: Side, full: Side, *, hils_one_heap: Side | None = None,
                                     for h, m in ((hils_one_heap, one_heap), (hils_full, full)))
     else:
         hils_one_heap, hils_full = run_one_heap(ps, one_heap), run_full(ps, full, reference_speed)
-    first = compare("one heap of JE05 (Ch.5 §6-1, Table 1)", hils_one_heap, one_heap, TABLE1_R2, omit_shifts)
+    first = compare("one heap of JE05 (Ch.5 §6-1, Table 1)", hils_one_heap, one_heap, TABLE1_R2, omit_shifts,
+                    max_lag_s=max_lag_s)
     judged = ("speed", "engine_torque") if purpose == "emission" else ("speed",)
-    overall = compare("entire JE05 (Ch.5 §6-2, Table 2)", hils_full, full, TABLE2_R2, omit_shifts, judged)
+    overall = compare("entire JE05 (Ch.5 §6-2, Table 2)", hils_full, full, TABLE2_R2, omit_shifts, judged,
+                      max_lag_s)
     rho = DIESEL_DENSITY_KG_L if density_kg_l is None else density_kg_l
     hu = DIESEL_LOWER_HEATING_VALUE_J_KG if lower_heating_value_j_kg is None else lower_heating_value_j_kg
     fe = {}
@@ -407,5 +484,6 @@ def verify(ps, one_heap: Side, full: Side, *, hils_one_heap: Side | None = None,
                               fe["vehicle"].km_per_l, given, notes,
                               [hils_side_prerequisite(ps, (hils_provenance or {"hils_one_heap": "no provenance given",
                                                                               "hils_full": "no provenance given"})
-                                                      if given else None)],
+                                                      if given else None)]
+                              + ([further_verification()] if purpose == "fuel" else []),
                               conversion_warnings(ps))

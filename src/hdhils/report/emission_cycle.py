@@ -6,7 +6,7 @@ import numpy as np
 from hdhils.procedures import prerequisites
 from hdhils.procedures.emission_cycle import BALANCE_LIMIT, SYSTEM_SHAFT
 from hdhils.procedures.fuel_economy import CHANNELS
-from hdhils.procedures.measurement_cycle import FLAGS
+from hdhils.procedures.measurement_cycle import FLAGS, OTHER_FLAGS, TABLE2_FLAGS
 from hdhils.procedures.speed_trace import CUMULATIVE_DEVIATION_MAX_S, ONE_DEVIATION_MAX_S
 from hdhils.report.fuel_economy import caveat_lines, constants_table, deviation_lines
 from hdhils.report.html import Report
@@ -76,7 +76,9 @@ def cycle_report(r, inputs, vehicle_name: str) -> Report:
                             f"{i.dE_over_W:+.5f}" if np.isfinite(i.dE_over_W) else "no engine work"]
                            for k, i in enumerate(r.iterations)]))
     report.tables.append(("Rows flagged for Table 2 (§9-3-3)", ["flag", "rows"],
-                          [[k, str(int(np.sum(c.columns[k] > 0.5)))] for k in FLAGS]))
+                          [[k, str(int(np.sum(c.columns[k] > 0.5)))] for k in TABLE2_FLAGS]))
+    report.tables.append(("Other rows flagged: gear changes (§8-1-3), motoring replaced by the friction curve (§8-2)",
+                          ["flag", "rows"], [[k, str(int(np.sum(c.columns[k] > 0.5)))] for k in OTHER_FLAGS]))
     report.tables.append(constants_table(r))
     report.figures.append(lambda fig: _cycle_traces(fig, r))
     return report
@@ -85,8 +87,9 @@ def cycle_report(r, inputs, vehicle_name: str) -> Report:
 def _cycle_traces(fig, r):
     c, run = r.cycle, r.run
     ax1, ax2, ax3 = fig.subplots(3, 1, sharex=True, height_ratios=[1, 1, 1])
-    ax1.plot(run.time_s, run.channels["v_ref_kmh"], color="#246", lw=0.6, label="JE05")
-    ax1.plot(run.time_s, run.channels[CHANNELS[r.model].speed], color="#c40", lw=0.6, label="simulated")
+    # the simulated speed wide and pale underneath, JE05 thin on top: both stay visible where they agree
+    ax1.plot(run.time_s, run.channels[CHANNELS[r.model].speed], color="#f0a070", lw=1.6, label="simulated", zorder=1)
+    ax1.plot(run.time_s, run.channels["v_ref_kmh"], color="#246", lw=0.6, label="JE05", zorder=2)
     ax1.set_ylabel("speed [km/h]")
     ax1.legend(loc="upper right", fontsize=8)
     ax1.set_title("JE05 run (Ch.4 §8-1-3) and the measurement cycle at 1 Hz")

@@ -16,7 +16,8 @@ from hdhils import __version__
 @dataclass
 class Report:
     title: str
-    rows: list[tuple[str, str, str, bool]] = field(default_factory=list)  # criterion, clause, found, passed
+    # criterion, clause, found, passed (None: reported, not judged)
+    rows: list[tuple[str, str, str, bool | None]] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
     tables: list[tuple[str, list[str], list[list[str]]]] = field(default_factory=list)
     figures: list = field(default_factory=list)  # callables drawing on a matplotlib Figure
@@ -24,6 +25,11 @@ class Report:
     outputs: list[str] = field(default_factory=list)
     verdict: str = ""  # the overall line, if more than PASS / FAIL (e.g. criteria met, a prerequisite not)
     manifest: dict = field(default_factory=dict)  # more of the procedure's own in manifest.json
+
+
+def status_word(ok: bool | None) -> str:
+    """A criterion's result: pass, FAIL, or reported (shown, not part of the verdict)."""
+    return "reported" if ok is None else ("pass" if ok else "FAIL")
 
 
 def sha256_of(path: Path) -> str:
@@ -46,7 +52,7 @@ def _figure_png(draw) -> str:
 def render(report: Report) -> dict[str, str]:
     """File name -> text: ``index.html`` and ``manifest.json``."""
     e = html.escape
-    passed = all(r[3] for r in report.rows)
+    passed = all(r[3] for r in report.rows if r[3] is not None)
     parts = [f"<!doctype html><html><head><meta charset='utf-8'><title>{e(report.title)}</title>",
              "<style>body{font-family:sans-serif;max-width:1120px;margin:2em auto}table{border-collapse:collapse}"
              "td,th{border:1px solid #bbb;padding:3px 8px;font-size:90%}.pass{color:#060}.fail{color:#b00;"
@@ -57,7 +63,7 @@ def render(report: Report) -> dict[str, str]:
              "<h2>Criteria</h2><table><tr><th>criterion</th><th>clause</th><th>found</th><th>result</th></tr>"]
     for criterion, clause, found, ok in report.rows:
         parts.append(f"<tr><td>{e(criterion)}</td><td>{e(clause)}</td><td>{e(found)}</td>"
-                     f"<td class='{'pass' if ok else 'fail'}'>{'pass' if ok else 'FAIL'}</td></tr>")
+                     f"<td class='{'fail' if ok is False else 'pass'}'>{status_word(ok)}</td></tr>")
     parts.append("</table>")
     if report.notes:
         parts.append("<h2>Notes</h2><ul>" + "".join(f"<li>{e(n)}</li>" for n in report.notes) + "</ul>")

@@ -4,8 +4,9 @@ from __future__ import annotations
 import numpy as np
 
 from hdhils.procedures import prerequisites
+from hdhils.procedures.stats import r2_text
 from hdhils.report.fuel_economy import caveat_lines
-from hdhils.report.html import Report
+from hdhils.report.html import Report, status_word
 
 MET = "Ch.5 §6-1, §6-2"
 LABELS = {"vehicle_speed": "vehicle speed", "engine_speed": "engine speed", "motor_torque": "motor torque",
@@ -21,16 +22,29 @@ def criteria(r) -> list[tuple[str, str, str, bool]]:
         name = "one heap" if comparison is r.one_heap else "entire JE05"
         speed = [comparison.items[k] for k in ("vehicle_speed", "engine_speed")]
         rows.append((f"{name}: vehicle speed or engine speed r² >= {speed[0].limit:g}", clause,
-                     f"vehicle speed {speed[0].r2:.4f}, engine speed {speed[1].r2:.4f}", any(i.passed for i in speed)))
+                     f"vehicle speed {_r2(comparison, 'vehicle_speed')}, engine speed "
+                     f"{_r2(comparison, 'engine_speed')}", any(i.passed for i in speed)))
         for key, item in comparison.items.items():
             if key in ("vehicle_speed", "engine_speed"):
                 continue
             judged = "" if item.judged else " (reported, not judged: fuel economy test, §6-2-4)"
-            rows.append((f"{name}: {LABELS[key]} r² >= {item.limit:g}{judged}", clause, f"{item.r2:.4f}",
-                         item.passed or not item.judged))
+            rows.append((f"{name}: {LABELS[key]} r² >= {item.limit:g}{judged}", clause, _r2(comparison, key),
+                         item.passed if item.judged else None))
         for key, (value, _, ok, text) in comparison.ratios.items():
             rows.append((f"{name}: {text}", "Ch.5 §6-2-3" if key == "balance" else clause, f"{value:.4f}", ok))
+        if comparison.gear_mismatches is not None:
+            rows.append((f"{name}: the vehicle test's gear positions, outside 1 s around its gear changes",
+                         "Ch.5 §5-1", f"{comparison.gear_mismatches} of {comparison.time_s.size} points differ",
+                         comparison.gear_mismatches == 0))
     return rows
+
+
+def _r2(c, key: str) -> str:
+    """An item's r², and beside it the r² at lag 0 when a lag was found (``--max-lag-s``)."""
+    text = r2_text(c.items[key].r2)
+    if c.items_at_zero_lag is not None:
+        text += f" (at lag 0: {r2_text(c.items_at_zero_lag[key].r2)})"
+    return text
 
 
 def verdict(r) -> str:
@@ -40,12 +54,14 @@ def verdict(r) -> str:
 def table_text(r) -> str:
     lines = [f"HILS verification against the actual vehicle (Ch.5): {r.vehicle}, purpose: {r.purpose} test"]
     for comparison in (r.one_heap, r.full):
-        lines.append(f"{comparison.condition}: lag {comparison.lag_s:+g} s (positive: the record lags the HILS), "
+        lag = (f"lag {comparison.lag_s:+g} s found (--max-lag-s; positive: the record lags the HILS)"
+               if comparison.items_at_zero_lag is not None else "no lag searched (--max-lag-s S to search one)")
+        lines.append(f"{comparison.condition}: {lag}, "
                      f"{comparison.time_s.size} points" + (f", {int(comparison.omitted.sum())} omitted around gear "
                                                            "changes" if comparison.omitted.any() else ""))
     lines.append(f"  FE: HILS {r.fe_hils_km_per_l:.4f} km/L, vehicle {r.fe_vehicle_km_per_l:.4f} km/L (the fuel "
                  "efficiency calculation-assisting program on each side, §6-2-2 (2))")
-    lines += [f"  {'pass' if ok else 'FAIL'}  {crit:<62} {found}  ({clause})"
+    lines += [f"  {status_word(ok):<8}  {crit:<62} {found}  ({clause})"
               for crit, clause, found, ok in criteria(r) if not crit.startswith("prerequisite")]
     lines += [f"note: {n}" for n in r.notes]
     lines += caveat_lines(r)
@@ -91,7 +107,7 @@ def _scatter(fig, c):
         line = np.array([min(x.min(), y.min()), max(x.max(), y.max())])
         ax.plot(line, line, color="black", lw=0.6)
         item = c.items[key]
-        ax.set_title(f"{LABELS[key]}: r² {item.r2:.4f}", fontsize=8)
+        ax.set_title(f"{LABELS[key]}: r² {r2_text(item.r2)}", fontsize=8)
         ax.set_xlabel(f"vehicle [{UNITS[key]}]", fontsize=7)
         ax.set_ylabel(f"HILS [{UNITS[key]}]", fontsize=7)
     for ax in axes[len(keys):]:
