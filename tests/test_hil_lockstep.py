@@ -126,7 +126,7 @@ def test_a_run_is_valid_only_within_every_criterion():
                         model_us=[50.0] * len(jitter_us), overruns=overruns)
         timing.late_starts = sum(j > 1000.0 for j in jitter_us)
         state = CommandState(default_interface("parallel"))
-        state.late = late
+        state.fault = LATE if late else None
         state.commands(0.0)  # a late ECU: every command released, an event each
         return HilResult(None, state, timing.summary(0), len(jitter_us))
 

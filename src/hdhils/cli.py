@@ -360,29 +360,41 @@ def cmd_simulate(args) -> int:
     driver = _driver_options(args)
     if driver:
         options["driver_options"] = driver
-    if args.driver_file:
-        from hdhils.control.pedals import load_driver_commands
-        from hdhils.sim import drive
-
-        commands = load_driver_commands(args.driver_file, args.model,
-                                        ps["shift_p"] if args.model == "parallel" else None)
-        name, source = Path(args.driver_file).stem, commands.source
-        run = drive(args.model, ps, commands, **options)
-    else:
-        cycle = load_cycle(args.cycle)
-        name, source = cycle.name, cycle.source
-        progress = Progress()
-        stage = f"simulating {cycle.name} ({cycle.duration_s:g} s) with the {args.model} model"
-        try:
-            run = simulate(ps, cycle.time_s, cycle.speed_kmh, **options,
-                           progress=lambda f: progress.update(stage, "", f"{cycle.name}: {f * 100:3.0f} %"))
-        finally:
-            progress.clear()
     from hdhils import provenance
+    from hdhils.fmi.cli import ecu_fmu_side
 
+    fmu = ecu_fmu_side(args, ps)  # before the work: a bad FMU or binding is refused at once
+    ecu = provenance.ecu("driver-file" if args.driver_file else "reference")
+    try:
+        if fmu is not None:
+            options.update(external_ecu=fmu.side, frame_s=fmu.side.frame_s)
+            ecu = fmu.ecu
+        if args.driver_file:
+            from hdhils.control.pedals import load_driver_commands
+            from hdhils.sim import drive
+
+            commands = load_driver_commands(args.driver_file, args.model,
+                                            ps["shift_p"] if args.model == "parallel" else None)
+            name, source = Path(args.driver_file).stem, commands.source
+            run = drive(args.model, ps, commands, **options)
+        else:
+            cycle = load_cycle(args.cycle)
+            name, source = cycle.name, cycle.source
+            progress = Progress()
+            stage = f"simulating {cycle.name} ({cycle.duration_s:g} s) with the {args.model} model"
+            try:
+                run = simulate(ps, cycle.time_s, cycle.speed_kmh, **options,
+                               progress=lambda f: progress.update(stage, "", f"{cycle.name}: {f * 100:3.0f} %"))
+            finally:
+                progress.clear()
+    finally:
+        if fmu is not None:
+            fmu.side.close()
+    reasons = [] if fmu is None else fmu.reasons()
     prov = provenance.record("run", command=args.command_line, model=provenance.model_identity(args.model),
-                             ecu=provenance.ecu("driver-file" if args.driver_file else "reference"), ps=ps,
-                             inputs=input_files(args.vehicle, args.cycle, args.driver_file, args.fitted_constants),
+                             ecu=ecu, ps=ps, valid=not reasons, reasons=reasons,
+                             inputs=input_files(args.vehicle, args.cycle, args.driver_file, args.fitted_constants,
+                                                args.ecu_fmu, args.ecu_binding),
                              trace=source)
     write_files_atomically(provenance.columns_files(out, run.time_s, run.channels, prov, channel_units(args.model)))
     distance = run.channels["Distance"][-1]
@@ -390,8 +402,10 @@ def cmd_simulate(args) -> int:
     print(f"{name}: {run.time_s[-1] - run.time_s[0]:.1f} s, {distance:.3f} km, fuel {run.fuel_l:.4f} L "
           f"(the engine model's flow; the procedure's figure: hdhils fuel-calc), {args.ress} "
           f"{run.delta_ah:+.4f} Ah{limited}; wrote {out} ({len(run.time_s)} rows at {args.log_rate:g} Hz)")
+    if fmu is not None:
+        fmu.report()
     _warn(_implausible(ps))  # after the work: an error that stops it stays the first line of stderr
-    return 0
+    return 0 if not reasons else 3
 
 
 def _soc_search_progress():
@@ -785,6 +799,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--driver-preview-s", type=_number(0.0, 5.0), metavar="S",
                    help="how far the driver model looks ahead on the reference speed (default 0.2 s)")
     p.add_argument("--log-rate", type=POSITIVE, default=10.0, help="logging rate [Hz], a whole number of steps")
+    from hdhils.fmi.cli import add_ecu_fmu_options
+
+    add_ecu_fmu_options(p)
     p.add_argument("-o", "--output", required=True, help="file of the logged channels: .csv, .mf4 (ASAM MDF4), or "
                                                          ".parquet (needs pip install 'hdhils[parquet]')")
     p.set_defaults(func=cmd_simulate)
@@ -862,8 +879,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_hermite)
 
     from hdhils import cli_emission, cli_hil, cli_verify  # after this module is whole: they take its shared options
+    from hdhils.fmi import cli as cli_fmi
 
     cli_emission.add_commands(sub)
+    cli_fmi.add_commands(sub)
     cli_verify.add_commands(sub)
     cli_hil.add_commands(sub)
     return parser

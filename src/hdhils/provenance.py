@@ -41,7 +41,8 @@ ECU_KINDS = {"reference": "hdhils's reference ECU model for SILS, inside the sim
              "replay": "no ECU: the plant driven by recorded torques (and gears)",
              "driver-file": "no ECU: the plant driven by a driver file's commands",
              "emulator": "hdhils's reference ECU model as an ECU on a bus (the emulator)",
-             "can": "an actual ECU over CAN"}
+             "can": "an actual ECU over CAN",
+             "fmu": "an ECU as an FMU (FMI co-simulation)"}
 SIDECAR = ".provenance.json"
 PARQUET_KEY = "hdhils_provenance"
 

@@ -156,15 +156,20 @@ def _database(model: str, dbc: str, path: Path):
         raise HdhilsError(f"{file}: expected a DBC file, {str(e).splitlines()[0]}") from None
 
 
-def parse_interface(doc: dict, source: str, database) -> Interface:
-    from hdhils.sim.signals import signals
+def parse_interface(doc: dict, source: str, database, *, signals: dict | None = None,
+                    where_signals: str = "the DBC", directions: dict | None = None) -> Interface:
+    """The interface of ``doc`` over the DBC ``database``; or, with ``signals`` (name -> its
+    "message") in place of a DBC, over another carrier's signals (an FMU's variables,
+    :mod:`hdhils.fmi.ecu`), each direction's signals in its message of ``directions``."""
+    from hdhils.sim.signals import signals as model_signals
 
     model = doc["model"]
-    ports = {(s.key, s.direction) for s in signals(model)}
-    signal_message = {s.name: m.name for m in database.messages for s in m.signals}
+    ports = {(s.key, s.direction) for s in model_signals(model)}
+    signal_message = signals if signals is not None else \
+        {s.name: m.name for m in database.messages for s in m.signals}
     periods = {}
     for name, table in (doc.get("messages") or {}).items():
-        if name not in {m.name for m in database.messages}:
+        if database is None or name not in {m.name for m in database.messages}:
             raise HdhilsError(f"{source}: messages.{name}: no such message in the DBC")
         periods[name] = _number(f"{source}: messages.{name}", "period_ms", table.get("period_ms"), 10.0) / 1000.0
     state_ports, frame_inputs = frame_ports(model)
@@ -186,7 +191,10 @@ def parse_interface(doc: dict, source: str, database) -> Interface:
                 raise HdhilsError(f"{where}: port {port!r}: an input the {model} model holds for the run (an option "
                                   f"of the run); an ECU commands frame by frame: {', '.join(frame_inputs)}")
             if signal not in signal_message:
-                raise HdhilsError(f"{where}: signal {signal!r} is not in the DBC")
+                raise HdhilsError(f"{where}: signal {signal!r} is not in {where_signals}")
+            if directions is not None and signal_message[signal] != directions[direction]:
+                raise HdhilsError(f"{where}: signal {signal!r} is one of {where_signals} but not among its "
+                                  f"{directions[direction]}")
             scale = _number(where, "scale", entry.get("scale"), 1.0)
             if scale == 0.0:
                 raise HdhilsError(f"{where}: scale: expected a number other than 0, found 0")
@@ -249,7 +257,7 @@ class CommandState:
     failed: dict = field(default_factory=dict)  # port -> cause, while failed
     events: list = field(default_factory=list)
     undecodable: dict = field(default_factory=dict)  # message name -> time of its last bad frame
-    late: bool = False  # the ECU's answers behind the frames beyond the latency limit (hdhils.hil.loop)
+    fault: str | None = None  # while set, every command is released with this cause (a late ECU, a failed FMU)
 
     @property
     def valid(self) -> bool:
@@ -291,8 +299,8 @@ class CommandState:
         return out
 
     def _check(self, b: Binding, time_s: float):
-        if self.late:
-            return LATE, None
+        if self.fault is not None:
+            return self.fault, None
         if b.message in self.undecodable:
             return "undecodable frame", None
         got = self.received.get(b.message)

@@ -34,7 +34,7 @@ import numpy as np
 
 from hdhils.errors import HdhilsError
 from hdhils.hil.bus import send
-from hdhils.hil.interface import CommandState, Interface
+from hdhils.hil.interface import LATE, CommandState, Interface
 
 SPIN_S = 0.0003  # wake this early and spin to the frame's start
 
@@ -129,12 +129,11 @@ class HilsSide:
         if self.realtime:  # the earlier frames' answers not in by this frame's start
             behind = len(self.sent_wall) - 1 - self.answered
             self.timing.behind_max = max(self.timing.behind_max, behind)
-            self.state.late = behind > self.allowed_behind
+            self.state.fault = LATE if behind > self.allowed_behind else None
         commands = self.state.commands(t)
         if self.log is not None:
             self._log(t, commands)
-        commands["firing"] = float(commands.get("IG_In", commands.get("Keyon_In", 1.0)) > 0.5
-                                   and commands.get("Fuel_cut", 0.0) < 0.5)
+        with_firing(commands)
         self.frames += 1
         self.returned = time.perf_counter()
         self.timing.io_us.append((self.returned - self.start) * 1e6)
@@ -213,6 +212,13 @@ class HilsSide:
             got = self.state.received.get(b.message)
             rx[f"rx_{b.port}"] = b.model_value(got[1][b.signal]) if got is not None else float("nan")
         self.log.add("commands", t, {**rx, **{f"applied_{port}": v for port, v in commands.items()}})
+
+
+def with_firing(commands: dict) -> dict:
+    """The ECU's commands with the model's ``firing``: the ignition (key) on and no fuel cut."""
+    commands["firing"] = float(commands.get("IG_In", commands.get("Keyon_In", 1.0)) > 0.5
+                               and commands.get("Fuel_cut", 0.0) < 0.5)
+    return commands
 
 
 def _sleep_until(target: float) -> None:

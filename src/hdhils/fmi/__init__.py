@@ -1,0 +1,17 @@
+"""Models and ECUs as FMUs (FMI 2.0 co-simulation): an ECU FMU in place of the reference ECU model,
+bound to the Table 2 / 3 ports as a CAN ECU is (:mod:`hdhils.fmi.ecu`), and hdhils's own reference
+ECU exported as one (:mod:`hdhils.fmi.export`). FMUs are loaded with FMPy and built with
+pythonfmu: ``pip install 'hdhils[fmi]'``. docs/fmi.md."""
+from __future__ import annotations
+
+from hdhils.errors import HdhilsError
+
+
+def need_fmi_extra(*modules: str) -> None:
+    """FMPy (and pythonfmu to build), or the error that says how to install them."""
+    from importlib.util import find_spec
+
+    names = {"fmpy": "FMPy", "pythonfmu": "pythonfmu"}
+    missing = [names[m] for m in modules if find_spec(m) is None]
+    if missing:
+        raise HdhilsError(f"FMUs need {', '.join(missing)}: python -m pip install 'hdhils[fmi]'")

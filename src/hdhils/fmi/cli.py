@@ -1,0 +1,95 @@
+"""The FMU options and commands of the ``hdhils`` command line: ``--ecu-fmu`` (an ECU FMU in place of
+the reference ECU model) and ``hdhils export-fmu`` (hdhils's reference ECU as an FMU)."""
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+from hdhils.errors import HdhilsError
+
+
+def add_ecu_fmu_options(p) -> None:
+    from hdhils.cli import POSITIVE
+
+    p.add_argument("--ecu-fmu", metavar="ECU.fmu", help="an ECU as an FMU (FMI 2.0 co-simulation) in place of the "
+                                                        "reference ECU model, stepped once per --frame-ms "
+                                                        "(docs/fmi.md; needs pip install 'hdhils[fmi]')")
+    p.add_argument("--ecu-binding", metavar="BIND.toml", help="the FMU's variable for each port, with scale, offset, "
+                                                              "limits and safe defaults (default: each port the "
+                                                              "variable of its name, the default interface's limits)")
+    p.add_argument("--frame-ms", type=POSITIVE, help="with --ecu-fmu: the communication step [ms], a whole number "
+                                                     "of 0.5 ms steps (default 10)")
+
+
+@dataclass
+class EcuFmu:
+    side: object  # hdhils.fmi.ecu.FmuEcu
+    ecu: dict  # the provenance's ECU record
+
+    def reasons(self) -> list[str]:
+        events = self.side.state.events
+        return [f"fail release: {len(events)} event(s) (first: {events[0].port}, {events[0].cause} at "
+                f"{events[0].time_s:.2f} s)"] if events else []
+
+    def report(self) -> None:
+        for e in self.side.state.events:
+            print(f"  {e.time_s:.2f} s  {e.port} ({e.signal}): {e.cause}")
+        if self.side.state.events:
+            print("run INVALID: the ECU FMU's commands were released (docs/fmi.md)")
+
+
+def ecu_fmu_side(args, ps) -> EcuFmu | None:
+    """``--ecu-fmu`` of a command: the FMU, its binding and the side that steps it, checked before
+    the work; None without the option."""
+    from hdhils import provenance
+    from hdhils.fmi.ecu import FmuEcu, fmu_description, fmu_identity, load_binding
+
+    if args.ecu_fmu is None:
+        for option, value in (("--ecu-binding", args.ecu_binding), ("--frame-ms", args.frame_ms)):
+            if value is not None:
+                raise HdhilsError(f"{option}: goes with --ecu-fmu")
+        return None
+    frame_ms = 10.0 if args.frame_ms is None else args.frame_ms
+    if getattr(args, "fitted_constants", None):
+        raise HdhilsError("--fitted-constants: the reference ECU's constants; --ecu-fmu replaces that ECU")
+    frame_s = frame_ms / 1000.0
+    if abs(frame_s / 0.0005 - round(frame_s / 0.0005)) > 1e-6:
+        raise HdhilsError(f"--frame-ms: expected a whole number of 0.5 ms steps, found {frame_ms:g}")
+    path = Path(args.ecu_fmu)
+    md = fmu_description(path)
+    interface = load_binding(Path(args.ecu_binding) if args.ecu_binding else None, ps.model, md, path)
+    side = FmuEcu(path, interface, md, frame_s=frame_s)
+    binding = provenance.file_sha256(args.ecu_binding) if args.ecu_binding else "default"
+    return EcuFmu(side, provenance.ecu("fmu", **fmu_identity(path, md), binding=interface.source,
+                                       binding_sha256=binding, frame_ms=frame_ms))
+
+
+def cmd_export_fmu(args) -> int:
+    from hdhils.fileio import check_outputs, write_files_atomically
+    from hdhils.fmi.export import export_ecu_fmu
+    from hdhils.params import load
+
+    out = Path(args.output)
+    if out.suffix.lower() != ".fmu":
+        raise HdhilsError(f"{out}: expected an .fmu output file")
+    check_outputs([out])
+    ps = load(args.vehicle)
+    frame_s = args.frame_ms / 1000.0
+    write_files_atomically({out: export_ecu_fmu(ps, out, frame_s)})
+    print(f"wrote {out}: the {ps.model} reference ECU model of {ps.source} as an FMI 2.0 co-simulation FMU, stepping "
+          f"every {args.frame_ms:g} ms (run it with: hdhils simulate {ps.model} --cycle je05 --ecu-fmu {out} "
+          "-o run.csv)")
+    print("note: the FMU runs hdhils's code: the Python that runs it needs hdhils installed", file=sys.stderr)
+    return 0
+
+
+def add_commands(sub) -> None:
+    from hdhils.cli import POSITIVE
+
+    p = sub.add_parser("export-fmu", help="hdhils's reference ECU model as an FMU (FMI 2.0 co-simulation)")
+    p.add_argument("vehicle", help="'parallel', 'series' (embedded) or a parameter file")
+    p.add_argument("--part", choices=["ecu"], default="ecu", help="what to export: the reference ECU model (ecu)")
+    p.add_argument("--frame-ms", type=POSITIVE, default=10.0, help="its communication step [ms] (default 10)")
+    p.add_argument("-o", "--output", required=True, help="the FMU to write (.fmu)")
+    p.set_defaults(func=cmd_export_fmu)

@@ -1,0 +1,41 @@
+"""hdhils's reference ECU model for SILS (Kokujikan No. 281, Ch.1 §7) as an FMI 2.0 co-simulation
+slave, built by ``hdhils export-fmu --part ecu`` with pythonfmu: its inputs are the model's state
+by the ports of the default interface (Table 2 / 3 names and the driver's), its outputs the
+commands, once per communication step, which must be the frame it was built for. The vehicle's
+parameter set and the ports are the FMU's resources; the code is hdhils's, which the Python that
+runs the FMU must have installed (the same version: its resources name it)."""
+import json
+from pathlib import Path
+
+from pythonfmu import Fmi2Causality, Fmi2Slave, Real
+
+
+class HdhilsReferenceEcu(Fmi2Slave):
+    author = "hdhils"
+    description = "hdhils reference ECU model for SILS (Kokujikan No. 281, Ch.1 section 7)"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self._meta = json.loads((Path(self.resources) / "hdhils_ecu.json").read_text(encoding="utf-8"))
+        self._ecu = None
+        for variable in self._meta["inputs"]:  # variable -> port
+            setattr(self, variable, 0.0)
+            self.register_variable(Real(variable, causality=Fmi2Causality.input))
+        for port in self._meta["outputs"]:
+            setattr(self, port, 0.0)
+            self.register_variable(Real(port, causality=Fmi2Causality.output))
+
+    def do_step(self, current_time, step_size):
+        if abs(step_size - self._meta["frame_s"]) > 1e-9:
+            return False  # the ECU's timers advance by the frame it was built for
+        if self._ecu is None:
+            from hdhils.hil.emulator import reference_ecu
+            from hdhils.params import load
+
+            ps = load(str(Path(self.resources) / "vehicle.toml"))
+            self._ecu = reference_ecu(ps, self._meta["frame_s"])
+        inputs = self._meta["inputs"].items()  # variable -> port
+        commands = self._ecu.step({port: float(getattr(self, variable)) for variable, port in inputs})
+        for port in self._meta["outputs"]:
+            setattr(self, port, float(commands[port]))
+        return True

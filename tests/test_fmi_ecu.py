@@ -1,0 +1,123 @@
+"""An ECU as an FMU (hdhils.fmi, docs/fmi.md): hdhils's reference ECU exported with pythonfmu, run
+with FMPy in place of the reference ECU model through the binding, equal to the same ECU outside
+the model at the same frame; FMPy's validation; bad FMUs and bindings; a failing doStep released."""
+import json
+import zipfile
+
+import numpy as np
+import pytest
+
+from hdhils import provenance
+from hdhils.cycles import load_cycle
+from hdhils.errors import HdhilsError
+from hdhils.fmi.ecu import FmuEcu, fmu_description, load_binding
+from hdhils.hil.emulator import reference_ecu
+from hdhils.hil.loop import with_firing
+from hdhils.params import reference
+from hdhils.sim import simulator
+from test_cli import assert_user_error, hdhils
+
+JE05 = load_cycle("je05")
+
+
+@pytest.fixture(scope="module")
+def fmus(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("fmu")
+    out = {}
+    for model in ("parallel", "series"):
+        out[model] = folder / f"{model}_ecu.fmu"
+        r = hdhils("export-fmu", model, "-o", out[model])
+        assert r.returncode == 0, r.stderr
+    return out
+
+
+@pytest.mark.parametrize("model, seconds", [("parallel", 120), ("series", 60)])
+def test_the_ecu_fmu_gives_the_run_of_the_same_ecu_outside_the_model(fmus, model, seconds):
+    """JE05's first seconds: the FMU of the reference ECU against hdhils's plant, and the same ECU
+    stepped outside the model at the same 10 ms frame: the same run (to the bit here: the same code
+    through FMPy's float64 values); no release."""
+    ps = reference(model)
+    keep = JE05.time_s <= seconds
+    t, v = JE05.time_s[keep], JE05.speed_kmh[keep]
+    simulate = simulator(model)
+    md = fmu_description(fmus[model])
+    side = FmuEcu(fmus[model], load_binding(None, model, md, fmus[model]), md, frame_s=0.01)
+    try:
+        via_fmu = simulate(ps, t, v, external_ecu=side, frame_s=0.01)
+    finally:
+        side.close()
+    ecu = reference_ecu(ps, 0.01)
+    native = simulate(ps, t, v, external_ecu=lambda time_s, values: with_firing(ecu.step(values)), frame_s=0.01)
+    assert side.state.events == [] and side.frames == round(seconds / 0.01)
+    speed = "Speed_Out" if model == "parallel" else "Vehicle_Speed"
+    assert np.array_equal(via_fmu.channels[speed], native.channels[speed]) and via_fmu.fuel_l == native.fuel_l
+    assert via_fmu.channels[speed].max() > 20.0  # it drove
+
+
+def test_the_exported_fmu_passes_fmpy_validation(fmus):
+    """The FMU other tools can take: FMPy's own validation finds no problem (pythonfmu 0.7 alone
+    leaves out ModelStructure/InitialUnknowns, which FMPy refuses)."""
+    from fmpy.validation import validate_fmu
+
+    assert validate_fmu(str(fmus["parallel"])) == []
+    md = fmu_description(fmus["parallel"])
+    names = [v.name for v in md.modelVariables]
+    assert len(names) == len(set(names)) and "shift_p_in" in names and "shift_p" in names
+
+
+def test_simulate_with_an_ecu_fmu_names_it_in_the_provenance(fmus, tmp_path):
+    out = tmp_path / "run.csv"
+    cycle = tmp_path / "c.csv"
+    cycle.write_text("time_s,speed_kmh\n" + "".join(f"{s},{min(s, 20) * 1.5}\n" for s in range(31)))
+    r = hdhils("simulate", "parallel", "--cycle", cycle, "--ecu-fmu", fmus["parallel"], "-o", out)
+    assert r.returncode == 0, r.stderr
+    made, why = provenance.read(out)
+    assert made["ecu"]["kind"] == "fmu" and made["ecu"]["modelIdentifier"] == "HdhilsReferenceEcu", why
+    assert made["ecu"]["sha256"] == provenance.file_sha256(fmus["parallel"]) and made["valid"] is True
+    assert made["ecu"]["fmiVersion"] == "2.0" and made["ecu"]["guid"]
+
+
+def test_a_failing_do_step_is_released_and_the_run_invalid(fmus, tmp_path):
+    """The FMU was built for 10 ms: asked for 20 ms steps its doStep fails; every command goes to its
+    safe default from the first frame, the run is written, marked invalid, exit 3."""
+    out = tmp_path / "run.csv"
+    cycle = tmp_path / "c.csv"
+    cycle.write_text("time_s,speed_kmh\n0,0\n5,10\n")
+    r = hdhils("simulate", "parallel", "--cycle", cycle, "--ecu-fmu", fmus["parallel"], "--frame-ms", "20", "-o", out)
+    assert r.returncode == 3 and "FMU doStep failed at 0.000 s" in r.stdout and "run INVALID" in r.stdout, r.stdout
+    made, _ = provenance.read(out)
+    assert made["valid"] is False and "fail release" in made["reasons"][0]
+
+
+def test_bad_fmus_and_bindings_are_one_line_errors(fmus, tmp_path):
+    out = tmp_path / "run.csv"
+    base = ["simulate", "parallel", "--cycle", "je05", "-o", out]
+    assert_user_error(hdhils(*base, "--ecu-fmu", tmp_path / "none.fmu"), "none.fmu: cannot read")
+    text = tmp_path / "text.fmu"
+    text.write_text("not a zip")
+    assert_user_error(hdhils(*base, "--ecu-fmu", text), "text.fmu: expected an FMU (FMI 2.0 co-simulation)")
+    binding = tmp_path / "b.toml"
+    binding.write_text('model = "parallel"\n[[from_ecu]]\nport = "ACCkaido"\nvariable = "Throttle"\n')
+    assert_user_error(hdhils(*base, "--ecu-fmu", fmus["parallel"], "--ecu-binding", binding),
+                      "b.toml: from_ecu[0]: signal 'Throttle' is not in the FMU parallel_ecu.fmu's Real inputs and "
+                      "outputs")
+    binding.write_text('model = "parallel"\n[[from_ecu]]\nport = "ACCkaido"\nvariable = "Speed_Out"\n')
+    assert_user_error(hdhils(*base, "--ecu-fmu", fmus["parallel"], "--ecu-binding", binding),
+                      "signal 'Speed_Out' is one of the FMU", "not among its fmu outputs")
+    binding.write_text('model = "parallel"\n[[from_ecu]]\nport = "ACCkaido"\nvariable = "ACCkaido"\n')
+    assert_user_error(hdhils(*base, "--ecu-fmu", fmus["parallel"], "--ecu-binding", binding),
+                      "from_ecu: no binding for")
+    binding.write_text('model = "series"\n')
+    assert_user_error(hdhils(*base, "--ecu-fmu", fmus["parallel"], "--ecu-binding", binding),
+                      "model: expected 'parallel' (the vehicle's), found 'series'")
+    assert_user_error(hdhils(*base, "--ecu-binding", binding), "--ecu-binding: goes with --ecu-fmu")
+    assert_user_error(hdhils(*base, "--frame-ms", "20"), "--frame-ms: goes with --ecu-fmu")
+    assert_user_error(hdhils(*base, "--ecu-fmu", fmus["parallel"], "--frame-ms", "0.7"),
+                      "--frame-ms: expected a whole number of 0.5 ms steps")
+    assert_user_error(hdhils("export-fmu", "parallel", "-o", tmp_path / "x.zip"), "expected an .fmu output file")
+    assert not out.exists()
+    with zipfile.ZipFile(fmus["parallel"]) as z:  # the FMU carries the set it was made for
+        meta = json.loads(z.read("resources/hdhils_ecu.json"))
+    assert meta["parameters_sha256"] == reference("parallel").sha256() and meta["frame_s"] == 0.01
+    with pytest.raises(HdhilsError, match="expected an FMU"):
+        fmu_description(text)
