@@ -121,3 +121,46 @@ def test_bad_fmus_and_bindings_are_one_line_errors(fmus, tmp_path):
     assert meta["parameters_sha256"] == reference("parallel").sha256() and meta["frame_s"] == 0.01
     with pytest.raises(HdhilsError, match="expected an FMU"):
         fmu_description(text)
+
+
+def test_the_operation_check_runs_with_an_ecu_fmu(fmus, tmp_path):
+    """check --mode sils --ecu-fmu: the model run by the ECU FMU on Attached Sheet 3's speed, checked
+    against Table 1, the FMU named in the JSON's provenance; such a check is not taken as the
+    reference ECU model's (Ch.1 §8) in this version; --ecu-fmu goes with --mode sils only."""
+    from hdhils.procedures import prerequisites
+
+    out = tmp_path / "check.json"
+    r = hdhils("check", "parallel", "--mode", "sils", "--ecu-fmu", fmus["parallel"], "--json", out)
+    assert r.returncode == 3 and "overall: FAIL" in r.stdout, r.stderr
+    doc = json.loads(out.read_text())
+    assert doc["provenance"]["ecu"]["kind"] == "fmu" and len(doc["items"]) == 8
+    shown = prerequisites.operation_check("parallel", out)
+    assert shown.status == "not shown" and "not the reference ECU model for SILS" in shown.evidence
+    assert_user_error(hdhils("check", "parallel", "--mode", "replay", "--ecu-fmu", fmus["parallel"]),
+                      "--ecu-fmu: goes with --mode sils")
+    assert_user_error(hdhils("check", "parallel", "--mode", "sils", "--ecu-fmu", fmus["parallel"], "--shifts",
+                             "matched"), "--shifts: the reference ECU model's configuration")
+
+
+def test_fmu_info_lists_the_variables_and_writes_a_binding_to_fill_in(fmus, tmp_path):
+    """fmu-info: the FMU's identity and variables; --binding-template: every port, bound by name
+    where the FMU has the variable (all of them for hdhils's own), the rest UNBOUND; the template
+    as given gives the default binding's run."""
+    r = hdhils("fmu-info", fmus["parallel"])
+    assert r.returncode == 0 and "modelIdentifier HdhilsReferenceEcu" in r.stdout
+    assert any(line.split()[:3] == ["shift_p_in", "input", "Real"] for line in r.stdout.splitlines())
+    template = hdhils("fmu-info", fmus["parallel"], "--binding-template", "parallel").stdout
+    assert "UNBOUND" not in template.split("\n", 1)[1] and 'variable = "shift_p_in"' in template
+    series = hdhils("fmu-info", fmus["parallel"], "--binding-template", "series").stdout
+    assert 'port = "ECU_Tq_ref_In"\nvariable = "UNBOUND"' in series  # the parallel ECU has no series commands
+    binding = tmp_path / "bind.toml"
+    binding.write_text(template)
+    cycle = tmp_path / "c.csv"
+    cycle.write_text("time_s,speed_kmh\n" + "".join(f"{s},{min(s, 20) * 1.5}\n" for s in range(31)))
+    runs = []
+    for extra in ((), ("--ecu-binding", binding)):
+        out = tmp_path / f"run{len(runs)}.csv"
+        assert hdhils("simulate", "parallel", "--cycle", cycle, "--ecu-fmu", fmus["parallel"], *extra,
+                      "-o", out).returncode == 0
+        runs.append(out.read_text())
+    assert runs[0] == runs[1]

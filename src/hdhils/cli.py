@@ -178,6 +178,11 @@ def cmd_check(args) -> int:
     from hdhils.params import reference
 
     check_outputs([args.csv, args.json])
+    if args.mode != "sils":
+        for option, value in (("--ecu-fmu", args.ecu_fmu), ("--ecu-binding", args.ecu_binding),
+                              ("--frame-ms", args.frame_ms)):
+            if value is not None:
+                raise HdhilsError(f"{option}: goes with --mode sils (the check of a model run by that ECU)")
     inputs = ()
     made = dict(model=provenance.model_identity(args.model), ecu=provenance.ecu("reference"), ps=reference(args.model))
     if args.results is not None:
@@ -192,12 +197,31 @@ def cmd_check(args) -> int:
         inputs = replay.INPUT_ITEMS[args.model]
         made["ecu"] = provenance.ecu("replay")
     else:
+        from hdhils.fmi.cli import ecu_fmu_side
         from hdhils.procedures import sils
 
         constants = _constants(args, reference(args.model))
-        with Progress().stage(f"running the {args.model} model with its reference ECU and the driver (SILS)"):
-            time_s, channels = (sils.run_parallel_sils(matched_shifts=args.shifts == "matched", ecu_constants=constants)
-                                if args.model == "parallel" else sils.run_series_sils(ecu_constants=constants))
+        fmu = ecu_fmu_side(args, reference(args.model))
+        options = {}
+        if fmu is not None:
+            if args.shifts is not None:
+                raise HdhilsError("--shifts: the reference ECU model's configuration; --ecu-fmu replaces that ECU")
+            options.update(external_ecu=fmu.side, frame_s=fmu.side.frame_s)
+            made["ecu"] = fmu.ecu
+        ecu = "the ECU FMU" if fmu is not None else "its reference ECU"
+        try:
+            with Progress().stage(f"running the {args.model} model with {ecu} and the driver (SILS)"):
+                time_s, channels = (sils.run_parallel_sils(matched_shifts=args.shifts == "matched",
+                                                           ecu_constants=constants, **options)
+                                    if args.model == "parallel" else
+                                    sils.run_series_sils(ecu_constants=constants, **options))
+        finally:
+            if fmu is not None:
+                fmu.side.close()
+        if fmu is not None and fmu.reasons():
+            fmu.report()
+            raise HdhilsError(f"--ecu-fmu {args.ecu_fmu}: the FMU's commands were released ({fmu.reasons()[0]}); "
+                              "the check is not made on a run with fail release")
     check = oc.check_results(args.model, time_s, channels, include_initial_row=args.include_initial_row,
                              inputs=inputs)
     files = {}
@@ -206,7 +230,8 @@ def cmd_check(args) -> int:
     if args.json:
         ps = made.pop("ps", None)
         prov = provenance.record("operation-check", command=args.command_line, ps=ps,
-                                 inputs=input_files(args.results, args.fitted_constants), valid=check.passed,
+                                 inputs=input_files(args.results, args.fitted_constants, args.ecu_fmu,
+                                                    args.ecu_binding), valid=check.passed,
                                  reasons=[] if check.passed else ["a Table 1 item not met"], **made)
         files[Path(args.json)] = json.dumps(provenance.with_json(check.to_json(), prov), indent=1) + "\n"
     write_files_atomically(files)
@@ -763,11 +788,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", help="write slope, intercept, r2 and verdicts per item")
     p.add_argument("--include-initial-row", action="store_true",
                    help="keep the sheet's all-zero t = 0 row in the comparison")
-    p.add_argument("--shifts", choices=["sheet", "matched"], default="sheet",
+    p.add_argument("--shifts", choices=["sheet", "matched"],
                    help="parallel --mode sils: the reference ECU's clutch after a shift as Attached Sheet 3 shows "
                         "(sheet, the default) or as in the procedures' runs (matched: the configuration behind the "
                         "fuel-economy figures)")
     p.add_argument(*CONSTANTS_OPTION[0], **CONSTANTS_OPTION[1])
+    from hdhils.fmi.cli import add_ecu_fmu_options
+
+    add_ecu_fmu_options(p)
     p.set_defaults(func=cmd_check)
 
     p = sub.add_parser("simulate", help="run a model over a speed trace with the reference ECU and the driver "

@@ -84,8 +84,57 @@ def cmd_export_fmu(args) -> int:
     return 0
 
 
+def cmd_fmu_info(args) -> int:
+    """An FMU's variables, or a binding file for it that lists every port of the model."""
+    from hdhils.fmi.ecu import fmu_description
+
+    path = Path(args.fmu)
+    md = fmu_description(path)
+    if args.binding_template:
+        print(binding_template(args.binding_template, md, path.name), end="")
+        return 0
+    print(f"{path}: FMI {md.fmiVersion} co-simulation, modelIdentifier {md.coSimulation.modelIdentifier}, "
+          f"GUID {md.guid}")
+    for v in md.modelVariables:
+        unit = getattr(v, "unit", None) or (v.declaredType.unit if getattr(v, "declaredType", None) else "")
+        print(f"  {v.name:<28} {v.causality:<12} {v.type:<8} {unit or '-'}")
+    return 0
+
+
+def binding_template(model: str, md, fmu_name: str) -> str:
+    """A binding TOML (docs/fmi.md) for an ECU FMU: every port the model sends an ECU (to_ecu) and
+    every frame command it takes (from_ecu), each bound to the FMU variable of its name where there
+    is one of the right direction, else marked UNBOUND (to fill in: an unbound command is refused)."""
+    from hdhils.fmi.export import INPUT_SUFFIX
+    from hdhils.hil.interface import default_interface
+
+    inputs = {v.name for v in md.modelVariables if v.causality == "input"}
+    outputs = {v.name for v in md.modelVariables if v.causality == "output"}
+    default = default_interface(model)
+    lines = [f"# the binding of {fmu_name} to the {model} model's ports (hdhils fmu-info --binding-template "
+             f"{model}; docs/fmi.md): name the FMU variable of each UNBOUND entry, or delete a to_ecu entry the "
+             "ECU does not read (every from_ecu command must be bound)", f'model = "{model}"', ""]
+    for b in default.to_ecu:
+        variable = next((n for n in (b.port, b.port + INPUT_SUFFIX) if n in inputs), None)
+        lines += ["[[to_ecu]]", f'port = "{b.port}"',
+                  f'variable = "{variable}"' if variable else f'variable = "UNBOUND"  # no FMU input of this name', ""]
+    for b in default.from_ecu:
+        variable = b.port if b.port in outputs else None
+        default_value = f'"{b.default}"' if isinstance(b.default, str) else f"{b.default:g}"
+        lines += ["[[from_ecu]]", f'port = "{b.port}"',
+                  f'variable = "{variable}"' if variable else f'variable = "UNBOUND"  # no FMU output of this name',
+                  f"min = {b.minimum:g}", f"max = {b.maximum:g}", f"default = {default_value}", ""]
+    return "\n".join(lines)
+
+
 def add_commands(sub) -> None:
     from hdhils.cli import POSITIVE
+
+    p = sub.add_parser("fmu-info", help="an FMU's variables, or a binding file to fill in for it")
+    p.add_argument("fmu", help="the FMU (.fmu)")
+    p.add_argument("--binding-template", choices=["parallel", "series"], metavar="MODEL",
+                   help="print a binding of the FMU to MODEL's ports (parallel or series), unbound ones marked")
+    p.set_defaults(func=cmd_fmu_info)
 
     p = sub.add_parser("export-fmu", help="hdhils's reference ECU model as an FMU (FMI 2.0 co-simulation)")
     p.add_argument("vehicle", help="'parallel', 'series' (embedded) or a parameter file")
