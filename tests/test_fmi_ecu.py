@@ -115,6 +115,12 @@ def test_bad_fmus_and_bindings_are_one_line_errors(fmus, tmp_path):
     assert_user_error(hdhils(*base, "--ecu-fmu", fmus["parallel"], "--frame-ms", "0.7"),
                       "--frame-ms: expected a whole number of 0.5 ms steps")
     assert_user_error(hdhils("export-fmu", "parallel", "-o", tmp_path / "x.zip"), "expected an .fmu output file")
+    # the procedures check the FMU before their runs
+    assert_user_error(hdhils("fuel-economy", "--ecu-fmu", text, "--json", tmp_path / "fe.json"), "expected an FMU")
+    assert_user_error(hdhils("emission-cycle", "--ecu-fmu", tmp_path / "none.fmu", "-o", tmp_path / "c.csv"),
+                      "none.fmu: cannot read")
+    assert_user_error(hdhils("fuel-economy", "--ecu-fmu", fmus["parallel"], "--fitted-constants", binding),
+                      "--fitted-constants: the reference ECU's constants; --ecu-fmu replaces that ECU")
     assert not out.exists()
     with zipfile.ZipFile(fmus["parallel"]) as z:  # the FMU carries the set it was made for
         meta = json.loads(z.read("resources/hdhils_ecu.json"))
@@ -164,3 +170,32 @@ def test_fmu_info_lists_the_variables_and_writes_a_binding_to_fill_in(fmus, tmp_
                       "-o", out).returncode == 0
         runs.append(out.read_text())
     assert runs[0] == runs[1]
+
+
+def test_a_procedures_runs_each_start_a_fresh_fmu(fmus):
+    """fuel-economy / emission-cycle --ecu-fmu: the procedure's simulate runs the FMU, a new instance
+    per run (each SOC-search iteration starts the ECU anew): a running mode of JE05's first 120 s
+    gives the figures of the same ECU outside the model; an FMU whose doStep fails (asked for 20 ms
+    steps) leaves every run released, and the mode is not valid, its events counted."""
+    from hdhils.cycles.cycle import Cycle
+    from hdhils.fmi.ecu import FmuSimulate
+    from hdhils.procedures.fuel_economy import Mode, run_mode
+
+    ps = reference("parallel")
+    keep = JE05.time_s <= 120
+    mode = Mode("city", Cycle("je05-120", JE05.time_s[keep], JE05.speed_kmh[keep], np.zeros(keep.sum()), "test"),
+                False)
+    kw = dict(nominal_v=282.5, density_kg_l=0.835, lower_heating_value_j_kg=43e6)
+    base = simulator("parallel")
+
+    def native(ps_, t, v, **options):
+        ecu = reference_ecu(ps_, 0.01)
+        return base(ps_, t, v, external_ecu=lambda time_s, values: with_firing(ecu.step(values)), frame_s=0.01,
+                    **options)
+
+    via_fmu = run_mode(ps, mode, "AMT", simulate=FmuSimulate(base, fmus["parallel"], None, "parallel", 0.01), **kw)
+    same = run_mode(ps, mode, "AMT", simulate=native, **kw)
+    assert [vars(i) for i in via_fmu.iterations] == [vars(i) for i in same.iterations]
+    assert via_fmu.km_per_l == same.km_per_l and via_fmu.released == 0
+    failing = run_mode(ps, mode, "AMT", simulate=FmuSimulate(base, fmus["parallel"], None, "parallel", 0.02), **kw)
+    assert failing.released > 0 and all(i.released > 0 for i in failing.iterations) and not failing.valid

@@ -460,33 +460,39 @@ def cmd_fuel_economy(args) -> int:
         raise HdhilsError(f"{args.vehicle}: give the vehicle's fuel-economy category with --category (T1..T11, "
                           "TT1, TT2, BR1..BR5, B1..B7; Ch.3 Attached Sheet 1)")
     spec = category_spec(category, intercity_ratio_pct=args.intercity_ratio, width_m=args.width_m)
+    from hdhils.fmi.cli import procedure_ecu, released_warnings
+
+    ecu, ecu_record = procedure_ecu(args, ps)
     show, clear = _soc_search_progress()
     try:
         result = fuel_economy(ps, spec, transmission, intercity_file=args.intercity,
                               nominal_v=args.nominal_voltage, density_kg_l=args.density,
                               lower_heating_value_j_kg=args.lhv * 1e6, progress=show, jobs=args.jobs,
                               shift_schedule=args.shift_schedule, operation_check_file=args.operation_check,
-                              verification_file=args.verification, ecu_constants=_constants(args, ps))
+                              verification_file=args.verification, ecu_constants=_constants(args, ps), ecu=ecu)
     finally:
         clear()
-    inputs = (args.intercity, args.shift_schedule, args.operation_check, args.verification, args.fitted_constants)
+    result.warnings += released_warnings(result)
+    inputs = (args.intercity, args.shift_schedule, args.operation_check, args.verification, args.fitted_constants,
+              args.ecu_fmu, args.ecu_binding)
     prov = procedure_provenance(args, "fuel-economy", result, ps, vehicle_inputs(args.vehicle, inputs),
-                                result.criteria_met)
+                                result.criteria_met, ecu_record=ecu_record)
     return finish_procedure(args, result, table_text(result), {},
                             lambda: build_report(result, ps, vehicle_inputs(args.vehicle, inputs),
                                                  vehicle_name(args.vehicle)), prov=prov)
 
 
 def procedure_provenance(args, artefact: str, result, ps, inputs, criteria_met: bool, ecu_kind: str = "reference",
-                         upstream: dict | None = None) -> dict:
+                         upstream: dict | None = None, ecu_record: dict | None = None) -> dict:
     """The provenance of a procedure's result: valid when it passed (``result.passed``: its criteria
-    and every prerequisite), the reasons naming what did not hold."""
+    and every prerequisite), the reasons naming what did not hold; the ECU ``ecu_record`` (an ECU
+    FMU's) or of ``ecu_kind``."""
     from hdhils import provenance
 
     reasons = ([] if criteria_met else ["the procedure's own criteria not met"]) + \
         [f"{p.short} {p.status}: {p.evidence}" for p in result.prerequisites if not p.passed]
     return provenance.record(artefact, command=args.command_line, model=provenance.model_identity(ps.model),
-                             ecu=provenance.ecu(ecu_kind), ps=ps, inputs=inputs, valid=result.passed,
+                             ecu=ecu_record or provenance.ecu(ecu_kind), ps=ps, inputs=inputs, valid=result.passed,
                              reasons=reasons, upstream=upstream, criteria_met=bool(criteria_met))
 
 
@@ -861,6 +867,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--verification", metavar="VERIFY.json",
                    help="the JSON of 'hdhils verify' for this vehicle's HILS, to show the prerequisite of Ch.3 §3-2")
     p.add_argument("--jobs", type=COUNT, help="processes for the running modes (default: the machine's cores)")
+    from hdhils.fmi.cli import add_ecu_fmu_options
+
+    add_ecu_fmu_options(p)
     p.add_argument("--json", metavar="OUT.json", help="write the results as JSON")
     p.add_argument("--report", metavar="DIR", help="write an HTML report with plots and a manifest")
     p.set_defaults(func=cmd_fuel_economy)

@@ -28,9 +28,12 @@ def cmd_emission_cycle(args) -> int:
     check_outputs([out, args.json], [args.report])
     ps = load(args.vehicle)
     _check_ecu(ps, args.ecu)
+    from hdhils.fmi.cli import procedure_ecu, released_warnings
+
+    ecu, ecu_record = procedure_ecu(args, ps)
     progress = Progress()
     try:
-        result = emission_cycle(ps, args.transmission or default_transmission(ps.model),
+        result = emission_cycle(ps, args.transmission or default_transmission(ps.model), ecu=ecu,
                                 shift_schedule=args.shift_schedule, hold_shifts=args.hold_shifts,
                                 nominal_v=args.nominal_voltage, operation_check_file=args.operation_check,
                                 jobs=args.jobs, verification_file=args.verification,
@@ -39,10 +42,11 @@ def cmd_emission_cycle(args) -> int:
                                                                         f"JE05 run {run + 1} {f * 100:3.0f} %"))
     finally:
         progress.clear()
+    result.warnings += released_warnings(result)
     c = result.cycle
     inputs = vehicle_inputs(args.vehicle, (args.shift_schedule, args.operation_check, args.verification,
-                                           args.fitted_constants))
-    prov = procedure_provenance(args, "emission-cycle", result, ps, inputs, result.valid)
+                                           args.fitted_constants, args.ecu_fmu, args.ecu_binding))
+    prov = procedure_provenance(args, "emission-cycle", result, ps, inputs, result.valid, ecu_record=ecu_record)
     files = provenance.columns_files(out, c.time_s, c.columns, prov)
     return finish_procedure(args, result, cycle_text(result, out), files,
                             lambda: cycle_report(result, inputs, vehicle_name(args.vehicle)), prov=prov)
@@ -134,6 +138,9 @@ def add_commands(sub) -> None:
     p.add_argument("--json", metavar="OUT.json", help="write the results as JSON")
     p.add_argument("--report", metavar="DIR", help="write an HTML report with plots and a manifest")
     p.add_argument("-o", "--output", required=True, help="the cycle file: .csv (or .mf4, .parquet)")
+    from hdhils.fmi.cli import add_ecu_fmu_options
+
+    add_ecu_fmu_options(p)
     p.set_defaults(func=cmd_emission_cycle)
 
     p = sub.add_parser("emission-validate", help="validate an engine-bench run against the measurement cycle "

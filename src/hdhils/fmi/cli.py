@@ -65,6 +65,30 @@ def ecu_fmu_side(args, ps) -> EcuFmu | None:
                                        binding_sha256=binding, frame_ms=frame_ms))
 
 
+def procedure_ecu(args, ps):
+    """``--ecu-fmu`` of a procedure (fuel-economy, emission-cycle): ``(ecu, record)``, the function
+    that makes the procedure's ``simulate`` run the FMU (a fresh instance per run,
+    :class:`hdhils.fmi.ecu.FmuSimulate`) and the provenance's ECU record; the FMU and its binding
+    checked now, before the work. ``(None, None)`` without the option."""
+    from hdhils.fmi.ecu import FmuSimulate
+
+    checked = ecu_fmu_side(args, ps)
+    if checked is None:
+        return None, None
+    checked.side.close()  # the FMU and its binding load: each run makes its own instance
+    path, binding, frame_s = Path(args.ecu_fmu), Path(args.ecu_binding) if args.ecu_binding else None, \
+        checked.side.frame_s
+    return (lambda simulate: FmuSimulate(simulate, path, binding, ps.model, frame_s)), checked.ecu
+
+
+def released_warnings(result) -> list[str]:
+    """The procedure's runs whose ECU FMU commands were released, one line per mode or cycle."""
+    modes = getattr(result, "modes", None) or {"JE05": result}
+    return [f"{name}: the ECU FMU's commands were released in {sum(i.released > 0 for i in m.iterations)} of "
+            f"{len(m.iterations)} run(s) ({m.released} event(s)): not valid (docs/fmi.md)"
+            for name, m in modes.items() if m.released]
+
+
 def cmd_export_fmu(args) -> int:
     from hdhils.fileio import check_outputs, write_files_atomically
     from hdhils.fmi.export import export_ecu_fmu

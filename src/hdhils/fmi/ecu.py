@@ -146,3 +146,25 @@ class FmuEcu:
                 pass
             self.fmu = None
         shutil.rmtree(self.unzipped, ignore_errors=True)
+
+
+class FmuSimulate:
+    """A model's ``simulate`` with an ECU FMU: every run a fresh instance of the FMU (each run a
+    procedure makes, each SOC-search iteration, starts the ECU anew, as a rig restarts it), the run
+    returned with the released commands' events (``Run.ecu_events``). Holds only paths and numbers,
+    so that the procedures' worker processes can each make their instances."""
+
+    def __init__(self, simulate, path, binding, model: str, frame_s: float):
+        self.simulate, self.path, self.binding, self.model, self.frame_s = simulate, Path(path), binding, model, frame_s
+
+    def __call__(self, ps, time_s, speed_kmh, **options):
+        import dataclasses
+
+        md = fmu_description(self.path)
+        side = FmuEcu(self.path, load_binding(self.binding, self.model, md, self.path), md, frame_s=self.frame_s,
+                      start_s=float(time_s[0]))
+        try:
+            run = self.simulate(ps, time_s, speed_kmh, external_ecu=side, frame_s=self.frame_s, **options)
+        finally:
+            side.close()
+        return dataclasses.replace(run, ecu_events=tuple(side.state.events))

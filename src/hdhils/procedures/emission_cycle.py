@@ -153,6 +153,7 @@ class Iteration:
     initial_soc_pct: float
     delta_ah: float
     dE_over_W: float  # NaN: the engine did no positive work
+    released: int = 0  # an ECU outside the model: its commands' fail-release events in this run
 
 
 @dataclass
@@ -180,9 +181,15 @@ class EmissionCycleResult:
     fitted_given: list = field(default_factory=list)
 
     @property
+    def released(self) -> int:
+        """Fail-release events of an ECU outside the model over every SOC-search run."""
+        return sum(i.released for i in self.iterations)
+
+    @property
     def valid(self) -> bool:
-        """The procedure's own criteria: the speed trace (§8-1-3) and the electricity balance (§8-1-4)."""
-        return bool(self.balanced and self.trace.passed)
+        """The procedure's own criteria: the speed trace (§8-1-3) and the electricity balance (§8-1-4),
+        and no run whose ECU's commands were released."""
+        return bool(self.balanced and self.trace.passed and self.released == 0)
 
     @property
     def passed(self) -> bool:
@@ -208,6 +215,7 @@ class EmissionCycleResult:
                 "max_torque_nm": self.max_torque_nm, "max_power_kw": self.max_power_kw,
                 "n": int(c.time_s.size), "duration_s": float(c.time_s[-1] - c.time_s[0]),
                 "flags": {k: int(np.sum(c.columns[k] > 0.5)) for k in FLAGS}, "hold_shifts": self.hold_shifts,
+                "ecu_fail_release_events": self.released,
                 "valid": self.valid, "pass": self.passed, "valid_for_approval": self.passed,
                 "prerequisites": [p.to_json() for p in self.prerequisites], "stand_ins": self.stand_ins,
                 "provisional": bool(self.stand_ins), "warnings": self.warnings,
@@ -221,14 +229,15 @@ SYSTEM_SHAFT = {"parallel": "transmission input shaft: clutch torque x input spe
 def emission_cycle(ps, transmission: str, *, shift_schedule=None, hold_shifts: bool = False,
                    nominal_v: float | None = None, operation_check_file=None, progress=None,
                    strategy=None, jobs: int = 1, verification_file=None,
-                   ecu_constants=None) -> EmissionCycleResult:
+                   ecu_constants=None, ecu=None) -> EmissionCycleResult:
     """Ch.4 §8 for one vehicle (``transmission`` "none" for a series one). Gear positions as in
     Ch.3 (Ch.1 §11): ``shift_schedule`` a file, else for MT and AT ``strategy(ps, cycle)``
     (:func:`hdhils.procedures.gears.full_load_schedule`), else (AMT) the ECU shifts.
     ``progress(run, fraction)`` after every chunk of every SOC-search run. With ``jobs`` > 1 the
     operation check of hdhils's own model (no ``operation_check_file``) runs in a forked process
     beside the JE05 runs; the results are the same. ``ecu_constants``: the reference ECU's constants
-    in place of its defaults, for the runs and the own model's check (:mod:`hdhils.control.ecu_constants`)."""
+    in place of its defaults, for the runs and the own model's check (:mod:`hdhils.control.ecu_constants`).
+    ``ecu``: an ECU outside the model, as for :func:`hdhils.procedures.fuel_economy.fuel_economy`."""
     from hdhils.params.plausibility import conversion_warnings
     from hdhils.procedures import gears, prerequisites
     from hdhils.sim import simulator
@@ -249,6 +258,8 @@ def emission_cycle(ps, transmission: str, *, shift_schedule=None, hold_shifts: b
     simulate = simulator(ps.model)
     if ecu_constants:
         simulate = functools.partial(simulate, ecu_constants=ecu_constants)
+    if ecu is not None:
+        simulate = ecu(simulate)
     # a results file is read (and refused) before the work; the own model's check may run beside it
     check = _beside(jobs if operation_check_file is None else 1, ps, prerequisites.operation_check, ps.model,
                     operation_check_file, "Ch.4 §8-1-1", ecu_constants)
@@ -263,7 +274,7 @@ def emission_cycle(ps, transmission: str, *, shift_schedule=None, hold_shifts: b
         cycle = cycle_from_run(ps, run, je05.time_s, hold_shifts, ecu_constants)
         w = cycle.w_eng_ref_kwh
         ratio = run.delta_ah * nominal / 1000.0 / w if w > 0.0 else math.copysign(1.0, run.delta_ah)
-        iterations.append(Iteration(soc, run.delta_ah, ratio if w > 0.0 else math.nan))
+        iterations.append(Iteration(soc, run.delta_ah, ratio if w > 0.0 else math.nan, len(run.ecu_events)))
         runs[soc] = (run, cycle)
         return ratio
 

@@ -171,6 +171,7 @@ class Iteration:
     initial_soc_pct: float
     delta_ah: float
     dE_over_C: float
+    released: int = 0  # an ECU outside the model: its commands' fail-release events in this run
 
 
 @dataclass
@@ -192,11 +193,17 @@ class ModeResult:
     exempt_s: float = 0.0  # time below the band with the accelerator fully depressed (§3-3: not counted)
 
     @property
+    def released(self) -> int:
+        """Fail-release events of an ECU outside the model over every run of the mode."""
+        return sum(i.released for i in self.iterations)
+
+    @property
     def valid(self) -> bool:
-        return bool(self.balanced and self.trace.passed)
+        """Balanced, on the trace, and no run whose ECU's commands were released."""
+        return bool(self.balanced and self.trace.passed and self.released == 0)
 
     def to_json(self) -> dict:
-        return {"distance_km": self.distance_km, "fuel_l": self.fuel_l, "km_per_l": self.km_per_l,
+        return {"ecu_fail_release_events": self.released, "distance_km": self.distance_km, "fuel_l": self.fuel_l, "km_per_l": self.km_per_l,
                 "initial_soc_pct": self.initial_soc_pct, "delta_ah": self.delta_ah,
                 "dE_over_C": self.dE_over_C if math.isfinite(self.dE_over_C) else None,  # None: no fuel used
                 "electricity_balance_ok": self.balanced,
@@ -251,7 +258,8 @@ def run_mode(ps, mode: Mode, transmission: str, *, simulate, nominal_v: float, d
                                               lower_heating_value_j_kg)
         else:  # no fuel (a series engine that never started): the search goes on the sign alone, and dE/C
             ratio = math.copysign(1.0, run.delta_ah)  # is recorded as infinite, shown "no fuel" (no stand-in number)
-        iterations.append(Iteration(soc, run.delta_ah, ratio if fuel.fuel_l > 0.0 else math.copysign(math.inf, ratio)))
+        iterations.append(Iteration(soc, run.delta_ah, ratio if fuel.fuel_l > 0.0 else math.copysign(math.inf, ratio),
+                                    len(run.ecu_events)))
         runs[soc] = (run, fuel)
         return ratio
 
@@ -325,7 +333,8 @@ def fuel_economy(ps, spec: CategorySpec, transmission: str, *, intercity_file=No
                  density_kg_l: float = DIESEL_DENSITY_KG_L,
                  lower_heating_value_j_kg: float = DIESEL_LOWER_HEATING_VALUE_J_KG, progress=None,
                  jobs: int | None = None, shift_schedule=None, strategy=None,
-                 operation_check_file=None, verification_file=None, ecu_constants=None) -> FuelEconomyResult:
+                 operation_check_file=None, verification_file=None, ecu_constants=None,
+                 ecu=None) -> FuelEconomyResult:
     """The whole procedure of Ch.3 §3 for one vehicle (``transmission`` "none" for a series one).
 
     Gear positions (Ch.1 §11): ``shift_schedule`` a file for the city mode (and the urban segment
@@ -339,7 +348,10 @@ def fuel_economy(ps, spec: CategorySpec, transmission: str, *, intercity_file=No
     ``operation_check_file`` (results ``hdhils check --results`` accepts) or run on hdhils's own
     model; the Chapter 5 verification shown by ``verification_file`` (the JSON of ``hdhils verify``).
     ``ecu_constants``: the reference ECU's constants in place of its defaults, for the runs and the
-    own model's operation check alike (:mod:`hdhils.control.ecu_constants`)."""
+    own model's operation check alike (:mod:`hdhils.control.ecu_constants`). ``ecu``: an ECU outside
+    the model, a function of the model's ``simulate`` giving the ``simulate`` of the runs
+    (:class:`hdhils.fmi.ecu.FmuSimulate`); a mode any of whose runs had its commands released is
+    not valid."""
     from hdhils.procedures import gears, prerequisites
     from hdhils.sim import simulator
 
@@ -349,6 +361,8 @@ def fuel_economy(ps, spec: CategorySpec, transmission: str, *, intercity_file=No
     simulate = simulator(ps.model)
     if ecu_constants:
         simulate = functools.partial(simulate, ecu_constants=ecu_constants)
+    if ecu is not None:  # an ECU outside the model (hdhils.fmi.ecu.FmuSimulate): simulate -> its simulate
+        simulate = ecu(simulate)
     vehicle, notes = apply_category(ps, spec, transmission)
     nominal = nominal_voltage_v(vehicle) if nominal_v is None else float(nominal_v)
     settings = dict(simulate=simulate, nominal_v=nominal, density_kg_l=density_kg_l,

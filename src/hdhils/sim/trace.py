@@ -20,6 +20,7 @@ class Run:
     fuel_l: float
     delta_ah: float
     storage_limited_s: float = 0.0
+    ecu_events: tuple = ()  # an ECU outside the model: its commands' fail-release events (hdhils.fmi.ecu)
 
 
 @dataclass(frozen=True)
