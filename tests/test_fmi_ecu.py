@@ -66,11 +66,14 @@ def test_the_exported_fmu_passes_fmpy_validation(fmus):
 
 
 def test_simulate_with_an_ecu_fmu_names_it_in_the_provenance(fmus, tmp_path):
+    """The run's provenance names the FMU; the process ends cleanly every time (unloading the
+    pythonfmu FMU's library aborted it at exit in 2 of 10 runs: it is left loaded now)."""
     out = tmp_path / "run.csv"
     cycle = tmp_path / "c.csv"
     cycle.write_text("time_s,speed_kmh\n" + "".join(f"{s},{min(s, 20) * 1.5}\n" for s in range(31)))
-    r = hdhils("simulate", "parallel", "--cycle", cycle, "--ecu-fmu", fmus["parallel"], "-o", out)
-    assert r.returncode == 0, r.stderr
+    for _ in range(5):
+        r = hdhils("simulate", "parallel", "--cycle", cycle, "--ecu-fmu", fmus["parallel"], "-o", out)
+        assert r.returncode == 0, r.stderr
     made, why = provenance.read(out)
     assert made["ecu"]["kind"] == "fmu" and made["ecu"]["modelIdentifier"] == "HdhilsReferenceEcu", why
     assert made["ecu"]["sha256"] == provenance.file_sha256(fmus["parallel"]) and made["valid"] is True

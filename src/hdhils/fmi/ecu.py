@@ -141,7 +141,10 @@ class FmuEcu:
         if getattr(self, "fmu", None) is not None:
             try:
                 self.fmu.terminate()
-                self.fmu.freeInstance()
+                # the instance freed, its shared library left loaded (FMPy's freeInstance also unloads
+                # it): a pythonfmu FMU's library runs inside this interpreter, and unloading it
+                # aborted the process at its exit in 2 of 10 runs ("corrupted double-linked list")
+                self.fmu.fmi2FreeInstance(self.fmu.component)
             except Exception:  # an FMU that failed may refuse to terminate: its instance goes with the process
                 pass
             self.fmu = None
