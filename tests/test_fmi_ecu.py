@@ -66,8 +66,9 @@ def test_the_exported_fmu_passes_fmpy_validation(fmus):
 
 
 def test_simulate_with_an_ecu_fmu_names_it_in_the_provenance(fmus, tmp_path):
-    """The run's provenance names the FMU; the process ends cleanly every time (unloading the
-    pythonfmu FMU's library aborted it at exit in 2 of 10 runs: it is left loaded now)."""
+    """The run's provenance names the FMU; the process ends cleanly every time (with the pythonfmu
+    FMU's library inside the interpreter, its teardown aborted the process in about 2 of 10 runs:
+    a command that loaded an FMU now ends without it)."""
     out = tmp_path / "run.csv"
     cycle = tmp_path / "c.csv"
     cycle.write_text("time_s,speed_kmh\n" + "".join(f"{s},{min(s, 20) * 1.5}\n" for s in range(31)))

@@ -933,6 +933,10 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     args.command_line = "hdhils " + shlex.join(sys.argv[1:] if argv is None else argv)
     _numba_cache.announce_compiles(lambda text: print(f"hdhils: {text}", file=sys.stderr, flush=True))
+    return _finished(_run(args), whole_process=argv is None)
+
+
+def _run(args) -> int:
     try:
         return args.func(args)
     except ValidationError as e:
@@ -946,6 +950,20 @@ def main(argv: list[str] | None = None) -> int:
     except BrokenPipeError:  # output piped into a reader that stopped early (| head)
         sys.stderr.close()
         return 0
+
+
+def _finished(code: int, whole_process: bool) -> int:
+    """The exit code; a command run as the process (``hdhils …``, not ``main(argv)`` from Python)
+    that loaded an FMU ends here, its outputs written and flushed, without the interpreter's
+    teardown (hdhils.fmi.ecu.LOADED says why)."""
+    fmi = sys.modules.get("hdhils.fmi.ecu")
+    if whole_process and fmi is not None and fmi.LOADED[0]:
+        import os
+
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    return code
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -20,6 +20,11 @@ from hdhils.errors import HdhilsError
 from hdhils.fmi import need_fmi_extra
 
 IN, OUT = "fmu inputs", "fmu outputs"  # the binding's two "messages"
+# FMUs this process has loaded (their number): a command that loaded one ends without the
+# interpreter's teardown (hdhils.cli.main): a pythonfmu FMU's library, loaded into this
+# interpreter, aborted the process at its exit in about 2 of 10 runs ("corrupted double-linked
+# list"), whether or not it had been unloaded
+LOADED = [0]
 DOSTEP_FAILED = "FMU doStep failed"
 
 
@@ -105,6 +110,7 @@ class FmuEcu:
         self.outputs = [b.signal for b in interface.from_ecu]
         self.output_vr = [self.vr[name] for name in self.outputs]
         self.unzipped = extract(str(self.path))
+        LOADED[0] += 1
         try:
             self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=self.unzipped,
                                  modelIdentifier=md.coSimulation.modelIdentifier, instanceName="ecu")
