@@ -12,7 +12,6 @@ out unless asked for (see ``data/ERRATA.md``).
 """
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -125,6 +124,3 @@ def table_text(check: OperationCheck) -> str:
     lines.append(f"overall: {'PASS' if check.passed else 'FAIL'}")
     return "\n".join(lines) + "\n"
 
-
-def json_text(check: OperationCheck) -> str:
-    return json.dumps(check.to_json(), indent=1) + "\n"

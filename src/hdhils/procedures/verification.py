@@ -60,7 +60,6 @@ from hdhils.procedures.stats import linear_regression
 ONE_HEAP_S = (1.0, 121.0)  # §4-2 (1)
 MAX_PERIOD_S = 0.2  # §4-3
 SHIFT_MARGIN_S = 1.0  # §6-1, §6-2-1: the gear change and one second before and after may be omitted
-MAX_LAG_S = 2.0  # the window of --max-lag-s when a lab asks for the search (off by default)
 TABLE1_R2 = {"speed": 0.97, "motor_torque": 0.88, "motor_output": 0.88, "engine_torque": 0.88,
              "engine_output": 0.88, "storage_output": 0.88}
 TABLE2_R2 = {"speed": 0.97, "engine_torque": 0.88}
