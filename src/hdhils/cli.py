@@ -178,9 +178,10 @@ def cmd_check(args) -> int:
     from hdhils.params import reference
 
     check_outputs([args.csv, args.json])
-    if args.mode != "sils":
+    if args.mode != "sils" or args.results is not None:
         for option, value in (("--ecu-fmu", args.ecu_fmu), ("--ecu-binding", args.ecu_binding),
-                              ("--frame-ms", args.frame_ms)):
+                              ("--frame-ms", args.frame_ms), ("--model-fmu", args.model_fmu),
+                              ("--model-binding", args.model_binding)):
             if value is not None:
                 raise HdhilsError(f"{option}: goes with --mode sils (the check of a model run by that ECU)")
     inputs = ()
@@ -197,20 +198,25 @@ def cmd_check(args) -> int:
         inputs = replay.INPUT_ITEMS[args.model]
         made["ecu"] = provenance.ecu("replay")
     else:
-        from hdhils.fmi.cli import ecu_fmu_side
+        from hdhils.fmi.cli import ecu_fmu_side, model_fmu_side
         from hdhils.procedures import sils
 
         constants = _constants(args, reference(args.model))
+        plant = model_fmu_side(args, reference(args.model))
         fmu = ecu_fmu_side(args, reference(args.model))
         options = {}
+        if plant is not None:
+            options["simulate"] = plant.simulate
+            made.update(model=plant.model, ecu=provenance.ecu("reference-frame", frame_ms=args.frame_ms))
         if fmu is not None:
             if args.shifts is not None:
                 raise HdhilsError("--shifts: the reference ECU model's configuration; --ecu-fmu replaces that ECU")
             options.update(external_ecu=fmu.side, frame_s=fmu.side.frame_s)
             made["ecu"] = fmu.ecu
         ecu = "the ECU FMU" if fmu is not None else "its reference ECU"
+        model = f"model FMU {Path(args.model_fmu).name}" if plant is not None else "model"
         try:
-            with Progress().stage(f"running the {args.model} model with {ecu} and the driver (SILS)"):
+            with Progress().stage(f"running the {args.model} {model} with {ecu} and the driver (SILS)"):
                 time_s, channels = (sils.run_parallel_sils(matched_shifts=args.shifts == "matched",
                                                            ecu_constants=constants, **options)
                                     if args.model == "parallel" else
@@ -386,10 +392,19 @@ def cmd_simulate(args) -> int:
     if driver:
         options["driver_options"] = driver
     from hdhils import provenance
-    from hdhils.fmi.cli import ecu_fmu_side
+    from hdhils.fmi.cli import ecu_fmu_side, model_fmu_side
+    from hdhils.fmi.plant import PlantFmuFailed
 
-    fmu = ecu_fmu_side(args, ps)  # before the work: a bad FMU or binding is refused at once
+    plant = model_fmu_side(args, ps)  # before the work: a bad FMU or binding is refused at once
+    fmu = ecu_fmu_side(args, ps)
     ecu = provenance.ecu("driver-file" if args.driver_file else "reference")
+    failed = None
+    if plant is not None:
+        if args.driver_file:
+            raise HdhilsError("--driver-file: the driver's commands drive hdhils's own model; not with --model-fmu in "
+                              "this version")
+        simulate = plant.simulate
+        ecu = provenance.ecu("reference-frame", frame_ms=args.frame_ms)
     try:
         if fmu is not None:
             options.update(external_ecu=fmu.side, frame_s=fmu.side.frame_s)
@@ -410,25 +425,35 @@ def cmd_simulate(args) -> int:
             try:
                 run = simulate(ps, cycle.time_s, cycle.speed_kmh, **options,
                                progress=lambda f: progress.update(stage, "", f"{cycle.name}: {f * 100:3.0f} %"))
+            except PlantFmuFailed as e:  # the log kept to the failure, marked invalid
+                if not e.run.time_s.size:
+                    raise
+                run, failed = e.run, str(e)
             finally:
                 progress.clear()
     finally:
         if fmu is not None:
             fmu.side.close()
-    reasons = [] if fmu is None else fmu.reasons()
-    prov = provenance.record("run", command=args.command_line, model=provenance.model_identity(args.model),
+    reasons = ([] if fmu is None else fmu.reasons()) + ([failed] if failed else [])
+    prov = provenance.record("run", command=args.command_line,
+                             model=plant.model if plant else provenance.model_identity(args.model),
                              ecu=ecu, ps=ps, valid=not reasons, reasons=reasons,
                              inputs=input_files(args.vehicle, args.cycle, args.driver_file, args.fitted_constants,
-                                                args.ecu_fmu, args.ecu_binding),
+                                                args.ecu_fmu, args.ecu_binding, args.model_fmu, args.model_binding),
                              trace=source)
     write_files_atomically(provenance.columns_files(out, run.time_s, run.channels, prov, channel_units(args.model)))
-    distance = run.channels["Distance"][-1]
+    distance = f"{run.channels['Distance'][-1]:.3f} km" if "Distance" in run.channels else "no Distance output"
     limited = f" ({run.storage_limited_s:.1f} s at its limit)" if run.storage_limited_s > 0.0 else ""
-    print(f"{name}: {run.time_s[-1] - run.time_s[0]:.1f} s, {distance:.3f} km, fuel {run.fuel_l:.4f} L "
-          f"(the engine model's flow; the procedure's figure: hdhils fuel-calc), {args.ress} "
-          f"{run.delta_ah:+.4f} Ah{limited}; wrote {out} ({len(run.time_s)} rows at {args.log_rate:g} Hz)")
+    fuel = f"fuel {run.fuel_l:.4f} L (the engine model's flow; the procedure's figure: hdhils fuel-calc)" \
+        if math.isfinite(run.fuel_l) else "fuel: the model FMU gives no Fuel_Consumption (hdhils fuel-calc)"
+    print(f"{name}: {run.time_s[-1] - run.time_s[0]:.1f} s, {distance}, {fuel}, "
+          f"{'RESS' if plant else args.ress} {run.delta_ah:+.4f} Ah{limited}; wrote {out} ({len(run.time_s)} rows at "
+          f"{args.log_rate:g} Hz)")
     if fmu is not None:
         fmu.report()
+    if failed:
+        print(f"error: {failed}; the run to that point written, marked invalid", file=sys.stderr)
+        return 1
     _warn(_implausible(ps))  # after the work: an error that stops it stays the first line of stderr
     return 0 if not reasons else 3
 
@@ -460,38 +485,41 @@ def cmd_fuel_economy(args) -> int:
         raise HdhilsError(f"{args.vehicle}: give the vehicle's fuel-economy category with --category (T1..T11, "
                           "TT1, TT2, BR1..BR5, B1..B7; Ch.3 Attached Sheet 1)")
     spec = category_spec(category, intercity_ratio_pct=args.intercity_ratio, width_m=args.width_m)
-    from hdhils.fmi.cli import procedure_ecu, released_warnings
+    from hdhils.fmi.cli import procedure_runs, released_warnings
 
-    ecu, ecu_record = procedure_ecu(args, ps)
+    ecu, ecu_record, model_record = procedure_runs(args, ps)
     show, clear = _soc_search_progress()
     try:
         result = fuel_economy(ps, spec, transmission, intercity_file=args.intercity,
                               nominal_v=args.nominal_voltage, density_kg_l=args.density,
                               lower_heating_value_j_kg=args.lhv * 1e6, progress=show, jobs=args.jobs,
                               shift_schedule=args.shift_schedule, operation_check_file=args.operation_check,
-                              verification_file=args.verification, ecu_constants=_constants(args, ps), ecu=ecu)
+                              verification_file=args.verification, ecu_constants=_constants(args, ps), ecu=ecu,
+                              model=model_record)
     finally:
         clear()
     result.warnings += released_warnings(result)
     inputs = (args.intercity, args.shift_schedule, args.operation_check, args.verification, args.fitted_constants,
-              args.ecu_fmu, args.ecu_binding)
+              args.ecu_fmu, args.ecu_binding, args.model_fmu, args.model_binding)
     prov = procedure_provenance(args, "fuel-economy", result, ps, vehicle_inputs(args.vehicle, inputs),
-                                result.criteria_met, ecu_record=ecu_record)
+                                result.criteria_met, ecu_record=ecu_record, model_record=model_record)
     return finish_procedure(args, result, table_text(result), {},
                             lambda: build_report(result, ps, vehicle_inputs(args.vehicle, inputs),
                                                  vehicle_name(args.vehicle)), prov=prov)
 
 
 def procedure_provenance(args, artefact: str, result, ps, inputs, criteria_met: bool, ecu_kind: str = "reference",
-                         upstream: dict | None = None, ecu_record: dict | None = None) -> dict:
+                         upstream: dict | None = None, ecu_record: dict | None = None,
+                         model_record: dict | None = None) -> dict:
     """The provenance of a procedure's result: valid when it passed (``result.passed``: its criteria
     and every prerequisite), the reasons naming what did not hold; the ECU ``ecu_record`` (an ECU
-    FMU's) or of ``ecu_kind``."""
+    FMU's) or of ``ecu_kind``; the model ``model_record`` (a model FMU's) or hdhils's own."""
     from hdhils import provenance
 
     reasons = ([] if criteria_met else ["the procedure's own criteria not met"]) + \
         [f"{p.short} {p.status}: {p.evidence}" for p in result.prerequisites if not p.passed]
-    return provenance.record(artefact, command=args.command_line, model=provenance.model_identity(ps.model),
+    return provenance.record(artefact, command=args.command_line,
+                             model=model_record or provenance.model_identity(ps.model),
                              ecu=ecu_record or provenance.ecu(ecu_kind), ps=ps, inputs=inputs, valid=result.passed,
                              reasons=reasons, upstream=upstream, criteria_met=bool(criteria_met))
 

@@ -28,16 +28,16 @@ def cmd_emission_cycle(args) -> int:
     check_outputs([out, args.json], [args.report])
     ps = load(args.vehicle)
     _check_ecu(ps, args.ecu)
-    from hdhils.fmi.cli import procedure_ecu, released_warnings
+    from hdhils.fmi.cli import procedure_runs, released_warnings
 
-    ecu, ecu_record = procedure_ecu(args, ps)
+    ecu, ecu_record, model_record = procedure_runs(args, ps)
     progress = Progress()
     try:
         result = emission_cycle(ps, args.transmission or default_transmission(ps.model), ecu=ecu,
                                 shift_schedule=args.shift_schedule, hold_shifts=args.hold_shifts,
                                 nominal_v=args.nominal_voltage, operation_check_file=args.operation_check,
                                 jobs=args.jobs, verification_file=args.verification,
-                                ecu_constants=_constants(args, ps),
+                                ecu_constants=_constants(args, ps), model=model_record,
                                 progress=lambda run, f: progress.update(f"JE05: SOC search run {run + 1}", "",
                                                                         f"JE05 run {run + 1} {f * 100:3.0f} %"))
     finally:
@@ -45,8 +45,10 @@ def cmd_emission_cycle(args) -> int:
     result.warnings += released_warnings(result)
     c = result.cycle
     inputs = vehicle_inputs(args.vehicle, (args.shift_schedule, args.operation_check, args.verification,
-                                           args.fitted_constants, args.ecu_fmu, args.ecu_binding))
-    prov = procedure_provenance(args, "emission-cycle", result, ps, inputs, result.valid, ecu_record=ecu_record)
+                                           args.fitted_constants, args.ecu_fmu, args.ecu_binding, args.model_fmu,
+                                           args.model_binding))
+    prov = procedure_provenance(args, "emission-cycle", result, ps, inputs, result.valid, ecu_record=ecu_record,
+                                model_record=model_record)
     files = provenance.columns_files(out, c.time_s, c.columns, prov)
     return finish_procedure(args, result, cycle_text(result, out), files,
                             lambda: cycle_report(result, inputs, vehicle_name(args.vehicle)), prov=prov)

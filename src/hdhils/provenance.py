@@ -41,6 +41,7 @@ ECU_KINDS = {"reference": "hdhils's reference ECU model for SILS, inside the sim
              "replay": "no ECU: the plant driven by recorded torques (and gears)",
              "driver-file": "no ECU: the plant driven by a driver file's commands",
              "emulator": "hdhils's reference ECU model as an ECU on a bus (the emulator)",
+             "reference-frame": "hdhils's reference ECU model for SILS, stepped once a frame beside a model FMU",
              "can": "an actual ECU over CAN",
              "fmu": "an ECU as an FMU (FMI co-simulation)"}
 SIDECAR = ".provenance.json"
@@ -62,6 +63,9 @@ def same_model(a: dict, b: dict) -> bool:
 def describe_model(m: dict) -> str:
     if m.get("kind") == "hdhils":
         return f"hdhils's own {m.get('name')} model (code {str(m.get('code_sha256'))[:12]})"
+    if m.get("kind") == "fmu":
+        return f"the model FMU {Path(str(m.get('file'))).name} ({m.get('modelIdentifier')}, sha256 " \
+               f"{str(m.get('sha256'))[:12]})"
     return f"a {m.get('kind')} model {m.get('name', '')}".rstrip()
 
 

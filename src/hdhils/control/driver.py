@@ -12,7 +12,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 
-from hdhils.kernel import inlined, record
+from hdhils.kernel import inlined, kernel, record
 
 from hdhils.plant.vehicle import sheet_load_n
 
@@ -85,3 +85,10 @@ def driver_force_n(d, integral, t, v_m_s, ref_t0, ref_step, ref_v_kmh, dt):
     force = d.mass_eq_kg * a_ref + sheet_load_n(v_ref * 3.6, d.la, d.lb, d.lc, d.mass_kg, 0.0, d.g) * (
         1.0 if v_ref > 0.0 else 0.0) + d.kp_n_per_m_s * error + d.ki_n_per_m * integral[0]
     return force, v_ref * 3.6
+
+
+@kernel
+def driver_demand_n(d, integral, t, v_m_s, ref_t0, ref_step, ref_v_kmh, dt):
+    """:func:`driver_force_n` called from Python once a frame (``dt`` the frame), for a model outside
+    the compiled loop (:mod:`hdhils.fmi.plant`)."""
+    return driver_force_n(d, integral, t, v_m_s, ref_t0, ref_step, ref_v_kmh, dt)

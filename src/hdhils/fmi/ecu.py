@@ -12,55 +12,21 @@ released to its safe default; a failing ``doStep`` releases every command for th
 """
 from __future__ import annotations
 
-import hashlib
 import math
 from pathlib import Path
 
 from hdhils.errors import HdhilsError
-from hdhils.fmi import need_fmi_extra
+from hdhils.fmi.instance import LOADED, Instance, fmu_description, fmu_identity  # noqa: F401 (hdhils.fmi.ecu's API)
 
 IN, OUT = "fmu inputs", "fmu outputs"  # the binding's two "messages"
-# FMUs this process has loaded (their number): a command that loaded one ends without the
-# interpreter's teardown (hdhils.cli.main): a pythonfmu FMU's library, loaded into this
-# interpreter, aborted the process at its exit in about 2 of 10 runs ("corrupted double-linked
-# list"), whether or not it had been unloaded
-LOADED = [0]
 DOSTEP_FAILED = "FMU doStep failed"
-
-
-def fmu_description(path: Path):
-    """FMPy's model description of a co-simulation FMU, or a one-line error naming the file."""
-    need_fmi_extra("fmpy")
-    from fmpy import read_model_description
-
-    path = Path(path)
-    if not path.is_file():
-        raise HdhilsError(f"{path}: cannot read (No such file or directory)")
-    try:
-        md = read_model_description(str(path))
-    except Exception as e:  # FMPy's own errors for a file that is not an FMU
-        raise HdhilsError(f"{path}: expected an FMU (FMI 2.0 co-simulation), {str(e).splitlines()[0]}") from None
-    if md.coSimulation is None:
-        raise HdhilsError(f"{path}: an FMU without co-simulation (FMI {md.fmiVersion} model exchange only); "
-                          "expected co-simulation")
-    if md.fmiVersion != "2.0":
-        raise HdhilsError(f"{path}: an FMI {md.fmiVersion} FMU; this version runs FMI 2.0 co-simulation")
-    return md
-
-
-def fmu_identity(path: Path, md) -> dict:
-    """What names an FMU in a run's provenance: its file's hash, modelIdentifier, GUID, FMI version."""
-    return {"file": str(path), "sha256": hashlib.sha256(Path(path).read_bytes()).hexdigest(),
-            "modelIdentifier": md.coSimulation.modelIdentifier, "guid": md.guid, "fmiVersion": md.fmiVersion}
 
 
 def load_binding(path: Path | None, model: str, md, fmu_path: Path):
     """The binding (an :class:`hdhils.hil.interface.Interface` whose messages are the FMU's inputs
     and outputs): the TOML ``path``, or by default each port of hdhils's default interface bound to
     the FMU variable of its name, with that interface's limits and safe defaults."""
-    import tomllib
-
-    from hdhils.fileio import read_text
+    from hdhils.fmi import binding_document
     from hdhils.hil.interface import default_interface, parse_interface
 
     variables = {v.name: v for v in md.modelVariables}
@@ -78,12 +44,7 @@ def load_binding(path: Path | None, model: str, md, fmu_path: Path):
                              "default": b.default, "initial": b.initial} for b in default.from_ecu]}
         source = f"the default binding of the {model} model to {fmu_path.name} (each port the FMU variable of its name)"
     else:
-        try:
-            doc = tomllib.loads(read_text(path, "TOML"))
-        except tomllib.TOMLDecodeError as e:
-            raise HdhilsError(f"{path}: expected TOML, {e}") from None
-        if doc.get("model") != model:
-            raise HdhilsError(f"{path}: model: expected {model!r} (the vehicle's), found {doc.get('model')!r}")
+        doc = binding_document(path, model)
         for direction in ("to_ecu", "from_ecu"):
             for entry in doc.get(direction) or []:
                 entry["signal"] = entry.pop("variable", entry.get("signal"))
@@ -98,9 +59,6 @@ class FmuEcu:
     every frame's start with the time and the state by port, gives the commands (see the module)."""
 
     def __init__(self, path, interface, md, *, frame_s: float, start_s: float = 0.0):
-        from fmpy import extract
-        from fmpy.fmi2 import FMU2Slave
-
         from hdhils.hil.interface import CommandState
 
         self.path, self.interface, self.frame_s = Path(path), interface, frame_s
@@ -109,19 +67,8 @@ class FmuEcu:
         self.inputs = [self.vr[b.signal] for b in interface.to_ecu]
         self.outputs = [b.signal for b in interface.from_ecu]
         self.output_vr = [self.vr[name] for name in self.outputs]
-        self.unzipped = extract(str(self.path))
-        LOADED[0] += 1
-        try:
-            self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=self.unzipped,
-                                 modelIdentifier=md.coSimulation.modelIdentifier, instanceName="ecu")
-            self.fmu.instantiate()
-            self.fmu.setupExperiment(startTime=start_s)
-            self.fmu.enterInitializationMode()
-            self.fmu.exitInitializationMode()
-        except Exception as e:  # a missing platform binary, an FMU that will not instantiate
-            self.close()
-            raise HdhilsError(f"{self.path}: the FMU does not start: {str(e).splitlines()[0] if str(e) else e}") \
-                from None
+        self.instance = Instance(self.path, md, "ecu", start_s)
+        self.fmu = self.instance.fmu
         self.frames, self.failed = 0, None
 
     def __call__(self, t: float, values: dict) -> dict:
@@ -133,7 +80,7 @@ class FmuEcu:
                 self.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=self.frame_s)
                 out = self.fmu.getReal(self.output_vr)
             except Exception as e:  # FMPy raises FMICallException for a status other than OK
-                self.failed = f"{DOSTEP_FAILED} at {t:.3f} s: {str(e).splitlines()[0] if str(e) else type(e).__name__}"
+                self.failed = f"{DOSTEP_FAILED} at {t:.3f} s: {self.instance.reason(e)}"
                 self.state.fault = self.failed
             else:
                 self.state.received[OUT] = (t, {name: float(v) if math.isfinite(v) else math.nan
@@ -142,19 +89,7 @@ class FmuEcu:
         return with_firing(self.state.commands(t))
 
     def close(self) -> None:
-        import shutil
-
-        if getattr(self, "fmu", None) is not None:
-            try:
-                self.fmu.terminate()
-                # the instance freed, its shared library left loaded (FMPy's freeInstance also unloads
-                # it): a pythonfmu FMU's library runs inside this interpreter, and unloading it
-                # aborted the process at its exit in 2 of 10 runs ("corrupted double-linked list")
-                self.fmu.fmi2FreeInstance(self.fmu.component)
-            except Exception:  # an FMU that failed may refuse to terminate: its instance goes with the process
-                pass
-            self.fmu = None
-        shutil.rmtree(self.unzipped, ignore_errors=True)
+        self.instance.close()
 
 
 class FmuSimulate:

@@ -1,6 +1,7 @@
-"""``hdhils export-fmu``: hdhils's own reference ECU as an FMU (FMI 2.0 co-simulation, built with
-pythonfmu), so that the FMU path has an ECU FMU to be tested with and hdhils's ECU runs in other
-FMI tools (with hdhils installed in the Python they run it with)."""
+"""``hdhils export-fmu``: hdhils's own reference ECU (``--part ecu``) or HEV model (``--part plant``)
+as an FMU (FMI 2.0 co-simulation, built with pythonfmu), so that the FMU path has FMUs to be tested
+with and hdhils's ECU and model run in other FMI tools (with hdhils installed in the Python they
+run it with)."""
 from __future__ import annotations
 
 import json
@@ -12,7 +13,7 @@ from hdhils import __version__
 from hdhils.fmi import need_fmi_extra
 
 SLAVE = Path(__file__).with_name("slave_ecu.py")
-MODEL_IDENTIFIER = "HdhilsReferenceEcu"
+PLANT_SLAVE = Path(__file__).with_name("slave_plant.py")
 
 
 INPUT_SUFFIX = "_in"  # an input whose port is also an output (the gear, shift_p) is named so: FMI names are unique
@@ -33,23 +34,40 @@ def input_variable(port: str, outputs) -> str:
 
 def export_ecu_fmu(ps, out: Path, frame_s: float = 0.01) -> bytes:
     """The FMU of ``ps``'s reference ECU stepping every ``frame_s``, as the bytes of the file."""
+    inputs, outputs = ecu_ports(ps.model)
+    return _build(ps, SLAVE, "hdhils_ecu.json", {"model": ps.model, "frame_s": frame_s,
+                                                 "inputs": {input_variable(port, outputs): port for port in inputs},
+                                                 "outputs": outputs})
+
+
+def export_plant_fmu(ps, out: Path, frame_s: float = 0.01) -> bytes:
+    """The FMU of ``ps``'s HEV model for approval (:mod:`hdhils.sim.frame_plant`) stepping every
+    ``frame_s``, its parameter ``initial_soc_pct`` starting at the vehicle's initial SOC."""
+    from hdhils.plant.driveline import initial_soc_pct
+    from hdhils.sim.frame_plant import plant_ports
+
+    inputs, outputs = plant_ports(ps.model)
+    return _build(ps, PLANT_SLAVE, "hdhils_plant.json", {
+        "model": ps.model, "frame_s": frame_s, "initial_soc_pct": initial_soc_pct(ps, "battery"),
+        "inputs": {input_variable(port, outputs): port for port in inputs}, "outputs": list(outputs)})
+
+
+def _build(ps, slave: Path, meta_name: str, meta: dict) -> bytes:
+    """A pythonfmu FMU of the ``slave`` script with the vehicle's parameter set and ``meta`` as its
+    resources, as the bytes of the file."""
     need_fmi_extra("pythonfmu")
     from pythonfmu.builder import FmuBuilder
 
     from hdhils.params import dumps_toml
 
-    inputs, outputs = ecu_ports(ps.model)
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         (tmp / "vehicle.toml").write_text(dumps_toml(ps), encoding="utf-8")
-        inputs = {input_variable(port, outputs): port for port in inputs}
-        (tmp / "hdhils_ecu.json").write_text(json.dumps({"model": ps.model, "frame_s": frame_s, "inputs": inputs,
-                                                         "outputs": outputs, "hdhils_version": __version__,
-                                                         "parameters_sha256": ps.sha256()}), encoding="utf-8")
-        script = tmp / SLAVE.name
-        shutil.copy(SLAVE, script)
-        built = FmuBuilder.build_FMU(script, dest=tmp / "dist",
-                                     project_files=[tmp / "vehicle.toml", tmp / "hdhils_ecu.json"])
+        (tmp / meta_name).write_text(json.dumps({**meta, "hdhils_version": __version__,
+                                                 "parameters_sha256": ps.sha256()}), encoding="utf-8")
+        script = tmp / slave.name
+        shutil.copy(slave, script)
+        built = FmuBuilder.build_FMU(script, dest=tmp / "dist", project_files=[tmp / "vehicle.toml", tmp / meta_name])
         return with_initial_unknowns(Path(built).read_bytes())
 
 

@@ -36,10 +36,13 @@ class ParallelEcu:
     :func:`hdhils.sim.parallel_sils.frame_values`, commands by its ``COMMAND_PORTS`` and Table 2's
     names (``IG_In``, ``Fuel_cut`` besides ``firing``)."""
 
-    def __init__(self, ps, frame_s: float = 0.01, ecu_constants: dict | None = None):
+    # the model's ports it reads (besides the driver's; the twist rate for its active damping)
+    READS = ("Speed_Out", "Ne_out", "Ni_rpm", "Eng_Tq", "MotorDriveTqMax", "MotorRegenTqMax", "RESS_SOC")
+
+    def __init__(self, ps, frame_s: float = 0.01, ecu_constants: dict | None = None, matched_shifts: bool = True):
         self.p = P.compile_parallel(ps).drive
         self.e = compile_engine(ps)
-        self.q = applied(ecu_params(ps, engine=self.e), ecu_constants)
+        self.q = applied(ecu_params(ps, engine=self.e, matched_shifts=matched_shifts), ecu_constants)
         self.c = ecu_state(2.0)
         self.started = False
         self.frame_s = float(frame_s)
@@ -75,6 +78,8 @@ class ParallelEcu:
 class SeriesEcu:
     """The series reference ECU (:mod:`hdhils.control.ecu_series`) likewise: ``values`` by the ports
     of :func:`hdhils.sim.series_sils.frame_values`, commands by Table 3's names."""
+
+    READS = ("Vehicle_Speed", "Eng_Ne", "Gen_speed", "MotorDriveTqMax", "MotorRegenTqMax", "RESS_SOC")
 
     def __init__(self, ps, frame_s: float = 0.01, ecu_constants: dict | None = None):
         from hdhils.plant.series import compile_series

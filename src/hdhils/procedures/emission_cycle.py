@@ -229,7 +229,7 @@ SYSTEM_SHAFT = {"parallel": "transmission input shaft: clutch torque x input spe
 def emission_cycle(ps, transmission: str, *, shift_schedule=None, hold_shifts: bool = False,
                    nominal_v: float | None = None, operation_check_file=None, progress=None,
                    strategy=None, jobs: int = 1, verification_file=None,
-                   ecu_constants=None, ecu=None) -> EmissionCycleResult:
+                   ecu_constants=None, ecu=None, model=None) -> EmissionCycleResult:
     """Ch.4 §8 for one vehicle (``transmission`` "none" for a series one). Gear positions as in
     Ch.3 (Ch.1 §11): ``shift_schedule`` a file, else for MT and AT ``strategy(ps, cycle)``
     (:func:`hdhils.procedures.gears.full_load_schedule`), else (AMT) the ECU shifts.
@@ -237,7 +237,8 @@ def emission_cycle(ps, transmission: str, *, shift_schedule=None, hold_shifts: b
     operation check of hdhils's own model (no ``operation_check_file``) runs in a forked process
     beside the JE05 runs; the results are the same. ``ecu_constants``: the reference ECU's constants
     in place of its defaults, for the runs and the own model's check (:mod:`hdhils.control.ecu_constants`).
-    ``ecu``: an ECU outside the model, as for :func:`hdhils.procedures.fuel_economy.fuel_economy`."""
+    ``ecu``, ``model``: an ECU outside the model or a model FMU, as for
+    :func:`hdhils.procedures.fuel_economy.fuel_economy`."""
     from hdhils.params.plausibility import conversion_warnings
     from hdhils.procedures import gears, prerequisites
     from hdhils.sim import simulator
@@ -262,7 +263,7 @@ def emission_cycle(ps, transmission: str, *, shift_schedule=None, hold_shifts: b
         simulate = ecu(simulate)
     # a results file is read (and refused) before the work; the own model's check may run beside it
     check = _beside(jobs if operation_check_file is None else 1, ps, prerequisites.operation_check, ps.model,
-                    operation_check_file, "Ch.4 §8-1-1", ecu_constants)
+                    operation_check_file, "Ch.4 §8-1-1", ecu_constants, model)
     nominal = nominal_voltage_v(ps) if nominal_v is None else float(nominal_v)
     iterations: list[Iteration] = []
     runs = {}

@@ -334,7 +334,7 @@ def fuel_economy(ps, spec: CategorySpec, transmission: str, *, intercity_file=No
                  lower_heating_value_j_kg: float = DIESEL_LOWER_HEATING_VALUE_J_KG, progress=None,
                  jobs: int | None = None, shift_schedule=None, strategy=None,
                  operation_check_file=None, verification_file=None, ecu_constants=None,
-                 ecu=None) -> FuelEconomyResult:
+                 ecu=None, model=None) -> FuelEconomyResult:
     """The whole procedure of Ch.3 §3 for one vehicle (``transmission`` "none" for a series one).
 
     Gear positions (Ch.1 §11): ``shift_schedule`` a file for the city mode (and the urban segment
@@ -351,7 +351,9 @@ def fuel_economy(ps, spec: CategorySpec, transmission: str, *, intercity_file=No
     own model's operation check alike (:mod:`hdhils.control.ecu_constants`). ``ecu``: an ECU outside
     the model, a function of the model's ``simulate`` giving the ``simulate`` of the runs
     (:class:`hdhils.fmi.ecu.FmuSimulate`); a mode any of whose runs had its commands released is
-    not valid."""
+    not valid. ``model``: the provenance record of a model FMU the runs use in place of hdhils's
+    model (``ecu`` then gives its ``simulate``, :func:`hdhils.fmi.cli.procedure_runs`): only a
+    check of that model shows the operation check."""
     from hdhils.procedures import gears, prerequisites
     from hdhils.sim import simulator
 
@@ -377,7 +379,8 @@ def fuel_economy(ps, spec: CategorySpec, transmission: str, *, intercity_file=No
     # before the modes: a results file with a mistake is refused before the long work
     verified = prerequisites.hils_verification(verification_file=verification_file, ps=ps)
     # the verification file read first (a mistake refused at once), then the own model's check
-    checks = [prerequisites.operation_check(ps.model, operation_check_file, ecu_constants=ecu_constants), verified,
+    checks = [prerequisites.operation_check(ps.model, operation_check_file, ecu_constants=ecu_constants,
+                                            model_record=model), verified,
               prerequisites.hils_running("Ch.3 §3-3")]
     results = _run_modes(vehicle, modes, transmission, settings, schedules, progress, jobs or os.cpu_count() or 1)
     intercity_km_per_l = results["intercity"].km_per_l if "intercity" in results else math.nan  # not used at 0 %

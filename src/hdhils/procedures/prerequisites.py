@@ -52,7 +52,7 @@ def _items_text(n: int, failed: list) -> str:
 
 
 def operation_check(model: str, results_file: Path | str | None = None, clause: str = "Ch.3 §3-1",
-                    ecu_constants: dict | None = None) -> Prerequisite:
+                    ecu_constants: dict | None = None, model_record: dict | None = None) -> Prerequisite:
     """Ch.3 §3-1 (Ch.4 §8-1-1 for the emission cycle: ``clause``) by ``results_file``, or by
     hdhils's own model run now in the configuration behind the figures (:func:`own_model_checks`,
     with the ``ecu_constants`` of the figures' runs).
@@ -60,11 +60,19 @@ def operation_check(model: str, results_file: Path | str | None = None, clause: 
     ``results_file`` is an operation check (``hdhils check --json``) or a run (``hdhils simulate``,
     ``hil``) whose provenance shows that it qualifies (:func:`check_reasons`): the HEV model behind
     these figures, with the SILS reference parameters and the reference ECU model for SILS (Ch.1
-    §8). A file without provenance (a copy of Attached Sheet 3, a hand-made table) is "not shown"."""
+    §8). A file without provenance (a copy of Attached Sheet 3, a hand-made table) is "not shown".
+    ``model_record``: the model behind the figures when it is not hdhils's own (a model FMU's
+    provenance record): only a check of that model shows it, and none is run on the spot."""
     name = ("operation check of the HEV model for approval", "operation check")
     clause = f"{clause}, Ch.1 §8 Table 1"
     if results_file is not None:
-        return _shown_check(model, Path(results_file), name, clause)
+        return _shown_check(model, Path(results_file), name, clause, model_record)
+    if model_record is not None:
+        from hdhils import provenance
+
+        return Prerequisite(*name, clause, NOT_SHOWN, f"no operation check of {provenance.describe_model(model_record)} "
+                                                      f"given (hdhils check {model} --mode sils --model-fmu FMU --json "
+                                                      "CHECK.json; then --operation-check CHECK.json)")
     checks = own_model_checks(model, _key(ecu_constants))
     used = checks["figures"]
     if "sheet" in checks:
@@ -79,7 +87,7 @@ def operation_check(model: str, results_file: Path | str | None = None, clause: 
                         evidence + "; give --operation-check CHECK.json to show another check")
 
 
-def check_reasons(prov: dict, model: str) -> list[str]:
+def check_reasons(prov: dict, model: str, model_record: dict | None = None) -> list[str]:
     """Why an artefact does not show the operation check of the model behind this version's figures
     (empty: it does): Ch.1 §8 runs the HEV model for approval with the SILS reference parameters
     (Attached Sheet 1 or 2) and the reference ECU model for SILS (in the simulation, or as the
@@ -90,20 +98,20 @@ def check_reasons(prov: dict, model: str) -> list[str]:
     reasons = []
     if prov.get("artefact") not in ("operation-check", "run", "hil-run"):
         reasons.append(f"it is a {prov.get('artefact')} record, not an operation check or a run")
-    made = prov.get("model") or {}
-    if not provenance.same_model(made, provenance.model_identity(model)):
+    made, behind = prov.get("model") or {}, model_record or provenance.model_identity(model)
+    if not provenance.same_model(made, behind):
         reasons.append(f"its model, {provenance.describe_model(made) if made else 'unknown'}, is not the one behind "
-                       f"these figures ({provenance.describe_model(provenance.model_identity(model))})")
+                       f"these figures ({provenance.describe_model(behind)})")
     if prov.get("parameters_sha256") != reference(model).sha256():
         reasons.append(f"its parameters ({prov.get('parameters_source')}) are not the SILS reference parameters of "
                        f"Attached Sheet {1 if model == 'parallel' else 2}")
-    if (prov.get("ecu") or {}).get("kind") not in ("reference", "emulator"):
+    if (prov.get("ecu") or {}).get("kind") not in ("reference", "reference-frame", "emulator"):
         reasons.append(f"its ECU is {(prov.get('ecu') or {}).get('description', 'unknown')}, not the reference ECU "
                        "model for SILS")
     return reasons
 
 
-def _shown_check(model: str, path: Path, name, clause: str) -> Prerequisite:
+def _shown_check(model: str, path: Path, name, clause: str, model_record: dict | None = None) -> Prerequisite:
     import json
 
     from hdhils import provenance
@@ -111,7 +119,7 @@ def _shown_check(model: str, path: Path, name, clause: str) -> Prerequisite:
     prov, why = provenance.read(path)
     if prov is None:
         return Prerequisite(*name, clause, NOT_SHOWN, why)
-    reasons = check_reasons(prov, model)
+    reasons = check_reasons(prov, model, model_record)
     if reasons:
         return Prerequisite(*name, clause, NOT_SHOWN, f"{path}: {'; '.join(reasons)}")
     if prov["artefact"] == "operation-check":

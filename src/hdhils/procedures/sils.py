@@ -22,11 +22,13 @@ def run_parallel_sils(ps=None, matched_shifts: bool = False, ecu_constants: dict
     ``matched_shifts`` False (the default): the clutch closes after a shift as the sheet shows;
     True: as in the procedures' runs (:mod:`hdhils.control.ecu_parallel`). ``ecu_constants``: the
     reference ECU's constants in place of its defaults (:mod:`hdhils.control.ecu_constants`).
-    ``options`` as for the model's ``simulate`` (``external_ecu``, ``frame_s``: an ECU outside it)."""
+    ``options`` as for the model's ``simulate`` (``external_ecu``, ``frame_s``: an ECU outside it;
+    ``simulate``: another model's, :class:`hdhils.fmi.plant.PlantFmuSimulate`)."""
     ps = ps or reference("parallel")
     ref = reference_results("parallel")
-    run = parallel_sils.simulate(ps, ref.time_s, ref["Speed Out"], soc_pct=float(ref["RESS SOC"][0]),
-                                 matched_shifts=matched_shifts, ecu_constants=ecu_constants, **options)
+    simulate = options.pop("simulate", parallel_sils.simulate)
+    run = simulate(ps, ref.time_s, ref["Speed Out"], soc_pct=float(ref["RESS SOC"][0]), matched_shifts=matched_shifts,
+                   ecu_constants=ecu_constants, **options)
     return run.time_s, {sheet: run.channels[name] for sheet, name in SHEET_COLUMNS.items()}
 
 
@@ -35,6 +37,7 @@ def run_series_sils(ps=None, ecu_constants: dict | None = None, **options):
     under the sheet's column names); ``options`` as for :func:`run_parallel_sils`."""
     ps = ps or reference("series")
     ref = reference_results("series")
-    run = series_sils.simulate(ps, ref.time_s, ref["Vehicle Speed"], soc_pct=float(ref["RESS SOC"][0]),
-                               ecu_constants=ecu_constants, **options)
+    simulate = options.pop("simulate", series_sils.simulate)
+    run = simulate(ps, ref.time_s, ref["Vehicle Speed"], soc_pct=float(ref["RESS SOC"][0]), ecu_constants=ecu_constants,
+                   **options)
     return run.time_s, {sheet: run.channels[name] for sheet, name in SERIES_SHEET_COLUMNS.items()}

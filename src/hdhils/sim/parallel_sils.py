@@ -150,6 +150,59 @@ def pedal_scales_n(ps) -> tuple[float, float]:
     return _pedal_scales_n(ps, P.compile_parallel(ps).drive, ecu_params(ps, engine=compile_engine(ps)))
 
 
+class ClosedLoop:
+    """The records and state of one closed-loop run on ``trace`` (what :func:`simulate` sets up;
+    ``external``: the commands come from an ECU outside the loop through ``io``, as in a HILS run
+    and the plant FMU, :mod:`hdhils.fmi.slave_plant`). Options as for :func:`simulate`."""
+
+    def __init__(self, ps, plant, trace, *, soc_pct=None, ress="battery", motor_switches=None, engine_switches=None,
+                 matched_shifts=True, gear_schedule=None, driver_commands=None, motor_clutch_nm=None,
+                 driver_options=None, ecu_constants=None, external=False):
+        if driver_commands is not None and driver_commands.motor_clutch_pct is not None and motor_clutch_nm is None:
+            raise HdhilsError(f"{driver_commands.source}: column 'motor_clutch_pct': the run has no motor clutch "
+                              f"(Clutch_position 0); give its capacity (--motor-clutch-nm)")
+        p = plant.drive
+        self.plant, self.trace = plant, trace
+        self.e, self.m = compile_engine(ps, **(engine_switches or {})), compile_motor_limits(ps)
+        self.d = driver_params(ps, **(driver_options or {}))
+        self.q = applied(ecu_params(ps, matched_shifts=matched_shifts, engine=self.e), ecu_constants)
+        self.mc, self.ms = motor_control(ps, **(motor_switches or {})), motor_control_state()
+        soc = initial_soc_pct(ps, ress) if soc_pct is None else soc_pct
+        check_initial_soc(soc)
+        self.es, self.cs, self.integral = engine_state(self.e), ecu_state(2.0), np.zeros(1)
+        if driver_commands is not None and driver_commands.shift_p is not None:
+            gear_schedule = driver_commands.shift_p
+        self.full_drive_n, self.full_brake_n = _pedal_scales_n(ps, p, self.q)
+        self.pd = pedal_inputs(driver_commands, self.full_drive_n, self.full_brake_n)
+        self.gears = np.zeros(0) if gear_schedule is None else np.ascontiguousarray(gear_schedule, dtype=float)
+        if self.gears.size and self.gears.shape != trace.time_s.shape:
+            raise HdhilsError("the gear schedule must give a gear for every sample of the reference speed")
+        if trace.speed_kmh[0] > 0.0:
+            rolling_start(self.q, self.cs, trace.speed_kmh[0])
+        if self.gears.size:
+            self.cs[C_GEAR] = self.gears[0]
+        self.x = P.initial_state(plant, soc, self.cs[C_GEAR], trace.speed_kmh[0], trace.grade_pct[0])
+        self.io = np.zeros(len(IO_COMMANDS)) if external else NO_IO
+        self.e_brake = compile_engine(ps, **{**(engine_switches or {}), "exhaust_brake": True}) if external else self.e
+
+    def initial_row(self, row) -> None:
+        """The log's first row: the state before any step."""
+        P.initial_outputs(row, self.plant, self.x, self.cs[C_GEAR])
+        row[CHANNELS.index("v_ref_kmh")] = self.trace.speed_kmh[0]  # the reference at the start
+
+    def values(self, row) -> dict:
+        """What an ECU outside the loop reads at a frame's start, by port (:func:`frame_values`)."""
+        return frame_values(row, self.x, self.full_drive_n, self.full_brake_n)
+
+    def advance(self, t0: float, n: int, log, pos: int):
+        """``n`` steps from ``t0``, logging into ``log`` from row ``pos``: (next row, status, steps)."""
+        trace = self.trace
+        return run_closed_loop(self.plant, self.e, self.e_brake, self.m, self.mc, self.q, self.d, self.pd, self.x,
+                               self.es, self.cs, self.ms, self.integral, trace.time_s[0], trace.step_s,
+                               trace.speed_kmh, trace.grade_pct, self.gears, self.io, t0, n, trace.steps_per_log,
+                               log, pos)
+
+
 def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | None = None,
              log_rate_hz: float = 10.0, chunk_s: float = CHUNK_S, ress: str = "battery",
              capacitor_soc: str = "voltage", fluid_coupling: bool = False, motor_switches: dict | None = None,
@@ -180,49 +233,25 @@ def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | 
     the frame (:mod:`hdhils.hil.loop`); ``frame_row(t, row)``, if given, is called before it with the
     logged row (:data:`CHANNELS`) at the frame's start. ``progress(fraction)`` is called after every
     chunk."""
-    if driver_commands is not None and driver_commands.motor_clutch_pct is not None and motor_clutch_nm is None:
-        raise HdhilsError(f"{driver_commands.source}: column 'motor_clutch_pct': the run has no motor clutch "
-                          f"(Clutch_position 0); give its capacity (--motor-clutch-nm)")
     plant = P.compile_parallel(ps, ress=ress, capacitor_soc=capacitor_soc, fluid_coupling=fluid_coupling,
                                motor_clutch_nm=motor_clutch_nm)
-    p = plant.drive
     every = 1
     if external_ecu is not None:
         every, log_rate_hz = external_log_every(frame_s, log_rate_hz), 1.0 / frame_s
-    trace = checked_trace(p.dt, ref_time_s, ref_speed_kmh, grade_pct, log_rate_hz)
-    e, m, d = compile_engine(ps, **(engine_switches or {})), compile_motor_limits(ps), \
-        driver_params(ps, **(driver_options or {}))
-    q = applied(ecu_params(ps, matched_shifts=matched_shifts, engine=e), ecu_constants)
-    mc, ms = motor_control(ps, **(motor_switches or {})), motor_control_state()
-    soc = initial_soc_pct(ps, ress) if soc_pct is None else soc_pct
-    check_initial_soc(soc)
-    es, cs, integral = engine_state(e), ecu_state(2.0), np.zeros(1)
-    if driver_commands is not None and driver_commands.shift_p is not None:
-        gear_schedule = driver_commands.shift_p
-    full_drive_n, full_brake_n = _pedal_scales_n(ps, p, q)
-    pd = pedal_inputs(driver_commands, full_drive_n, full_brake_n)
-    gears = np.zeros(0) if gear_schedule is None else np.ascontiguousarray(gear_schedule, dtype=float)
-    if gears.size and gears.shape != trace.time_s.shape:
-        raise HdhilsError("the gear schedule must give a gear for every sample of the reference speed")
-    if trace.speed_kmh[0] > 0.0:
-        rolling_start(q, cs, trace.speed_kmh[0])
-    if gears.size:
-        cs[C_GEAR] = gears[0]
-    x = P.initial_state(plant, soc, cs[C_GEAR], trace.speed_kmh[0], trace.grade_pct[0])
+    trace = checked_trace(plant.drive.dt, ref_time_s, ref_speed_kmh, grade_pct, log_rate_hz)
+    loop = ClosedLoop(ps, plant, trace, soc_pct=soc_pct, ress=ress, motor_switches=motor_switches,
+                      engine_switches=engine_switches, matched_shifts=matched_shifts, gear_schedule=gear_schedule,
+                      driver_commands=driver_commands, motor_clutch_nm=motor_clutch_nm, driver_options=driver_options,
+                      ecu_constants=ecu_constants, external=external_ecu is not None)
     log = trace.new_log(len(CHANNELS))
-    P.initial_outputs(log[0], plant, x, cs[C_GEAR])
-    log[0, CHANNELS.index("v_ref_kmh")] = trace.speed_kmh[0]  # the reference at the start, before any step
-
-    io = NO_IO if external_ecu is None else np.zeros(len(IO_COMMANDS))
-    e_brake = e if external_ecu is None else compile_engine(ps, **{**(engine_switches or {}), "exhaust_brake": True})
+    loop.initial_row(log[0])
+    p, x, es = plant.drive, loop.x, loop.es
 
     def advance(t0, n, pos):
         if external_ecu is not None:  # one frame: the ECU's commands for it from the state at its start
-            external_commands(external_ecu, frame_row, t0, log[pos - 1],
-                              frame_values(log[pos - 1], x, full_drive_n, full_brake_n), COMMAND_PORTS, io)
-        return run_closed_loop(plant, e, e_brake, m, mc, q, d, pd, x, es, cs, ms, integral, trace.time_s[0],
-                               trace.step_s, trace.speed_kmh, trace.grade_pct, gears, io, t0, n, trace.steps_per_log,
-                               log, pos)
+            external_commands(external_ecu, frame_row, t0, log[pos - 1], loop.values(log[pos - 1]), COMMAND_PORTS,
+                              loop.io)
+        return loop.advance(t0, n, log, pos)
 
     rows = run_chunks(trace, p.dt, frame_s if external_ecu is not None else chunk_s, advance, P.check_status, progress)
     time_s, channels = kept_log(trace, p.dt, log, rows, every, CHANNELS)

@@ -19,7 +19,7 @@ from hdhils.plant.engine import (E_FUEL_L, ENGINE_OUTPUTS, compile_engine, engin
                                  speed_interval)
 from hdhils.plant.generator import (N_GENERATOR_STATE, generator_step, generator_torque_nm, power_command_nm,
                                     speed_control_nm)
-from hdhils.kernel import check_log_room, kernel
+from hdhils.kernel import check_log_room, inlined, kernel
 from hdhils.plant.driveline import check_initial_soc, initial_soc_pct
 from hdhils.plant.motor import compile_motor_limits, motor_limits_nm, rev_limited_nm
 from hdhils.plant.motor_control import MODE_OFF, motor_control, motor_control_state, motor_torque_nm
@@ -37,6 +37,13 @@ CHANNELS = S.OUTPUTS + EXTRA
 IO_COMMANDS = ("motor_nm", "brake_n", "firing", "rev_control", "rev_ref_rpm", "speed_mode", "gen_ref_rpm", "power_kw",
                "motor_mode", "exhaust_brake")
 NO_IO = np.zeros(0)
+
+
+@inlined
+def full_demand(force_n, rd, ratio_eff, motor_num, max_drive_nm):
+    """The driver's demand at or beyond the motors' largest drive torque, as the reference ECU judges
+    it (:func:`hdhils.control.ecu_series.series_ecu_step`): the speed-trace check's exemption."""
+    return force_n > 0.0 and force_n * rd / ratio_eff / motor_num >= max_drive_nm
 
 
 @kernel
@@ -70,7 +77,7 @@ def run_closed_loop(sp, e, e_brake, m, mc, q, d, pd, x, es, gs, cs, ms, integral
             speed_mode, gen_ref, power_kw, mode = io[5] > 0.5, io[6], io[7], int(io[8])
             if io[9] > 0.5:
                 ee = e_brake
-            full = force > 0.0 and force * p.rd / (ratio * eff) / motor_num >= max_drive  # as the reference ECU's
+            full = full_demand(force, p.rd, ratio * eff, motor_num, max_drive)
         else:
             motor_cmd, brake, firing, rev_control, rev_ref, speed_mode, gen_ref, power_kw, full = series_ecu_step(
                 q, cs, force, v_kmh, v_ref, ne, gen_rpm, x[S.W_DIFF] - x[S.W_WHEEL], max_drive, max_regen, p.rd, ratio,
@@ -134,6 +141,53 @@ def pedal_scales_n(ps) -> tuple[float, float]:
     return _pedal_scales_n(ps, S.compile_series(ps))
 
 
+def series_driver_params(ps, sp, driver_options=None):
+    """The driver model's gains on the series vehicle's equivalent mass (its rotating parts through
+    the reduction)."""
+    p = sp.drive
+    ratio = p.ratio[0]
+    mass_eq = (p.j_wheel + p.j_diff + p.gear_j[0] * p.nf ** 2 + p.j_input * ratio ** 2) / p.rd ** 2
+    return driver_params(ps, mass_eq_kg=mass_eq, **(driver_options or {}))
+
+
+class ClosedLoop:
+    """The records and state of one closed-loop run on ``trace``, as for the parallel model
+    (:class:`hdhils.sim.parallel_sils.ClosedLoop`). Options as for :func:`simulate`."""
+
+    def __init__(self, ps, sp, trace, *, soc_pct=None, ress="battery", motor_switches=None, engine_switches=None,
+                 driver_commands=None, driver_options=None, ecu_constants=None, external=False):
+        self.sp, self.trace = sp, trace
+        self.e, self.m = compile_engine(ps, **(engine_switches or {})), compile_motor_limits(ps)
+        self.q = applied(series_ecu_params(ps), ecu_constants)
+        self.mc, self.ms = motor_control(ps, **(motor_switches or {})), motor_control_state()
+        self.d = series_driver_params(ps, sp, driver_options)
+        soc = initial_soc_pct(ps, ress) if soc_pct is None else soc_pct
+        check_initial_soc(soc)
+        self.es, self.integral = engine_state(self.e), np.zeros(1)
+        self.gs, self.cs = np.zeros(N_GENERATOR_STATE), series_ecu_state()
+        self.full_drive_n, self.full_brake_n = _pedal_scales_n(ps, sp)
+        self.pd = pedal_inputs(driver_commands, self.full_drive_n, self.full_brake_n)
+        self.x = S.series_initial_state(sp, soc, trace.speed_kmh[0], trace.grade_pct[0])
+        self.io = np.zeros(len(IO_COMMANDS)) if external else NO_IO
+        self.e_brake = compile_engine(ps, **{**(engine_switches or {}), "exhaust_brake": True}) if external else self.e
+
+    def initial_row(self, row) -> None:
+        """The log's first row: the state before any step."""
+        S.initial_outputs(row, self.sp, self.x)
+        row[CHANNELS.index("v_ref_kmh")] = self.trace.speed_kmh[0]  # the reference at the start
+
+    def values(self, row) -> dict:
+        """What an ECU outside the loop reads at a frame's start, by port (:func:`frame_values`)."""
+        return frame_values(row, self.x, self.full_drive_n, self.full_brake_n)
+
+    def advance(self, t0: float, n: int, log, pos: int):
+        """``n`` steps from ``t0``, logging into ``log`` from row ``pos``: (next row, status, steps)."""
+        trace = self.trace
+        return run_closed_loop(self.sp, self.e, self.e_brake, self.m, self.mc, self.q, self.d, self.pd, self.x,
+                               self.es, self.gs, self.cs, self.ms, self.integral, trace.time_s[0], trace.step_s,
+                               trace.speed_kmh, trace.grade_pct, self.io, t0, n, trace.steps_per_log, log, pos)
+
+
 def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | None = None,
              log_rate_hz: float = 10.0, chunk_s: float = CHUNK_S, ress: str = "battery",
              capacitor_soc: str = "voltage", motor_switches: dict | None = None, engine_switches: dict | None = None,
@@ -152,37 +206,22 @@ def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | 
     after every chunk."""
     sp = S.compile_series(ps, ress=ress, capacitor_soc=capacitor_soc,
                           generator_inertia=bool((ecu_constants or {}).get("generator_inertia", False)))
-    p = sp.drive
     every = 1
     if external_ecu is not None:
         every, log_rate_hz = external_log_every(frame_s, log_rate_hz), 1.0 / frame_s
-    trace = checked_trace(p.dt, ref_time_s, ref_speed_kmh, grade_pct, log_rate_hz)
-    e, m = compile_engine(ps, **(engine_switches or {})), compile_motor_limits(ps)
-    q = applied(series_ecu_params(ps), ecu_constants)
-    mc, ms = motor_control(ps, **(motor_switches or {})), motor_control_state()
-    ratio = p.ratio[0]
-    mass_eq = (p.j_wheel + p.j_diff + p.gear_j[0] * p.nf ** 2 + p.j_input * ratio ** 2) / p.rd ** 2
-    d = driver_params(ps, mass_eq_kg=mass_eq, **(driver_options or {}))
-    soc = initial_soc_pct(ps, ress) if soc_pct is None else soc_pct
-    check_initial_soc(soc)
-    es, integral = engine_state(e), np.zeros(1)
-    gs, cs = np.zeros(N_GENERATOR_STATE), series_ecu_state()
-    full_drive_n, full_brake_n = _pedal_scales_n(ps, sp)
-    pd = pedal_inputs(driver_commands, full_drive_n, full_brake_n)
-    x = S.series_initial_state(sp, soc, trace.speed_kmh[0], trace.grade_pct[0])
+    trace = checked_trace(sp.drive.dt, ref_time_s, ref_speed_kmh, grade_pct, log_rate_hz)
+    loop = ClosedLoop(ps, sp, trace, soc_pct=soc_pct, ress=ress, motor_switches=motor_switches,
+                      engine_switches=engine_switches, driver_commands=driver_commands, driver_options=driver_options,
+                      ecu_constants=ecu_constants, external=external_ecu is not None)
     log = trace.new_log(len(CHANNELS))
-    S.initial_outputs(log[0], sp, x)
-    log[0, CHANNELS.index("v_ref_kmh")] = trace.speed_kmh[0]  # the reference at the start, before any step
-
-    io = NO_IO if external_ecu is None else np.zeros(len(IO_COMMANDS))
-    e_brake = e if external_ecu is None else compile_engine(ps, **{**(engine_switches or {}), "exhaust_brake": True})
+    loop.initial_row(log[0])
+    p, x, es = sp.drive, loop.x, loop.es
 
     def advance(t0, n, pos):
         if external_ecu is not None:  # one frame: the ECU's commands for it from the state at its start
-            external_commands(external_ecu, frame_row, t0, log[pos - 1],
-                              frame_values(log[pos - 1], x, full_drive_n, full_brake_n), COMMAND_PORTS, io)
-        return run_closed_loop(sp, e, e_brake, m, mc, q, d, pd, x, es, gs, cs, ms, integral, trace.time_s[0],
-                               trace.step_s, trace.speed_kmh, trace.grade_pct, io, t0, n, trace.steps_per_log, log, pos)
+            external_commands(external_ecu, frame_row, t0, log[pos - 1], loop.values(log[pos - 1]), COMMAND_PORTS,
+                              loop.io)
+        return loop.advance(t0, n, log, pos)
 
     rows = run_chunks(trace, p.dt, frame_s if external_ecu is not None else chunk_s, advance, S.check_status, progress)
     time_s, channels = kept_log(trace, p.dt, log, rows, every, CHANNELS)

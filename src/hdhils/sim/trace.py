@@ -42,6 +42,15 @@ def checked_trace(dt: float, ref_time_s, ref_speed_kmh, grade_pct, log_rate_hz: 
     steps_per_log = int(round(1.0 / (log_rate_hz * dt)))
     if steps_per_log < 1 or abs(steps_per_log * dt * log_rate_hz - 1.0) > 1e-9:
         raise HdhilsError(f"log rate {log_rate_hz:g} Hz is not a whole number of {dt:g} s steps")
+    ref_t, ref_v, step_s, grade = reference_trace(ref_time_s, ref_speed_kmh, grade_pct)
+    n_total = int(round((ref_t[-1] - ref_t[0]) / dt))
+    n_total -= n_total % steps_per_log
+    return Trace(ref_t, ref_v, grade, step_s, steps_per_log, n_total)
+
+
+def reference_trace(ref_time_s, ref_speed_kmh, grade_pct):
+    """(time, speed, step, gradient) of a reference speed trace, checked: equal time steps, a finite
+    gradient on the same time base (zero if None)."""
     ref_t = np.ascontiguousarray(ref_time_s, dtype=float)
     ref_v = np.ascontiguousarray(ref_speed_kmh, dtype=float)
     steps = np.diff(ref_t)
@@ -50,9 +59,7 @@ def checked_trace(dt: float, ref_time_s, ref_speed_kmh, grade_pct, log_rate_hz: 
     grade = np.zeros(ref_t.size) if grade_pct is None else np.ascontiguousarray(grade_pct, dtype=float)
     if grade.shape != ref_t.shape or not np.all(np.isfinite(grade)):
         raise HdhilsError("the gradient must be finite and sampled with the reference speed")
-    n_total = int(round((ref_t[-1] - ref_t[0]) / dt))
-    n_total -= n_total % steps_per_log
-    return Trace(ref_t, ref_v, grade, float(steps[0]), steps_per_log, n_total)
+    return ref_t, ref_v, float(steps[0]), grade
 
 
 # the closed loops' chunk: each call into a compiled loop unpacks its records (~70 us for the parallel
@@ -105,11 +112,16 @@ def external_state(channels, row, twist_rate_rad_s: float, full_drive_n: float, 
     driver model's demand (``driver_force_N``) as pedal positions (:mod:`hdhils.control.pedals`), and
     the drive shaft's twist rate (rad/s) that the reference ECUs' active damping reads."""
     values = dict(zip(channels, row.tolist()))
-    force = values["driver_force_N"]
-    values["accelerator_pct"] = min(max(force / full_drive_n * 100.0, 0.0), 100.0)
-    values["brake_pct"] = min(max(-force / full_brake_n * 100.0, 0.0), 100.0)
+    values.update(pedal_positions(values["driver_force_N"], full_drive_n, full_brake_n))
     values["twist_rate_rad_s"] = float(twist_rate_rad_s)
     return values
+
+
+def pedal_positions(force_n: float, full_drive_n: float, full_brake_n: float) -> dict:
+    """The driver model's demand at the tyres as the accelerator's and the brake's positions [%]
+    (:mod:`hdhils.control.pedals`: 100 % is the full scale's force)."""
+    return {"accelerator_pct": min(max(force_n / full_drive_n * 100.0, 0.0), 100.0),
+            "brake_pct": min(max(-force_n / full_brake_n * 100.0, 0.0), 100.0)}
 
 
 def kept_log(trace: Trace, dt: float, log, rows: int, every: int, channels) -> tuple[np.ndarray, dict]:

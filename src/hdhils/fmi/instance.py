@@ -1,0 +1,108 @@
+"""What every FMU hdhils runs needs, loaded with FMPy: the model description checked (a
+co-simulation FMU of FMI 2.0), its identity for the provenance, and an instance started and freed,
+its log messages kept (an FMU's own reason for a failing call)."""
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+from hdhils.errors import HdhilsError
+from hdhils.fmi import need_fmi_extra
+
+# FMUs this process has loaded (their number): a command that loaded one ends without the
+# interpreter's teardown (hdhils.cli.main): a pythonfmu FMU's library, loaded into this
+# interpreter, aborted the process at its exit in about 2 of 10 runs ("corrupted double-linked
+# list"), whether or not it had been unloaded
+LOADED = [0]
+
+
+def fmu_description(path: Path):
+    """FMPy's model description of a co-simulation FMU, or a one-line error naming the file."""
+    need_fmi_extra("fmpy")
+    from fmpy import read_model_description
+
+    path = Path(path)
+    if not path.is_file():
+        raise HdhilsError(f"{path}: cannot read (No such file or directory)")
+    try:
+        md = read_model_description(str(path))
+    except Exception as e:  # FMPy's own errors for a file that is not an FMU
+        raise HdhilsError(f"{path}: expected an FMU (FMI 2.0 co-simulation), {str(e).splitlines()[0]}") from None
+    if md.coSimulation is None:
+        raise HdhilsError(f"{path}: an FMU without co-simulation (FMI {md.fmiVersion} model exchange only); "
+                          "expected co-simulation")
+    if md.fmiVersion != "2.0":
+        raise HdhilsError(f"{path}: an FMI {md.fmiVersion} FMU; this version runs FMI 2.0 co-simulation")
+    return md
+
+
+def fmu_identity(path: Path, md) -> dict:
+    """What names an FMU in a run's provenance: its file's hash, modelIdentifier, GUID, FMI version."""
+    return {"file": str(path), "sha256": hashlib.sha256(Path(path).read_bytes()).hexdigest(),
+            "modelIdentifier": md.coSimulation.modelIdentifier, "guid": md.guid, "fmiVersion": md.fmiVersion}
+
+
+def first_line(e: Exception) -> str:
+    return str(e).splitlines()[0] if str(e) else type(e).__name__
+
+
+class Instance:
+    """A started co-simulation instance of the FMU at ``path`` (``fmu``, FMPy's ``FMU2Slave``), its
+    ``parameters`` (value reference -> value) and ``strings`` (String parameters) set before
+    initialization; ``messages`` the FMU's log.
+    ``close()`` frees it and its unzipped files."""
+
+    def __init__(self, path: Path, md, name: str, start_s: float = 0.0, parameters: dict | None = None,
+                 strings: dict | None = None):
+        from ctypes import byref
+
+        from fmpy import calloc, extract, free
+        from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                               fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+        from fmpy.logging import addLoggerProxy
+
+        self.path, self.messages, self.fmu = Path(path), [], None
+        self.unzipped = extract(str(self.path))
+        LOADED[0] += 1
+        # the FMU's messages kept, not printed (FMPy's default logger prints them on stdout)
+        self._callbacks = fmi2CallbackFunctions()
+        self._callbacks.logger = fmi2CallbackLoggerTYPE(
+            lambda component, instance, status, category, message: self.messages.append(
+                message.decode("utf-8", "replace")))
+        self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        addLoggerProxy(byref(self._callbacks))
+        try:
+            self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=self.unzipped,
+                                 modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+            self.fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
+            self.fmu.setupExperiment(startTime=start_s)
+            if parameters:
+                self.fmu.setReal(list(parameters), list(parameters.values()))
+            if strings:
+                self.fmu.setString(list(strings), list(strings.values()))
+            self.fmu.enterInitializationMode()
+            self.fmu.exitInitializationMode()
+        except Exception as e:  # a missing platform binary, an FMU that will not instantiate
+            reason = self.reason(e)
+            self.close()
+            raise HdhilsError(f"{self.path}: the FMU does not start: {reason}") from None
+
+    def reason(self, e: Exception) -> str:
+        """A failed call's reason: FMPy's, and the FMU's last message if it logged one."""
+        return first_line(e) + (f" ({self.messages[-1]})" if self.messages else "")
+
+    def close(self) -> None:
+        import shutil
+
+        if self.fmu is not None:
+            try:
+                self.fmu.terminate()
+                # the instance freed, its shared library left loaded (FMPy's freeInstance also unloads
+                # it): a pythonfmu FMU's library runs inside this interpreter, and unloading it
+                # aborted the process at its exit in 2 of 10 runs ("corrupted double-linked list")
+                self.fmu.fmi2FreeInstance(self.fmu.component)
+            except Exception:  # an FMU that failed may refuse to terminate: its instance goes with the process
+                pass
+            self.fmu = None
+        shutil.rmtree(self.unzipped, ignore_errors=True)

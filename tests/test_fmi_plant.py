@@ -1,0 +1,207 @@
+"""The HEV model for approval as an FMU (hdhils.fmi.plant, docs/fmi.md): hdhils's plant exported
+with pythonfmu and run with FMPy in place of its own model, driven by the driver model and the
+reference ECU (or an ECU FMU) once a frame; equal to hdhils's model with the same ECU at the same
+frame; FMPy's validation and simulation; the operation check and a fuel-economy mode on it; bad
+FMUs and bindings; a failing step."""
+import json
+import math
+
+import numpy as np
+import pytest
+
+from hdhils import provenance
+from hdhils.cycles import load_cycle
+from hdhils.errors import HdhilsError
+from hdhils.fmi.instance import fmu_description
+from hdhils.fmi.plant import PlantFmuFailed, PlantFmuSimulate, load_plant_binding, reference_ecu_side
+from hdhils.params import reference
+from hdhils.sim import simulator
+from test_cli import assert_user_error, hdhils
+
+JE05 = load_cycle("je05")
+SPEED = {"parallel": "Speed_Out", "series": "Vehicle_Speed"}
+
+
+@pytest.fixture(scope="module")
+def plants(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("plant")
+    out = {}
+    for model in ("parallel", "series"):
+        out[model] = folder / f"{model}_plant.fmu"
+        r = hdhils("export-fmu", model, "--part", "plant", "-o", out[model])
+        assert r.returncode == 0, r.stderr
+    out["ecu"] = folder / "parallel_ecu.fmu"
+    assert hdhils("export-fmu", "parallel", "-o", out["ecu"]).returncode == 0
+    return out
+
+
+def _first(seconds: float):
+    keep = JE05.time_s <= seconds
+    return JE05.time_s[keep], JE05.speed_kmh[keep], JE05.grade_pct[keep]
+
+
+@pytest.mark.parametrize("model, seconds", [("parallel", 150), ("series", 80)])
+def test_the_plant_fmu_gives_the_run_of_hdhils_model_with_the_ecu_at_the_same_frame(plants, model, seconds):
+    """JE05's first seconds: the plant FMU with the reference ECU stepped once a 10 ms frame, and
+    hdhils's model in its compiled loop with the same ECU at the same frame. The one difference is
+    the driver model, once a frame outside the FMU against every 0.5 ms inside the loop: the issue's
+    figures, vehicle speed r2 >= 0.9999 and fuel within 0.5 % (measured: r2 0.99999999, fuel
+    -0.004 % on 300 s of the parallel model)."""
+    ps = reference(model)
+    t, v, grade = _first(seconds)
+    via_fmu = PlantFmuSimulate(plants[model], None, 0.01)(ps, t, v, grade_pct=grade, soc_pct=55.0)
+    native = simulator(model)(ps, t, v, grade_pct=grade, soc_pct=55.0, external_ecu=reference_ecu_side(ps, 0.01),
+                              frame_s=0.01)
+    a, b = via_fmu.channels[SPEED[model]], native.channels[SPEED[model]]
+    assert a.shape == b.shape and b.max() > 20.0
+    assert np.corrcoef(a, b)[0, 1] ** 2 >= 0.9999
+    assert abs(via_fmu.fuel_l / native.fuel_l - 1.0) <= 0.005
+    assert via_fmu.channels["RESS_SOC"][0] == 55.0 and set(native.channels) <= set(via_fmu.channels)
+
+
+def test_the_exported_plant_passes_fmpy_validation_and_runs_in_fmpy_alone(plants):
+    """FMUs other tools take: FMPy's validation finds no problem, and FMPy's own simulate runs the
+    plant and the ECU each on its own (one second, inputs at their start values)."""
+    from fmpy import simulate_fmu
+    from fmpy.validation import validate_fmu
+
+    for fmu in (plants["parallel"], plants["series"], plants["ecu"]):
+        assert validate_fmu(str(fmu)) == [], fmu
+        result = simulate_fmu(str(fmu), stop_time=1.0, output_interval=0.01)
+        assert len(result) >= 100 and result["time"][-1] == pytest.approx(1.0)
+    md = fmu_description(plants["parallel"])
+    assert md.defaultExperiment.stepSize == "0.01" or float(md.defaultExperiment.stepSize) == 0.01
+
+
+def test_simulate_with_the_plant_fmu_and_the_ecu_fmu_names_both_in_the_provenance(plants, tmp_path):
+    """hdhils as the procedure engine around FMUs alone: the plant FMU and the ECU FMU driven by
+    the driver model; the run's provenance names both by their hashes."""
+    out, cycle = tmp_path / "run.csv", tmp_path / "c.csv"
+    cycle.write_text("time_s,speed_kmh\n" + "".join(f"{s},{min(s, 20) * 1.5}\n" for s in range(31)))
+    r = hdhils("simulate", "parallel", "--cycle", cycle, "--model-fmu", plants["parallel"], "--ecu-fmu", plants["ecu"],
+               "-o", out)
+    assert r.returncode == 0, r.stderr
+    made, why = provenance.read(out)
+    assert made["model"]["kind"] == "fmu" and made["model"]["modelIdentifier"] == "HdhilsPlant", why
+    assert made["model"]["sha256"] == provenance.file_sha256(plants["parallel"])
+    assert made["ecu"]["kind"] == "fmu" and made["valid"] is True
+    speed = np.genfromtxt(out, delimiter=",", names=True)["Speed_Out"]
+    assert speed.max() > 25.0
+
+
+def test_check_sils_on_the_plant_fmu_gives_hdhils_model_figures_and_is_the_prerequisite_of_that_model(plants,
+                                                                                                         tmp_path):
+    """``check --mode sils --model-fmu``: the operation check's run with the plant FMU; its figures
+    those of hdhils's model with the reference ECU at the same frame (each slope and r2 within
+    0.002: the driver once a frame; measured within 0.0015); the check's record names the FMU, and a
+    procedure with another model (hdhils's own) does not take it."""
+    from hdhils.procedures import operation_check as oc
+    from hdhils.procedures import prerequisites, sils
+
+    out = tmp_path / "check.json"
+    r = hdhils("check", "parallel", "--mode", "sils", "--model-fmu", plants["parallel"], "--json", out)
+    assert r.returncode in (0, 3), r.stderr
+    doc = json.loads(out.read_text())
+    ps = reference("parallel")
+    native = oc.check_results("parallel", *sils.run_parallel_sils(
+        external_ecu=reference_ecu_side(ps, 0.01, matched_shifts=False), frame_s=0.01))
+    by_item = {i.item: i for i in native.items}
+    judged = [i for i in doc["items"] if not i.get("input")]
+    assert len(judged) == len(native.items)
+    for item in judged:
+        ours = by_item[item["item"]].regression
+        assert item["slope"] == pytest.approx(ours.slope, abs=0.002), item["item"]
+        assert item["r2"] == pytest.approx(ours.r2, abs=0.002), item["item"]
+    assert doc["provenance"]["model"]["kind"] == "fmu"
+    assert doc["provenance"]["ecu"]["kind"] == "reference-frame"
+    own = prerequisites.operation_check("parallel", out)
+    assert own.status == prerequisites.NOT_SHOWN and "not the one behind these figures" in own.evidence
+    model = doc["provenance"]["model"]
+    theirs = prerequisites.operation_check("parallel", out, model_record=model)
+    assert theirs.status == (prerequisites.PASS if doc["pass"] else prerequisites.FAIL), theirs.evidence
+    none = prerequisites.operation_check("parallel", None, model_record=model)
+    assert none.status == prerequisites.NOT_SHOWN and "--model-fmu" in none.evidence
+
+
+def test_a_fuel_economy_mode_runs_unchanged_on_the_plant_fmu(plants):
+    """Ch.3's SOC search (§3-4) on the plant FMU, through its initial-SOC parameter: a short mode
+    (JE05's first 240 s) gives the figures of hdhils's model with the same ECU at the same frame
+    (km/L within 1 %, the SOC found within 0.5 point: the issue's figures for a procedure on
+    another ECU path; the driver once a frame the one difference)."""
+    from hdhils.cycles import Cycle
+    from hdhils.procedures.fuel_economy import Mode, nominal_voltage_v, run_mode
+
+    ps = reference("parallel")
+    t, v, grade = _first(240)
+    mode = Mode("city", Cycle("je05-240", t, v, grade, "JE05's first 240 s"), True)
+    settings = dict(nominal_v=nominal_voltage_v(ps), density_kg_l=0.83, lower_heating_value_j_kg=43.0e6)
+    fmu = run_mode(ps, mode, "AMT", simulate=PlantFmuSimulate(plants["parallel"], None, 0.01), **settings)
+
+    def native(ps_, time_s, speed_kmh, **options):
+        return simulator("parallel")(ps_, time_s, speed_kmh, external_ecu=reference_ecu_side(ps_, 0.01),
+                                     frame_s=0.01, **options)
+
+    own = run_mode(ps, mode, "AMT", simulate=native, **settings)
+    assert len(fmu.iterations) >= 2 and fmu.balanced == own.balanced
+    assert abs(fmu.km_per_l / own.km_per_l - 1.0) <= 0.01
+    assert abs(fmu.initial_soc_pct - own.initial_soc_pct) <= 0.5
+
+
+def test_a_failing_step_raises_with_the_time_and_the_fmus_message_and_keeps_the_run(plants):
+    """The plant FMU refuses a step that is not its frame (hdhils's plant steps by the frame it was
+    built for): the error names the time and the FMU's own message; the run to that point is kept."""
+    ps = reference("parallel")
+    t, v, _ = _first(5)
+    with pytest.raises(PlantFmuFailed) as failed:
+        PlantFmuSimulate(plants["parallel"], None, 0.02)(ps, t, v)
+    assert "at 0.000 s" in str(failed.value) and "steps by its frame" in str(failed.value)
+    assert failed.value.run.time_s.size == 1 and math.isfinite(failed.value.run.channels["Speed_Out"][0])
+
+
+def test_bad_plant_fmus_and_bindings_are_refused_before_the_work(plants, tmp_path):
+    cycle = tmp_path / "c.csv"
+    cycle.write_text("time_s,speed_kmh\n0,0\n1,0\n2,0\n")
+    out = tmp_path / "run.csv"
+
+    def refused(*extra, says):
+        assert_user_error(hdhils("simulate", "parallel", "--cycle", cycle, "-o", out, *extra), says)
+        assert not out.exists()
+
+    bad = tmp_path / "bad.toml"
+    bad.write_text('model = "parallel"\n[[output]]\nport = "Speed_Out"\nvariable = "NoSuchVariable"\n')
+    refused("--model-fmu", plants["parallel"], "--model-binding", bad, says="'NoSuchVariable' is not in the FMU")
+    unbound = tmp_path / "unbound.toml"
+    unbound.write_text('model = "parallel"\n[[output]]\nport = "Speed_Out"\nvariable = "Speed_Out"\n')
+    refused("--model-fmu", plants["parallel"], "--model-binding", unbound, says="no FMU variable bound for ACCkaido")
+    wrong = tmp_path / "wrong.toml"
+    wrong.write_text('model = "parallel"\n[[input]]\nport = "ACCkaido"\nvariable = "Speed_Out"\n')
+    refused("--model-fmu", plants["parallel"], "--model-binding", wrong, says="is output Real; expected a Real input")
+    refused("--model-fmu", plants["series"], says="no FMU variable bound for")
+    refused("--model-fmu", tmp_path / "missing.fmu", says="missing.fmu: cannot read")
+    refused("--model-fmu", plants["parallel"], "--frame-ms", "20", says="steps by 10 ms")
+    refused("--model-binding", bad, says="--model-binding: goes with --model-fmu")
+    ps = reference("parallel")
+    md = fmu_description(plants["parallel"])
+    table = tmp_path / "table.toml"
+    table.write_text('model = "parallel"\n[parameters]\ninitial_soc_pct = "eg_m_SIM"\n')
+    with pytest.raises(HdhilsError, match="is a table"):
+        load_plant_binding(table, ps, md, plants["parallel"])
+
+
+def test_the_binding_template_of_a_plant_fmu_is_a_binding(plants, tmp_path):
+    """``fmu-info --binding-template MODEL --part plant``: for hdhils's own plant FMU every port is
+    bound by name, and the file read back is the default binding; for an FMU of the other model the
+    required ports are marked."""
+    r = hdhils("fmu-info", plants["parallel"], "--binding-template", "parallel", "--part", "plant")
+    assert r.returncode == 0, r.stderr
+    assert 'variable = "UNBOUND"' not in r.stdout
+    bind = tmp_path / "bind.toml"
+    bind.write_text(r.stdout)
+    ps = reference("parallel")
+    md = fmu_description(plants["parallel"])
+    given, default = load_plant_binding(bind, ps, md, plants["parallel"]), load_plant_binding(None, ps, md,
+                                                                                            plants["parallel"])
+    assert (given.inputs, given.outputs, given.initial_soc, given.parameter_set) == \
+        (default.inputs, default.outputs, default.initial_soc, default.parameter_set)
+    other = hdhils("fmu-info", plants["series"], "--binding-template", "parallel", "--part", "plant")
+    assert other.returncode == 0 and "REQUIRED" in other.stdout
