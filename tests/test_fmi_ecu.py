@@ -99,7 +99,7 @@ def test_bad_fmus_and_bindings_are_one_line_errors(fmus, tmp_path):
     assert_user_error(hdhils(*base, "--ecu-fmu", tmp_path / "none.fmu"), "none.fmu: cannot read")
     text = tmp_path / "text.fmu"
     text.write_text("not a zip")
-    assert_user_error(hdhils(*base, "--ecu-fmu", text), "text.fmu: expected an FMU (FMI 2.0 co-simulation)")
+    assert_user_error(hdhils(*base, "--ecu-fmu", text), "text.fmu: expected an FMU (FMI 2.0 or 3.0 co-simulation)")
     binding = tmp_path / "b.toml"
     binding.write_text('model = "parallel"\n[[from_ecu]]\nport = "ACCkaido"\nvariable = "Throttle"\n')
     assert_user_error(hdhils(*base, "--ecu-fmu", fmus["parallel"], "--ecu-binding", binding),

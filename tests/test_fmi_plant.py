@@ -175,7 +175,7 @@ def test_bad_plant_fmus_and_bindings_are_refused_before_the_work(plants, tmp_pat
     refused("--model-fmu", plants["parallel"], "--model-binding", unbound, says="no FMU variable bound for ACCkaido")
     wrong = tmp_path / "wrong.toml"
     wrong.write_text('model = "parallel"\n[[input]]\nport = "ACCkaido"\nvariable = "Speed_Out"\n')
-    refused("--model-fmu", plants["parallel"], "--model-binding", wrong, says="is output Real; expected a Real input")
+    refused("--model-fmu", plants["parallel"], "--model-binding", wrong, says="is output Real; expected a real-number input")
     refused("--model-fmu", plants["series"], says="no FMU variable bound for")
     refused("--model-fmu", tmp_path / "missing.fmu", says="missing.fmu: cannot read")
     refused("--model-fmu", plants["parallel"], "--frame-ms", "20", says="steps by 10 ms")
@@ -205,3 +205,99 @@ def test_the_binding_template_of_a_plant_fmu_is_a_binding(plants, tmp_path):
         (default.inputs, default.outputs, default.initial_soc, default.parameter_set)
     other = hdhils("fmu-info", plants["series"], "--binding-template", "parallel", "--part", "plant")
     assert other.returncode == 0 and "REQUIRED" in other.stdout
+
+
+def test_verify_runs_its_hils_side_on_the_plant_fmu(plants, tmp_path):
+    """``verify --model-fmu``: the one heap driven by the record's pedals, gear and clutch and the
+    entire JE05 by the driver model with the record's gears, on the plant FMU with the reference ECU
+    once a frame. The example vehicle test gives the figures of hdhils's own HILS side (the
+    example's verdict: every criterion met; here the full condition's vehicle speed r2 > 0.999,
+    W and FE ratios within their limits), and the HILS side is named as the FMU, not shown."""
+    from test_verification import FULL, ONE_HEAP
+
+    out = tmp_path / "v.json"
+    r = hdhils("verify", "--one-heap", ONE_HEAP, "--full", FULL, "--max-lag-s", "0.5", "--model-fmu",
+               plants["parallel"], "--json", out)
+    assert r.returncode == 3, r.stderr
+    doc = json.loads(out.read_text())
+    assert doc["criteria_met"] is True, r.stdout
+    full = doc["full"]
+    assert full["items"]["vehicle_speed"]["r2"] > 0.999 and 0.97 <= full["work_ratio"] and full["fe_ratio"] <= 1.03
+    side = next(p for p in doc["prerequisites"] if p["short"] == "HILS side")
+    assert side["status"] == "not shown" and "the model FMU parallel_plant.fmu" in side["evidence"]
+    assert doc["provenance"]["model"]["kind"] == "fmu" and doc["provenance"]["ecu"]["kind"] == "reference-frame"
+
+
+def test_hil_lockstep_with_the_ecu_fmu_logs_the_run_as_a_hil_run(plants, tmp_path):
+    """``hil --lockstep --ecu-fmu``: the HILS loop's log (MDF4), summary and validity with a virtual
+    ECU in place of the bus; the run is the one ``simulate --ecu-fmu`` makes (the same vehicle
+    speed), and its provenance names the FMU. Without --lockstep it is refused."""
+    out, summary, run = tmp_path / "run.mf4", tmp_path / "hil.json", tmp_path / "run.csv"
+    r = hdhils("hil", "--cycle", "je05", "--duration", "60", "--lockstep", "--ecu-fmu", plants["ecu"], "-o", out,
+               "--json", summary)
+    assert r.returncode == 0, r.stderr
+    doc = json.loads(summary.read_text())
+    assert doc["valid"] is True and doc["frames"] == 6000 and doc["provenance"]["ecu"]["kind"] == "fmu"
+    cycle = tmp_path / "c.csv"
+    cycle.write_text("time_s,speed_kmh\n" + "".join(f"{t:g},{s:g}\n" for t, s in zip(*_first(60)[:2])))
+    assert hdhils("simulate", "parallel", "--cycle", cycle, "--ecu-fmu", plants["ecu"], "-o", run).returncode == 0
+    from hdhils.records import read_record
+
+    logged = read_record(out)
+    speed = np.genfromtxt(run, delimiter=",", names=True)["Speed_Out"]
+    assert logged.time_s.size >= 600 and speed.max() > 10.0
+    distance = float(np.genfromtxt(run, delimiter=",", names=True)["Distance"][-1])
+    assert doc["distance_km"] == pytest.approx(distance, abs=1e-6)  # the CSV's 6 decimals
+    assert_user_error(hdhils("hil", "--cycle", "je05", "--duration", "5", "--ecu-fmu", plants["ecu"], "-o",
+                             tmp_path / "x.mf4"), "add --lockstep")
+
+
+def test_fmi3_fmus_are_built_validated_and_give_the_fmi2_run(plants, tmp_path):
+    """``export-fmu --fmi 3`` (pythonfmu3): the ECU and the plant as FMI 3.0 co-simulation FMUs,
+    which FMPy's validation accepts (the independent ``time`` declared); run together they give the
+    FMI 2.0 FMUs' run to the bit (the same code through Float64 in place of Real)."""
+    from fmpy.validation import validate_fmu
+
+    fmi3 = {}
+    for part in ("ecu", "plant"):
+        fmi3[part] = tmp_path / f"{part}3.fmu"
+        r = hdhils("export-fmu", "parallel", "--part", part, "--fmi", "3", "-o", fmi3[part])
+        assert r.returncode == 0 and "FMI 3.0" in r.stdout, r.stderr
+        assert validate_fmu(str(fmi3[part])) == [] and fmu_description(fmi3[part]).fmiVersion == "3.0"
+    ps = reference("parallel")
+    t, v, grade = _first(60)
+    runs = []
+    for plant, ecu in ((fmi3["plant"], fmi3["ecu"]), (plants["parallel"], plants["ecu"])):
+        from hdhils.fmi.ecu import FmuSimulate
+
+        simulate = FmuSimulate(PlantFmuSimulate(plant, None, 0.01), ecu, None, "parallel", 0.01)
+        runs.append(simulate(ps, t, v, grade_pct=grade))
+    assert runs[0].ecu_events == () and runs[0].channels["Speed_Out"].max() > 30.0
+    assert np.array_equal(runs[0].channels["Speed_Out"], runs[1].channels["Speed_Out"])
+    assert runs[0].fuel_l == runs[1].fuel_l
+
+
+def test_simulate_keeps_the_run_to_a_plant_fmus_failure(plants, tmp_path, monkeypatch, capsys):
+    """A plant FMU that fails mid-run (here made to fail at 5 s): ``simulate`` writes the run to
+    that point, its provenance invalid with the reason (the time and the FMU's message), says so on
+    stderr and exits 1."""
+    from hdhils.cli import main
+    from hdhils.fmi import plant as plant_module
+
+    step = plant_module.FmuPlant.step
+
+    def failing(self, t, inputs):
+        if t >= 5.0 - 1e-9:
+            raise PlantFmuFailed(f"{self.path}: the plant FMU failed at {t:.3f} s: injected")
+        step(self, t, inputs)
+
+    monkeypatch.setattr(plant_module.FmuPlant, "step", failing)
+    cycle, out = tmp_path / "c.csv", tmp_path / "run.csv"
+    cycle.write_text("time_s,speed_kmh\n" + "".join(f"{s},{min(s, 10) * 2.0}\n" for s in range(21)))
+    assert main(["simulate", "parallel", "--cycle", str(cycle), "--model-fmu", str(plants["parallel"]),
+                 "-o", str(out)]) == 1
+    assert "failed at 5.000 s: injected; the run to that point written, marked invalid" in capsys.readouterr().err
+    made, why = provenance.read(out)
+    assert made["valid"] is False and "failed at 5.000 s: injected" in made["reasons"][0], why
+    time_s = np.genfromtxt(out, delimiter=",", names=True)["time_s"]
+    assert time_s[-1] == pytest.approx(5.0) and time_s[0] == 0.0

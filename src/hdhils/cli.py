@@ -400,9 +400,6 @@ def cmd_simulate(args) -> int:
     ecu = provenance.ecu("driver-file" if args.driver_file else "reference")
     failed = None
     if plant is not None:
-        if args.driver_file:
-            raise HdhilsError("--driver-file: the driver's commands drive hdhils's own model; not with --model-fmu in "
-                              "this version")
         simulate = plant.simulate
         ecu = provenance.ecu("reference-frame", frame_ms=args.frame_ms)
     try:
@@ -416,12 +413,14 @@ def cmd_simulate(args) -> int:
             commands = load_driver_commands(args.driver_file, args.model,
                                             ps["shift_p"] if args.model == "parallel" else None)
             name, source = Path(args.driver_file).stem, commands.source
-            run = drive(args.model, ps, commands, **options)
+            run = drive(args.model, ps, commands, simulate if plant is not None else None, **options)
         else:
             cycle = load_cycle(args.cycle)
             name, source = cycle.name, cycle.source
             progress = Progress()
-            stage = f"simulating {cycle.name} ({cycle.duration_s:g} s) with the {args.model} model"
+            stage = f"simulating {cycle.name} ({cycle.duration_s:g} s) with the " + (
+                f"model FMU {Path(args.model_fmu).name}" if plant is not None else f"{args.model} model") + (
+                f" and the ECU FMU {Path(args.ecu_fmu).name}" if fmu is not None else "")
             try:
                 run = simulate(ps, cycle.time_s, cycle.speed_kmh, **options,
                                progress=lambda f: progress.update(stage, "", f"{cycle.name}: {f * 100:3.0f} %"))
@@ -562,6 +561,10 @@ def finish_procedure(args, result, text: str, files: dict, report=None, warnings
             files[Path(args.report) / name] = content
     write_files_atomically(files, [args.report])
     print(text, end="")
+    if prov is not None and ((prov.get("model") or {}).get("kind") == "fmu" or
+                             (prov.get("ecu") or {}).get("kind") in ("fmu", "reference-frame")):
+        print(f"ran: {provenance.describe_model(prov['model'])}; ECU: {prov['ecu']['description']}"
+              + (f" ({Path(prov['ecu']['file']).name})" if "file" in prov["ecu"] else ""))
     _warn(result.warnings if warnings is None else warnings)  # the procedure's own, after the work
     return 0 if result.passed else 3
 
@@ -983,8 +986,8 @@ def _run(args) -> int:
 def _finished(code: int, whole_process: bool) -> int:
     """The exit code; a command run as the process (``hdhils …``, not ``main(argv)`` from Python)
     that loaded an FMU ends here, its outputs written and flushed, without the interpreter's
-    teardown (hdhils.fmi.ecu.LOADED says why)."""
-    fmi = sys.modules.get("hdhils.fmi.ecu")
+    teardown (hdhils.fmi.instance.LOADED says why)."""
+    fmi = sys.modules.get("hdhils.fmi.instance")
     if whole_process and fmi is not None and fmi.LOADED[0]:
         import os
 

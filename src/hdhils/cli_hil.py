@@ -136,8 +136,15 @@ def _run(args) -> int:
 
     if args.output is None or (args.cycle is None and args.driver_file is None):
         raise HdhilsError("hil: give --cycle or --driver-file, and -o OUT.mf4 (or --print-default-interface MODEL)")
-    if args.with_emulator == (args.can_interface is not None):
-        raise HdhilsError("hil: give the ECU's bus (--can-interface NAME --channel CH) or --with-emulator, one of them")
+    if sum((args.with_emulator, args.can_interface is not None, args.ecu_fmu is not None)) != 1:
+        raise HdhilsError("hil: give the ECU's bus (--can-interface NAME --channel CH), --with-emulator or --ecu-fmu, "
+                          "one of them")
+    if args.ecu_fmu is not None and not args.lockstep:
+        raise HdhilsError("--ecu-fmu: an ECU FMU steps in lock-step with the model; add --lockstep")
+    if args.ecu_binding is not None and args.ecu_fmu is None:
+        raise HdhilsError("--ecu-binding: goes with --ecu-fmu")
+    if args.ecu_fmu is not None and args.interface is not None:
+        raise HdhilsError("--interface: the CAN interface; an ECU FMU is bound by --ecu-binding")
     if args.can_interface is not None and args.channel is None:
         raise HdhilsError("--can-interface: give the bus's --channel too (python-can's channel of that interface)")
     out = Path(args.output)
@@ -154,7 +161,15 @@ def _run(args) -> int:
     progress = Progress()
     mode = "lock-step" if args.lockstep else "real time"
     with ExitStack() as stack:
-        if args.with_emulator:
+        fmu = None
+        if args.ecu_fmu is not None:
+            from hdhils.fmi.cli import ecu_fmu_side
+
+            fmu = ecu_fmu_side(args, ps)
+            stack.callback(fmu.side.close)
+            interface, bus, child, child_errors, wait = fmu.side.interface, None, None, None, None
+            ecu = f"the ECU FMU {Path(args.ecu_fmu).name}"
+        elif args.with_emulator:
             bus, ecu, child, child_errors = stack.enter_context(_emulator_child(
                 args.vehicle, args.interface, args.frame_ms, args.fitted_constants))
             wait = args.wait_for_ecu if args.wait_for_ecu is not None else WAIT_FOR_EMULATOR_S
@@ -165,10 +180,11 @@ def _run(args) -> int:
             wait = args.wait_for_ecu if args.wait_for_ecu is not None else WAIT_FOR_ECU_S
         prov = provenance.record(
             "hil-run", command=args.command_line, model=provenance.model_identity(ps.model),
-            ecu=provenance.ecu("emulator" if args.with_emulator else "can", bus=ecu, interface=interface.source,
-                               interface_sha256=interface.sha256()),
+            ecu=fmu.ecu if fmu is not None else provenance.ecu("emulator" if args.with_emulator else "can", bus=ecu,
+                                                               interface=interface.source,
+                                                               interface_sha256=interface.sha256()),
             ps=ps, inputs=input_files(args.vehicle, args.cycle, args.driver_file, args.interface,
-                                      args.fitted_constants),
+                                      args.fitted_constants, args.ecu_fmu, args.ecu_binding),
             valid=False, reasons=["the run had not ended when this log was saved"], mode=mode,
             frame_ms=args.frame_ms, trace=source)
         log = PieceLog(out, {**channel_units(ps.model)}, provenance.compact(prov), args.log_piece_s)
@@ -178,7 +194,7 @@ def _run(args) -> int:
                                  log=log, overrun_limit=args.overrun_limit, wait_for_ecu_s=wait,
                                  max_jitter_s=args.max_jitter_ms / 1000.0,
                                  max_latency_s=None if args.max_latency_ms is None else args.max_latency_ms / 1000.0,
-                                 ecu_constants=constants, **options)
+                                 ecu=None if fmu is None else fmu.side, ecu_constants=constants, **options)
         except BaseException as e:
             log.abandon()
             if child is not None and child.poll() is not None and isinstance(e, HdhilsError):
@@ -274,6 +290,10 @@ def add_commands(sub) -> None:
     _bus_options(p, required=False)
     p.add_argument("--with-emulator", action="store_true", help="the reference ECU model as the ECU, a process of its "
                                                                "own on a loopback bus (127.0.0.1): no hardware needed")
+    p.add_argument("--ecu-fmu", metavar="ECU.fmu", help="an ECU as an FMU (a virtual ECU) in place of the bus, with "
+                                                        "--lockstep (docs/fmi.md)")
+    p.add_argument("--ecu-binding", metavar="BIND.toml", help="with --ecu-fmu: its variable for each port "
+                                                              "(default: each port the variable of its name)")
     p.add_argument("--frame-ms", type=POSITIVE, default=10.0, help="the frame [ms], a whole number of 0.5 ms steps")
     p.add_argument("--duration", type=POSITIVE, metavar="S", help="run only the cycle's first S seconds")
     p.add_argument("--lockstep", action="store_true", help="frame by frame as fast as the ECU answers (no wall clock)")

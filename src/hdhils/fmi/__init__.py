@@ -12,7 +12,7 @@ def need_fmi_extra(*modules: str) -> None:
     """FMPy (and pythonfmu to build), or the error that says how to install them."""
     from importlib.util import find_spec
 
-    names = {"fmpy": "FMPy", "pythonfmu": "pythonfmu"}
+    names = {"fmpy": "FMPy", "pythonfmu": "pythonfmu", "pythonfmu3": "pythonfmu3"}
     missing = [names[m] for m in modules if find_spec(m) is None]
     if missing:
         raise HdhilsError(f"FMUs need {', '.join(missing)}: python -m pip install 'hdhils[fmi]'")

@@ -175,13 +175,13 @@ def cmd_export_fmu(args) -> int:
     ps = load(args.vehicle)
     frame_s = frame_seconds(args.frame_ms)
     if args.part == "plant":
-        write_files_atomically({out: export_plant_fmu(ps, out, frame_s)})
-        print(f"wrote {out}: the {ps.model} HEV model for approval of {ps.source} as an FMI 2.0 co-simulation FMU, "
+        write_files_atomically({out: export_plant_fmu(ps, out, frame_s, args.fmi)})
+        print(f"wrote {out}: the {ps.model} HEV model for approval of {ps.source} as an FMI {args.fmi}.0 co-simulation FMU, "
               f"stepping every {args.frame_ms:g} ms (run it with: hdhils simulate {ps.model} --cycle je05 --model-fmu "
               f"{out} -o run.csv)")
     else:
-        write_files_atomically({out: export_ecu_fmu(ps, out, frame_s)})
-        print(f"wrote {out}: the {ps.model} reference ECU model of {ps.source} as an FMI 2.0 co-simulation FMU, "
+        write_files_atomically({out: export_ecu_fmu(ps, out, frame_s, args.fmi)})
+        print(f"wrote {out}: the {ps.model} reference ECU model of {ps.source} as an FMI {args.fmi}.0 co-simulation FMU, "
               f"stepping every {args.frame_ms:g} ms (run it with: hdhils simulate {ps.model} --cycle je05 --ecu-fmu "
               f"{out} -o run.csv)")
     print("note: the FMU runs hdhils's code: the Python that runs it needs hdhils installed", file=sys.stderr)
@@ -282,5 +282,7 @@ def add_commands(sub) -> None:
                    help="what to export: the reference ECU model (ecu, the default) or the HEV model for approval "
                         "(plant)")
     p.add_argument("--frame-ms", type=POSITIVE, default=10.0, help="its communication step [ms] (default 10)")
+    p.add_argument("--fmi", type=int, choices=[2, 3], default=2, help="the FMI version: 2 (2.0, pythonfmu; the "
+                                                                      "default) or 3 (3.0, pythonfmu3)")
     p.add_argument("-o", "--output", required=True, help="the FMU to write (.fmu)")
     p.set_defaults(func=cmd_export_fmu)

@@ -16,7 +16,7 @@ import math
 from pathlib import Path
 
 from hdhils.errors import HdhilsError
-from hdhils.fmi.instance import LOADED, Instance, fmu_description, fmu_identity  # noqa: F401 (hdhils.fmi.ecu's API)
+from hdhils.fmi.instance import LOADED, Instance, fmu_description, fmu_identity, is_real  # noqa: F401 (its API)
 
 IN, OUT = "fmu inputs", "fmu outputs"  # the binding's two "messages"
 DOSTEP_FAILED = "FMU doStep failed"
@@ -30,8 +30,8 @@ def load_binding(path: Path | None, model: str, md, fmu_path: Path):
     from hdhils.hil.interface import default_interface, parse_interface
 
     variables = {v.name: v for v in md.modelVariables}
-    signals = {name: IN for name, v in variables.items() if v.causality == "input" and v.type == "Real"}
-    signals.update({name: OUT for name, v in variables.items() if v.causality == "output" and v.type == "Real"})
+    signals = {name: IN for name, v in variables.items() if v.causality == "input" and is_real(v)}
+    signals.update({name: OUT for name, v in variables.items() if v.causality == "output" and is_real(v)})
     if path is None:
         from hdhils.fmi.export import INPUT_SUFFIX
 
@@ -68,7 +68,6 @@ class FmuEcu:
         self.outputs = [b.signal for b in interface.from_ecu]
         self.output_vr = [self.vr[name] for name in self.outputs]
         self.instance = Instance(self.path, md, "ecu", start_s)
-        self.fmu = self.instance.fmu
         self.frames, self.failed = 0, None
 
     def __call__(self, t: float, values: dict) -> dict:
@@ -76,9 +75,9 @@ class FmuEcu:
 
         if self.failed is None:
             try:
-                self.fmu.setReal(self.inputs, [b.bus_value(values[b.port]) for b in self.interface.to_ecu])
-                self.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=self.frame_s)
-                out = self.fmu.getReal(self.output_vr)
+                self.instance.set_real(self.inputs, [b.bus_value(values[b.port]) for b in self.interface.to_ecu])
+                self.instance.do_step(t, self.frame_s)
+                out = self.instance.get_real(self.output_vr)
             except Exception as e:  # FMPy raises FMICallException for a status other than OK
                 self.failed = f"{DOSTEP_FAILED} at {t:.3f} s: {self.instance.reason(e)}"
                 self.state.fault = self.failed

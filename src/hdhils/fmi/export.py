@@ -5,7 +5,6 @@ run it with)."""
 from __future__ import annotations
 
 import json
-import shutil
 import tempfile
 from pathlib import Path
 
@@ -32,43 +31,53 @@ def input_variable(port: str, outputs) -> str:
     return port + INPUT_SUFFIX if port in outputs else port
 
 
-def export_ecu_fmu(ps, out: Path, frame_s: float = 0.01) -> bytes:
-    """The FMU of ``ps``'s reference ECU stepping every ``frame_s``, as the bytes of the file."""
+def export_ecu_fmu(ps, out: Path, frame_s: float = 0.01, fmi: int = 2) -> bytes:
+    """The FMU (FMI ``fmi``.0) of ``ps``'s reference ECU stepping every ``frame_s``, as the bytes of
+    the file."""
     inputs, outputs = ecu_ports(ps.model)
-    return _build(ps, SLAVE, "hdhils_ecu.json", {"model": ps.model, "frame_s": frame_s,
+    return _build(ps, SLAVE, fmi, "hdhils_ecu.json", {"model": ps.model, "frame_s": frame_s,
                                                  "inputs": {input_variable(port, outputs): port for port in inputs},
                                                  "outputs": outputs})
 
 
-def export_plant_fmu(ps, out: Path, frame_s: float = 0.01) -> bytes:
-    """The FMU of ``ps``'s HEV model for approval (:mod:`hdhils.sim.frame_plant`) stepping every
-    ``frame_s``, its parameter ``initial_soc_pct`` starting at the vehicle's initial SOC."""
+def export_plant_fmu(ps, out: Path, frame_s: float = 0.01, fmi: int = 2) -> bytes:
+    """The FMU (FMI ``fmi``.0) of ``ps``'s HEV model for approval (:mod:`hdhils.sim.frame_plant`)
+    stepping every ``frame_s``, its parameter ``initial_soc_pct`` starting at the vehicle's initial
+    SOC."""
     from hdhils.plant.driveline import initial_soc_pct
     from hdhils.sim.frame_plant import plant_ports
 
     inputs, outputs = plant_ports(ps.model)
-    return _build(ps, PLANT_SLAVE, "hdhils_plant.json", {
+    return _build(ps, PLANT_SLAVE, fmi, "hdhils_plant.json", {
         "model": ps.model, "frame_s": frame_s, "initial_soc_pct": initial_soc_pct(ps, "battery"),
         "inputs": {input_variable(port, outputs): port for port in inputs}, "outputs": list(outputs)})
 
 
-def _build(ps, slave: Path, meta_name: str, meta: dict) -> bytes:
-    """A pythonfmu FMU of the ``slave`` script with the vehicle's parameter set and ``meta`` as its
-    resources, as the bytes of the file."""
-    need_fmi_extra("pythonfmu")
-    from pythonfmu.builder import FmuBuilder
-
+def _build(ps, slave: Path, fmi: int, meta_name: str, meta: dict) -> bytes:
+    """A pythonfmu (FMI 2.0) or pythonfmu3 (``fmi`` 3: FMI 3.0) FMU of the ``slave`` script with the
+    vehicle's parameter set and ``meta`` as its resources, as the bytes of the file."""
     from hdhils.params import dumps_toml
+
+    if fmi == 3:
+        need_fmi_extra("pythonfmu3")
+        from pythonfmu3.builder import FmuBuilder
+    else:
+        need_fmi_extra("pythonfmu")
+        from pythonfmu.builder import FmuBuilder
 
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         (tmp / "vehicle.toml").write_text(dumps_toml(ps), encoding="utf-8")
         (tmp / meta_name).write_text(json.dumps({**meta, "hdhils_version": __version__,
                                                  "parameters_sha256": ps.sha256()}), encoding="utf-8")
-        script = tmp / slave.name
-        shutil.copy(slave, script)
+        # a module name of each version's: the FMUs' Python runs in one interpreter, whose module cache
+        # would give a later FMU of the other version the first one's script
+        script = tmp / f"{slave.stem}_fmi{fmi}.py"
+        source = slave.read_text(encoding="utf-8")
+        script.write_text(source.replace("\nFMI = 2  #", f"\nFMI = {fmi}  #", 1), encoding="utf-8")
         built = FmuBuilder.build_FMU(script, dest=tmp / "dist", project_files=[tmp / "vehicle.toml", tmp / meta_name])
-        return with_initial_unknowns(Path(built).read_bytes())
+        fmu = Path(built).read_bytes()
+        return with_initial_unknowns(fmu) if fmi == 2 else fmu
 
 
 def with_initial_unknowns(fmu: bytes) -> bytes:

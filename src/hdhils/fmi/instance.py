@@ -1,6 +1,7 @@
 """What every FMU hdhils runs needs, loaded with FMPy: the model description checked (a
-co-simulation FMU of FMI 2.0), its identity for the provenance, and an instance started and freed,
-its log messages kept (an FMU's own reason for a failing call)."""
+co-simulation FMU of FMI 2.0 or 3.0), its identity for the provenance, and an instance started and
+freed, its log messages kept (an FMU's own reason for a failing call), whose calls are the same for
+both versions (:class:`Instance`: an FMI 3.0 FMU's ``Float64`` is FMI 2.0's ``Real``)."""
 from __future__ import annotations
 
 import hashlib
@@ -27,13 +28,22 @@ def fmu_description(path: Path):
     try:
         md = read_model_description(str(path))
     except Exception as e:  # FMPy's own errors for a file that is not an FMU
-        raise HdhilsError(f"{path}: expected an FMU (FMI 2.0 co-simulation), {str(e).splitlines()[0]}") from None
+        raise HdhilsError(f"{path}: expected an FMU (FMI 2.0 or 3.0 co-simulation), {str(e).splitlines()[0]}") \
+            from None
     if md.coSimulation is None:
         raise HdhilsError(f"{path}: an FMU without co-simulation (FMI {md.fmiVersion} model exchange only); "
                           "expected co-simulation")
-    if md.fmiVersion != "2.0":
-        raise HdhilsError(f"{path}: an FMI {md.fmiVersion} FMU; this version runs FMI 2.0 co-simulation")
+    if md.fmiVersion not in ("2.0", "3.0"):
+        raise HdhilsError(f"{path}: an FMI {md.fmiVersion} FMU; this version runs FMI 2.0 and 3.0 co-simulation")
     return md
+
+
+REAL = {"2.0": "Real", "3.0": "Float64"}  # the type of a real number's variable in each version
+
+
+def is_real(v) -> bool:
+    """A variable of a real number (FMI 2.0 ``Real``, FMI 3.0 ``Float64``)."""
+    return v.type in ("Real", "Float64")
 
 
 def fmu_identity(path: Path, md) -> dict:
@@ -47,10 +57,10 @@ def first_line(e: Exception) -> str:
 
 
 class Instance:
-    """A started co-simulation instance of the FMU at ``path`` (``fmu``, FMPy's ``FMU2Slave``), its
-    ``parameters`` (value reference -> value) and ``strings`` (String parameters) set before
-    initialization; ``messages`` the FMU's log.
-    ``close()`` frees it and its unzipped files."""
+    """A started co-simulation instance of the FMU at ``path`` (``fmu``: FMPy's ``FMU2Slave`` or
+    ``FMU3Slave``), its ``parameters`` (value reference -> value) and ``strings`` (String
+    parameters) set before initialization; ``messages`` the FMU's log. ``set_real``, ``get_real``
+    and ``do_step`` call either version; ``close()`` frees it and its unzipped files."""
 
     def __init__(self, path: Path, md, name: str, start_s: float = 0.0, parameters: dict | None = None,
                  strings: dict | None = None):
@@ -64,6 +74,9 @@ class Instance:
         self.path, self.messages, self.fmu = Path(path), [], None
         self.unzipped = extract(str(self.path))
         LOADED[0] += 1
+        if md.fmiVersion == "3.0":
+            self._start3(md, name, start_s, parameters, strings)
+            return
         # the FMU's messages kept, not printed (FMPy's default logger prints them on stdout)
         self._callbacks = fmi2CallbackFunctions()
         self._callbacks.logger = fmi2CallbackLoggerTYPE(
@@ -88,6 +101,37 @@ class Instance:
             self.close()
             raise HdhilsError(f"{self.path}: the FMU does not start: {reason}") from None
 
+    def _start3(self, md, name: str, start_s: float, parameters: dict | None, strings: dict | None) -> None:
+        from fmpy.fmi3 import FMU3Slave
+
+        def keep(environment, status, category, message):
+            self.messages.append(message.decode("utf-8", "replace") if isinstance(message, bytes) else str(message))
+
+        try:
+            self.fmu = FMU3Slave(guid=md.guid, unzipDirectory=self.unzipped,
+                                 modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+            self.fmu.instantiate(loggingOn=True, logMessage=keep)
+            if parameters:
+                self.fmu.setFloat64(list(parameters), list(parameters.values()))
+            if strings:
+                self.fmu.setString(list(strings), list(strings.values()))
+            self.fmu.enterInitializationMode(startTime=start_s)
+            self.fmu.exitInitializationMode()
+        except Exception as e:  # a missing platform binary, an FMU that will not instantiate
+            reason = self.reason(e)
+            self.close()
+            raise HdhilsError(f"{self.path}: the FMU does not start: {reason}") from None
+        self.set_real, self.get_real = self.fmu.setFloat64, self.fmu.getFloat64
+
+    def set_real(self, vrs, values) -> None:
+        self.fmu.setReal(vrs, values)
+
+    def get_real(self, vrs):
+        return self.fmu.getReal(vrs)
+
+    def do_step(self, t: float, step_s: float) -> None:
+        self.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=step_s)
+
     def reason(self, e: Exception) -> str:
         """A failed call's reason: FMPy's, and the FMU's last message if it logged one."""
         return first_line(e) + (f" ({self.messages[-1]})" if self.messages else "")
@@ -101,7 +145,8 @@ class Instance:
                 # the instance freed, its shared library left loaded (FMPy's freeInstance also unloads
                 # it): a pythonfmu FMU's library runs inside this interpreter, and unloading it
                 # aborted the process at its exit in 2 of 10 runs ("corrupted double-linked list")
-                self.fmu.fmi2FreeInstance(self.fmu.component)
+                free = getattr(self.fmu, "fmi2FreeInstance", None) or self.fmu.fmi3FreeInstance
+                free(self.fmu.component)
             except Exception:  # an FMU that failed may refuse to terminate: its instance goes with the process
                 pass
             self.fmu = None

@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from hdhils.errors import HdhilsError
-from hdhils.fmi.instance import Instance, fmu_description
+from hdhils.fmi.instance import Instance, fmu_description, is_real
 
 INITIAL_SOC = "initial_soc_pct"  # hdhils's plant FMU's parameter, and the binding's key naming the FMU's
 # hdhils's plant FMU's String parameter that takes the run's parameter set (TOML), and the binding's key
@@ -84,9 +84,9 @@ def load_plant_binding(path: Path | None, ps, md, fmu_path: Path) -> PlantBindin
         v = variables.get(name)
         if v is None:
             raise HdhilsError(f"{where}: variable {name!r} is not in the FMU {fmu_path.name}")
-        if v.causality != causality or v.type != "Real":
+        if v.causality != causality or not is_real(v):
             raise HdhilsError(f"{where}: variable {name!r} of {fmu_path.name} is {v.causality} {v.type}; expected "
-                              f"a Real {causality}")
+                              f"a real-number {causality} (Real, Float64)")
         return name
 
     def entries(key: str, ports, causality: str):
@@ -132,7 +132,7 @@ def load_plant_binding(path: Path | None, ps, md, fmu_path: Path) -> PlantBindin
 
 def _parameter(where: str, variables: dict, name, fmu_path: Path, kind: str = "Real") -> None:
     v = variables.get(name)
-    if v is None or v.causality != "parameter" or v.type != kind:
+    if v is None or v.causality != "parameter" or not (is_real(v) if kind == "Real" else v.type == kind):
         raise HdhilsError(f"{where}: {name!r} is not a {kind} parameter of the FMU {fmu_path.name}")
 
 
@@ -163,17 +163,16 @@ class FmuPlant:
         self.out_scale = np.array([b[2] for b in binding.outputs])
         self.out_offset = np.array([b[3] for b in binding.outputs])
         self.instance = Instance(self.path, md, "plant", start_s, parameters, strings)
-        self.fmu = self.instance.fmu
 
     def outputs(self) -> dict:
-        values = np.array(self.fmu.getReal(self.out_vr)) * self.out_scale + self.out_offset
+        values = np.array(self.instance.get_real(self.out_vr)) * self.out_scale + self.out_offset
         return dict(zip(self.ports, values.tolist()))
 
     def step(self, t: float, inputs: dict) -> None:
         model = np.array([inputs[p] for p in self.in_ports])
         try:
-            self.fmu.setReal(self.in_vr, ((model - self.in_offset) / self.in_scale).tolist())
-            self.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=self.frame_s)
+            self.instance.set_real(self.in_vr, ((model - self.in_offset) / self.in_scale).tolist())
+            self.instance.do_step(t, self.frame_s)
         except Exception as e:  # FMPy raises FMICallException for a status other than OK
             raise PlantFmuFailed(f"{self.path}: the plant FMU failed at {t:.3f} s: {self.instance.reason(e)}") \
                 from None
@@ -188,26 +187,35 @@ class PlantFmuFailed(HdhilsError):
     run = None
 
 
-def reference_ecu_side(ps, frame_s: float, ecu_constants: dict | None = None, matched_shifts: bool = True):
+def reference_ecu_side(ps, frame_s: float, ecu_constants: dict | None = None, matched_shifts: bool = True,
+                       gear_at=None):
     """hdhils's reference ECU model for SILS stepped once a frame (:mod:`hdhils.hil.emulator`) as
     the ECU of a run: ``(t, values) -> commands``; ``matched_shifts`` as for the closed loop
-    (:mod:`hdhils.control.ecu_parallel`, the parallel ECU's)."""
+    (:mod:`hdhils.control.ecu_parallel`, the parallel ECU's); ``gear_at(t)`` a schedule's gear,
+    which the ECU shifts to as the closed loop's does (its clutch and torques follow it)."""
     from hdhils.hil.emulator import ParallelEcu, SeriesEcu
     from hdhils.hil.loop import with_firing
 
-    ecu = ParallelEcu(ps, frame_s, ecu_constants, matched_shifts) if ps.model == "parallel" else \
-        SeriesEcu(ps, frame_s, ecu_constants)
-    return lambda t, values: with_firing(ecu.step(values))
+    if ps.model == "series":
+        ecu = SeriesEcu(ps, frame_s, ecu_constants)
+        return lambda t, values: with_firing(ecu.step(values))
+    ecu = ParallelEcu(ps, frame_s, ecu_constants, matched_shifts)
+    return lambda t, values: with_firing(ecu.step(values, None if gear_at is None else gear_at(t)))
 
 
 def simulate_plant_fmu(plant_factory, ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | None = None,
                        log_rate_hz: float = 10.0, frame_s: float = 0.01, external_ecu=None,
                        driver_options: dict | None = None, ecu_constants: dict | None = None,
-                       matched_shifts: bool = True, progress=None):
+                       matched_shifts: bool = True, driver_commands=None, gear_schedule=None, progress=None):
     """Follow the speed trace with the plant FMU made by ``plant_factory(soc_pct, start_s)``
     (:class:`FmuPlant`), hdhils's driver model and the ECU (``external_ecu(t, values) ->
     commands``, hdhils's reference ECU by default), frame by frame (see the module); returns a
-    :class:`hdhils.sim.trace.Run` whose channels are the bound outputs by port and the driver's."""
+    :class:`hdhils.sim.trace.Run` whose channels are the bound outputs by port and the driver's.
+    ``driver_commands`` (:mod:`hdhils.control.pedals`, on the trace's time base): the pedals in
+    place of the driver model, their clutch in place of the ECU's, their gear as ``gear_schedule``;
+    ``gear_schedule`` a gear for every sample of the trace, which hdhils's reference ECU shifts to
+    (as in its closed loop; an ECU of one's own, ``external_ecu``, gives its own gear, as it does in
+    hdhils's model)."""
     from hdhils.control.driver import driver_demand_n
     from hdhils.sim import pedal_scales_n
     from hdhils.sim.frame_plant import GRADIENT
@@ -220,7 +228,9 @@ def simulate_plant_fmu(plant_factory, ps, ref_time_s, ref_speed_kmh, *, grade_pc
     d = _driver(ps, driver_options)
     integral = np.zeros(1)
     full_drive_n, full_brake_n = pedal_scales_n(ps)
-    ecu = reference_ecu_side(ps, frame_s, ecu_constants, matched_shifts) if external_ecu is None else external_ecu
+    gear_at, clutch_at = _held_commands(ps, t_ref, driver_commands, gear_schedule)
+    ecu = reference_ecu_side(ps, frame_s, ecu_constants, matched_shifts, gear_at) \
+        if external_ecu is None else external_ecu
     speed_port = "Speed_Out" if ps.model == "parallel" else "Vehicle_Speed"
     full = None if ps.model == "parallel" else _full_demand(ps)
     plant = plant_factory(soc_pct, float(t_ref[0]))
@@ -238,10 +248,16 @@ def simulate_plant_fmu(plant_factory, ps, ref_time_s, ref_speed_kmh, *, grade_pc
         values = plant.outputs()
         for k in range(n_frames + 1):
             t = float(t_ref[0]) + k * frame_s
-            speed_m_s = values[speed_port] / 3.6
-            force, v_ref_kmh = driver_demand_n(d, integral, t, speed_m_s, t_ref[0], step_s, v_ref, frame_s)
+            if driver_commands is None:
+                speed_m_s = values[speed_port] / 3.6
+                force, v_ref_kmh = driver_demand_n(d, integral, t, speed_m_s, t_ref[0], step_s, v_ref, frame_s)
+                values.update(pedal_positions(force, full_drive_n, full_brake_n))
+            else:  # the pedals of the commands (a reference speed of 0, as in hdhils's closed loop)
+                acc, brake = (float(np.interp(t, t_ref, c)) for c in (driver_commands.accelerator_pct,
+                                                                      driver_commands.brake_pct))
+                force, v_ref_kmh = acc / 100.0 * full_drive_n - brake / 100.0 * full_brake_n, 0.0
+                values.update(accelerator_pct=acc, brake_pct=brake)
             values["driver_force_N"], values["v_ref_kmh"] = force, v_ref_kmh
-            values.update(pedal_positions(force, full_drive_n, full_brake_n))
             if full is not None:  # the series speed-trace check's exemption, as the closed loop logs it
                 values["full_demand"] = float(full(force, values["MotorDriveTqMax"]))
             if k % every == 0:
@@ -253,6 +269,8 @@ def simulate_plant_fmu(plant_factory, ps, ref_time_s, ref_speed_kmh, *, grade_pc
                 break
             values.setdefault("twist_rate_rad_s", 0.0)
             commands = ecu(t, values)
+            if clutch_at is not None:
+                commands["CL_q_1"] = clutch_at(t)
             commands[GRADIENT] = float(np.interp(t, t_ref, grade))
             ah += values["RESS_Current"] * frame_s / 3600.0
             plant.step(t, commands)
@@ -265,6 +283,29 @@ def simulate_plant_fmu(plant_factory, ps, ref_time_s, ref_speed_kmh, *, grade_pc
     if progress is not None:
         progress(1.0)
     return run_so_far()
+
+
+def _held_commands(ps, t_ref, driver_commands, gear_schedule):
+    """``(gear_at, clutch_at)``, each ``t -> value`` or None: a schedule's gear held from its
+    sample, the commands' clutch interpolated."""
+    if driver_commands is not None and driver_commands.motor_clutch_pct is not None:
+        raise HdhilsError(f"{driver_commands.source}: column 'motor_clutch_pct': the model FMU's motor clutch is "
+                          "inside it")
+    if driver_commands is not None and driver_commands.shift_p is not None:
+        gear_schedule = driver_commands.shift_p
+    gear_at = clutch_at = None
+    if gear_schedule is not None:
+        gears = np.asarray(gear_schedule, dtype=float)
+        if gears.shape != t_ref.shape:
+            raise HdhilsError("the gear schedule must give a gear for every sample of the reference speed")
+        step = float(t_ref[1] - t_ref[0])  # held from its sample, as hdhils's closed loop holds it
+        gear_at = lambda t: float(gears[min(max(int((t - t_ref[0]) / step + 1e-9), 0), gears.size - 1)])  # noqa: E731
+    if driver_commands is not None and driver_commands.clutch_pct is not None:
+        clutch = np.asarray(driver_commands.clutch_pct, dtype=float)
+        clutch_at = lambda t: float(np.interp(t, t_ref, clutch))  # noqa: E731
+    if (gear_at or clutch_at) and ps.model != "parallel":
+        raise HdhilsError("a gear or clutch command: the series model has neither")
+    return gear_at, clutch_at
 
 
 def _full_demand(ps):
@@ -324,4 +365,5 @@ class PlantFmuSimulate:
 
 
 # the options of a run the plant FMU takes (the rest change the model, inside the FMU)
-RUN_OPTIONS = ("grade_pct", "soc_pct", "log_rate_hz", "driver_options", "ecu_constants", "matched_shifts", "progress")
+RUN_OPTIONS = ("grade_pct", "soc_pct", "log_rate_hz", "driver_options", "ecu_constants", "matched_shifts",
+               "driver_commands", "gear_schedule", "progress")

@@ -1,20 +1,25 @@
 """hdhils's HEV model for approval (Kokujikan No. 281, Ch.1 section 6) as an FMI 2.0 co-simulation
-slave, built by ``hdhils export-fmu --part plant`` with pythonfmu: its inputs are the model's
-inputs an ECU commands (Table 2 / 3 names) and the road gradient, its outputs the model's state
-(hdhils.sim.frame_plant), once per communication step, which must be the frame it was built for;
-the compiled loop steps 0.5 ms at a time inside it. The parameter ``initial_soc_pct`` sets the
+slave (FMI 3.0 with ``--fmi 3``), built by ``hdhils export-fmu --part plant`` with pythonfmu
+(pythonfmu3): its inputs are the model's inputs an ECU commands (Table 2 / 3 names) and the road
+gradient, its outputs the model's state (hdhils.sim.frame_plant), once per communication step,
+which must be the frame it was built for; the compiled loop steps 0.5 ms at a time inside it. The parameter ``initial_soc_pct`` sets the
 initial SOC, ``hdhils_parameters`` (a String: a parameter file's TOML, empty for the FMU's own)
 the vehicle's parameter set. The set it was built with and the ports are the FMU's resources; the
 code is hdhils's, which the Python that runs the FMU must have installed."""
 import json
 from pathlib import Path
 
-from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real, String
-from pythonfmu.default_experiment import DefaultExperiment
-from pythonfmu.enums import Fmi2Status
+from hdhils.fmi.slave_api import register_time, slave_api
+
+FMI = 2  # hdhils.fmi.export writes 3 here for an FMI 3.0 build (pythonfmu3)
+API = slave_api(FMI)
+# the base class (pythonfmu's or pythonfmu3's), by the name pythonfmu3's builder looks for in the class line
+Fmi3Slave = API.Slave
+Causality, DefaultExperiment, Real = API.Causality, API.DefaultExperiment, API.Real
+Status, String, Variability = API.Status, API.String, API.Variability
 
 
-class HdhilsPlant(Fmi2Slave):
+class HdhilsPlant(Fmi3Slave):
     author = "hdhils"
     description = "hdhils HEV model for approval (Kokujikan No. 281, Ch.1 section 6)"
 
@@ -23,18 +28,19 @@ class HdhilsPlant(Fmi2Slave):
         self._meta = json.loads((Path(self.resources) / "hdhils_plant.json").read_text(encoding="utf-8"))
         self._plant = None
         self.default_experiment = DefaultExperiment(start_time=0.0, step_size=self._meta["frame_s"])
+        register_time(self, FMI)
         self.initial_soc_pct = float(self._meta["initial_soc_pct"])
-        self.register_variable(Real("initial_soc_pct", causality=Fmi2Causality.parameter,
-                                    variability=Fmi2Variability.fixed))
+        self.register_variable(Real("initial_soc_pct", causality=Causality.parameter,
+                                    variability=Variability.fixed))
         self.hdhils_parameters = ""
-        self.register_variable(String("hdhils_parameters", causality=Fmi2Causality.parameter,
-                                      variability=Fmi2Variability.fixed))
+        self.register_variable(String("hdhils_parameters", causality=Causality.parameter,
+                                      variability=Variability.fixed))
         for variable in self._meta["inputs"]:  # variable -> port
             setattr(self, variable, 0.0)
-            self.register_variable(Real(variable, causality=Fmi2Causality.input))
+            self.register_variable(Real(variable, causality=Causality.input))
         for port in self._meta["outputs"]:
             setattr(self, port, 0.0)
-            self.register_variable(Real(port, causality=Fmi2Causality.output))
+            self.register_variable(Real(port, causality=Causality.output))
 
     def exit_initialization_mode(self):
         from hdhils.params import load
@@ -60,13 +66,13 @@ class HdhilsPlant(Fmi2Slave):
 
     def do_step(self, current_time, step_size):
         if abs(step_size - self._meta["frame_s"]) > 1e-9:
-            self.log(f"step {step_size} s: this FMU steps by its frame, {self._meta['frame_s']} s", Fmi2Status.error)
+            self.log(f"step {step_size} s: this FMU steps by its frame, {self._meta['frame_s']} s", Status.error)
             return False
         try:
             self._plant.step(current_time, {port: float(getattr(self, variable))
                                             for variable, port in self._meta["inputs"].items()})
         except Exception as e:  # a failed step (hdhils.errors.HdhilsError: the time and the component)
-            self.log(str(e), Fmi2Status.error)
+            self.log(str(e), Status.error)
             return False
         self._set_outputs()
         return True

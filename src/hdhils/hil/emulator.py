@@ -16,7 +16,7 @@ import time
 import numpy as np
 
 from hdhils.control.ecu_constants import applied
-from hdhils.control.ecu_parallel import choose_gear, ecu_params, ecu_state, ecu_step, rolling_start
+from hdhils.control.ecu_parallel import choose_gear, ecu_params, ecu_state, ecu_step, rolling_start, scheduled_gear
 from hdhils.control.ecu_series import series_ecu_params, series_ecu_state, series_ecu_step
 from hdhils.errors import HdhilsError
 from hdhils.plant import parallel as P
@@ -56,13 +56,15 @@ class ParallelEcu:
             rolling_start(self.q, self.c, speed_kmh)
         self.started = True
 
-    def step(self, values: dict) -> dict:
+    def step(self, values: dict, gear: float | None = None) -> dict:
+        """The commands for ``values``; ``gear`` a schedule's (Ch.1 §11 (1), a record's) in place
+        of its own choice, shifted as the closed loop shifts to a schedule."""
         p, q = self.p, self.q
         if not self.started:
             self._start(values["Speed_Out"])
         force = values["accelerator_pct"] / 100.0 * self.full_drive_n - values["brake_pct"] / 100.0 * self.full_brake_n
         v_kmh = values["Speed_Out"]
-        gear = float(choose_gear(q, self.c, v_kmh, self.frame_s))
+        gear = float(choose_gear(q, self.c, v_kmh, self.frame_s) if gear is None else scheduled_gear(q, self.c, gear))
         k = int(np.flatnonzero(p.shift_axis == gear)[0])
         ne = values["Ne_out"]
         throttle, firing, starter, rev_control, rev_ref, motor_nm, clutch_pct, brake = ecu_step(

@@ -202,16 +202,49 @@ class HilsSide:
                     self.state.receive(msg.arbitration_id, msg.data, t)
 
     def _log(self, t: float, commands: dict) -> None:
-        for e in self.state.events[self.logged_events:]:
-            self.log.add_event(e.time_s, f"{e.port} ({e.signal}): {e.cause}")
-        self.logged_events = len(self.state.events)
-        if self.frames % self.log_every:
-            return
+        self.logged_events = log_commands(self.log, self.state, self.interface, t, commands, self.logged_events,
+                                          self.frames % self.log_every == 0)
+
+
+def log_commands(log, state: CommandState, interface: Interface, t: float, commands: dict, logged_events: int,
+                 write: bool) -> int:
+    """The fail-release events since ``logged_events`` to the log, and (``write``) the commands as
+    received (``rx_``, model values) and as applied (``applied_``); returns the events logged."""
+    for e in state.events[logged_events:]:
+        log.add_event(e.time_s, f"{e.port} ({e.signal}): {e.cause}")
+    if write:
         rx = {}
-        for b in self.interface.from_ecu:
-            got = self.state.received.get(b.message)
+        for b in interface.from_ecu:
+            got = state.received.get(b.message)
             rx[f"rx_{b.port}"] = b.model_value(got[1][b.signal]) if got is not None else float("nan")
-        self.log.add("commands", t, {**rx, **{f"applied_{port}": v for port, v in commands.items()}})
+        log.add("commands", t, {**rx, **{f"applied_{port}": v for port, v in commands.items()}})
+    return len(state.events)
+
+
+class InProcessSide:
+    """An ECU in this process with its own fail release (``ecu(t, values) -> commands`` and
+    ``ecu.state``, an ECU FMU: :class:`hdhils.fmi.ecu.FmuEcu`) as the ECU of a lock-step HILS run:
+    its calls (``frame_io_us``) and the model's frames timed, its commands and events logged as
+    :class:`HilsSide` logs them."""
+
+    def __init__(self, ecu, interface: Interface, *, log=None, log_every: int = 10):
+        self.ecu, self.state, self.interface, self.log, self.log_every = ecu, ecu.state, interface, log, log_every
+        self.timing, self.frames, self.logged_events, self.returned = Timing(False), 0, 0, 0.0
+
+    def __call__(self, t: float, values: dict) -> dict:
+        entered = time.perf_counter()
+        if self.frames:
+            self.timing.model_us.append((entered - self.returned) * 1e6)
+        if self.log is not None:
+            self.log.tick(t)
+        commands = self.ecu(t, values)
+        if self.log is not None:
+            self.logged_events = log_commands(self.log, self.state, self.interface, t, commands, self.logged_events,
+                                              self.frames % self.log_every == 0)
+        self.frames += 1
+        self.returned = time.perf_counter()
+        self.timing.io_us.append((self.returned - entered) * 1e6)
+        return commands
 
 
 def with_firing(commands: dict) -> dict:
@@ -262,24 +295,29 @@ class HilResult:
 def run_hil(ps, time_s, speed_kmh, *, bus, interface: Interface, frame_s: float = 0.01, realtime: bool = True,
             node=None, log=None, log_rate_hz: float = 10.0, overrun_limit: int = 0, answer_timeout_s: float = 1.0,
             wait_for_ecu_s: float | None = None, max_jitter_s: float = 0.001, max_latency_s: float | None = None,
-            **options) -> HilResult:
+            ecu=None, **options) -> HilResult:
     """The model over the speed trace (or ``driver_commands`` in ``options``, with its time base)
-    against the ECU on ``bus``; ``log`` a :class:`hdhils.hil.log.PieceLog` or None; ``options`` as
+    against the ECU on ``bus``, or (``ecu``, ``bus`` None) an ECU in this process in lock-step
+    (:class:`InProcessSide`); ``log`` a :class:`hdhils.hil.log.PieceLog` or None; ``options`` as
     for the model's ``simulate`` (``soc_pct``, ``ecu_constants``, ``driver_commands``, ...)."""
     from hdhils.sim import simulator
     from hdhils.sim.trace import external_log_every
 
-    state = CommandState(interface, started_s=float(time_s[0]))
-    side = HilsSide(interface, bus, state, frame_s=frame_s, realtime=realtime, node=node, log=log,
-                    log_every=external_log_every(frame_s, log_rate_hz), answer_timeout_s=answer_timeout_s,
-                    wait_for_ecu_s=wait_for_ecu_s, max_jitter_s=max_jitter_s, max_latency_s=max_latency_s)
+    if ecu is not None:
+        side = InProcessSide(ecu, interface, log=log, log_every=external_log_every(frame_s, log_rate_hz))
+        state = side.state
+    else:
+        state = CommandState(interface, started_s=float(time_s[0]))
+        side = HilsSide(interface, bus, state, frame_s=frame_s, realtime=realtime, node=node, log=log,
+                        log_every=external_log_every(frame_s, log_rate_hz), answer_timeout_s=answer_timeout_s,
+                        wait_for_ecu_s=wait_for_ecu_s, max_jitter_s=max_jitter_s, max_latency_s=max_latency_s)
     signals = log_signals(ps, log, side) if log is not None else None
     run = simulator(ps.model)(ps, time_s, speed_kmh, log_rate_hz=log_rate_hz, external_ecu=side, frame_s=frame_s,
                               frame_row=signals, **options)
     return HilResult(run, state, side.timing.summary(overrun_limit), side.frames)
 
 
-def log_signals(ps, log, side: HilsSide):
+def log_signals(ps, log, side):
     """The model's logged row at every frame's start, to the log at its rate (``frame_row`` of
     ``simulate``), with the outputs that follow from it."""
     if ps.model == "parallel":

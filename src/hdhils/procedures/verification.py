@@ -168,9 +168,10 @@ def check_records(one_heap: Side, full: Side, hils_one_heap: Side | None, hils_f
         raise HdhilsError("--hils-one-heap and --hils-full: give both HILS runs, or neither (hdhils runs them)")
 
 
-def run_one_heap(ps, measured: Side) -> Side:
+def run_one_heap(ps, measured: Side, simulate=None, by: str = "hdhils's model") -> Side:
     """§5-2 (1): the model driven by the measured accelerator, brake (and gear, clutch) as
-    dot-sequential commands (:mod:`hdhils.control.pedals`), on the record's time base from 0 s."""
+    dot-sequential commands (:mod:`hdhils.control.pedals`), on the record's time base from 0 s;
+    ``simulate`` another model's (:func:`hdhils.fmi.cli.procedure_runs`), ``by`` what ran."""
     from hdhils.control.pedals import DriverCommands
     from hdhils.sim import drive
 
@@ -178,14 +179,16 @@ def run_one_heap(ps, measured: Side) -> Side:
     parallel = ps.model == "parallel"
     commands = DriverCommands(t, c["accelerator_pct"], c["brake_pct"], np.zeros(t.size),
                               c["gear"] if parallel else None, c["clutch_pct"] if parallel else None, measured.source)
-    run = drive(ps.model, ps, commands, soc_pct=_initial_soc(ps, measured), log_rate_hz=_log_rate_hz(measured))
-    return _run_side(ps.model, run, measured.time_s[0], "hdhils's model, driven by the one heap's measured "
-                                                         "manipulation quantities (Ch.5 §5-2 (1))")
+    run = drive(ps.model, ps, commands, simulate, soc_pct=_initial_soc(ps, measured),
+                log_rate_hz=_log_rate_hz(measured))
+    return _run_side(ps.model, run, measured.time_s[0], f"{by}, driven by the one heap's measured manipulation "
+                                                         "quantities (Ch.5 §5-2 (1))")
 
 
-def run_full(ps, measured: Side, reference_speed: str = "je05") -> Side:
+def run_full(ps, measured: Side, reference_speed: str = "je05", simulate=None, by: str = "hdhils's model") -> Side:
     """§5-2 (2): the driver model on JE05's speed (``reference_speed`` "measured": the record's)
-    with the measured gear positions (parallel), on the record's time base from 0 s.
+    with the measured gear positions (parallel), on the record's time base from 0 s; ``simulate``
+    and ``by`` as for :func:`run_one_heap`.
 
     JE05 by default: §5-2 (2) allows "the actual vehicle speed or reference vehicle speed", and a
     measured speed carries the vehicle's own transients, which a driver model then chases. The
@@ -204,8 +207,8 @@ def run_full(ps, measured: Side, reference_speed: str = "je05") -> Side:
     options = {"soc_pct": _initial_soc(ps, measured), "log_rate_hz": _log_rate_hz(measured)}
     if ps.model == "parallel":
         options["gear_schedule"] = c["gear"]
-    run = simulator(ps.model)(ps, t_ref, v_ref, **options)
-    return _run_side(ps.model, run, measured.time_s[0], "hdhils's model, the driver model on the "
+    run = (simulate or simulator(ps.model))(ps, t_ref, v_ref, **options)
+    return _run_side(ps.model, run, measured.time_s[0], f"{by}, the driver model on the "
                                                          f"{'JE05' if reference_speed == 'je05' else 'measured'} "
                                                          "vehicle speed with the measured gears (Ch.5 §5-2 (2))")
 
@@ -397,17 +400,17 @@ class VerificationResult:
                 "valid_for_approval": self.passed}
 
 
-def hils_side_prerequisite(ps, given: dict | None) -> prerequisites.Prerequisite:
+def hils_side_prerequisite(ps, given: dict | None,
+                           by: str = "its own model with the reference ECU model for SILS") -> prerequisites.Prerequisite:
     """Ch.5 §5-1: the HILS side is the HILS system of Ch.1 with the actual ECU, shown by each run's
     provenance (``given``: condition -> the run's provenance record, or the reason it has none;
     :func:`hdhils.procedures.prerequisites.hils_run_reasons`). A run made here is hdhils's model
-    with the reference ECU model: not shown."""
+    with the reference ECU model (or FMUs, ``by``): not shown."""
     name = ("the HILS side is the HILS system under verification (actual ECU)", "HILS side", "Ch.5 §5-1, Ch.1 §3-4")
     if not given:
         return prerequisites.Prerequisite(*name, prerequisites.NOT_SHOWN,
-                                          "hdhils ran its own model with the reference ECU model for SILS (no actual "
-                                          "ECU); give --hils-one-heap and --hils-full, your HILS's runs of the two "
-                                          "conditions")
+                                          f"hdhils ran {by} (no actual ECU over CAN); give --hils-one-heap and "
+                                          "--hils-full, your HILS's runs of the two conditions")
     problems = []
     for key, prov in given.items():
         reasons = [prov] if isinstance(prov, str) else prerequisites.hils_run_reasons(prov, ps)
@@ -434,10 +437,12 @@ def verify(ps, one_heap: Side, full: Side, *, hils_one_heap: Side | None = None,
            reference_speed: str = "je05", purpose: str = "fuel", omit_shifts: bool = False,
            nominal_v: float | None = None, density_kg_l: float | None = None,
            lower_heating_value_j_kg: float | None = None, hils_provenance: dict | None = None,
-           max_lag_s: float = 0.0) -> VerificationResult:
+           max_lag_s: float = 0.0, simulate=None,
+           by: str = "its own model with the reference ECU model for SILS") -> VerificationResult:
     """Ch.5 §5 and §6 on the two vehicle tests (see the module). ``hils_provenance``: for the HILS
     runs given, condition (``hils_one_heap``, ``hils_full``) -> the run's provenance record, or the
-    reason it has none (:func:`hils_side_prerequisite`)."""
+    reason it has none (:func:`hils_side_prerequisite`). ``simulate``, ``by``: the HILS side run
+    here by another model or ECU (FMUs, :func:`hdhils.fmi.cli.procedure_runs`) and what it is."""
     from hdhils.procedures.fuel import (DIESEL_DENSITY_KG_L, DIESEL_LOWER_HEATING_VALUE_J_KG,
                                         fuel_from_operating_points)
     from hdhils.procedures.fuel_economy import nominal_voltage_v
@@ -450,7 +455,8 @@ def verify(ps, one_heap: Side, full: Side, *, hils_one_heap: Side | None = None,
         hils_one_heap, hils_full = (Side(h.source, h.time_s - h.time_s[0] + m.time_s[0], h.columns, h.notes)
                                     for h, m in ((hils_one_heap, one_heap), (hils_full, full)))
     else:
-        hils_one_heap, hils_full = run_one_heap(ps, one_heap), run_full(ps, full, reference_speed)
+        hils_one_heap, hils_full = run_one_heap(ps, one_heap, simulate, by), \
+            run_full(ps, full, reference_speed, simulate, by)
     first = compare("one heap of JE05 (Ch.5 §6-1, Table 1)", hils_one_heap, one_heap, TABLE1_R2, omit_shifts,
                     max_lag_s=max_lag_s)
     judged = ("speed", "engine_torque") if purpose == "emission" else ("speed",)
@@ -483,6 +489,6 @@ def verify(ps, one_heap: Side, full: Side, *, hils_one_heap: Side | None = None,
                               fe["vehicle"].km_per_l, given, notes,
                               [hils_side_prerequisite(ps, (hils_provenance or {"hils_one_heap": "no provenance given",
                                                                               "hils_full": "no provenance given"})
-                                                      if given else None)]
+                                                      if given else None, by)]
                               + ([further_verification()] if purpose == "fuel" else []),
                               conversion_warnings(ps))

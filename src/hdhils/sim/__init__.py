@@ -21,12 +21,13 @@ def warm_up(ps) -> None:
     simulator(ps.model)(ps, np.arange(3.0), np.zeros(3))
 
 
-def drive(model: str, ps, commands, **options):
+def drive(model: str, ps, commands, simulate=None, **options):
     """Run a model on dot-sequential driver commands (:mod:`hdhils.control.pedals`) in place of the
-    driver model, on the commands' time base and gradient; ``options`` as for ``simulate``."""
+    driver model, on the commands' time base and gradient; ``options`` as for ``simulate``
+    (``simulate``: another model's, :class:`hdhils.fmi.plant.PlantFmuSimulate`)."""
     import numpy as np
 
-    return simulator(model)(ps, commands.time_s, np.zeros_like(commands.time_s), grade_pct=commands.grade_pct,
+    return (simulate or simulator(model))(ps, commands.time_s, np.zeros_like(commands.time_s), grade_pct=commands.grade_pct,
                             driver_commands=commands, **options)
 
 
