@@ -484,24 +484,30 @@ def cmd_fuel_economy(args) -> int:
         raise HdhilsError(f"{args.vehicle}: give the vehicle's fuel-economy category with --category (T1..T11, "
                           "TT1, TT2, BR1..BR5, B1..B7; Ch.3 Attached Sheet 1)")
     spec = category_spec(category, intercity_ratio_pct=args.intercity_ratio, width_m=args.width_m)
+    from contextlib import ExitStack
+
     from hdhils.fmi.cli import procedure_runs, released_warnings
 
-    ecu, ecu_record, model_record = procedure_runs(args, ps)
-    show, clear = _soc_search_progress()
-    try:
-        result = fuel_economy(ps, spec, transmission, intercity_file=args.intercity,
-                              nominal_v=args.nominal_voltage, density_kg_l=args.density,
-                              lower_heating_value_j_kg=args.lhv * 1e6, progress=show, jobs=args.jobs,
-                              shift_schedule=args.shift_schedule, operation_check_file=args.operation_check,
-                              verification_file=args.verification, ecu_constants=_constants(args, ps), ecu=ecu,
-                              model=model_record)
-    finally:
-        clear()
+    with ExitStack() as stack:  # a HIL run's bus, held for the whole procedure
+        ecu, ecu_record, model_record = procedure_runs(args, ps, stack)
+        show, clear = _soc_search_progress()
+        try:
+            result = fuel_economy(ps, spec, transmission, intercity_file=args.intercity,
+                                  nominal_v=args.nominal_voltage, density_kg_l=args.density,
+                                  lower_heating_value_j_kg=args.lhv * 1e6, progress=show,
+                                  jobs=1 if hil_runs(ecu) is not None else args.jobs,  # a HILS runs one at a time
+                                  shift_schedule=args.shift_schedule, operation_check_file=args.operation_check,
+                                  verification_file=args.verification, ecu_constants=_constants(args, ps), ecu=ecu,
+                                  model=model_record, runs_by=runs_by(args),
+                                  run_provenance=getattr(ecu, "provenance", None))
+        finally:
+            clear()
     result.warnings += released_warnings(result)
     inputs = (args.intercity, args.shift_schedule, args.operation_check, args.verification, args.fitted_constants,
               args.ecu_fmu, args.ecu_binding, args.model_fmu, args.model_binding)
     prov = procedure_provenance(args, "fuel-economy", result, ps, vehicle_inputs(args.vehicle, inputs),
-                                result.criteria_met, ecu_record=ecu_record, model_record=model_record)
+                                result.criteria_met, ecu_record=ecu_record, model_record=model_record,
+                                hil_runs=hil_runs(ecu))
     return finish_procedure(args, result, table_text(result), {},
                             lambda: build_report(result, ps, vehicle_inputs(args.vehicle, inputs),
                                                  vehicle_name(args.vehicle)), prov=prov)
@@ -509,10 +515,11 @@ def cmd_fuel_economy(args) -> int:
 
 def procedure_provenance(args, artefact: str, result, ps, inputs, criteria_met: bool, ecu_kind: str = "reference",
                          upstream: dict | None = None, ecu_record: dict | None = None,
-                         model_record: dict | None = None) -> dict:
+                         model_record: dict | None = None, hil_runs: list | None = None) -> dict:
     """The provenance of a procedure's result: valid when it passed (``result.passed``: its criteria
     and every prerequisite), the reasons naming what did not hold; the ECU ``ecu_record`` (an ECU
-    FMU's) or of ``ecu_kind``; the model ``model_record`` (a model FMU's) or hdhils's own."""
+    FMU's) or of ``ecu_kind``; the model ``model_record`` (a model FMU's) or hdhils's own; the HIL
+    runs' records (``hil_runs``, :class:`hdhils.hil.runs.HilRuns`) if the runs were made so."""
     from hdhils import provenance
 
     reasons = ([] if criteria_met else ["the procedure's own criteria not met"]) + \
@@ -520,7 +527,24 @@ def procedure_provenance(args, artefact: str, result, ps, inputs, criteria_met: 
     return provenance.record(artefact, command=args.command_line,
                              model=model_record or provenance.model_identity(ps.model),
                              ecu=ecu_record or provenance.ecu(ecu_kind), ps=ps, inputs=inputs, valid=result.passed,
-                             reasons=reasons, upstream=upstream, criteria_met=bool(criteria_met))
+                             reasons=reasons, upstream=upstream, criteria_met=bool(criteria_met),
+                             **({"hil_runs": hil_runs} if hil_runs is not None else {}))
+
+
+def runs_by(args) -> str:
+    """What a procedure's runs were made with, in words (its HILS-running prerequisite's evidence)."""
+    model = f"the model FMU {Path(args.model_fmu).name}" if args.model_fmu else "hdhils's model"
+    if args.ecu in ("emulator", "can"):
+        ecu = "the reference ECU emulator" if args.ecu == "emulator" else f"the ECU on {args.can_interface} {args.channel}"
+        return f"{model} against {ecu} ({'lock-step' if args.lockstep else 'real-time'} HIL runs)"
+    ecu = f"the ECU FMU {Path(args.ecu_fmu).name}" if args.ecu_fmu else "its reference ECU model for SILS"
+    return f"{model} with {ecu} (SILS)"
+
+
+def hil_runs(ecu) -> list | None:
+    """The HIL runs' records of a procedure whose runs were HIL runs (``ecu`` from
+    :func:`hdhils.fmi.cli.procedure_runs`), else None."""
+    return getattr(ecu, "records", None)
 
 
 def vehicle_inputs(vehicle: str, files) -> list[Path]:
@@ -685,6 +709,11 @@ OPERATION_CHECK_OPTION = (["--operation-check"], dict(
 
 
 # the ECU of the closed-loop runs (Ch.1 §7; the set's switch ECU, checked by _check_ecu)
+# fuel-economy and emission-cycle: their runs on the HILS loop too (hdhils.hil.runs)
+PROCEDURE_ECU_OPTION = (["--ecu"], dict(choices=["reference", "emulator", "can"], help=(
+    "reference: the reference ECU model for SILS in the simulation (also when the set's switch ECU = 1 selects "
+    "the actual ECU); emulator, can: every run a HIL run against the reference ECU emulator or the ECU on "
+    "--can-interface/--channel, in real time or --lockstep (its logs in --report DIR/runs/, docs/hil.md)")))
 ECU_OPTION = (["--ecu"], dict(choices=["reference"], help="run with the reference ECU model for SILS (Ch.1 §7), also "
                                                           "when the set's switch ECU = 1 selects the actual ECU"))
 
@@ -877,7 +906,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="'parallel' (embedded, category T5), 'series' (embedded, category BR5), or a parameter file "
                         "(default: parallel)")
     p.add_argument("--category", help="fuel-economy category T1..T11, TT1, TT2, BR1..BR5, B1..B7 (Ch.3 Attached Sheet 1)")
-    p.add_argument(*ECU_OPTION[0], **ECU_OPTION[1])
+    p.add_argument(*PROCEDURE_ECU_OPTION[0], **PROCEDURE_ECU_OPTION[1])
+    from hdhils.cli_hil import add_hil_run_options
+
+    add_hil_run_options(p)
     p.add_argument(*CONSTANTS_OPTION[0], **CONSTANTS_OPTION[1])
     p.add_argument("--transmission", choices=["MT", "AT", "AMT"],
                    help="AMT: the ECU shifts (Ch.1 §11 (2)); MT, AT: gear positions from --shift-schedule or "

@@ -5,7 +5,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from hdhils.cli import (CONSTANTS_OPTION, COUNT, ECU_OPTION, OPERATION_CHECK_OPTION, POSITIVE, _check_ecu, _constants,
+from hdhils.cli import (CONSTANTS_OPTION, COUNT, ECU_OPTION, OPERATION_CHECK_OPTION, POSITIVE, PROCEDURE_ECU_OPTION,
+                        _check_ecu, _constants, hil_runs, runs_by,
                         _number, channel_map, finish_procedure, procedure_provenance, vehicle_inputs, vehicle_name)
 from hdhils.errors import HdhilsError
 from hdhils.fileio import check_outputs
@@ -28,27 +29,32 @@ def cmd_emission_cycle(args) -> int:
     check_outputs([out, args.json], [args.report])
     ps = load(args.vehicle)
     _check_ecu(ps, args.ecu)
+    from contextlib import ExitStack
+
     from hdhils.fmi.cli import procedure_runs, released_warnings
 
-    ecu, ecu_record, model_record = procedure_runs(args, ps)
-    progress = Progress()
-    try:
-        result = emission_cycle(ps, args.transmission or default_transmission(ps.model), ecu=ecu,
-                                shift_schedule=args.shift_schedule, hold_shifts=args.hold_shifts,
-                                nominal_v=args.nominal_voltage, operation_check_file=args.operation_check,
-                                jobs=args.jobs, verification_file=args.verification,
-                                ecu_constants=_constants(args, ps), model=model_record,
-                                progress=lambda run, f: progress.update(f"JE05: SOC search run {run + 1}", "",
-                                                                        f"JE05 run {run + 1} {f * 100:3.0f} %"))
-    finally:
-        progress.clear()
+    with ExitStack() as stack:  # a HIL run's bus, held for the whole procedure
+        ecu, ecu_record, model_record = procedure_runs(args, ps, stack)
+        progress = Progress()
+        try:
+            result = emission_cycle(ps, args.transmission or default_transmission(ps.model), ecu=ecu,
+                                    shift_schedule=args.shift_schedule, hold_shifts=args.hold_shifts,
+                                    nominal_v=args.nominal_voltage, operation_check_file=args.operation_check,
+                                    jobs=1 if hil_runs(ecu) is not None else args.jobs,  # a HILS runs one at a time
+                                    verification_file=args.verification, ecu_constants=_constants(args, ps),
+                                    model=model_record, runs_by=runs_by(args),
+                                    run_provenance=getattr(ecu, "provenance", None),
+                                    progress=lambda run, f: progress.update(f"JE05: SOC search run {run + 1}", "",
+                                                                            f"JE05 run {run + 1} {f * 100:3.0f} %"))
+        finally:
+            progress.clear()
     result.warnings += released_warnings(result)
     c = result.cycle
     inputs = vehicle_inputs(args.vehicle, (args.shift_schedule, args.operation_check, args.verification,
                                            args.fitted_constants, args.ecu_fmu, args.ecu_binding, args.model_fmu,
                                            args.model_binding))
     prov = procedure_provenance(args, "emission-cycle", result, ps, inputs, result.valid, ecu_record=ecu_record,
-                                model_record=model_record)
+                                model_record=model_record, hil_runs=hil_runs(ecu))
     files = provenance.columns_files(out, c.time_s, c.columns, prov)
     return finish_procedure(args, result, cycle_text(result, out), files,
                             lambda: cycle_report(result, inputs, vehicle_name(args.vehicle)), prov=prov)
@@ -122,7 +128,10 @@ def add_commands(sub) -> None:
     p.add_argument("vehicle", nargs="?", default="parallel",
                    help="'parallel', 'series' (embedded) or a parameter file; its own mass and road load are used "
                         "(default: parallel)")
-    p.add_argument(*ECU_OPTION[0], **ECU_OPTION[1])
+    p.add_argument(*PROCEDURE_ECU_OPTION[0], **PROCEDURE_ECU_OPTION[1])
+    from hdhils.cli_hil import add_hil_run_options
+
+    add_hil_run_options(p)
     p.add_argument(*CONSTANTS_OPTION[0], **CONSTANTS_OPTION[1])
     p.add_argument("--transmission", choices=["MT", "AT", "AMT"],
                    help="parallel vehicles: gear positions by the ECU (AMT, default) or, for MT/AT, --shift-schedule "

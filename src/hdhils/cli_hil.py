@@ -275,6 +275,30 @@ def _bus_options(p, required: bool) -> None:
                    help="a further keyword of the python-can interface (repeatable), e.g. app_name=CANalyzer")
 
 
+def add_hil_run_options(p) -> None:
+    """A procedure's options for its runs on the HILS loop (``--ecu emulator|can``, :mod:`hdhils.hil.runs`)."""
+    from hdhils.cli import NON_NEGATIVE, POSITIVE, _number
+
+    _bus_options(p, required=False)
+    p.add_argument("--interface", metavar="IFACE.toml", help="with --ecu emulator|can: the interface conversion model "
+                                                             "(default: hdhils's)")
+    p.add_argument("--lockstep", action="store_true", help="with --ecu emulator|can: frame by frame as fast as the "
+                                                           "ECU answers (no wall clock)")
+    p.add_argument("--wait-for-ecu", type=NON_NEGATIVE, metavar="S",
+                   help=f"with --ecu emulator|can: wait this long for the ECU's first answer of each run (default "
+                        f"{WAIT_FOR_ECU_S:g} s, {WAIT_FOR_EMULATOR_S:g} s for the emulator); a run without one is made "
+                        "once more")
+    p.add_argument("--ecu-settle-s", type=NON_NEGATIVE, default=1.0, metavar="S",
+                   help="with --ecu emulator|can: the time the ECU is given to restart between runs (default 1)")
+    p.add_argument("--overrun-limit", type=_number(0, integer=True), default=0, metavar="N",
+                   help="with --ecu emulator|can in real time: a run with more overruns is invalid (default 0)")
+    p.add_argument("--max-jitter-ms", type=POSITIVE, default=1.0, metavar="MS",
+                   help="with --ecu emulator|can in real time: a run with a frame started later is invalid (default 1)")
+    p.add_argument("--resume", action="store_true", help="with --ecu emulator|can and --report DIR: keep the finished "
+                                                         "runs of an interrupted procedure (DIR/runs/) and go on from "
+                                                         "the first unfinished one")
+
+
 def add_commands(sub) -> None:
     from hdhils.cli import CONSTANTS_OPTION, NON_NEGATIVE, PERCENT, POSITIVE, _number
 

@@ -2,6 +2,7 @@
 criterion and prerequisite holds, 3 when one does not, 1 on a user error (nothing written)."""
 from __future__ import annotations
 
+from contextlib import ExitStack
 from pathlib import Path
 
 from hdhils.cli import (POSITIVE, _check_ecu, _number, channel_map, finish_procedure, procedure_provenance,
@@ -25,46 +26,58 @@ def cmd_verify(args) -> int:
     hils = {key: vf.read_hils(path, ps.model) if path else None
             for key, path in (("hils_one_heap", args.hils_one_heap), ("hils_full", args.hils_full))}
     vf.check_records(one_heap, full, hils["hils_one_heap"], hils["hils_full"])  # refused before the runs
-    simulate, by, ecu_record, model_record = _hils_side_runs(args, ps, any(hils.values()))
     given = {}
     for key, path in (("hils_one_heap", args.hils_one_heap), ("hils_full", args.hils_full)):
         if path:
             prov, why = provenance.read(path)
             given[key] = prov if prov is not None else why
-    with Progress().stage("comparing" if any(hils.values()) else "running the HILS side of both test conditions"):
-        result = vf.verify(ps, one_heap, full, **hils, reference_speed=args.reference_speed, purpose=args.purpose,
-                           omit_shifts=args.omit_shifts, nominal_v=args.nominal_voltage, hils_provenance=given or None,
-                           max_lag_s=args.max_lag_s, simulate=simulate, by=by)
+    with ExitStack() as stack:  # a HIL run's bus, held for both conditions
+        simulate, by, ecu_record, model_record = _hils_side_runs(args, ps, any(hils.values()), stack)
+        if getattr(simulate, "provenance", None) is not None:  # HIL runs: made here, then judged as given ones
+            with Progress().stage(f"running the HILS side of both test conditions: {by}"):
+                hils = {"hils_one_heap": vf.run_one_heap(ps, one_heap, simulate, by),
+                        "hils_full": vf.run_full(ps, full, args.reference_speed, simulate, by)}
+            given = dict(zip(hils, simulate.provenance))
+            runs_made = simulate.records
+        with Progress().stage("comparing" if any(hils.values()) else "running the HILS side of both test conditions"):
+            result = vf.verify(ps, one_heap, full, **hils, reference_speed=args.reference_speed, purpose=args.purpose,
+                               omit_shifts=args.omit_shifts, nominal_v=args.nominal_voltage,
+                               hils_provenance=given or None, max_lag_s=args.max_lag_s, simulate=simulate, by=by)
     inputs = vehicle_inputs(args.vehicle, (args.one_heap, args.full, args.hils_one_heap, args.hils_full,
                                            args.ecu_fmu, args.ecu_binding, args.model_fmu, args.model_binding))
     runs = {k: v for k, v in given.items() if isinstance(v, dict)}
     ecu = (runs.get("hils_full") or {}).get("ecu", {}).get("kind", "reference") if given else "reference"
     prov = procedure_provenance(args, "verification", result, ps, inputs, result.criteria_met,
                                 ecu if ecu in provenance.ECU_KINDS else "reference", upstream=runs,
-                                ecu_record=ecu_record, model_record=model_record)
+                                ecu_record=ecu_record, model_record=model_record,
+                                hil_runs=locals().get("runs_made"))
     return finish_procedure(args, result, table_text(result), {},
                             lambda: build_report(result, inputs, vehicle_name(args.vehicle)), prov=prov)
 
 
-def _hils_side_runs(args, ps, given: bool):
-    """``--ecu-fmu`` / ``--model-fmu``: the HILS side run here with FMUs, ``(simulate, what ran,
-    ECU record, model record)``; hdhils's own model and reference ECU without them."""
+def _hils_side_runs(args, ps, given: bool, stack):
+    """``--ecu-fmu`` / ``--model-fmu`` / ``--ecu emulator|can``: the HILS side run here with FMUs or
+    as HIL runs (``simulate.provenance`` then holds each run's), ``(simulate, what ran, ECU record,
+    model record)``; hdhils's own model and reference ECU without them."""
+    from hdhils.cli import runs_by
     from hdhils.errors import HdhilsError
     from hdhils.fmi.cli import procedure_runs
     from hdhils.sim import simulator
 
-    wrap, ecu_record, model_record = procedure_runs(args, ps)
+    wrap, ecu_record, model_record = procedure_runs(args, ps, stack)
     if wrap is None:
-        return None, "its own model with the reference ECU model for SILS", None, None
+        return None, runs_by(args), None, None
     if given:
-        raise HdhilsError("--ecu-fmu, --model-fmu: the HILS side run here; not with --hils-one-heap / --hils-full")
-    model = f"the model FMU {Path(args.model_fmu).name}" if args.model_fmu else "its own model"
-    ecu = f"the ECU FMU {Path(args.ecu_fmu).name}" if args.ecu_fmu else "the reference ECU model for SILS"
-    return wrap(simulator(ps.model)), f"{model} with {ecu}", ecu_record, model_record
+        raise HdhilsError("--ecu-fmu, --model-fmu, --ecu emulator|can: the HILS side run here; not with "
+                          "--hils-one-heap / --hils-full")
+    simulate = wrap(simulator(ps.model))
+    if getattr(wrap, "provenance", None) is not None:
+        simulate.provenance, simulate.records = wrap.provenance, wrap.records
+    return simulate, runs_by(args), ecu_record, model_record
 
 
 def add_commands(sub) -> None:
-    from hdhils.cli import ECU_OPTION
+    from hdhils.cli import PROCEDURE_ECU_OPTION
     from hdhils.fmi.cli import add_ecu_fmu_options
 
     p = sub.add_parser("verify", help="verify the HILS system against the actual vehicle: one heap and entire JE05 "
@@ -91,8 +104,11 @@ def add_commands(sub) -> None:
                         "the r² at lag 0 are shown beside)")
     p.add_argument("--channels", metavar="NAME=COLUMN,...", help="the records' names for time_s, speed_kmh, ...")
     p.add_argument("--nominal-voltage", type=POSITIVE, help="V_nominal [V] for dE (§6-2-3; default as in Ch.3)")
-    p.add_argument(*ECU_OPTION[0], **ECU_OPTION[1])
+    p.add_argument(*PROCEDURE_ECU_OPTION[0], **PROCEDURE_ECU_OPTION[1])
     add_ecu_fmu_options(p)
+    from hdhils.cli_hil import add_hil_run_options
+
+    add_hil_run_options(p)
     p.add_argument("--json", metavar="OUT.json", help="write the results as JSON")
     p.add_argument("--report", metavar="DIR", help="write an HTML report with plots and a manifest")
     p.set_defaults(func=cmd_verify)

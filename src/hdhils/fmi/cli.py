@@ -117,13 +117,20 @@ def model_fmu_side(args, ps) -> ModelFmu | None:
     return ModelFmu(PlantFmuSimulate(path, binding_path, frame_s), record)
 
 
-def procedure_runs(args, ps):
+def procedure_runs(args, ps, stack=None):
     """The runs of a procedure (fuel-economy, emission-cycle): ``(wrap, ecu_record, model_record)``,
     ``wrap(simulate)`` the ``simulate`` its runs use (hdhils's model or ``--model-fmu``'s, with the
-    reference ECU or ``--ecu-fmu``'s), the provenance's ECU and model records (None: hdhils's own);
-    every FMU checked now, before the work."""
+    reference ECU or ``--ecu-fmu``'s; HIL runs with ``--ecu emulator|can``,
+    :func:`hdhils.hil.runs.procedure_hil_runs`, whose bus ``stack`` holds), the provenance's ECU and
+    model records (None: hdhils's own); every FMU checked and every bus opened now, before the work."""
     from hdhils import provenance
 
+    if getattr(args, "ecu", None) in ("emulator", "can"):
+        from hdhils.hil.runs import procedure_hil_runs
+
+        return procedure_hil_runs(args, ps, stack)
+    if getattr(args, "resume", False):
+        raise HdhilsError("--resume: goes with --ecu emulator|can (the procedure's runs on the HILS loop)")
     model = model_fmu_side(args, ps)
     ecu, ecu_record = procedure_ecu(args, ps)
     if model is None:

@@ -37,6 +37,7 @@ from hdhils.hil.bus import send
 from hdhils.hil.interface import LATE, CommandState, Interface
 
 SPIN_S = 0.0003  # wake this early and spin to the frame's start
+NO_ANSWER = "no answer from the ECU"  # the start of the error for an ECU silent from the run's start
 
 
 @dataclass
@@ -192,7 +193,7 @@ class HilsSide:
         while seen != self.expected:
             if time.perf_counter() > deadline:
                 missing = ", ".join(sorted(self.expected - seen))
-                raise HdhilsError(f"no answer from the ECU within {self.wait_for_ecu_s:g} s (--wait-for-ecu): "
+                raise HdhilsError(f"{NO_ANSWER} within {self.wait_for_ecu_s:g} s (--wait-for-ecu): "
                                   f"its messages {missing} did not come on {self.bus.channel_info}")
             send(self.bus, self.interface.encode(values))
             until = time.perf_counter() + self.frame_s

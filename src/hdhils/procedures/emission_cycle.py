@@ -52,7 +52,8 @@ from hdhils.errors import HdhilsError
 from hdhils.plant.engine import idle_speed_rpm
 from hdhils.procedures.emission_validation import full_load_maxima, power_kw
 from hdhils.procedures.measurement_cycle import FLAGS, MeasurementCycle
-from hdhils.procedures.fuel_economy import CHANNELS, TRANSMISSIONS, NO_TRANSMISSION, nominal_voltage_v, trace_masks
+from hdhils.procedures.fuel_economy import (CHANNELS, TRANSMISSIONS, NO_TRANSMISSION, nominal_voltage_v, run_name,
+                                            trace_masks)
 from hdhils.procedures.soc_search import search_initial_soc
 from hdhils.procedures.speed_trace import TraceCheck, check_speed_trace
 
@@ -229,7 +230,8 @@ SYSTEM_SHAFT = {"parallel": "transmission input shaft: clutch torque x input spe
 def emission_cycle(ps, transmission: str, *, shift_schedule=None, hold_shifts: bool = False,
                    nominal_v: float | None = None, operation_check_file=None, progress=None,
                    strategy=None, jobs: int = 1, verification_file=None,
-                   ecu_constants=None, ecu=None, model=None) -> EmissionCycleResult:
+                   ecu_constants=None, ecu=None, model=None, runs_by: str | None = None,
+                   run_provenance: list | None = None) -> EmissionCycleResult:
     """Ch.4 §8 for one vehicle (``transmission`` "none" for a series one). Gear positions as in
     Ch.3 (Ch.1 §11): ``shift_schedule`` a file, else for MT and AT ``strategy(ps, cycle)``
     (:func:`hdhils.procedures.gears.full_load_schedule`), else (AMT) the ECU shifts.
@@ -237,8 +239,8 @@ def emission_cycle(ps, transmission: str, *, shift_schedule=None, hold_shifts: b
     operation check of hdhils's own model (no ``operation_check_file``) runs in a forked process
     beside the JE05 runs; the results are the same. ``ecu_constants``: the reference ECU's constants
     in place of its defaults, for the runs and the own model's check (:mod:`hdhils.control.ecu_constants`).
-    ``ecu``, ``model``: an ECU outside the model or a model FMU, as for
-    :func:`hdhils.procedures.fuel_economy.fuel_economy`."""
+    ``ecu``, ``model``, ``runs_by``, ``run_provenance``: an ECU outside the model, a model FMU, what the runs
+    were made with and the HIL runs' provenance, as for :func:`hdhils.procedures.fuel_economy.fuel_economy`."""
     from hdhils.params.plausibility import conversion_warnings
     from hdhils.procedures import gears, prerequisites
     from hdhils.sim import simulator
@@ -271,7 +273,8 @@ def emission_cycle(ps, transmission: str, *, shift_schedule=None, hold_shifts: b
     def balance(soc: float) -> float:
         report = None if progress is None else (lambda f: progress(len(iterations), f))
         run = simulate(ps, je05.time_s, je05.speed_kmh, grade_pct=je05.grade_pct, soc_pct=soc, progress=report,
-                       **({} if schedule is None else {"gear_schedule": schedule}))
+                       **({} if schedule is None else {"gear_schedule": schedule}),
+                       **run_name(simulate, f"JE05-{len(iterations) + 1}"))
         cycle = cycle_from_run(ps, run, je05.time_s, hold_shifts, ecu_constants)
         w = cycle.w_eng_ref_kwh
         ratio = run.delta_ah * nominal / 1000.0 / w if w > 0.0 else math.copysign(1.0, run.delta_ah)
@@ -283,7 +286,7 @@ def emission_cycle(ps, transmission: str, *, shift_schedule=None, hold_shifts: b
     best = found if found is not None else min(
         iterations, key=lambda i: abs(i.dE_over_W) if math.isfinite(i.dE_over_W) else math.inf).initial_soc_pct
     run, cycle = runs[best]
-    checks = [check(), verified, prerequisites.hils_running("Ch.4 §8-1-3")]
+    checks = [check(), verified, prerequisites.hils_running("Ch.4 §8-1-3", runs_by, run_provenance, ps)]
     last = next(i for i in reversed(iterations) if i.initial_soc_pct == best)
     excluded, exempt = trace_masks(run, je05)
     speed = run.channels[CHANNELS[ps.model].speed]

@@ -238,6 +238,18 @@ def trace_masks(run, ref: Cycle):
     return excluded, exempt
 
 
+def run_name(simulate, name: str) -> dict:
+    """``{"run_name": name}`` for a ``simulate`` that names its runs (HIL runs, whose logs are kept
+    by name: :class:`hdhils.hil.runs.HilRuns`), else nothing."""
+    return {"run_name": name} if hil_runs(simulate) else {}
+
+
+def hil_runs(simulate) -> bool:
+    """Whether ``simulate`` makes HIL runs (:class:`hdhils.hil.runs.HilRuns`): runs named, the ECU
+    giving the gear (a schedule is not imposed on it)."""
+    return getattr(getattr(simulate, "func", simulate), "names_runs", False)
+
+
 def run_mode(ps, mode: Mode, transmission: str, *, simulate, nominal_v: float, density_kg_l: float,
              lower_heating_value_j_kg: float, progress=None, gear_schedule=None) -> ModeResult:
     """One running mode with the initial SOC searched for the electricity balance (§3-4);
@@ -249,7 +261,8 @@ def run_mode(ps, mode: Mode, transmission: str, *, simulate, nominal_v: float, d
 
     def balance(soc: float) -> float:
         run = simulate(ps, cycle.time_s, cycle.speed_kmh, grade_pct=cycle.grade_pct, soc_pct=soc, **gears,
-                       progress=None if progress is None else (lambda f: progress(mode.name, len(iterations), f)))
+                       progress=None if progress is None else (lambda f: progress(mode.name, len(iterations), f)),
+                       **run_name(simulate, f"{mode.name}-{len(iterations) + 1}"))
         names = CHANNELS[ps.model]
         fuel = fuel_from_operating_points(ps, run.time_s, run.channels[names.engine_speed],
                                           run.channels[names.engine_torque], run.channels[names.speed])
@@ -334,7 +347,7 @@ def fuel_economy(ps, spec: CategorySpec, transmission: str, *, intercity_file=No
                  lower_heating_value_j_kg: float = DIESEL_LOWER_HEATING_VALUE_J_KG, progress=None,
                  jobs: int | None = None, shift_schedule=None, strategy=None,
                  operation_check_file=None, verification_file=None, ecu_constants=None,
-                 ecu=None, model=None) -> FuelEconomyResult:
+                 ecu=None, model=None, runs_by: str | None = None, run_provenance: list | None = None) -> FuelEconomyResult:
     """The whole procedure of Ch.3 §3 for one vehicle (``transmission`` "none" for a series one).
 
     Gear positions (Ch.1 §11): ``shift_schedule`` a file for the city mode (and the urban segment
@@ -353,7 +366,9 @@ def fuel_economy(ps, spec: CategorySpec, transmission: str, *, intercity_file=No
     (:class:`hdhils.fmi.ecu.FmuSimulate`); a mode any of whose runs had its commands released is
     not valid. ``model``: the provenance record of a model FMU the runs use in place of hdhils's
     model (``ecu`` then gives its ``simulate``, :func:`hdhils.fmi.cli.procedure_runs`): only a
-    check of that model shows the operation check."""
+    check of that model shows the operation check. ``runs_by``: what the runs were made with, in
+    words; ``run_provenance``: the runs' provenance as the HILS loop makes them (filled during the work,
+    :class:`hdhils.hil.runs.HilRuns`), which shows the HILS running of §3-3 or not."""
     from hdhils.procedures import gears, prerequisites
     from hdhils.sim import simulator
 
@@ -380,9 +395,9 @@ def fuel_economy(ps, spec: CategorySpec, transmission: str, *, intercity_file=No
     verified = prerequisites.hils_verification(verification_file=verification_file, ps=ps)
     # the verification file read first (a mistake refused at once), then the own model's check
     checks = [prerequisites.operation_check(ps.model, operation_check_file, ecu_constants=ecu_constants,
-                                            model_record=model), verified,
-              prerequisites.hils_running("Ch.3 §3-3")]
+                                            model_record=model), verified]
     results = _run_modes(vehicle, modes, transmission, settings, schedules, progress, jobs or os.cpu_count() or 1)
+    checks.append(prerequisites.hils_running("Ch.3 §3-3", runs_by, run_provenance, vehicle))
     intercity_km_per_l = results["intercity"].km_per_l if "intercity" in results else math.nan  # not used at 0 %
     combined = combined_km_per_l(results["city"].km_per_l, intercity_km_per_l, spec.intercity_ratio_pct)
     return FuelEconomyResult(ps.source, ps.model, spec, transmission, results, combined, notes, nominal,

@@ -224,15 +224,28 @@ def hils_run_reasons(prov: dict | None, ps=None) -> list[str]:
     return reasons
 
 
-def hils_running(clause: str) -> Prerequisite:
+def hils_running(clause: str, runs_by: str | None = None, runs: list | None = None, ps=None) -> Prerequisite:
     """Ch.3 §3-3, Ch.4 §8-1-3: the simulated running is made on the HILS system (the HEV model for
-    approval against the actual ECU). The procedures of this version run in SILS: the reference ECU
-    model inside the simulation."""
-    return Prerequisite("simulated running on the HILS system with the actual ECU", "HILS running",
-                        f"{clause}, Ch.1 §3-4", NOT_SHOWN,
-                        "the runs were made in SILS (hdhils's model with its reference ECU model for SILS inside the "
-                        "simulation), not on the HILS system with the actual ECU: the procedures on the HILS are not "
-                        "in this version")
+    approval against the actual ECU). ``runs``: the provenance of every run the procedure made on
+    the HILS loop (:class:`hdhils.hil.runs.HilRuns`): shown when each is a valid real-time run
+    against an actual ECU over CAN of this vehicle's set (:func:`hils_run_reasons`) whose log was
+    kept; else (SILS, FMUs, the emulator: ``runs_by`` says which) not shown."""
+    name = ("simulated running on the HILS system with the actual ECU", "HILS running", f"{clause}, Ch.1 §3-4")
+    if not runs:
+        ran = runs_by or "hdhils's model with its reference ECU model for SILS inside the simulation (SILS)"
+        return Prerequisite(*name, NOT_SHOWN, f"the runs were made with {ran}, not on the HILS system with the actual "
+                                              "ECU over CAN (--ecu can)")
+    problems = []
+    for prov in runs:
+        reasons = hils_run_reasons(prov, ps) + ([] if prov.get("log") else ["its log not kept (give --report DIR)"])
+        if reasons:
+            problems.append(f"{prov.get('run')}: {'; '.join(reasons)}")
+    if problems:
+        return Prerequisite(*name, NOT_SHOWN, f"{len(problems)} of {len(runs)} run(s) not a valid real-time run of the "
+                                              f"HILS system with the actual ECU: " + " / ".join(problems[:3])
+                                              + (" / …" if len(problems) > 3 else ""))
+    return Prerequisite(*name, PASS, f"every run ({len(runs)}) a valid real-time HIL run of this parameter set against "
+                                     "the actual ECU over CAN, its log kept")
 
 
 def cycle_prerequisite(path: Path | str) -> Prerequisite:

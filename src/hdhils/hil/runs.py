@@ -1,0 +1,257 @@
+"""A procedure's runs on the HILS loop (Ch.3 §3-3, Ch.4 §8-1-3): every run the procedure needs (each
+mode, every SOC-search iteration, the emission cycle) a HIL run through the frame loop, fail
+release and MDF4 log of ``hdhils hil`` (:mod:`hdhils.hil.loop`), one after another as on a rig.
+
+This version runs them in lock-step against the reference ECU emulator in this process over
+python-can's virtual bus (``--ecu emulator``, :func:`hdhils.hil.lockstep.run_lockstep`): the model
+is reset to the procedure's initial state at every run (the SOC searched, at rest) and the ECU
+starts anew with it. Each run's log is ``runs_dir/NAME.mf4`` (NAME the mode and the run's number,
+``city-1``), its record (:attr:`HilRuns.records`) names the log, whether the run was valid and its
+fail-release events; a run with any event makes its mode or cycle not valid (``Run.ecu_events``).
+"""
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+from hdhils.errors import HdhilsError
+
+
+GEARS_NOT_IMPOSED = ("the ECU gives the gear in a HIL run; gear positions of an MT or AT (Ch.1 §11 (1), "
+                     "--shift-schedule) are not imposed in this version: use --transmission AMT")
+
+
+def procedure_hil_runs(args, ps, stack):
+    """``--ecu emulator|can`` of a procedure: ``(wrap, ecu_record, None)`` as
+    :func:`hdhils.fmi.cli.procedure_runs` gives, every run a HIL run (:class:`HilRuns`): with
+    ``--lockstep`` and the emulator, in this process over python-can's virtual bus; else on a bus
+    the command holds for the whole procedure (``stack``, an ExitStack): the emulator as a process
+    of its own on a loopback bus, or the actual ECU on ``--can-interface`` / ``--channel``. Each
+    run's log in ``--report DIR/runs/``; ``wrap.records`` the runs."""
+    import functools
+
+    from hdhils import provenance
+    from hdhils.fmi.cli import frame_seconds
+
+    for option, value in (("--ecu-fmu", args.ecu_fmu), ("--model-fmu", getattr(args, "model_fmu", None))):
+        if value is not None:
+            raise HdhilsError(f"{option}: --ecu {args.ecu} runs hdhils's model against that ECU (HIL runs)")
+    if getattr(args, "transmission", None) in ("MT", "AT") or getattr(args, "shift_schedule", None):
+        raise HdhilsError(f"--ecu {args.ecu}: {GEARS_NOT_IMPOSED}")
+    if args.ecu == "can" and (args.can_interface is None or args.channel is None):
+        raise HdhilsError("--ecu can: give the ECU's bus, --can-interface NAME --channel CH")
+    if args.ecu != "can" and args.can_interface is not None:
+        raise HdhilsError("--can-interface: goes with --ecu can")
+    if args.resume and not args.report:
+        raise HdhilsError("--resume: give the --report DIR whose runs/ hold the interrupted procedure's runs")
+    frame_ms = 10.0 if args.frame_ms is None else args.frame_ms
+    frame_s = frame_seconds(frame_ms)
+    interface = _interface(args, ps)
+    rig, bus = _rig(args, ps, interface, frame_ms, stack)
+    record = provenance.ecu("can" if args.ecu == "can" else "emulator", bus=bus, interface=interface.source,
+                            interface_sha256=interface.sha256(), frame_ms=frame_ms,
+                            mode="lock-step" if args.lockstep else "real time")
+    runs = HilRuns(frame_s, Path(args.report) / "runs" if args.report else None, args.command_line, record, rig=rig,
+                   settle_s=args.ecu_settle_s, resume=args.resume)
+
+    def wrap(simulate):
+        # the options the procedure bound to its simulate (the reference ECU's constants) go to the runs
+        return functools.partial(runs, **simulate.keywords) if isinstance(simulate, functools.partial) else runs
+
+    wrap.records, wrap.provenance = runs.records, runs.provenance
+    return wrap, record, None
+
+
+def _interface(args, ps):
+    from hdhils.hil.interface import default_interface, load_interface
+
+    interface = load_interface(args.interface) if args.interface else default_interface(ps.model)
+    if interface.model != ps.model:
+        raise HdhilsError(f"{args.interface}: an interface of the {interface.model} model; the vehicle is {ps.model}")
+    return interface
+
+
+def _rig(args, ps, interface, frame_ms: float, stack):
+    """``(rig, description)``: how each run reaches the ECU (None: the emulator in this process,
+    lock-step); a bus is opened now, before the work, and held by ``stack``."""
+    from hdhils.cli_hil import WAIT_FOR_ECU_S, WAIT_FOR_EMULATOR_S, _can_options, _need_hil_extra
+
+    _need_hil_extra()
+    if args.ecu == "emulator" and args.lockstep:
+        return None, "python-can virtual bus, in this process (lock-step)"
+    settings = dict(realtime=not args.lockstep, overrun_limit=args.overrun_limit,
+                    max_jitter_s=args.max_jitter_ms / 1000.0)
+    if args.ecu == "emulator":
+        wait = WAIT_FOR_EMULATOR_S if args.wait_for_ecu is None else args.wait_for_ecu
+        return EmulatorRig(args.vehicle, args.interface, frame_ms, args.fitted_constants, interface,
+                           wait_for_ecu_s=wait, **settings), "the reference ECU emulator, a process of its own per run " \
+                                                              "on a loopback bus (127.0.0.1)"
+    from hdhils.hil.bus import open_bus
+
+    bus = stack.enter_context(open_bus(args.can_interface, args.channel, args.bitrate, _can_options(args.can_option)))
+    return BusRig(bus, interface, wait_for_ecu_s=WAIT_FOR_ECU_S if args.wait_for_ecu is None else args.wait_for_ecu,
+                  **settings), f"the ECU on {args.can_interface} {args.channel}"
+
+
+class BusRig:
+    """The ECU on a bus the procedure holds (an actual ECU, which restarts on its own in the settle
+    time between runs): each run a :func:`hdhils.hil.loop.run_hil` on it."""
+
+    def __init__(self, bus, interface, *, realtime: bool, wait_for_ecu_s: float, overrun_limit: int = 0,
+                 max_jitter_s: float = 0.001, answer_timeout_s: float = 1.0):
+        self.bus, self.interface, self.realtime = bus, interface, realtime
+        self.settings = dict(wait_for_ecu_s=wait_for_ecu_s, overrun_limit=overrun_limit, max_jitter_s=max_jitter_s,
+                             answer_timeout_s=answer_timeout_s)
+
+    def run(self, ps, time_s, speed_kmh, *, frame_s: float, log, **options):
+        from hdhils.hil.loop import run_hil
+
+        return run_hil(ps, time_s, speed_kmh, bus=self.bus, interface=self.interface, frame_s=frame_s,
+                       realtime=self.realtime, log=log, **self.settings, **options)
+
+
+class EmulatorRig(BusRig):
+    """The reference ECU emulator as a process of its own on a loopback bus, a new process for each
+    run: the ECU starts anew with the model, as a rig's ECU restarts (one process for the whole
+    procedure would carry its state from one run into the next)."""
+
+    def __init__(self, vehicle: str, interface_file, frame_ms: float, constants, interface, **settings):
+        super().__init__(None, interface, **settings)
+        self.child_args = (vehicle, interface_file, frame_ms, constants)
+
+    def run(self, ps, time_s, speed_kmh, *, frame_s: float, log, **options):
+        from hdhils.cli_hil import _emulator_child
+
+        with _emulator_child(*self.child_args) as (bus, _, child, errors):
+            self.bus = bus
+            try:
+                return super().run(ps, time_s, speed_kmh, frame_s=frame_s, log=log, **options)
+            except HdhilsError as e:
+                if child.poll() is None:
+                    raise
+                errors.seek(0)
+                said = errors.read().strip().splitlines()
+                raise HdhilsError(f"{e}; the emulator ended (exit {child.returncode})"
+                                  + (f": {said[-1]}" if said else "")) from None
+            finally:
+                self.bus = None
+
+
+def run_key(ps, time_s, speed_kmh, frame_s: float, ecu_record, options) -> str:
+    """What makes a run the same run (its inputs): the parameter set, the trace, the frame, the ECU
+    and the run's options (the initial SOC, the gradient, the reference ECU's constants), hashed."""
+    import hashlib
+    import json
+
+    import numpy as np
+
+    h = hashlib.sha256()
+    h.update(ps.sha256().encode())
+    for values in (time_s, speed_kmh, options.get("grade_pct")):
+        h.update(np.ascontiguousarray(values if values is not None else [], dtype=float).tobytes())
+    rest = {k: (np.asarray(v).tolist() if hasattr(v, "__len__") and not isinstance(v, (str, dict)) else v)
+            for k, v in sorted(options.items()) if k not in ("grade_pct", "progress")}
+    h.update(json.dumps({"frame_s": frame_s, "ecu": ecu_record, "options": rest}, sort_keys=True, default=str).encode())
+    return h.hexdigest()
+
+
+def finished_run(path: Path, key: str):
+    """``(run, record, provenance)`` of the finished run of inputs ``key`` logged in ``path``, or
+    None (no log, a run that did not end, another run's log, a log changed since)."""
+    from hdhils import provenance
+    from hdhils.records import read_record
+    from hdhils.sim.trace import Run
+
+    if not path.is_file():
+        return None
+    made, _ = provenance.read(path)
+    if made is None or made.get("run_key") != key or "figures" not in made:
+        return None
+    logged, figures = read_record(path), made["figures"]
+    return Run(logged.time_s, dict(logged.columns), float(figures["fuel_l"]), float(figures["delta_ah"]),
+               float(figures["storage_limited_s"]), tuple(made["record"]["events"])), made["record"], made
+
+
+class HilRuns:
+    """The ``simulate`` of a procedure whose runs are HIL runs (see the module): called as a model's
+    ``simulate`` with ``run_name`` (the procedure names each run); ``records`` the runs made."""
+
+    names_runs = True  # the procedures give each run its name (hdhils.procedures.fuel_economy.run_mode)
+
+    def __init__(self, frame_s: float = 0.01, runs_dir: Path | None = None, command: str = "", ecu_record=None,
+                 make_ecu=None, rig=None, settle_s: float = 0.0, resume: bool = False):
+        """``rig`` (:class:`BusRig`): the ECU on a bus; None: the reference ECU emulator in this
+        process, lock-step, ``make_ecu(ps, frame_s, ecu_constants)`` giving its ECU (a
+        :class:`hdhils.hil.emulator.FaultyEcu` to commission the fail release). ``settle_s``: the
+        time the ECU is given between runs to restart. ``resume``: a run whose log in ``runs_dir``
+        is a finished run of the same inputs is taken from its log, not made again (the procedure
+        then goes as it went, to the first unfinished run)."""
+        self.frame_s, self.runs_dir, self.command = frame_s, None if runs_dir is None else Path(runs_dir), command
+        self.ecu_record, self.make_ecu, self.rig, self.settle_s = ecu_record, make_ecu, rig, settle_s
+        self.resume = resume
+        self.records: list[dict] = []
+        self.provenance: list[dict] = []  # each run's, its log's path under "log" when kept
+        self.mode = "lock-step" if rig is None or not rig.realtime else "real time"
+
+    def __call__(self, ps, time_s, speed_kmh, *, run_name: str | None = None, progress=None, **options):
+        from hdhils import provenance
+        from hdhils.hil.log import PieceLog
+        from hdhils.sim.signals import channel_units
+
+        if options.get("gear_schedule") is not None:
+            raise HdhilsError(f"--ecu emulator: {GEARS_NOT_IMPOSED}")
+        name = run_name or f"run-{len(self.records) + 1}"
+        key = run_key(ps, time_s, speed_kmh, self.frame_s, self.ecu_record, options)
+        log, path = None, None
+        prov = provenance.record("hil-run", command=self.command, model=provenance.model_identity(ps.model),
+                                 ecu=self.ecu_record or provenance.ecu("emulator", bus="python-can virtual, in this "
+                                                                                       "process"),
+                                 ps=ps, valid=False, reasons=["the run had not ended when this log was saved"],
+                                 mode=self.mode, frame_ms=self.frame_s * 1000.0, run=name, run_key=key)
+        if self.runs_dir is not None:
+            self.runs_dir.mkdir(parents=True, exist_ok=True)
+            path = self.runs_dir / f"{name}.mf4"
+            if self.resume and (kept := finished_run(path, key)) is not None:
+                run, record, made = kept
+                self.records.append({**record, "resumed": True})
+                self.provenance.append({**made, "log": str(path)})
+                return run
+            log = PieceLog(path, channel_units(ps.model), provenance.compact(prov))
+        try:
+            result = self._run_with_retry(name, ps, time_s, speed_kmh, log, dict(options, progress=progress))
+        except BaseException:  # an interrupted run leaves no log: --resume makes it again
+            if log is not None:
+                log.abandon()
+            raise
+        run = dataclasses.replace(result.run, ecu_events=tuple(e.to_json() for e in result.state.events))
+        record = {"run": name, "log": None if path is None else str(path), "valid": result.valid,
+                  "reasons": result.reasons, "events": list(run.ecu_events), "frames": result.frames}
+        prov.update(valid=result.valid, reasons=result.reasons, criteria=result.criteria,
+                    figures={"fuel_l": run.fuel_l, "delta_ah": run.delta_ah, "storage_limited_s": run.storage_limited_s},
+                    record=record)
+        if log is not None:
+            log.close(run.time_s, run.channels, prov)
+        self.records.append(record)
+        self.provenance.append({**prov, "log": record["log"]})
+        return run
+
+    def _run_with_retry(self, name: str, ps, time_s, speed_kmh, log, options):
+        """The run, after ``settle_s`` for the ECU to restart (but before the first); a run whose ECU
+        did not answer from its start is made once more, then fails naming the run."""
+        import time
+
+        from hdhils.hil.lockstep import run_lockstep
+        from hdhils.hil.loop import NO_ANSWER
+
+        for attempt in (1, 2):
+            if self.records or attempt == 2:
+                time.sleep(self.settle_s)
+            try:
+                if self.rig is not None:
+                    return self.rig.run(ps, time_s, speed_kmh, frame_s=self.frame_s, log=log, **options)
+                ecu = None if self.make_ecu is None else self.make_ecu(ps, self.frame_s, options.get("ecu_constants"))
+                return run_lockstep(ps, time_s, speed_kmh, frame_s=self.frame_s, log=log, ecu=ecu,
+                                    channel=f"hdhils-runs-{id(self)}", **options)
+            except HdhilsError as e:
+                if not str(e).startswith(NO_ANSWER) or attempt == 2:
+                    raise HdhilsError(f"run {name}: {e}" + (" (after one repeat)" if attempt == 2 else "")) from None
