@@ -15,6 +15,9 @@ r² 0.99989, fuel +0.03 %, no events; 30000 frames in 24.7 s, 1217 frames/s (0.8
 events, 182900 frames in 152 s (1202 frames/s, with a test suite running beside it). Series, the
 whole of JE05 (2026-12-17, the taper at the motor's rotation limit): vehicle speed r² 1.0, |dv|
 0.028 km/h, engine speed r² 0.99968, fuel +0.017 %, no events, 182900 frames in 77 s.
+2026-12-22 (a million Python additions in 78 ms), the parallel model, the whole of JE05: 182900
+frames in 31.0 s, 5903 frames/s (the interface's encode and decode planned once per message; the
+same hour without that, 300 s: 5303 frames/s, with it 5814).
 """
 import argparse
 import json

@@ -158,20 +158,17 @@ class EmulatorNode:
         """One frame from the bus; True when the set is complete and the ECU has answered."""
         from hdhils.hil.bus import send
 
-        try:
-            message = self.interface.database.get_message_by_frame_id(msg.arbitration_id)
-        except KeyError:
+        known = self.interface.decode_plan.get(msg.arbitration_id)
+        if known is None:  # not one of the model's messages
             return False
-        if message.name not in self.expected:
-            return False
+        name, decode, bound = known
         try:
-            decoded = message.decode(bytes(msg.data))
+            decoded = decode(bytes(msg.data))
         except Exception:  # cantools' decode errors: a frame it cannot read waits for the next one
             return False
-        for b in self.interface.to_ecu:
-            if b.message == message.name:
-                self.values[b.port] = b.model_value(decoded[b.signal])
-        self.seen.add(message.name)
+        for port, signal, scale, offset in bound:
+            self.values[port] = scale * float(decoded[signal]) + offset
+        self.seen.add(name)
         if self.seen != self.expected:
             return False
         self.seen = set()

@@ -29,6 +29,7 @@ and each recovery is an event (time, port, signal, cause), and a run with any ev
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -87,21 +88,46 @@ class Interface:
         (to_ecu) are sent at their DBC signal's range's end when beyond it; an ECU's (from_ecu, the
         emulator's) go as given, so that the fail release sees a value beyond the limits."""
         frames = []
-        for name in self.messages(direction):
-            message = self.database.get_message_by_name(name)
-            bus = {signal.name: 0 for signal in message.signals}  # signals no port is bound to: 0
-            for b in (b for b in (self.to_ecu if direction == "to_ecu" else self.from_ecu) if b.message == name):
-                if b.port not in values:
-                    raise HdhilsError(f"{self.source}: port {b.port!r} (signal {b.signal}): no value given")
-                value = b.bus_value(values[b.port])
-                if direction == "to_ecu":
-                    signal = message.get_signal_by_name(b.signal)
-                    low = -math.inf if signal.minimum is None else signal.minimum
-                    high = math.inf if signal.maximum is None else signal.maximum
-                    value = min(max(value, low), high)
-                bus[b.signal] = value
-            frames.append((message.frame_id, message.encode(bus, strict=False)))
+        for frame_id, encode, unbound, bound in self._encode_plan[direction]:
+            bus = dict(unbound)
+            for port, signal, scale, offset, low, high in bound:
+                value = values.get(port)
+                if value is None:
+                    raise HdhilsError(f"{self.source}: port {port!r} (signal {signal}): no value given")
+                bus[signal] = min(max((float(value) - offset) / scale, low), high)
+            frames.append((frame_id, encode(bus, strict=False)))
         return frames
+
+    @functools.cached_property
+    def _encode_plan(self) -> dict:
+        """Per direction, per message: its frame id, its cantools encode, its signals no port is
+        bound to (sent as 0), and each bound port's signal, level tuning and range (the model's own
+        clamped to the DBC signal's range, an ECU's not): worked out once, not every frame."""
+        plan = {}
+        for direction, bindings in (("to_ecu", self.to_ecu), ("from_ecu", self.from_ecu)):
+            plan[direction] = []
+            for name in self.messages(direction):
+                message = self.database.get_message_by_name(name)
+                bound = []
+                for b in (b for b in bindings if b.message == name):
+                    signal = message.get_signal_by_name(b.signal)
+                    low = -math.inf if direction != "to_ecu" or signal.minimum is None else signal.minimum
+                    high = math.inf if direction != "to_ecu" or signal.maximum is None else signal.maximum
+                    bound.append((b.port, b.signal, b.scale, b.offset, low, high))
+                plan[direction].append((message.frame_id, message.encode,
+                                        {s.name: 0 for s in message.signals}, tuple(bound)))
+        return plan
+
+    @functools.cached_property
+    def decode_plan(self) -> dict:
+        """Per frame id of the model's messages (to_ecu): the message's cantools decode and each
+        bound port's (port, signal, scale, offset), for an ECU reading them (the emulator)."""
+        plan = {}
+        for name in self.messages("to_ecu"):
+            message = self.database.get_message_by_name(name)
+            plan[message.frame_id] = (name, message.decode, tuple((b.port, b.signal, b.scale, b.offset)
+                                                                  for b in self.to_ecu if b.message == name))
+        return plan
 
 
 def _number(where: str, key: str, value, default=None):
