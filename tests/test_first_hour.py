@@ -236,6 +236,23 @@ def test_progress_says_one_line_per_stage_off_a_terminal():
     assert log.text == "hdhils: simulating je05\nhdhils: writing\n"
 
 
+def test_progress_gives_a_runs_time_left_from_its_pace(monkeypatch):
+    """A run 25 % done 30 s after it was first seen has 90 s left; none is said before a second
+    has gone by (no pace yet), and minutes from two on."""
+    import time
+
+    from hdhils.progress import Progress
+
+    clock = [1000.0]
+    monkeypatch.setattr(time, "monotonic", lambda: clock[0])
+    progress = Progress(_Stream(True))
+    assert progress.time_left("city-0", 0.0) == ""
+    clock[0] += 30.0
+    assert progress.time_left("city-0", 0.25) == ", 90 s left"
+    clock[0] += 570.0  # 600 s in, 50 % done
+    assert progress.time_left("city-0", 0.5) == ", 10 min left"
+
+
 def test_progress_updates_one_line_on_a_terminal():
     from hdhils.progress import Progress
 

@@ -184,3 +184,34 @@ def test_verify_with_the_emulator_makes_its_hils_side_as_hil_runs_and_logs_them(
     side = next(p for p in doc["prerequisites"] if p["short"] == "HILS side")
     assert side["status"] == "not shown" and "not an actual ECU over CAN" in side["evidence"]
     assert doc["full"]["items"]["vehicle_speed"]["r2"] > 0.999
+
+
+def test_a_procedure_on_a_can_bus_without_an_ecu_stops_naming_its_first_run(tmp_path):
+    """``fuel-economy --ecu can`` on a bus with no ECU on it (python-can's virtual bus): the first
+    run waits for the ECU's first answer, is made once more after the settle time, and the command
+    stops with one line naming the run, exit 1, nothing written."""
+    out = tmp_path / "fe.json"
+    r = hdhils("fuel-economy", "--ecu", "can", "--can-interface", "virtual", "--channel", "hdhils-nobody", "--lockstep",
+               "--wait-for-ecu", "0.2", "--ecu-settle-s", "0.1", "--json", out)
+    last = r.stderr.strip().splitlines()[-1]  # after the kernel's compile note, on a cold cache
+    assert r.returncode == 1 and "Traceback" not in r.stderr, r.stderr
+    assert last.startswith("hdhils: error: run city-1: no answer from the ECU within 0.2 s") and \
+        last.endswith("(after one repeat)") and not out.exists()
+
+
+def test_the_invalid_runs_are_named_with_their_first_event_and_log():
+    """The procedure's warnings after HIL runs: per mode the runs released, then each invalid run
+    by name with its reasons, its first event and its log."""
+    from types import SimpleNamespace
+
+    from hdhils.fmi.cli import released_warnings
+
+    city = SimpleNamespace(released=3, iterations=[SimpleNamespace(released=3), SimpleNamespace(released=0)])
+    runs = [{"run": "city-1", "valid": False, "reasons": ["fail-release events: 3 (limit 0)"],
+             "events": [{"port": "ACCkaido", "cause": "out of limits", "time_s": 50.0}], "log": "r/runs/city-1.mf4"},
+            {"run": "city-2", "valid": True, "reasons": [], "events": [], "log": "r/runs/city-2.mf4"}]
+    lines = released_warnings(SimpleNamespace(modes={"city": city}), runs)
+    assert lines[0].startswith("city: the ECU's commands were released in 1 of 2 run(s) (3 event(s)): not valid")
+    assert lines[1] == ("run city-1 INVALID: fail-release events: 3 (limit 0) (first: ACCkaido, out of limits at "
+                        "50.00 s); its log r/runs/city-1.mf4")
+    assert len(lines) == 2

@@ -464,7 +464,9 @@ def _soc_search_progress():
     progress = Progress()
 
     def show(mode, run, fraction):
-        progress.update(f"{mode} mode: SOC search run {run + 1}", mode, f"{mode} run {run + 1} {fraction * 100:3.0f} %")
+        left = progress.time_left(f"{mode}-{run}", fraction)
+        progress.update(f"{mode} mode: SOC search run {run + 1}", mode,
+                        f"{mode} run {run + 1} {fraction * 100:3.0f} %{left}")
 
     return show, progress.clear
 
@@ -502,7 +504,7 @@ def cmd_fuel_economy(args) -> int:
                                   run_provenance=getattr(ecu, "provenance", None))
         finally:
             clear()
-    result.warnings += released_warnings(result)
+    result.warnings += released_warnings(result, hil_runs(ecu))
     inputs = (args.intercity, args.shift_schedule, args.operation_check, args.verification, args.fitted_constants,
               args.ecu_fmu, args.ecu_binding, args.model_fmu, args.model_binding)
     prov = procedure_provenance(args, "fuel-economy", result, ps, vehicle_inputs(args.vehicle, inputs),

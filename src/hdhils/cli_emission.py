@@ -44,11 +44,12 @@ def cmd_emission_cycle(args) -> int:
                                     verification_file=args.verification, ecu_constants=_constants(args, ps),
                                     model=model_record, runs_by=runs_by(args),
                                     run_provenance=getattr(ecu, "provenance", None),
-                                    progress=lambda run, f: progress.update(f"JE05: SOC search run {run + 1}", "",
-                                                                            f"JE05 run {run + 1} {f * 100:3.0f} %"))
+                                    progress=lambda run, f: progress.update(
+                                        f"JE05: SOC search run {run + 1}", "",
+                                        f"JE05 run {run + 1} {f * 100:3.0f} %{progress.time_left(str(run), f)}"))
         finally:
             progress.clear()
-    result.warnings += released_warnings(result)
+    result.warnings += released_warnings(result, hil_runs(ecu))
     c = result.cycle
     inputs = vehicle_inputs(args.vehicle, (args.shift_schedule, args.operation_check, args.verification,
                                            args.fitted_constants, args.ecu_fmu, args.ecu_binding, args.model_fmu,

@@ -15,6 +15,7 @@ class Progress:
         self.stream = stream or sys.stderr
         self.terminal = self.stream.isatty()
         self.status: dict[str, str] = {}  # work that runs side by side: one entry each
+        self.started: dict[str, float] = {}  # work by key: when it was first seen (its time left)
         self.stages: set[str] = set()
 
     def update(self, stage: str, key: str = "", text: str = "") -> None:
@@ -27,6 +28,18 @@ class Progress:
             return
         self.status[key] = text or stage
         print("\r  " + ", ".join(self.status.values()) + "   ", end="", file=self.stream, flush=True)
+
+    def time_left(self, key: str, fraction: float) -> str:
+        """The time left of the work ``key`` at ``fraction`` done, from its pace since it was first
+        seen here ("" until there is a pace to go by): a run on the HILS loop in real time is long."""
+        import time
+
+        now = time.monotonic()
+        started = self.started.setdefault(key, now)
+        if fraction <= 0.0 or now - started < 1.0:
+            return ""
+        left = (now - started) * (1.0 - fraction) / fraction
+        return f", {left / 60.0:.0f} min left" if left >= 120.0 else f", {left:.0f} s left"
 
     def clear(self) -> None:
         if self.terminal and self.status:

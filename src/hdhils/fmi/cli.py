@@ -162,12 +162,21 @@ def procedure_ecu(args, ps):
     return (lambda simulate: FmuSimulate(simulate, path, binding, ps.model, frame_s)), checked.ecu
 
 
-def released_warnings(result) -> list[str]:
-    """The procedure's runs whose ECU FMU commands were released, one line per mode or cycle."""
+def released_warnings(result, runs=None) -> list[str]:
+    """The procedure's runs whose ECU's commands were released (an ECU FMU's, or on the HILS loop),
+    one line per mode or cycle; ``runs`` the HIL runs' records (:class:`hdhils.hil.runs.HilRuns`):
+    the runs named, with their first event."""
     modes = getattr(result, "modes", None) or {"JE05": result}
-    return [f"{name}: the ECU FMU's commands were released in {sum(i.released > 0 for i in m.iterations)} of "
-            f"{len(m.iterations)} run(s) ({m.released} event(s)): not valid (docs/fmi.md)"
-            for name, m in modes.items() if m.released]
+    lines = [f"{name}: the ECU's commands were released in {sum(i.released > 0 for i in m.iterations)} of "
+             f"{len(m.iterations)} run(s) ({m.released} event(s)): not valid (docs/fmi.md, docs/hil.md)"
+             for name, m in modes.items() if m.released]
+    for r in runs or ():
+        if not r["valid"]:
+            first = r["events"][0] if r["events"] else None
+            lines.append(f"run {r['run']} INVALID: " + "; ".join(r["reasons"])
+                         + (f" (first: {first['port']}, {first['cause']} at {first['time_s']:.2f} s)" if first else "")
+                         + (f"; its log {r['log']}" if r["log"] else ""))
+    return lines
 
 
 def cmd_export_fmu(args) -> int:

@@ -235,15 +235,16 @@ def hils_running(clause: str, runs_by: str | None = None, runs: list | None = No
         ran = runs_by or "hdhils's model with its reference ECU model for SILS inside the simulation (SILS)"
         return Prerequisite(*name, NOT_SHOWN, f"the runs were made with {ran}, not on the HILS system with the actual "
                                               "ECU over CAN (--ecu can)")
-    problems = []
+    by_reasons: dict[str, list[str]] = {}  # the same reasons for many runs said once, with the runs named
     for prov in runs:
         reasons = hils_run_reasons(prov, ps) + ([] if prov.get("log") else ["its log not kept (give --report DIR)"])
         if reasons:
-            problems.append(f"{prov.get('run')}: {'; '.join(reasons)}")
-    if problems:
-        return Prerequisite(*name, NOT_SHOWN, f"{len(problems)} of {len(runs)} run(s) not a valid real-time run of the "
-                                              f"HILS system with the actual ECU: " + " / ".join(problems[:3])
-                                              + (" / …" if len(problems) > 3 else ""))
+            by_reasons.setdefault("; ".join(reasons), []).append(str(prov.get("run")))
+    if by_reasons:
+        n = sum(len(names) for names in by_reasons.values())
+        return Prerequisite(*name, NOT_SHOWN, f"{n} of {len(runs)} run(s) not a valid real-time run of the HILS system "
+                                              "with the actual ECU: " + " / ".join(
+                                                  f"{', '.join(names)}: {why}" for why, names in by_reasons.items()))
     return Prerequisite(*name, PASS, f"every run ({len(runs)}) a valid real-time HIL run of this parameter set against "
                                      "the actual ECU over CAN, its log kept")
 
