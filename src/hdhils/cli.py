@@ -537,7 +537,8 @@ def runs_by(args) -> str:
     """What a procedure's runs were made with, in words (its HILS-running prerequisite's evidence)."""
     model = f"the model FMU {Path(args.model_fmu).name}" if args.model_fmu else "hdhils's model"
     if args.ecu in ("emulator", "can"):
-        ecu = "the reference ECU emulator" if args.ecu == "emulator" else f"the ECU on {args.can_interface} {args.channel}"
+        ecu = "the reference ECU emulator" if args.ecu == "emulator" else \
+            f"the ECU on {args.can_interface} {args.channel}"
         return f"{model} against {ecu} ({'lock-step' if args.lockstep else 'real-time'} HIL runs)"
     ecu = f"the ECU FMU {Path(args.ecu_fmu).name}" if args.ecu_fmu else "its reference ECU model for SILS"
     return f"{model} with {ecu} (SILS)"

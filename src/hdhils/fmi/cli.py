@@ -192,12 +192,14 @@ def cmd_export_fmu(args) -> int:
     frame_s = frame_seconds(args.frame_ms)
     if args.part == "plant":
         write_files_atomically({out: export_plant_fmu(ps, out, frame_s, args.fmi)})
-        print(f"wrote {out}: the {ps.model} HEV model for approval of {ps.source} as an FMI {args.fmi}.0 co-simulation FMU, "
+        print(f"wrote {out}: the {ps.model} HEV model for approval of {ps.source} as an FMI {args.fmi}.0 "
+              "co-simulation FMU, "
               f"stepping every {args.frame_ms:g} ms (run it with: hdhils simulate {ps.model} --cycle je05 --model-fmu "
               f"{out} -o run.csv)")
     else:
         write_files_atomically({out: export_ecu_fmu(ps, out, frame_s, args.fmi)})
-        print(f"wrote {out}: the {ps.model} reference ECU model of {ps.source} as an FMI {args.fmi}.0 co-simulation FMU, "
+        print(f"wrote {out}: the {ps.model} reference ECU model of {ps.source} as an FMI {args.fmi}.0 "
+              "co-simulation FMU, "
               f"stepping every {args.frame_ms:g} ms (run it with: hdhils simulate {ps.model} --cycle je05 --ecu-fmu "
               f"{out} -o run.csv)")
     print("note: the FMU runs hdhils's code: the Python that runs it needs hdhils installed", file=sys.stderr)
@@ -269,8 +271,10 @@ def plant_binding_template(model: str, md, fmu_name: str) -> str:
         if key in by_causality["parameter"]:
             lines.append(f'{key} = "{key}"')
     if INITIAL_SOC not in by_causality["parameter"]:
-        lines.append(f'# {INITIAL_SOC} = "..."  # the FMU parameter that sets the initial SOC [%] (the SOC search needs it)')
-    lines += ["", "# [parameters]  # FMU parameters set from the vehicle's parameter file: VARIABLE = \"parameter\"", ""]
+        lines.append(f'# {INITIAL_SOC} = "..."  # the FMU parameter that sets the initial SOC [%] (the SOC search '
+                     'needs it)')
+    lines += ["", '# [parameters]  # FMU parameters set from the vehicle\'s parameter file: VARIABLE = "parameter"',
+              ""]
     for kind, ports, causality in (("input", in_ports, "input"), ("output", out_ports, "output")):
         for port in ports:
             name = input_variable(port, out_ports) if kind == "input" else port

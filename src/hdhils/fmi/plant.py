@@ -126,7 +126,8 @@ def load_plant_binding(path: Path | None, ps, md, fmu_path: Path) -> PlantBindin
     unbound += [p for p in required_outputs(model) if p not in {b[0] for b in outputs}]
     if unbound:
         raise HdhilsError(f"{source}: no FMU variable bound for {', '.join(unbound)} (the {model} model's inputs and "
-                          f"the outputs the ECU and the procedures read; hdhils fmu-info FMU --binding-template MODEL --part plant)")
+                          "the outputs the ECU and the procedures read; hdhils fmu-info FMU --binding-template MODEL "
+                          "--part plant)")
     return PlantBinding(model, source, inputs, outputs, soc, parameters, whole)
 
 

@@ -2,10 +2,11 @@
 slave (FMI 3.0 with ``--fmi 3``), built by ``hdhils export-fmu --part plant`` with pythonfmu
 (pythonfmu3): its inputs are the model's inputs an ECU commands (Table 2 / 3 names) and the road
 gradient, its outputs the model's state (hdhils.sim.frame_plant), once per communication step,
-which must be the frame it was built for; the compiled loop steps 0.5 ms at a time inside it. The parameter ``initial_soc_pct`` sets the
-initial SOC, ``hdhils_parameters`` (a String: a parameter file's TOML, empty for the FMU's own)
-the vehicle's parameter set. The set it was built with and the ports are the FMU's resources; the
-code is hdhils's, which the Python that runs the FMU must have installed."""
+which must be the frame it was built for; the compiled loop steps 0.5 ms at a time inside it. The
+parameter ``initial_soc_pct`` sets the initial SOC, ``hdhils_parameters`` (a String: a parameter
+file's TOML, empty for the FMU's own) the vehicle's parameter set. The set it was built with and the
+ports are the FMU's resources; the code is hdhils's, which the Python that runs the FMU must have
+installed."""
 import json
 from pathlib import Path
 

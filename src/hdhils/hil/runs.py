@@ -2,12 +2,14 @@
 mode, every SOC-search iteration, the emission cycle) a HIL run through the frame loop, fail
 release and MDF4 log of ``hdhils hil`` (:mod:`hdhils.hil.loop`), one after another as on a rig.
 
-This version runs them in lock-step against the reference ECU emulator in this process over
-python-can's virtual bus (``--ecu emulator``, :func:`hdhils.hil.lockstep.run_lockstep`): the model
-is reset to the procedure's initial state at every run (the SOC searched, at rest) and the ECU
-starts anew with it. Each run's log is ``runs_dir/NAME.mf4`` (NAME the mode and the run's number,
-``city-1``), its record (:attr:`HilRuns.records`) names the log, whether the run was valid and its
-fail-release events; a run with any event makes its mode or cycle not valid (``Run.ecu_events``).
+The ECU: the reference ECU emulator in this process over python-can's virtual bus, in lock-step
+(:func:`hdhils.hil.lockstep.run_lockstep`), or a process of its own on a loopback bus
+(:class:`EmulatorRig`), each a new one for every run; or the actual ECU on a bus the procedure holds
+(:class:`BusRig`), given ``settle_s`` to restart between runs. The model starts every run from the
+procedure's initial state (the SOC searched, at rest). Each run's log is ``runs_dir/NAME.mf4`` (NAME
+the mode and the run's number, ``city-1``), its record (:attr:`HilRuns.records`) names the log,
+whether the run was valid and its fail-release events; a run with any event makes its mode or cycle
+not valid (``Run.ecu_events``). docs/hil.md.
 """
 from __future__ import annotations
 
@@ -83,9 +85,9 @@ def _rig(args, ps, interface, frame_ms: float, stack):
                     max_jitter_s=args.max_jitter_ms / 1000.0)
     if args.ecu == "emulator":
         wait = WAIT_FOR_EMULATOR_S if args.wait_for_ecu is None else args.wait_for_ecu
-        return EmulatorRig(args.vehicle, args.interface, frame_ms, args.fitted_constants, interface,
-                           wait_for_ecu_s=wait, **settings), "the reference ECU emulator, a process of its own per run " \
-                                                              "on a loopback bus (127.0.0.1)"
+        rig = EmulatorRig(args.vehicle, args.interface, frame_ms, getattr(args, "fitted_constants", None), interface,
+                          wait_for_ecu_s=wait, **settings)
+        return rig, "the reference ECU emulator, a process of its own per run on a loopback bus (127.0.0.1)"
     from hdhils.hil.bus import open_bus
 
     bus = stack.enter_context(open_bus(args.can_interface, args.channel, args.bitrate, _can_options(args.can_option)))
@@ -227,7 +229,8 @@ class HilRuns:
         record = {"run": name, "log": None if path is None else str(path), "valid": result.valid,
                   "reasons": result.reasons, "events": list(run.ecu_events), "frames": result.frames}
         prov.update(valid=result.valid, reasons=result.reasons, criteria=result.criteria,
-                    figures={"fuel_l": run.fuel_l, "delta_ah": run.delta_ah, "storage_limited_s": run.storage_limited_s},
+                    figures={"fuel_l": run.fuel_l, "delta_ah": run.delta_ah,
+                             "storage_limited_s": run.storage_limited_s},
                     record=record)
         if log is not None:
             log.close(run.time_s, run.channels, prov)
