@@ -184,6 +184,8 @@ def test_verify_with_the_emulator_makes_its_hils_side_as_hil_runs_and_logs_them(
     side = next(p for p in doc["prerequisites"] if p["short"] == "HILS side")
     assert side["status"] == "not shown" and "not an actual ECU over CAN" in side["evidence"]
     assert doc["full"]["items"]["vehicle_speed"]["r2"] > 0.999
+    page = (report / "index.html").read_text()
+    assert "Runs on the HILS loop" in page and "one-heap.mf4" in page and "full.mf4" in page
 
 
 def test_a_procedure_on_a_can_bus_without_an_ecu_stops_naming_its_first_run(tmp_path):

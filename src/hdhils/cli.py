@@ -583,6 +583,12 @@ def finish_procedure(args, result, text: str, files: dict, report=None, warnings
         built = report()
         if prov is not None:
             built.manifest["provenance"] = prov
+        if prov is not None and prov.get("hil_runs"):  # the runs on the HILS loop, each with its log
+            built.tables.append(("Runs on the HILS loop (Ch.3 §3-3, Ch.4 §8-1-3, Ch.5 §5-1)",
+                                 ["run", "valid", "fail-release events", "frames", "log", "reasons"],
+                                 [[r["run"], "yes" if r["valid"] else "INVALID", str(len(r["events"])),
+                                   str(r["frames"]), r["log"] or "not kept", "; ".join(r["reasons"])]
+                                  for r in prov["hil_runs"]]))
         built.outputs = [str(p) for p in files]
         for name, content in render(built).items():
             files[Path(args.report) / name] = content
