@@ -175,7 +175,8 @@ def test_bad_plant_fmus_and_bindings_are_refused_before_the_work(plants, tmp_pat
     refused("--model-fmu", plants["parallel"], "--model-binding", unbound, says="no FMU variable bound for ACCkaido")
     wrong = tmp_path / "wrong.toml"
     wrong.write_text('model = "parallel"\n[[input]]\nport = "ACCkaido"\nvariable = "Speed_Out"\n')
-    refused("--model-fmu", plants["parallel"], "--model-binding", wrong, says="is output Real; expected a real-number input")
+    refused("--model-fmu", plants["parallel"], "--model-binding", wrong,
+            says="is output Real; expected a real-number input")
     refused("--model-fmu", plants["series"], says="no FMU variable bound for")
     refused("--model-fmu", tmp_path / "missing.fmu", says="missing.fmu: cannot read")
     refused("--model-fmu", plants["parallel"], "--frame-ms", "20", says="steps by 10 ms")

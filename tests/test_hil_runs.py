@@ -38,7 +38,8 @@ def test_a_mode_of_hil_runs_gives_the_sils_figures_and_keeps_each_runs_log(tmp_p
     sils = run_mode(ps, mode, "AMT", simulate=simulator("parallel"), **_settings(ps))
     assert abs(hil.km_per_l / sils.km_per_l - 1.0) <= 0.01
     assert abs(hil.initial_soc_pct - sils.initial_soc_pct) <= 0.5
-    assert hil.released == 0 and [r["run"] for r in runs.records] == [f"city-{k + 1}" for k in range(len(hil.iterations))]
+    assert hil.released == 0
+    assert [r["run"] for r in runs.records] == [f"city-{k + 1}" for k in range(len(hil.iterations))]
     for record in runs.records:
         made, why = provenance.read(record["log"])
         assert record["valid"] and made["valid"] is True and made["mode"] == "lock-step", why
@@ -104,7 +105,8 @@ def test_an_ecu_that_does_not_answer_is_tried_once_more_then_the_run_is_named():
     with can.Bus(interface="virtual", channel="hdhils-silent", receive_own_messages=False) as bus:
         runs = HilRuns(0.01, None, "test", rig=BusRig(bus, default_interface("parallel"), realtime=False,
                                                       wait_for_ecu_s=0.2), settle_s=0.1)
-        with pytest.raises(HdhilsError, match=r"run city-1: no answer from the ECU within 0.2 s .*\(after one repeat\)"):
+        with pytest.raises(HdhilsError,
+                           match=r"run city-1: no answer from the ECU within 0.2 s .*\(after one repeat\)"):
             run_mode(ps, _mode(20), "AMT", simulate=runs, **_settings(ps))
 
 

@@ -207,7 +207,7 @@ def cmd_check(args) -> int:
         options = {}
         if plant is not None:
             options["simulate"] = plant.simulate
-            made.update(model=plant.model, ecu=provenance.ecu("reference-frame", frame_ms=args.frame_ms))
+            made.update(model=plant.model, ecu=plant.ecu)
         if fmu is not None:
             if args.shifts is not None:
                 raise HdhilsError("--shifts: the reference ECU model's configuration; --ecu-fmu replaces that ECU")
@@ -401,7 +401,7 @@ def cmd_simulate(args) -> int:
     failed = None
     if plant is not None:
         simulate = plant.simulate
-        ecu = provenance.ecu("reference-frame", frame_ms=args.frame_ms)
+        ecu = plant.ecu
     try:
         if fmu is not None:
             options.update(external_ecu=fmu.side, frame_s=fmu.side.frame_s)

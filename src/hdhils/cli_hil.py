@@ -100,6 +100,17 @@ def _trace(args, ps):
     return cycle.name, cycle.source, cycle.time_s[keep], cycle.speed_kmh[keep], {}
 
 
+def emulator_ended(error: HdhilsError, child, errors) -> None:
+    """A run's error when the emulator's process has ended: raised again with its exit code and the
+    last line it said (else nothing: the error stands as it is)."""
+    if child.poll() is None:
+        return
+    errors.seek(0)
+    said = errors.read().strip().splitlines()
+    raise HdhilsError(f"{error}; the emulator ended (exit {child.returncode})" + (f": {said[-1]}" if said else "")) \
+        from None
+
+
 @contextmanager
 def _emulator_child(vehicle: str, interface_file: str | None, frame_ms: float, constants: str | None):
     """The reference ECU emulator as a process of its own on a loopback bus (python-can-remote on
@@ -197,11 +208,8 @@ def _run(args) -> int:
                                  ecu=None if fmu is None else fmu.side, ecu_constants=constants, **options)
         except BaseException as e:
             log.abandon()
-            if child is not None and child.poll() is not None and isinstance(e, HdhilsError):
-                child_errors.seek(0)
-                said = child_errors.read().strip().splitlines()
-                raise HdhilsError(f"{e}; the emulator ended (exit {child.returncode})"
-                                  + (f": {said[-1]}" if said else "")) from None
+            if child is not None and isinstance(e, HdhilsError):
+                emulator_ended(e, child, child_errors)
             raise
         run = result.run
         prov.update(valid=result.valid, reasons=result.reasons, criteria=result.criteria)

@@ -5,7 +5,7 @@ from __future__ import annotations
 from contextlib import ExitStack
 from pathlib import Path
 
-from hdhils.cli import (POSITIVE, _check_ecu, _number, channel_map, finish_procedure, procedure_provenance,
+from hdhils.cli import (POSITIVE, _check_ecu, _number, channel_map, finish_procedure, hil_runs, procedure_provenance,
                         vehicle_inputs, vehicle_name)
 from hdhils.fileio import check_outputs
 
@@ -33,12 +33,11 @@ def cmd_verify(args) -> int:
             given[key] = prov if prov is not None else why
     with ExitStack() as stack:  # a HIL run's bus, held for both conditions
         simulate, by, ecu_record, model_record = _hils_side_runs(args, ps, any(hils.values()), stack)
-        if getattr(simulate, "provenance", None) is not None:  # HIL runs: made here, then judged as given ones
+        if hil_runs(simulate) is not None:  # HIL runs: made here, then judged as given ones
             with Progress().stage(f"running the HILS side of both test conditions: {by}"):
                 hils = {"hils_one_heap": vf.run_one_heap(ps, one_heap, simulate, by),
                         "hils_full": vf.run_full(ps, full, args.reference_speed, simulate, by)}
             given = dict(zip(hils, simulate.provenance))
-            runs_made = simulate.records
         with Progress().stage("comparing" if any(hils.values()) else "running the HILS side of both test conditions"):
             result = vf.verify(ps, one_heap, full, **hils, reference_speed=args.reference_speed, purpose=args.purpose,
                                omit_shifts=args.omit_shifts, nominal_v=args.nominal_voltage,
@@ -50,7 +49,7 @@ def cmd_verify(args) -> int:
     prov = procedure_provenance(args, "verification", result, ps, inputs, result.criteria_met,
                                 ecu if ecu in provenance.ECU_KINDS else "reference", upstream=runs,
                                 ecu_record=ecu_record, model_record=model_record,
-                                hil_runs=locals().get("runs_made"))
+                                hil_runs=hil_runs(simulate))
     return finish_procedure(args, result, table_text(result), {},
                             lambda: build_report(result, inputs, vehicle_name(args.vehicle)), prov=prov)
 

@@ -84,6 +84,7 @@ def ecu_fmu_side(args, ps) -> EcuFmu | None:
 class ModelFmu:
     simulate: object  # hdhils.fmi.plant.PlantFmuSimulate
     model: dict  # the provenance's model record
+    ecu: dict  # the provenance's ECU record of its runs without --ecu-fmu: the reference ECU once a frame
 
 
 def model_fmu_side(args, ps) -> ModelFmu | None:
@@ -114,7 +115,8 @@ def model_fmu_side(args, ps) -> ModelFmu | None:
     record = {"kind": "fmu", "name": identity["modelIdentifier"], **identity, "binding": binding.source,
               "binding_sha256": provenance.file_sha256(binding_path) if binding_path else "default",
               "frame_ms": args.frame_ms}
-    return ModelFmu(PlantFmuSimulate(path, binding_path, frame_s), record)
+    return ModelFmu(PlantFmuSimulate(path, binding_path, frame_s), record,
+                    provenance.ecu("reference-frame", frame_ms=args.frame_ms))
 
 
 def procedure_runs(args, ps, stack=None):
@@ -123,8 +125,6 @@ def procedure_runs(args, ps, stack=None):
     reference ECU or ``--ecu-fmu``'s; HIL runs with ``--ecu emulator|can``,
     :func:`hdhils.hil.runs.procedure_hil_runs`, whose bus ``stack`` holds), the provenance's ECU and
     model records (None: hdhils's own); every FMU checked and every bus opened now, before the work."""
-    from hdhils import provenance
-
     if getattr(args, "ecu", None) in ("emulator", "can"):
         from hdhils.hil.runs import procedure_hil_runs
 
@@ -136,14 +136,18 @@ def procedure_runs(args, ps, stack=None):
     if model is None:
         return ecu, ecu_record, None
     def wrap(simulate):
-        import functools
-
-        # the options the procedure bound to its simulate (the reference ECU's constants) go to the FMU's
-        runs = functools.partial(model.simulate, **simulate.keywords) if isinstance(simulate, functools.partial) \
-            else model.simulate
+        runs = bound_like(model.simulate, simulate)
         return runs if ecu is None else ecu(runs)
 
-    return wrap, ecu_record or provenance.ecu("reference-frame", frame_ms=args.frame_ms), model.model
+    return wrap, ecu_record or model.ecu, model.model
+
+
+def bound_like(runs, simulate):
+    """``runs`` (a ``simulate`` in place of the procedure's) with the options the procedure bound to
+    its ``simulate`` (a ``functools.partial``: the reference ECU's constants)."""
+    import functools
+
+    return functools.partial(runs, **simulate.keywords) if isinstance(simulate, functools.partial) else runs
 
 
 def procedure_ecu(args, ps):

@@ -1,4 +1,4 @@
-"""An ECU as an FMU (FMI 2.0 co-simulation, loaded with FMPy) in place of the reference ECU model,
+"""An ECU as an FMU (FMI 2.0 or 3.0 co-simulation, loaded with FMPy) in place of the reference ECU model,
 through the interface conversion model of Ch.1 §9: a binding names an FMU variable for each port
 (``variable`` where a CAN interface names a ``signal``), with the same scale, offset, limits and safe
 defaults, and the same fail release (:class:`hdhils.hil.interface.CommandState`).

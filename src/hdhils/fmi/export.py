@@ -1,5 +1,5 @@
 """``hdhils export-fmu``: hdhils's own reference ECU (``--part ecu``) or HEV model (``--part plant``)
-as an FMU (FMI 2.0 co-simulation, built with pythonfmu), so that the FMU path has FMUs to be tested
+as an FMU (FMI 2.0 or 3.0 co-simulation, built with pythonfmu or pythonfmu3), so that the FMU path has FMUs to be tested
 with and hdhils's ECU and model run in other FMI tools (with hdhils installed in the Python they
 run it with)."""
 from __future__ import annotations

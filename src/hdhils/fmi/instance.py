@@ -28,17 +28,13 @@ def fmu_description(path: Path):
     try:
         md = read_model_description(str(path))
     except Exception as e:  # FMPy's own errors for a file that is not an FMU
-        raise HdhilsError(f"{path}: expected an FMU (FMI 2.0 or 3.0 co-simulation), {str(e).splitlines()[0]}") \
-            from None
+        raise HdhilsError(f"{path}: expected an FMU (FMI 2.0 or 3.0 co-simulation), {first_line(e)}") from None
     if md.coSimulation is None:
         raise HdhilsError(f"{path}: an FMU without co-simulation (FMI {md.fmiVersion} model exchange only); "
                           "expected co-simulation")
     if md.fmiVersion not in ("2.0", "3.0"):
         raise HdhilsError(f"{path}: an FMI {md.fmiVersion} FMU; this version runs FMI 2.0 and 3.0 co-simulation")
     return md
-
-
-REAL = {"2.0": "Real", "3.0": "Float64"}  # the type of a real number's variable in each version
 
 
 def is_real(v) -> bool:
@@ -64,20 +60,34 @@ class Instance:
 
     def __init__(self, path: Path, md, name: str, start_s: float = 0.0, parameters: dict | None = None,
                  strings: dict | None = None):
-        from ctypes import byref
-
-        from fmpy import calloc, extract, free
-        from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                               fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
-        from fmpy.logging import addLoggerProxy
+        from fmpy import extract
 
         self.path, self.messages, self.fmu = Path(path), [], None
         self.unzipped = extract(str(self.path))
         LOADED[0] += 1
-        if md.fmiVersion == "3.0":
-            self._start3(md, name, start_s, parameters, strings)
-            return
-        # the FMU's messages kept, not printed (FMPy's default logger prints them on stdout)
+        try:
+            initialize = (self._instantiate3 if md.fmiVersion == "3.0" else self._instantiate2)(md, name, start_s)
+            if parameters:
+                self.set_real(list(parameters), list(parameters.values()))
+            if strings:
+                self.fmu.setString(list(strings), list(strings.values()))
+            initialize()
+            self.fmu.exitInitializationMode()
+        except Exception as e:  # a missing platform binary, an FMU that will not instantiate
+            reason = self.reason(e)
+            self.close()
+            raise HdhilsError(f"{self.path}: the FMU does not start: {reason}") from None
+
+    def _instantiate2(self, md, name: str, start_s: float):
+        """An FMI 2.0 instance, its messages kept (FMPy's default logger prints them on stdout);
+        returns the call that enters its initialization."""
+        from ctypes import byref
+
+        from fmpy import calloc, free
+        from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                               fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+        from fmpy.logging import addLoggerProxy
+
         self._callbacks = fmi2CallbackFunctions()
         self._callbacks.logger = fmi2CallbackLoggerTYPE(
             lambda component, instance, status, category, message: self.messages.append(
@@ -85,49 +95,25 @@ class Instance:
         self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
         self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
         addLoggerProxy(byref(self._callbacks))
-        try:
-            self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=self.unzipped,
-                                 modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
-            self.fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
-            self.fmu.setupExperiment(startTime=start_s)
-            if parameters:
-                self.fmu.setReal(list(parameters), list(parameters.values()))
-            if strings:
-                self.fmu.setString(list(strings), list(strings.values()))
-            self.fmu.enterInitializationMode()
-            self.fmu.exitInitializationMode()
-        except Exception as e:  # a missing platform binary, an FMU that will not instantiate
-            reason = self.reason(e)
-            self.close()
-            raise HdhilsError(f"{self.path}: the FMU does not start: {reason}") from None
+        self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=self.unzipped,
+                             modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+        self.fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
+        self.fmu.setupExperiment(startTime=start_s)
+        self.set_real, self.get_real = self.fmu.setReal, self.fmu.getReal
+        return self.fmu.enterInitializationMode
 
-    def _start3(self, md, name: str, start_s: float, parameters: dict | None, strings: dict | None) -> None:
+    def _instantiate3(self, md, name: str, start_s: float):
+        """An FMI 3.0 instance, its messages kept; returns the call that enters its initialization."""
         from fmpy.fmi3 import FMU3Slave
 
         def keep(environment, status, category, message):
             self.messages.append(message.decode("utf-8", "replace") if isinstance(message, bytes) else str(message))
 
-        try:
-            self.fmu = FMU3Slave(guid=md.guid, unzipDirectory=self.unzipped,
-                                 modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
-            self.fmu.instantiate(loggingOn=True, logMessage=keep)
-            if parameters:
-                self.fmu.setFloat64(list(parameters), list(parameters.values()))
-            if strings:
-                self.fmu.setString(list(strings), list(strings.values()))
-            self.fmu.enterInitializationMode(startTime=start_s)
-            self.fmu.exitInitializationMode()
-        except Exception as e:  # a missing platform binary, an FMU that will not instantiate
-            reason = self.reason(e)
-            self.close()
-            raise HdhilsError(f"{self.path}: the FMU does not start: {reason}") from None
+        self.fmu = FMU3Slave(guid=md.guid, unzipDirectory=self.unzipped,
+                             modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+        self.fmu.instantiate(loggingOn=True, logMessage=keep)
         self.set_real, self.get_real = self.fmu.setFloat64, self.fmu.getFloat64
-
-    def set_real(self, vrs, values) -> None:
-        self.fmu.setReal(vrs, values)
-
-    def get_real(self, vrs):
-        return self.fmu.getReal(vrs)
+        return lambda: self.fmu.enterInitializationMode(startTime=start_s)
 
     def do_step(self, t: float, step_s: float) -> None:
         self.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=step_s)

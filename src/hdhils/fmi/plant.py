@@ -1,4 +1,4 @@
-"""The HEV model for approval as an FMU (FMI 2.0 co-simulation, loaded with FMPy) in place of
+"""The HEV model for approval as an FMU (FMI 2.0 or 3.0 co-simulation, loaded with FMPy) in place of
 hdhils's own (``--model-fmu``): the official model library exported from Simulink, a maker's
 changed library, or hdhils's own plant exported by ``hdhils export-fmu --part plant``.
 
@@ -218,6 +218,7 @@ def simulate_plant_fmu(plant_factory, ps, ref_time_s, ref_speed_kmh, *, grade_pc
     (as in its closed loop; an ECU of one's own, ``external_ecu``, gives its own gear, as it does in
     hdhils's model)."""
     from hdhils.control.driver import driver_demand_n
+    from hdhils.control.pedals import pedal_force_n
     from hdhils.sim import pedal_scales_n
     from hdhils.sim.frame_plant import GRADIENT
     from hdhils.sim.trace import Run, external_log_every, pedal_positions, reference_trace
@@ -256,7 +257,7 @@ def simulate_plant_fmu(plant_factory, ps, ref_time_s, ref_speed_kmh, *, grade_pc
             else:  # the pedals of the commands (a reference speed of 0, as in hdhils's closed loop)
                 acc, brake = (float(np.interp(t, t_ref, c)) for c in (driver_commands.accelerator_pct,
                                                                       driver_commands.brake_pct))
-                force, v_ref_kmh = acc / 100.0 * full_drive_n - brake / 100.0 * full_brake_n, 0.0
+                force, v_ref_kmh = pedal_force_n(acc, brake, full_drive_n, full_brake_n), 0.0
                 values.update(accelerator_pct=acc, brake_pct=brake)
             values["driver_force_N"], values["v_ref_kmh"] = force, v_ref_kmh
             if full is not None:  # the series speed-trace check's exemption, as the closed loop logs it

@@ -21,6 +21,17 @@ def slave_api(fmi: int) -> SimpleNamespace:
                            Status=Fmi2Status, Real=p.Real, String=p.String, DefaultExperiment=DefaultExperiment)
 
 
+def register_ports(slave, api, meta: dict) -> None:
+    """The slave's inputs (``meta["inputs"]``: variable -> port) and outputs (``meta["outputs"]``,
+    by port) as Real variables, each 0 until set."""
+    for variable in meta["inputs"]:
+        setattr(slave, variable, 0.0)
+        slave.register_variable(api.Real(variable, causality=api.Causality.input))
+    for port in meta["outputs"]:
+        setattr(slave, port, 0.0)
+        slave.register_variable(api.Real(port, causality=api.Causality.output))
+
+
 def register_time(slave, fmi: int) -> None:
     """FMI 3.0's independent variable, ``time`` (FMI 2.0 does without)."""
     if fmi == 3:

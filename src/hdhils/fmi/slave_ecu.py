@@ -2,19 +2,18 @@
 slave (FMI 3.0 with ``--fmi 3``), built by ``hdhils export-fmu --part ecu`` with pythonfmu
 (pythonfmu3): its inputs are the model's state by the ports of the default interface (Table 2 / 3
 names and the driver's), its outputs the commands, once per communication step, which must be the
-frame it was built for. The vehicle's
-parameter set and the ports are the FMU's resources; the code is hdhils's, which the Python that
-runs the FMU must have installed (the same version: its resources name it)."""
+frame it was built for. The vehicle's parameter set and the ports are the FMU's resources; the code
+is hdhils's, which the Python that runs the FMU must have installed (the same version: its
+resources name it)."""
 import json
 from pathlib import Path
 
-from hdhils.fmi.slave_api import register_time, slave_api
+from hdhils.fmi.slave_api import register_ports, register_time, slave_api
 
 FMI = 2  # hdhils.fmi.export writes 3 here for an FMI 3.0 build (pythonfmu3)
 API = slave_api(FMI)
 # the base class (pythonfmu's or pythonfmu3's), by the name pythonfmu3's builder looks for in the class line
 Fmi3Slave = API.Slave
-Causality, Real = API.Causality, API.Real
 
 
 class HdhilsReferenceEcu(Fmi3Slave):
@@ -26,12 +25,7 @@ class HdhilsReferenceEcu(Fmi3Slave):
         self._meta = json.loads((Path(self.resources) / "hdhils_ecu.json").read_text(encoding="utf-8"))
         self._ecu = None
         register_time(self, FMI)
-        for variable in self._meta["inputs"]:  # variable -> port
-            setattr(self, variable, 0.0)
-            self.register_variable(Real(variable, causality=Causality.input))
-        for port in self._meta["outputs"]:
-            setattr(self, port, 0.0)
-            self.register_variable(Real(port, causality=Causality.output))
+        register_ports(self, API, self._meta)
 
     def do_step(self, current_time, step_size):
         if abs(step_size - self._meta["frame_s"]) > 1e-9:

@@ -10,7 +10,7 @@ installed."""
 import json
 from pathlib import Path
 
-from hdhils.fmi.slave_api import register_time, slave_api
+from hdhils.fmi.slave_api import register_ports, register_time, slave_api
 
 FMI = 2  # hdhils.fmi.export writes 3 here for an FMI 3.0 build (pythonfmu3)
 API = slave_api(FMI)
@@ -36,12 +36,7 @@ class HdhilsPlant(Fmi3Slave):
         self.hdhils_parameters = ""
         self.register_variable(String("hdhils_parameters", causality=Causality.parameter,
                                       variability=Variability.fixed))
-        for variable in self._meta["inputs"]:  # variable -> port
-            setattr(self, variable, 0.0)
-            self.register_variable(Real(variable, causality=Causality.input))
-        for port in self._meta["outputs"]:
-            setattr(self, port, 0.0)
-            self.register_variable(Real(port, causality=Causality.output))
+        register_ports(self, API, self._meta)
 
     def exit_initialization_mode(self):
         from hdhils.params import load

@@ -18,6 +18,7 @@ import numpy as np
 from hdhils.control.ecu_constants import applied
 from hdhils.control.ecu_parallel import choose_gear, ecu_params, ecu_state, ecu_step, rolling_start, scheduled_gear
 from hdhils.control.ecu_series import series_ecu_params, series_ecu_state, series_ecu_step
+from hdhils.control.pedals import pedal_force_n
 from hdhils.errors import HdhilsError
 from hdhils.plant import parallel as P
 from hdhils.plant.engine import compile_engine, speed_interval
@@ -62,7 +63,7 @@ class ParallelEcu:
         p, q = self.p, self.q
         if not self.started:
             self._start(values["Speed_Out"])
-        force = values["accelerator_pct"] / 100.0 * self.full_drive_n - values["brake_pct"] / 100.0 * self.full_brake_n
+        force = pedal_force_n(values["accelerator_pct"], values["brake_pct"], self.full_drive_n, self.full_brake_n)
         v_kmh = values["Speed_Out"]
         gear = float(choose_gear(q, self.c, v_kmh, self.frame_s) if gear is None else scheduled_gear(q, self.c, gear))
         k = int(np.flatnonzero(p.shift_axis == gear)[0])
@@ -97,7 +98,7 @@ class SeriesEcu:
         self.motor_mode = float(motor_control(ps).mode)
 
     def step(self, values: dict) -> dict:
-        force = values["accelerator_pct"] / 100.0 * self.full_drive_n - values["brake_pct"] / 100.0 * self.full_brake_n
+        force = pedal_force_n(values["accelerator_pct"], values["brake_pct"], self.full_drive_n, self.full_brake_n)
         motor_nm, brake, firing, rev_control, rev_ref, speed_mode, gen_ref, power_kw, _ = series_ecu_step(
             self.q, self.c, force, values["Vehicle_Speed"], values["v_ref_kmh"], values["Eng_Ne"], values["Gen_speed"],
             values["twist_rate_rad_s"], values["MotorDriveTqMax"], values["MotorRegenTqMax"], self.rd, self.ratio,

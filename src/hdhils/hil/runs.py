@@ -30,10 +30,8 @@ def procedure_hil_runs(args, ps, stack):
     the command holds for the whole procedure (``stack``, an ExitStack): the emulator as a process
     of its own on a loopback bus, or the actual ECU on ``--can-interface`` / ``--channel``. Each
     run's log in ``--report DIR/runs/``; ``wrap.records`` the runs."""
-    import functools
-
     from hdhils import provenance
-    from hdhils.fmi.cli import frame_seconds
+    from hdhils.fmi.cli import bound_like, frame_seconds
 
     for option, value in (("--ecu-fmu", args.ecu_fmu), ("--model-fmu", getattr(args, "model_fmu", None))):
         if value is not None:
@@ -57,8 +55,7 @@ def procedure_hil_runs(args, ps, stack):
                    settle_s=args.ecu_settle_s, resume=args.resume)
 
     def wrap(simulate):
-        # the options the procedure bound to its simulate (the reference ECU's constants) go to the runs
-        return functools.partial(runs, **simulate.keywords) if isinstance(simulate, functools.partial) else runs
+        return bound_like(runs, simulate)
 
     wrap.records, wrap.provenance = runs.records, runs.provenance
     return wrap, record, None
@@ -122,19 +119,15 @@ class EmulatorRig(BusRig):
         self.child_args = (vehicle, interface_file, frame_ms, constants)
 
     def run(self, ps, time_s, speed_kmh, *, frame_s: float, log, **options):
-        from hdhils.cli_hil import _emulator_child
+        from hdhils.cli_hil import _emulator_child, emulator_ended
 
         with _emulator_child(*self.child_args) as (bus, _, child, errors):
             self.bus = bus
             try:
                 return super().run(ps, time_s, speed_kmh, frame_s=frame_s, log=log, **options)
             except HdhilsError as e:
-                if child.poll() is None:
-                    raise
-                errors.seek(0)
-                said = errors.read().strip().splitlines()
-                raise HdhilsError(f"{e}; the emulator ended (exit {child.returncode})"
-                                  + (f": {said[-1]}" if said else "")) from None
+                emulator_ended(e, child, errors)
+                raise
             finally:
                 self.bus = None
 
@@ -151,8 +144,14 @@ def run_key(ps, time_s, speed_kmh, frame_s: float, ecu_record, options) -> str:
     h.update(ps.sha256().encode())
     for values in (time_s, speed_kmh, options.get("grade_pct")):
         h.update(np.ascontiguousarray(values if values is not None else [], dtype=float).tobytes())
-    rest = {k: (np.asarray(v).tolist() if hasattr(v, "__len__") and not isinstance(v, (str, dict)) else v)
-            for k, v in sorted(options.items()) if k not in ("grade_pct", "progress")}
+    def plain(v):  # arrays as their numbers, a dataclass (the one heap's commands) by its fields: whole
+        if dataclasses.is_dataclass(v):
+            return {f.name: plain(getattr(v, f.name)) for f in dataclasses.fields(v)}
+        if isinstance(v, dict):
+            return {k: plain(x) for k, x in v.items()}
+        return np.asarray(v).tolist() if hasattr(v, "__len__") and not isinstance(v, str) else v
+
+    rest = {k: plain(v) for k, v in sorted(options.items()) if k not in ("grade_pct", "progress")}
     h.update(json.dumps({"frame_s": frame_s, "ecu": ecu_record, "options": rest}, sort_keys=True, default=str).encode())
     return h.hexdigest()
 

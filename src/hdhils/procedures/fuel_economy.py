@@ -203,7 +203,8 @@ class ModeResult:
         return bool(self.balanced and self.trace.passed and self.released == 0)
 
     def to_json(self) -> dict:
-        return {"ecu_fail_release_events": self.released, "distance_km": self.distance_km, "fuel_l": self.fuel_l, "km_per_l": self.km_per_l,
+        return {"ecu_fail_release_events": self.released, "distance_km": self.distance_km, "fuel_l": self.fuel_l,
+                "km_per_l": self.km_per_l,
                 "initial_soc_pct": self.initial_soc_pct, "delta_ah": self.delta_ah,
                 "dE_over_C": self.dE_over_C if math.isfinite(self.dE_over_C) else None,  # None: no fuel used
                 "electricity_balance_ok": self.balanced,
@@ -241,10 +242,10 @@ def trace_masks(run, ref: Cycle):
 def run_name(simulate, name: str) -> dict:
     """``{"run_name": name}`` for a ``simulate`` that names its runs (HIL runs, whose logs are kept
     by name: :class:`hdhils.hil.runs.HilRuns`), else nothing."""
-    return {"run_name": name} if hil_runs(simulate) else {}
+    return {"run_name": name} if makes_hil_runs(simulate) else {}
 
 
-def hil_runs(simulate) -> bool:
+def makes_hil_runs(simulate) -> bool:
     """Whether ``simulate`` makes HIL runs (:class:`hdhils.hil.runs.HilRuns`): runs named, the ECU
     giving the gear (a schedule is not imposed on it)."""
     return getattr(getattr(simulate, "func", simulate), "names_runs", False)
@@ -347,7 +348,8 @@ def fuel_economy(ps, spec: CategorySpec, transmission: str, *, intercity_file=No
                  lower_heating_value_j_kg: float = DIESEL_LOWER_HEATING_VALUE_J_KG, progress=None,
                  jobs: int | None = None, shift_schedule=None, strategy=None,
                  operation_check_file=None, verification_file=None, ecu_constants=None,
-                 ecu=None, model=None, runs_by: str | None = None, run_provenance: list | None = None) -> FuelEconomyResult:
+                 ecu=None, model=None, runs_by: str | None = None,
+                 run_provenance: list | None = None) -> FuelEconomyResult:
     """The whole procedure of Ch.3 §3 for one vehicle (``transmission`` "none" for a series one).
 
     Gear positions (Ch.1 §11): ``shift_schedule`` a file for the city mode (and the urban segment

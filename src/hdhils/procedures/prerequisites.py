@@ -70,7 +70,8 @@ def operation_check(model: str, results_file: Path | str | None = None, clause: 
     if model_record is not None:
         from hdhils import provenance
 
-        return Prerequisite(*name, clause, NOT_SHOWN, f"no operation check of {provenance.describe_model(model_record)} "
+        return Prerequisite(*name, clause, NOT_SHOWN, f"no operation check of "
+                                                      f"{provenance.describe_model(model_record)} "
                                                       f"given (hdhils check {model} --mode sils --model-fmu FMU --json "
                                                       "CHECK.json; then --operation-check CHECK.json)")
     checks = own_model_checks(model, _key(ecu_constants))
@@ -221,7 +222,12 @@ def hils_run_reasons(prov: dict | None, ps=None) -> list[str]:
         reasons.append("the run was INVALID (" + "; ".join(prov.get("reasons") or ["no reason recorded"]) + ")")
     if ps is not None and prov.get("parameters_sha256") != ps.sha256():
         reasons.append(f"of another parameter set ({prov.get('parameters_source')}) than this vehicle's ({ps.source})")
+    if "log" in prov and not prov["log"]:  # a run a procedure made on the HILS loop (hdhils.hil.runs)
+        reasons.append("its log not kept (give --report DIR)")
     return reasons
+
+
+SILS_RUNS = "hdhils's model with its reference ECU model for SILS (SILS)"  # what makes the runs by default
 
 
 def hils_running(clause: str, runs_by: str | None = None, runs: list | None = None, ps=None) -> Prerequisite:
@@ -232,12 +238,12 @@ def hils_running(clause: str, runs_by: str | None = None, runs: list | None = No
     kept; else (SILS, FMUs, the emulator: ``runs_by`` says which) not shown."""
     name = ("simulated running on the HILS system with the actual ECU", "HILS running", f"{clause}, Ch.1 §3-4")
     if not runs:
-        ran = runs_by or "hdhils's model with its reference ECU model for SILS inside the simulation (SILS)"
+        ran = runs_by or SILS_RUNS
         return Prerequisite(*name, NOT_SHOWN, f"the runs were made with {ran}, not on the HILS system with the actual "
                                               "ECU over CAN (--ecu can)")
     by_reasons: dict[str, list[str]] = {}  # the same reasons for many runs said once, with the runs named
     for prov in runs:
-        reasons = hils_run_reasons(prov, ps) + ([] if prov.get("log") else ["its log not kept (give --report DIR)"])
+        reasons = hils_run_reasons(prov, ps)
         if reasons:
             by_reasons.setdefault("; ".join(reasons), []).append(str(prov.get("run")))
     if by_reasons:

@@ -55,7 +55,7 @@ import numpy as np
 from hdhils.errors import HdhilsError
 from hdhils.procedures import prerequisites
 from hdhils.procedures.emission_validation import best_time_shift, power_kw
-from hdhils.procedures.fuel_economy import hil_runs, run_name
+from hdhils.procedures.fuel_economy import makes_hil_runs, run_name
 from hdhils.procedures.stats import linear_regression
 
 ONE_HEAP_S = (1.0, 121.0)  # §4-2 (1)
@@ -207,7 +207,7 @@ def run_full(ps, measured: Side, reference_speed: str = "je05", simulate=None, b
     v_ref = np.interp(t, *_je05()) if reference_speed == "je05" else c["speed_kmh"]
     options = {"soc_pct": _initial_soc(ps, measured), "log_rate_hz": _log_rate_hz(measured),
                **run_name(simulate, "full")}
-    if ps.model == "parallel" and not hil_runs(simulate):  # in a HIL run the ECU shifts; §5-1 judges its gears
+    if ps.model == "parallel" and not makes_hil_runs(simulate):  # in a HIL run the ECU shifts; §5-1 judges its gears
         options["gear_schedule"] = c["gear"]
     run = (simulate or simulator(ps.model))(ps, t_ref, v_ref, **options)
     return _run_side(ps.model, run, measured.time_s[0], f"{by}, the driver model on the "
@@ -402,10 +402,7 @@ class VerificationResult:
                 "valid_for_approval": self.passed}
 
 
-SILS_RUNS = "hdhils's model with its reference ECU model for SILS (SILS)"  # what runs the HILS side by default
-
-
-def hils_side_prerequisite(ps, given: dict | None, by: str = SILS_RUNS) -> prerequisites.Prerequisite:
+def hils_side_prerequisite(ps, given: dict | None, by: str = prerequisites.SILS_RUNS) -> prerequisites.Prerequisite:
     """Ch.5 §5-1: the HILS side is the HILS system of Ch.1 with the actual ECU, shown by each run's
     provenance (``given``: condition -> the run's provenance record, or the reason it has none;
     :func:`hdhils.procedures.prerequisites.hils_run_reasons`; a HIL run made here, its log kept). A
@@ -418,8 +415,7 @@ def hils_side_prerequisite(ps, given: dict | None, by: str = SILS_RUNS) -> prere
                                           "--hils-full, your HILS's runs of the two conditions")
     problems = []
     for key, prov in given.items():
-        reasons = [prov] if isinstance(prov, str) else prerequisites.hils_run_reasons(prov, ps) + (
-            ["its log not kept (give --report DIR)"] if "log" in prov and not prov["log"] else [])
+        reasons = [prov] if isinstance(prov, str) else prerequisites.hils_run_reasons(prov, ps)
         if reasons:
             problems.append(f"{key.removeprefix('hils_').replace('_', ' ')}: {'; '.join(reasons)}")
     if problems:
@@ -444,7 +440,7 @@ def verify(ps, one_heap: Side, full: Side, *, hils_one_heap: Side | None = None,
            nominal_v: float | None = None, density_kg_l: float | None = None,
            lower_heating_value_j_kg: float | None = None, hils_provenance: dict | None = None,
            max_lag_s: float = 0.0, simulate=None,
-           by: str = SILS_RUNS) -> VerificationResult:
+           by: str = prerequisites.SILS_RUNS) -> VerificationResult:
     """Ch.5 §5 and §6 on the two vehicle tests (see the module). ``hils_provenance``: for the HILS
     runs given, condition (``hils_one_heap``, ``hils_full``) -> the run's provenance record, or the
     reason it has none (:func:`hils_side_prerequisite`). ``simulate``, ``by``: the HILS side run

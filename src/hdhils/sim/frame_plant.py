@@ -35,7 +35,7 @@ def plant_ports(model: str) -> tuple[tuple[str, ...], tuple[str, ...]]:
     module = _model(model)
     inputs = module.FRAME_INPUTS + (GRADIENT,)
     outputs = tuple(c for c in module.CHANNELS if c not in DRIVER_CHANNELS) + \
-        (("Ne_out", "Nc_rpm", "Nt_rpm", "Motor_Tq_fb") if model == "parallel" else ()) + EXTRA_OUTPUTS
+        (module.P.DERIVED if model == "parallel" else ()) + EXTRA_OUTPUTS
     return inputs, outputs
 
 
