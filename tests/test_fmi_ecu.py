@@ -203,3 +203,27 @@ def test_a_procedures_runs_each_start_a_fresh_fmu(fmus):
     assert via_fmu.km_per_l == same.km_per_l and via_fmu.released == 0
     failing = run_mode(ps, mode, "AMT", simulate=FmuSimulate(base, fmus["parallel"], None, "parallel", 0.02), **kw)
     assert failing.released > 0 and all(i.released > 0 for i in failing.iterations) and not failing.valid
+
+
+def test_ctrl_c_during_an_fmus_step_interrupts_the_run_not_the_fmu(fmus):
+    """Ctrl-C while an FMU is open is noted, not raised inside the FMU's own Python (which turned it
+    into a failing doStep: an ECU FMU's commands released and the run going on); the step after it
+    raises KeyboardInterrupt, and the last instance closed puts Python's handler back."""
+    import signal
+
+    from hdhils.fmi import instance
+
+    md = fmu_description(fmus["parallel"])
+    before = signal.getsignal(signal.SIGINT)
+    side = FmuEcu(fmus["parallel"], load_binding(None, "parallel", md, fmus["parallel"]), md, frame_s=0.01)
+    try:
+        assert signal.getsignal(signal.SIGINT) is instance._note_interrupt
+        values = {b.port: 0.0 for b in side.interface.to_ecu}
+        side(0.0, values)
+        instance._note_interrupt(signal.SIGINT, None)  # as the signal would
+        with pytest.raises(KeyboardInterrupt):
+            side(0.01, values)
+        assert side.state.events == [] and side.failed is None  # not a release, not a failed FMU
+    finally:
+        side.close()
+    assert signal.getsignal(signal.SIGINT) is before

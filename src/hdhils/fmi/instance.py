@@ -15,6 +15,42 @@ from hdhils.fmi import need_fmi_extra
 # interpreter, aborted the process at its exit in about 2 of 10 runs ("corrupted double-linked
 # list"), whether or not it had been unloaded
 LOADED = [0]
+# Ctrl-C while an FMU instance is open: a pythonfmu FMU's Python runs inside this interpreter, and
+# Python's own handler raised KeyboardInterrupt inside the FMU's doStep, which the FMU turned into a
+# failing step ("Fatal py exception"): an ECU FMU's commands released and the run going on, a plant
+# FMU's run ended as failed. Noted here instead and raised after the FMU's call (Instance.do_step).
+_INTERRUPT = {"open": 0, "pending": False, "previous": None}
+
+
+def _note_interrupt(signum, frame) -> None:
+    _INTERRUPT["pending"] = True
+
+
+def _hold_interrupts(open_: bool) -> None:
+    """Count an instance opened (or closed); the first installs the noting handler, the last puts
+    the previous one back (only the main thread can)."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        return
+    if open_:
+        _INTERRUPT["open"] += 1
+        if _INTERRUPT["open"] == 1:
+            _INTERRUPT["previous"] = signal.signal(signal.SIGINT, _note_interrupt)
+    elif _INTERRUPT["open"] > 0:
+        _INTERRUPT["open"] -= 1
+        if _INTERRUPT["open"] == 0:
+            signal.signal(signal.SIGINT, _INTERRUPT["previous"])
+            if _INTERRUPT["pending"]:
+                _INTERRUPT["pending"] = False
+                raise KeyboardInterrupt
+
+
+def _raise_if_interrupted() -> None:
+    if _INTERRUPT["pending"]:
+        _INTERRUPT["pending"] = False
+        raise KeyboardInterrupt
 
 
 def fmu_description(path: Path):
@@ -65,6 +101,7 @@ class Instance:
         self.path, self.messages, self.fmu = Path(path), [], None
         self.unzipped = extract(str(self.path))
         LOADED[0] += 1
+        _hold_interrupts(True)
         try:
             initialize = (self._instantiate3 if md.fmiVersion == "3.0" else self._instantiate2)(md, name, start_s)
             if parameters:
@@ -116,7 +153,12 @@ class Instance:
         return lambda: self.fmu.enterInitializationMode(startTime=start_s)
 
     def do_step(self, t: float, step_s: float) -> None:
-        self.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=step_s)
+        """One step; a Ctrl-C during it (noted, see :data:`_INTERRUPT`) raised after it, whether the
+        FMU's call failed for it or not."""
+        try:
+            self.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=step_s)
+        finally:
+            _raise_if_interrupted()
 
     def reason(self, e: Exception) -> str:
         """A failed call's reason: FMPy's, and the FMU's last message if it logged one."""
@@ -136,4 +178,7 @@ class Instance:
             except Exception:  # an FMU that failed may refuse to terminate: its instance goes with the process
                 pass
             self.fmu = None
-        shutil.rmtree(self.unzipped, ignore_errors=True)
+        if self.unzipped is not None:
+            shutil.rmtree(self.unzipped, ignore_errors=True)
+            self.unzipped = None
+            _hold_interrupts(False)
