@@ -48,7 +48,8 @@ def test_lockstep_against_the_emulator_process_gives_the_sils_run(tmp_path):
         assert r2 >= 0.999 and abs(fuel / sils.fuel_l - 1.0) <= 0.01, (r2, fuel, sils.fuel_l)
         assert f.get("rx_ACCkaido").samples.size == f.get("applied_ACCkaido").samples.size == 600
         direction = f.get("CAN_DataFrame.Dir").samples
-        assert np.sum(direction == 1) == 4 * 6000 and np.sum(direction == 0) >= 2 * 6000 - 2
+        sent = len(default_interface("parallel").messages("to_ecu"))  # 5: the gear pattern's among them
+        assert np.sum(direction == 1) == sent * 6000 and np.sum(direction == 0) >= 2 * 6000 - 2
         assert f.get("event").samples.size == 0 and f.get("frame_io_us").samples.size == 5999
         assert [g.channel_group.acq_name for g in f.groups] == ["signals", "commands", "timing", "CAN", "events"]
     csv = tmp_path / "run.csv"
@@ -88,9 +89,20 @@ def test_pedals_from_a_file_through_the_default_interface_written_back(tmp_path)
     with MDF(out) as f:
         speed = f.get("Speed_Out").samples
     assert speed[50] < 0.1 and speed[200] > 30.0 and speed[-1] < speed[210]  # off, away, braking
-    pedals.write_text("time_s,accelerator_pct,brake_pct,shift_p\n0,0,0,2\n0.1,0,0,2\n")
-    assert_user_error(hdhils("hil", "--driver-file", pedals, "--with-emulator", "-o", out),
-                      "in a HILS run the ECU gives the gear and the clutch")
+    # Ch.5 §5-2 (1)'s one heap of a manual gearbox: the file's gear imposed on the model (the ECU told
+    # it as the shift pattern), its clutch in place of the ECU's
+    gear = np.where(t < 12.0, 2, 4)  # 4th: not the ECU's own choice at that speed
+    rows = [f"{x:.1f},{30.0 if 5 < x < 20 else 0.0},0,{g},{100.0 if x < 11.8 or x > 12.5 else 0.0}"
+            for x, g in zip(t, gear)]
+    pedals.write_text("time_s,accelerator_pct,brake_pct,shift_p,clutch_pct\n" + "\n".join(rows) + "\n")
+    r = hdhils("hil", "--driver-file", pedals, "--lockstep", "--with-emulator", "--interface", iface, "-o", out)
+    assert r.returncode == 0, r.stderr
+    with MDF(out) as f:
+        shift, clutch, told = (f.get(name) for name in ("shift_p", "CL_q_1", "rx_shift_p"))
+    at = np.searchsorted(shift.timestamps, [11.0, 13.0])
+    assert list(shift.samples[at]) == [2, 4]
+    assert list(told.samples[np.searchsorted(told.timestamps, [11.0, 13.0])]) == [2, 4]  # the ECU shifted with it
+    assert clutch.samples[np.searchsorted(clutch.timestamps, 12.2)] < 1.0  # the file's, not the ECU's
 
 
 def test_user_errors_of_the_hil_command(tmp_path):

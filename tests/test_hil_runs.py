@@ -46,6 +46,30 @@ def test_a_mode_of_hil_runs_gives_the_sils_figures_and_keeps_each_runs_log(tmp_p
         assert made["ecu"]["kind"] == "emulator"
 
 
+def test_a_manual_gearboxs_positions_are_imposed_and_told_the_ecu(tmp_path):
+    """An MT's gear positions (Ch.1 §11 (1), hdhils's full-load schedule) in HIL runs: the model
+    runs in the schedule's gears, the emulator shifts with them (the shift pattern on the bus) and the
+    mode's figures are the SILS mode's with the same schedule (km/L within 1 %, SOC within 0.5 point:
+    the issue's limits)."""
+    from asammdf import MDF
+
+    from hdhils.procedures.gears import full_load_schedule
+
+    ps = reference("parallel")
+    mode = _mode(180)
+    schedule = full_load_schedule(ps, mode.cycle)
+    runs = HilRuns(0.01, tmp_path / "runs", "test")
+    hil = run_mode(ps, mode, "MT", simulate=runs, gear_schedule=schedule, **_settings(ps))
+    sils = run_mode(ps, mode, "MT", simulate=simulator("parallel"), gear_schedule=schedule, **_settings(ps))
+    assert abs(hil.km_per_l / sils.km_per_l - 1.0) <= 0.01
+    assert abs(hil.initial_soc_pct - sils.initial_soc_pct) <= 0.5
+    mid = mode.cycle.time_s[1:-1] + 0.5  # mid-sample: past a change's one step and the ECU's frame
+    with MDF(runs.records[-1]["log"]) as f:
+        for name in ("shift_p", "rx_shift_p"):  # the model's gear and the ECU's
+            signal = f.get(name)
+            assert np.array_equal(signal.samples[np.searchsorted(signal.timestamps, mid)], schedule[1:-1]), name
+
+
 def test_a_fault_in_one_run_makes_the_mode_not_valid_and_names_the_run(tmp_path):
     """The emulator made to send a throttle beyond its limits from 50 s on in every run: each run's
     commands are released (the fail release of a HIL run), the run records say which and why, and
@@ -66,8 +90,6 @@ def test_a_fault_in_one_run_makes_the_mode_not_valid_and_names_the_run(tmp_path)
 def test_procedures_with_the_emulator_refuse_what_a_hil_run_cannot_take(tmp_path):
     assert_user_error(hdhils("fuel-economy", "--ecu", "emulator", "--ecu-fmu", tmp_path / "x.fmu"),
                       "--ecu emulator runs hdhils's model against that ECU")
-    assert_user_error(hdhils("emission-cycle", "--ecu", "emulator", "--transmission", "MT", "-o",
-                             tmp_path / "c.csv"), "--transmission AMT")
 
 
 def test_the_runs_against_the_emulators_process_give_the_in_process_runs():
@@ -170,8 +192,9 @@ def test_the_hils_running_prerequisite_is_shown_by_valid_real_time_runs_with_an_
 
 def test_verify_with_the_emulator_makes_its_hils_side_as_hil_runs_and_logs_them(tmp_path):
     """``verify --ecu emulator --lockstep --report DIR``: the one heap and the entire JE05 as HIL
-    runs against the emulator (the ECU shifting), logged as DIR/runs/one-heap.mf4 and full.mf4; the
-    HILS side judged from those runs' provenance: not shown, an emulator is not an actual ECU."""
+    runs against the emulator (in the record's gears, told the ECU), logged as DIR/runs/one-heap.mf4
+    and full.mf4; the HILS side judged from those runs' provenance: not shown, an emulator is not an
+    actual ECU."""
     import json
 
     from test_verification import FULL, ONE_HEAP
@@ -186,6 +209,7 @@ def test_verify_with_the_emulator_makes_its_hils_side_as_hil_runs_and_logs_them(
     side = next(p for p in doc["prerequisites"] if p["short"] == "HILS side")
     assert side["status"] == "not shown" and "not an actual ECU over CAN" in side["evidence"]
     assert doc["full"]["items"]["vehicle_speed"]["r2"] > 0.999
+    assert doc["full"]["gear_mismatch_points"] == 0 and doc["one_heap"]["gear_mismatch_points"] == 0
     page = (report / "index.html").read_text()
     assert "Runs on the HILS loop" in page and "one-heap.mf4" in page and "full.mf4" in page
 

@@ -85,9 +85,6 @@ def _trace(args, ps):
         from hdhils.control.pedals import load_driver_commands
 
         commands = load_driver_commands(args.driver_file, ps.model, ps["shift_p"] if ps.model == "parallel" else None)
-        if commands.shift_p is not None or commands.clutch_pct is not None:
-            raise HdhilsError(f"{args.driver_file}: columns shift_p / clutch_pct: in a HILS run the ECU gives the gear "
-                              "and the clutch; give the pedals (and grade_pct) only")
         if args.duration is not None:
             raise HdhilsError("--duration: with --driver-file the file's time base is the run's; cut the file")
         t = commands.time_s
@@ -316,7 +313,9 @@ def add_commands(sub) -> None:
     source = p.add_mutually_exclusive_group()
     source.add_argument("--cycle", help="je05, whvc, hd-udds, urban, or a CSV with time_s, speed_kmh")
     source.add_argument("--driver-file", help="the pedals in place of the driver model: a CSV with time_s, "
-                                              "accelerator_pct, brake_pct, optionally grade_pct")
+                                              "accelerator_pct, brake_pct, optionally grade_pct and (parallel) "
+                                              "shift_p, clutch_pct: the gear imposed on the model and sent to the "
+                                              "ECU as the shift pattern, the clutch in place of the ECU's")
     p.add_argument("--interface", metavar="IFACE.toml", help="the interface conversion model (default: hdhils's, "
                                                              "hdhils hil --print-default-interface parallel)")
     _bus_options(p, required=False)

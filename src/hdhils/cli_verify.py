@@ -36,12 +36,14 @@ def cmd_verify(args) -> int:
         if hil_runs(simulate) is not None:  # HIL runs: made here, then judged as given ones
             with Progress().stage(f"running the HILS side of both test conditions: {by}"):
                 hils = {"hils_one_heap": vf.run_one_heap(ps, one_heap, simulate, by),
-                        "hils_full": vf.run_full(ps, full, args.reference_speed, simulate, by)}
+                        "hils_full": vf.run_full(ps, full, args.reference_speed, simulate, by,
+                                                 args.full_gears)}
             given = dict(zip(hils, simulate.provenance))
         with Progress().stage("comparing" if any(hils.values()) else "running the HILS side of both test conditions"):
             result = vf.verify(ps, one_heap, full, **hils, reference_speed=args.reference_speed, purpose=args.purpose,
                                omit_shifts=args.omit_shifts, nominal_v=args.nominal_voltage,
-                               hils_provenance=given or None, max_lag_s=args.max_lag_s, simulate=simulate, by=by)
+                               hils_provenance=given or None, max_lag_s=args.max_lag_s, simulate=simulate, by=by,
+                               full_gears=args.full_gears)
     inputs = vehicle_inputs(args.vehicle, (args.one_heap, args.full, args.hils_one_heap, args.hils_full,
                                            args.ecu_fmu, args.ecu_binding, args.model_fmu, args.model_binding))
     runs = {k: v for k, v in given.items() if isinstance(v, dict)}
@@ -94,6 +96,9 @@ def add_commands(sub) -> None:
     p.add_argument("--reference-speed", choices=["measured", "je05"], default="je05",
                    help="the speed the driver model follows on the entire JE05 (§5-2 (2); default: je05, since a "
                         "measured speed carries the vehicle's own transients: docs/verification.md)")
+    p.add_argument("--full-gears", choices=["record", "ecu"], default="record",
+                   help="the entire JE05's gears (parallel): the record's, imposed as §5-1 asks (default; an MT's "
+                        "or AT's must be), or 'ecu': an AMT's ECU shifts on its own and §5-1 judges its gears")
     p.add_argument("--purpose", choices=["fuel", "emission"], default="fuel",
                    help="the test the HILS serves: the engine torque r² is judged for 'emission' only (§6-2-4)")
     p.add_argument("--omit-shifts", action="store_true",

@@ -188,20 +188,16 @@ class PlantFmuFailed(HdhilsError):
     run = None
 
 
-def reference_ecu_side(ps, frame_s: float, ecu_constants: dict | None = None, matched_shifts: bool = True,
-                       gear_at=None):
+def reference_ecu_side(ps, frame_s: float, ecu_constants: dict | None = None, matched_shifts: bool = True):
     """hdhils's reference ECU model for SILS stepped once a frame (:mod:`hdhils.hil.emulator`) as
     the ECU of a run: ``(t, values) -> commands``; ``matched_shifts`` as for the closed loop
-    (:mod:`hdhils.control.ecu_parallel`, the parallel ECU's); ``gear_at(t)`` a schedule's gear,
-    which the ECU shifts to as the closed loop's does (its clutch and torques follow it)."""
+    (:mod:`hdhils.control.ecu_parallel`, the parallel ECU's)."""
     from hdhils.hil.emulator import ParallelEcu, SeriesEcu
     from hdhils.hil.loop import with_firing
 
-    if ps.model == "series":
-        ecu = SeriesEcu(ps, frame_s, ecu_constants)
-        return lambda t, values: with_firing(ecu.step(values))
-    ecu = ParallelEcu(ps, frame_s, ecu_constants, matched_shifts)
-    return lambda t, values: with_firing(ecu.step(values, None if gear_at is None else gear_at(t)))
+    ecu = SeriesEcu(ps, frame_s, ecu_constants) if ps.model == "series" else \
+        ParallelEcu(ps, frame_s, ecu_constants, matched_shifts)
+    return lambda t, values: with_firing(ecu.step(values))
 
 
 def simulate_plant_fmu(plant_factory, ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | None = None,
@@ -214,13 +210,13 @@ def simulate_plant_fmu(plant_factory, ps, ref_time_s, ref_speed_kmh, *, grade_pc
     :class:`hdhils.sim.trace.Run` whose channels are the bound outputs by port and the driver's.
     ``driver_commands`` (:mod:`hdhils.control.pedals`, on the trace's time base): the pedals in
     place of the driver model, their clutch in place of the ECU's, their gear as ``gear_schedule``;
-    ``gear_schedule`` a gear for every sample of the trace, which hdhils's reference ECU shifts to
-    (as in its closed loop; an ECU of one's own, ``external_ecu``, gives its own gear, as it does in
-    hdhils's model)."""
+    ``gear_schedule`` a gear for every sample of the trace, imposed on the model and given to the
+    ECU as the pattern (``shift_p_in``, as in hdhils's closed loop with an ECU outside it)."""
     from hdhils.control.driver import driver_demand_n
     from hdhils.control.pedals import pedal_force_n
     from hdhils.sim import pedal_scales_n
     from hdhils.sim.frame_plant import GRADIENT
+    from hdhils.sim.parallel_sils import pattern_ports
     from hdhils.sim.trace import Run, external_log_every, pedal_positions, reference_trace
 
     every = external_log_every(frame_s, log_rate_hz)
@@ -231,8 +227,7 @@ def simulate_plant_fmu(plant_factory, ps, ref_time_s, ref_speed_kmh, *, grade_pc
     integral = np.zeros(1)
     full_drive_n, full_brake_n = pedal_scales_n(ps)
     gear_at, clutch_at = _held_commands(ps, t_ref, driver_commands, gear_schedule)
-    ecu = reference_ecu_side(ps, frame_s, ecu_constants, matched_shifts, gear_at) \
-        if external_ecu is None else external_ecu
+    ecu = reference_ecu_side(ps, frame_s, ecu_constants, matched_shifts) if external_ecu is None else external_ecu
     speed_port = "Speed_Out" if ps.model == "parallel" else "Vehicle_Speed"
     full = None if ps.model == "parallel" else _full_demand(ps)
     plant = plant_factory(soc_pct, float(t_ref[0]))
@@ -270,7 +265,11 @@ def simulate_plant_fmu(plant_factory, ps, ref_time_s, ref_speed_kmh, *, grade_pc
             if k == n_frames:
                 break
             values.setdefault("twist_rate_rad_s", 0.0)
+            if ps.model == "parallel":
+                values.update(pattern_ports(None if gear_at is None else gear_at(t)))
             commands = ecu(t, values)
+            if gear_at is not None:
+                commands["shift_p"] = values["shift_p_in"]
             if clutch_at is not None:
                 commands["CL_q_1"] = clutch_at(t)
             commands[GRADIENT] = float(np.interp(t, t_ref, grade))

@@ -7,7 +7,8 @@ every 10 ms (sender ``ECU``), each command with its limits, a safe default and a
 driver model's demand travels as ``accelerator_pct`` and ``brake_pct`` (the pedals of
 :mod:`hdhils.control.pedals`) and its reference speed as ``v_ref_kmh``: Table 2 / 3 name no driver
 ports; ``twist_rate_rad_s`` is the drive shaft's twist rate that the reference ECU's active damping
-reads.
+reads; ``shift_p_in`` is Table 2's shift pattern input (an MT's or AT's gear positions, a record's),
+with ``shift_pattern`` 1 when the run has one (:func:`hdhils.sim.parallel_sils.pattern_ports`).
 """
 from __future__ import annotations
 
@@ -62,6 +63,8 @@ PARALLEL = [
                                   Sig("RESSCurrent", "RESS_Current", "A", 0.1, -3000, 3000, True),
                                   Sig("GearPosition", "shift_p", "", 1, 0, 20),
                                   Sig("ShaftTwistRate", "twist_rate_rad_s", "rad/s", 0.001, -32, 32, True)]),
+    ("HILS_Shift", 0x104, "HILS", [Sig("ShiftPattern", "shift_p_in", "", 1, -1, 20, True, length=8),
+                                   Sig("ShiftPatternOn", "shift_pattern", "", 1, 0, 1, length=1)]),
     ("ECU_Engine", 0x200, "ECU", [Sig("ThrottleCmd", "ACCkaido", "%", 0.01, 0, 100, default=0.0),
                                   Sig("RevDemand", "Rev_demand", "r/min", 0.25, 0, 16000, default=0.0),
                                   Sig("MotorTorqueCmd", "Tq_Ref", "Nm", 0.1, -3000, 3000, True, default=0.0),

@@ -57,10 +57,12 @@ class ParallelEcu:
             rolling_start(self.q, self.c, speed_kmh)
         self.started = True
 
-    def step(self, values: dict, gear: float | None = None) -> dict:
-        """The commands for ``values``; ``gear`` a schedule's (Ch.1 §11 (1), a record's) in place
-        of its own choice, shifted as the closed loop shifts to a schedule."""
+    def step(self, values: dict) -> dict:
+        """The commands for ``values``. A run with a gear pattern (``shift_pattern`` 1, Ch.1 §11 (1)
+        or a record's; :func:`hdhils.sim.parallel_sils.pattern_ports`) has the gear ``shift_p_in`` in
+        place of the ECU's own choice, shifted as the closed loop shifts to a schedule."""
         p, q = self.p, self.q
+        gear = values["shift_p_in"] if values.get("shift_pattern", 0.0) > 0.5 else None
         if not self.started:
             self._start(values["Speed_Out"])
         force = pedal_force_n(values["accelerator_pct"], values["brake_pct"], self.full_drive_n, self.full_brake_n)

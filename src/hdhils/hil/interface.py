@@ -39,6 +39,9 @@ from hdhils.errors import HdhilsError
 # ports to the ECU that Table 2 / 3 do not have: the driver model's pedals and reference speed, and the
 # drive shaft's twist rate the reference ECU's active damping reads (an actual ECU has its own sensors)
 DRIVER_PORTS = ("accelerator_pct", "brake_pct", "v_ref_kmh", "twist_rate_rad_s")
+# the parallel model's gear pattern (shift_p_in, "inputting shift pattern" among its inputs; with
+# shift_pattern 1 when a run has one), which the HILS tells the ECU (hdhils.sim.parallel_sils.pattern_ports)
+PATTERN_PORTS = ("shift_p_in", "shift_pattern")
 HOLD = "hold"
 
 
@@ -205,11 +208,11 @@ def parse_interface(doc: dict, source: str, database, *, signals: dict | None = 
         for k, entry in enumerate(doc.get(direction) or []):
             where = f"{source}: {direction}[{k}]"
             port, signal = entry.get("port"), entry.get("signal")
-            allowed = (port, kind) in ports or (direction == "to_ecu" and port in DRIVER_PORTS)
-            if not allowed:
+            extra = DRIVER_PORTS + (PATTERN_PORTS if model == "parallel" else ()) if direction == "to_ecu" else ()
+            if (port, kind) not in ports and port not in extra:
+                also = f" or a port of the driver or the gear pattern ({', '.join(extra)})" if extra else ""
                 raise HdhilsError(f"{where}: port {port!r} is not an {kind} of the {model} model (hdhils signals "
-                                  f"{model})" + (" or a driver port (" + ", ".join(DRIVER_PORTS) + ")"
-                                                 if direction == "to_ecu" else ""))
+                                  f"{model}){also}")
             if direction == "to_ecu" and port not in state_ports:
                 raise HdhilsError(f"{where}: port {port!r}: an output the {model} model derives after the run; the "
                                   "HILS cannot send it frame by frame")

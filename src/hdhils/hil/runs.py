@@ -6,7 +6,9 @@ The ECU: the reference ECU emulator in this process over python-can's virtual bu
 (:func:`hdhils.hil.lockstep.run_lockstep`), or a process of its own on a loopback bus
 (:class:`EmulatorRig`), each a new one for every run; or the actual ECU on a bus the procedure holds
 (:class:`BusRig`), given ``settle_s`` to restart between runs. The model starts every run from the
-procedure's initial state (the SOC searched, at rest). Each run's log is ``runs_dir/NAME.mf4`` (NAME
+procedure's initial state (the SOC searched, at rest); a run with gear positions (an MT's or AT's,
+Ch.1 §11 (1); a record's) has them imposed on the model and sent to the ECU as the shift pattern
+(:func:`hdhils.sim.parallel_sils.pattern_ports`). Each run's log is ``runs_dir/NAME.mf4`` (NAME
 the mode and the run's number, ``city-1``), its record (:attr:`HilRuns.records`) names the log,
 whether the run was valid and its fail-release events; a run with any event makes its mode or cycle
 not valid (``Run.ecu_events``). docs/hil.md.
@@ -18,9 +20,6 @@ from pathlib import Path
 
 from hdhils.errors import HdhilsError
 
-
-GEARS_NOT_IMPOSED = ("the ECU gives the gear in a HIL run; gear positions of an MT or AT (Ch.1 §11 (1), "
-                     "--shift-schedule) are not imposed in this version: use --transmission AMT")
 
 
 def procedure_hil_runs(args, ps, stack):
@@ -36,8 +35,6 @@ def procedure_hil_runs(args, ps, stack):
     for option, value in (("--ecu-fmu", args.ecu_fmu), ("--model-fmu", getattr(args, "model_fmu", None))):
         if value is not None:
             raise HdhilsError(f"{option}: --ecu {args.ecu} runs hdhils's model against that ECU (HIL runs)")
-    if getattr(args, "transmission", None) in ("MT", "AT") or getattr(args, "shift_schedule", None):
-        raise HdhilsError(f"--ecu {args.ecu}: {GEARS_NOT_IMPOSED}")
     if args.ecu == "can" and (args.can_interface is None or args.channel is None):
         raise HdhilsError("--ecu can: give the ECU's bus, --can-interface NAME --channel CH")
     if args.ecu != "can" and args.can_interface is not None:
@@ -199,8 +196,6 @@ class HilRuns:
         from hdhils.hil.log import PieceLog
         from hdhils.sim.signals import channel_units
 
-        if options.get("gear_schedule") is not None:
-            raise HdhilsError(f"--ecu emulator: {GEARS_NOT_IMPOSED}")
         name = run_name or f"run-{len(self.records) + 1}"
         key = run_key(ps, time_s, speed_kmh, self.frame_s, self.ecu_record, options)
         log, path = None, None

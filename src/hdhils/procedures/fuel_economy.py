@@ -246,8 +246,7 @@ def run_name(simulate, name: str) -> dict:
 
 
 def makes_hil_runs(simulate) -> bool:
-    """Whether ``simulate`` makes HIL runs (:class:`hdhils.hil.runs.HilRuns`): runs named, the ECU
-    giving the gear (a schedule is not imposed on it)."""
+    """Whether ``simulate`` makes HIL runs (:class:`hdhils.hil.runs.HilRuns`), whose runs are named."""
     return getattr(getattr(simulate, "func", simulate), "names_runs", False)
 
 

@@ -55,11 +55,16 @@ import numpy as np
 from hdhils.errors import HdhilsError
 from hdhils.procedures import prerequisites
 from hdhils.procedures.emission_validation import best_time_shift, power_kw
-from hdhils.procedures.fuel_economy import makes_hil_runs, run_name
+from hdhils.procedures.fuel_economy import run_name
 from hdhils.procedures.stats import linear_regression
 
 ONE_HEAP_S = (1.0, 121.0)  # §4-2 (1)
 MAX_PERIOD_S = 0.2  # §4-3
+# the gears of the entire JE05's HILS run. §5-1: "the same gear positions (except the difference in
+# gear positions involved in gear change operations) as those in the actual vehicle test shall be
+# used": the record's, imposed (the default; an MT's or AT's must be, Ch.1 §11 (1)); or an AMT's
+# ECU shifting on its own (Ch.1 §11 (2)), §5-1's gear comparison then judging its positions
+FULL_GEARS = {"record": "measured gears", "ecu": "ECU's own gears"}
 SHIFT_MARGIN_S = 1.0  # §6-1, §6-2-1: the gear change and one second before and after may be omitted
 TABLE1_R2 = {"speed": 0.97, "motor_torque": 0.88, "motor_output": 0.88, "engine_torque": 0.88,
              "engine_output": 0.88, "storage_output": 0.88}
@@ -186,10 +191,12 @@ def run_one_heap(ps, measured: Side, simulate=None, by: str = "hdhils's model") 
                                                          "quantities (Ch.5 §5-2 (1))")
 
 
-def run_full(ps, measured: Side, reference_speed: str = "je05", simulate=None, by: str = "hdhils's model") -> Side:
+def run_full(ps, measured: Side, reference_speed: str = "je05", simulate=None, by: str = "hdhils's model",
+             gears: str = "record") -> Side:
     """§5-2 (2): the driver model on JE05's speed (``reference_speed`` "measured": the record's)
-    with the measured gear positions (parallel), on the record's time base from 0 s; ``simulate``
-    and ``by`` as for :func:`run_one_heap`.
+    with the measured gear positions (parallel; ``gears`` "ecu": the ECU's own, see
+    :data:`FULL_GEARS`), on the record's time base from 0 s; ``simulate`` and ``by`` as for
+    :func:`run_one_heap`.
 
     JE05 by default: §5-2 (2) allows "the actual vehicle speed or reference vehicle speed", and a
     measured speed carries the vehicle's own transients, which a driver model then chases. The
@@ -207,12 +214,14 @@ def run_full(ps, measured: Side, reference_speed: str = "je05", simulate=None, b
     v_ref = np.interp(t, *_je05()) if reference_speed == "je05" else c["speed_kmh"]
     options = {"soc_pct": _initial_soc(ps, measured), "log_rate_hz": _log_rate_hz(measured),
                **run_name(simulate, "full")}
-    if ps.model == "parallel" and not makes_hil_runs(simulate):  # in a HIL run the ECU shifts; §5-1 judges its gears
+    if gears not in FULL_GEARS:
+        raise HdhilsError(f"gears: expected one of {', '.join(FULL_GEARS)}, found {gears!r}")
+    if ps.model == "parallel" and gears == "record":
         options["gear_schedule"] = c["gear"]
     run = (simulate or simulator(ps.model))(ps, t_ref, v_ref, **options)
     return _run_side(ps.model, run, measured.time_s[0], f"{by}, the driver model on the "
                                                          f"{'JE05' if reference_speed == 'je05' else 'measured'} "
-                                                         "vehicle speed with the measured gears (Ch.5 §5-2 (2))")
+                                                         f"vehicle speed with the {FULL_GEARS[gears]} (Ch.5 §5-2 (2))")
 
 
 def _je05():
@@ -439,12 +448,13 @@ def verify(ps, one_heap: Side, full: Side, *, hils_one_heap: Side | None = None,
            reference_speed: str = "je05", purpose: str = "fuel", omit_shifts: bool = False,
            nominal_v: float | None = None, density_kg_l: float | None = None,
            lower_heating_value_j_kg: float | None = None, hils_provenance: dict | None = None,
-           max_lag_s: float = 0.0, simulate=None,
-           by: str = prerequisites.SILS_RUNS) -> VerificationResult:
+           max_lag_s: float = 0.0, simulate=None, by: str = prerequisites.SILS_RUNS,
+           full_gears: str = "record") -> VerificationResult:
     """Ch.5 §5 and §6 on the two vehicle tests (see the module). ``hils_provenance``: for the HILS
     runs given, condition (``hils_one_heap``, ``hils_full``) -> the run's provenance record, or the
     reason it has none (:func:`hils_side_prerequisite`). ``simulate``, ``by``: the HILS side run
-    here by another model or ECU (FMUs, :func:`hdhils.fmi.cli.procedure_runs`) and what it is."""
+    here by another model or ECU (FMUs, :func:`hdhils.fmi.cli.procedure_runs`) and what it is;
+    ``full_gears`` the entire JE05's gears (:data:`FULL_GEARS`)."""
     from hdhils.procedures.fuel import (DIESEL_DENSITY_KG_L, DIESEL_LOWER_HEATING_VALUE_J_KG,
                                         fuel_from_operating_points)
     from hdhils.procedures.fuel_economy import nominal_voltage_v
@@ -458,7 +468,7 @@ def verify(ps, one_heap: Side, full: Side, *, hils_one_heap: Side | None = None,
                                     for h, m in ((hils_one_heap, one_heap), (hils_full, full)))
     else:
         hils_one_heap, hils_full = run_one_heap(ps, one_heap, simulate, by), \
-            run_full(ps, full, reference_speed, simulate, by)
+            run_full(ps, full, reference_speed, simulate, by, full_gears)
     first = compare("one heap of JE05 (Ch.5 §6-1, Table 1)", hils_one_heap, one_heap, TABLE1_R2, omit_shifts,
                     max_lag_s=max_lag_s)
     judged = ("speed", "engine_torque") if purpose == "emission" else ("speed",)

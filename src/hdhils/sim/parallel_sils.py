@@ -58,10 +58,11 @@ def run_closed_loop(plant, e, e_brake, m, mc, q, d, pd, x, es, cs, ms, integral,
         t = t0 + (s + 1) * p.dt
         v_kmh = x[P.W_WHEEL] * p.rd * 3.6
         force, v_ref = demand_n(pd, d, integral, t, x[P.W_WHEEL] * p.rd, ref_t0, ref_step, ref_v, p.dt)
-        if external:
+        if ref_gear.shape[0]:  # a pattern's gear (shift_p_in): imposed on the model, an outside ECU told it
+            pattern = held_uniform(ref_t0, ref_step, ref_gear, t)
+            gear = pattern if external else scheduled_gear(q, cs, pattern)
+        elif external:
             gear = io[8]
-        elif ref_gear.shape[0]:
-            gear = scheduled_gear(q, cs, held_uniform(ref_t0, ref_step, ref_gear, t))
         else:
             gear = choose_gear(q, cs, v_kmh, p.dt)
         k = P.gear_of(p.shift_axis, x, gear)
@@ -120,8 +121,9 @@ def run_closed_loop(plant, e, e_brake, m, mc, q, d, pd, x, es, cs, ms, integral,
 COMMAND_PORTS = ("ACCkaido", "firing", "ST_In", "Rev_control_demand", "Rev_demand", "Tq_Ref", "CL_q_1", "BR_TQ_N",
                  "shift_p", "Reduction_ON", "EXHB_In")
 # what an external ECU can read: the logged channels (Table 2's outputs among them), the engine
-# model's speed output, the driver model's pedals, the drive shaft's twist rate
-STATE_PORTS = CHANNELS + ("Ne_out", "accelerator_pct", "brake_pct", "twist_rate_rad_s")
+# model's speed output, the driver model's pedals, the drive shaft's twist rate, the gear pattern
+STATE_PORTS = CHANNELS + ("Ne_out", "accelerator_pct", "brake_pct", "twist_rate_rad_s", "shift_p_in",
+                          "shift_pattern")
 # the Table 2 inputs an external ECU commands frame by frame (firing: IG_In and not Fuel_cut)
 FRAME_INPUTS = tuple(p for p in COMMAND_PORTS if p != "firing") + ("IG_In", "Fuel_cut")
 
@@ -134,6 +136,15 @@ def frame_values(row, x, full_drive_n: float, full_brake_n: float) -> dict:
     values = external_state(CHANNELS, row, x[P.W_DIFF] - x[P.W_WHEEL], full_drive_n, full_brake_n)
     values["Ne_out"] = values["Ne_rpm_Out"]
     return values
+
+
+def pattern_ports(gear: float | None) -> dict:
+    """The gear pattern of a run (Table 2's ``shift_p_in``, "inputting shift pattern": an MT's or AT's
+    positions of Ch.1 §11 (1), a record's of Ch.5 §5-2) as an ECU outside the model reads it:
+    ``shift_pattern`` 1 and the position in ``shift_p_in``, or 0 and 0 in a run without one (the
+    ECU chooses the gear). The model takes the pattern's gear whatever the ECU commands (an MT's
+    gear is the driver's); the ECU reads it to shift with it (clutch, torques)."""
+    return {"shift_p_in": 0.0 if gear is None else float(gear), "shift_pattern": 0.0 if gear is None else 1.0}
 
 
 def _pedal_scales_n(ps, p, q) -> tuple[float, float]:
@@ -190,9 +201,16 @@ class ClosedLoop:
         P.initial_outputs(row, self.plant, self.x, self.cs[C_GEAR])
         row[CHANNELS.index("v_ref_kmh")] = self.trace.speed_kmh[0]  # the reference at the start
 
-    def values(self, row) -> dict:
-        """What an ECU outside the loop reads at a frame's start, by port (:func:`frame_values`)."""
-        return frame_values(row, self.x, self.full_drive_n, self.full_brake_n)
+    def values(self, row, t0: float = 0.0) -> dict:
+        """What an ECU outside the loop reads at the start ``t0`` of a frame, by port
+        (:func:`frame_values`), with the gear pattern's position for the frame (:func:`pattern_ports`)."""
+        values = frame_values(row, self.x, self.full_drive_n, self.full_brake_n)
+        gear = None
+        if self.gears.size:  # as the compiled loop holds it (held_uniform) at the frame's first step
+            i = int((t0 + self.plant.drive.dt - self.trace.time_s[0]) / self.trace.step_s + 1e-9)
+            gear = self.gears[min(max(i, 0), self.gears.size - 1)]
+        values.update(pattern_ports(gear))
+        return values
 
     def advance(self, t0: float, n: int, log, pos: int):
         """``n`` steps from ``t0``, logging into ``log`` from row ``pos``: (next row, status, steps)."""
@@ -249,7 +267,7 @@ def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | 
 
     def advance(t0, n, pos):
         if external_ecu is not None:  # one frame: the ECU's commands for it from the state at its start
-            external_commands(external_ecu, frame_row, t0, log[pos - 1], loop.values(log[pos - 1]), COMMAND_PORTS,
+            external_commands(external_ecu, frame_row, t0, log[pos - 1], loop.values(log[pos - 1], t0), COMMAND_PORTS,
                               loop.io)
         return loop.advance(t0, n, log, pos)
 
