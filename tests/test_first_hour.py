@@ -253,6 +253,51 @@ def test_progress_gives_a_runs_time_left_from_its_pace(monkeypatch):
     assert progress.time_left("city-0", 0.5) == ", 10 min left"
 
 
+def test_progress_off_a_terminal_says_the_status_once_a_minute(monkeypatch):
+    """A log of a long run (a real-time HIL run is half an hour) shows its time left: off a
+    terminal the status again once HEARTBEAT_S (60 s) has gone by since the last line, not more."""
+    import time
+
+    from hdhils.progress import HEARTBEAT_S, Progress
+
+    clock = [1000.0]
+    monkeypatch.setattr(time, "monotonic", lambda: clock[0])
+    log = _Stream(False)
+    progress = Progress(log)
+    progress.update("city mode: SOC search run 1", "city", "city run 1   0 %")
+    clock[0] += HEARTBEAT_S - 1.0
+    progress.update("city mode: SOC search run 1", "city", "city run 1  10 %")
+    assert log.text == "hdhils: city mode: SOC search run 1\n"
+    clock[0] += 1.0
+    progress.update("city mode: SOC search run 1", "city", "city run 1  11 %")
+    progress.update("city mode: SOC search run 1", "city", "city run 1  12 %")
+    assert log.text == "hdhils: city mode: SOC search run 1\nhdhils: city run 1  11 %\n"
+
+
+def test_the_soc_search_display_says_the_least_time_the_modes_not_begun_take(monkeypatch):
+    """Modes run one after another (HIL runs): the city run 25 % done after 300 s has 15 min left,
+    and the intercity and urban modes (1000 s of cycle between them, as much as the city's) at least
+    one run each at its pace, 20 min."""
+    import time
+
+    from hdhils.cli import SocSearchDisplay
+
+    clock = [1000.0]
+    monkeypatch.setattr(time, "monotonic", lambda: clock[0])
+    show = SocSearchDisplay()
+    show.progress.stream = screen = _Stream(True)
+    show.progress.terminal = True
+    show.plan({"city": 1000.0, "intercity": 500.0, "urban": 500.0})
+    show("city", 0, 0.0)
+    clock[0] += 300.0
+    show("city", 0, 0.25)
+    assert screen.text.endswith("city run 1  25 %, 15 min left; then intercity, urban: 20 min at least   ")
+    show("intercity", 0, 0.0)
+    clock[0] += 10.0
+    show("intercity", 0, 0.5)
+    assert screen.text.endswith("\r  intercity run 1  50 %, 10 s left; then urban: 20 s at least   ")  # city's gone
+
+
 def test_progress_updates_one_line_on_a_terminal():
     from hdhils.progress import Progress
 

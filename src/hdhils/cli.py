@@ -457,18 +457,41 @@ def cmd_simulate(args) -> int:
     return 0 if not reasons else 3
 
 
-def _soc_search_progress():
-    """The fuel-economy display: every mode's SOC-search run and its share done."""
-    from hdhils.progress import Progress
+class SocSearchDisplay:
+    """The fuel-economy display: every mode's SOC-search run, its share done and its time left; with
+    the modes run one after another (:meth:`plan`, as HIL runs are) also the least time the modes
+    not begun will take, one run each at this run's pace (a search's number of runs is not known
+    beforehand: usually two to four)."""
 
-    progress = Progress()
+    def __init__(self):
+        from hdhils.progress import Progress
 
-    def show(mode, run, fraction):
-        left = progress.time_left(f"{mode}-{run}", fraction)
-        progress.update(f"{mode} mode: SOC search run {run + 1}", mode,
-                        f"{mode} run {run + 1} {fraction * 100:3.0f} %{left}")
+        self.progress = Progress()
+        self.durations_s: dict[str, float] = {}
+        self.begun: set[str] = set()
 
-    return show, progress.clear
+    def plan(self, durations_s: dict[str, float]) -> None:
+        """The modes to be run one after another, in order, with their cycles' durations [s]."""
+        self.durations_s = dict(durations_s)
+
+    def __call__(self, mode: str, run: int, fraction: float) -> None:
+        from hdhils.progress import duration_text
+
+        if self.durations_s:  # one after another: the modes done leave the line
+            for done in self.begun - {mode}:
+                self.progress.status.pop(done, None)
+        self.begun.add(mode)
+        key = f"{mode}-{run}"
+        text = f"{mode} run {run + 1} {fraction * 100:3.0f} %{self.progress.time_left(key, fraction)}"
+        rest = [m for m in self.durations_s if m not in self.begun]
+        whole = self.progress.whole_s(key, fraction)
+        if rest and whole is not None and self.durations_s.get(mode):
+            least = whole * sum(self.durations_s[m] for m in rest) / self.durations_s[mode]
+            text += f"; then {', '.join(rest)}: {duration_text(least)} at least"
+        self.progress.update(f"{mode} mode: SOC search run {run + 1}", mode, text)
+
+    def clear(self) -> None:
+        self.progress.clear()
 
 
 def cmd_fuel_economy(args) -> int:
@@ -492,7 +515,7 @@ def cmd_fuel_economy(args) -> int:
 
     with ExitStack() as stack:  # a HIL run's bus, held for the whole procedure
         ecu, ecu_record, model_record = procedure_runs(args, ps, stack)
-        show, clear = _soc_search_progress()
+        show = SocSearchDisplay()
         try:
             result = fuel_economy(ps, spec, transmission, intercity_file=args.intercity,
                                   nominal_v=args.nominal_voltage, density_kg_l=args.density,
@@ -503,7 +526,7 @@ def cmd_fuel_economy(args) -> int:
                                   model=model_record, runs_by=runs_by(args),
                                   run_provenance=getattr(ecu, "provenance", None))
         finally:
-            clear()
+            show.clear()
     result.warnings += released_warnings(result, hil_runs(ecu))
     inputs = (args.intercity, args.shift_schedule, args.operation_check, args.verification, args.fitted_constants,
               args.ecu_fmu, args.ecu_binding, args.model_fmu, args.model_binding)
@@ -1022,6 +1045,21 @@ def _run(args) -> int:
     except BrokenPipeError:  # output piped into a reader that stopped early (| head)
         sys.stderr.close()
         return 0
+    except KeyboardInterrupt:  # Ctrl-C: outputs are written whole at the end or not at all
+        print(f"hdhils: interrupted: {_kept_runs(args)}", file=sys.stderr)
+        return 130
+
+
+def _kept_runs(args) -> str:
+    """What an interrupted command leaves: the finished HIL runs of a procedure (their logs in
+    ``--report DIR/runs``, which ``--resume`` goes on from), else nothing."""
+    report = getattr(args, "report", None)
+    runs = sorted((Path(report) / "runs").glob("*.mf4")) if report and getattr(args, "ecu", None) in (
+        "emulator", "can") else []
+    if not runs:
+        return "nothing written"
+    return (f"{len(runs)} finished run(s) kept in {Path(report) / 'runs'} (give the same command with --resume to go "
+            "on from them); nothing else written")
 
 
 def _finished(code: int, whole_process: bool) -> int:

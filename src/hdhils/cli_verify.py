@@ -34,10 +34,16 @@ def cmd_verify(args) -> int:
     with ExitStack() as stack:  # a HIL run's bus, held for both conditions
         simulate, by, ecu_record, model_record = _hils_side_runs(args, ps, any(hils.values()), stack)
         if hil_runs(simulate) is not None:  # HIL runs: made here, then judged as given ones
-            with Progress().stage(f"running the HILS side of both test conditions: {by}"):
-                hils = {"hils_one_heap": vf.run_one_heap(ps, one_heap, simulate, by),
-                        "hils_full": vf.run_full(ps, full, args.reference_speed, simulate, by,
-                                                 args.full_gears)}
+            progress = Progress()
+            stage = f"running the HILS side of both test conditions: {by}"
+
+            def show(run):
+                return lambda f: progress.update(stage, run, f"{run} {f * 100:3.0f} %{progress.time_left(run, f)}")
+
+            with progress.stage(stage):
+                hils = {"hils_one_heap": vf.run_one_heap(ps, one_heap, simulate, by, show("one heap")),
+                        "hils_full": vf.run_full(ps, full, args.reference_speed, simulate, by, args.full_gears,
+                                                 show("entire JE05"))}
             given = dict(zip(hils, simulate.provenance))
         with Progress().stage("comparing" if any(hils.values()) else "running the HILS side of both test conditions"):
             result = vf.verify(ps, one_heap, full, **hils, reference_speed=args.reference_speed, purpose=args.purpose,

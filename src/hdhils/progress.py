@@ -1,13 +1,17 @@
 """Progress of long work (over ~2 s) on stderr, so that standard output stays the result.
 
 On a terminal one line is updated in place; anywhere else (a log file, CI, a pipe) each stage
-says one line when it starts and updates say nothing, so a log shows where the time went without
+says one line when it starts and updates say the status once a minute at most
+(:data:`HEARTBEAT_S`), so a log shows where the time went, and what is left of a long run, without
 thousands of lines.
 """
 from __future__ import annotations
 
 import sys
+import time
 from contextlib import contextmanager
+
+HEARTBEAT_S = 60.0  # off a terminal, the status again after this long (a run on the HILS loop is half an hour)
 
 
 class Progress:
@@ -17,29 +21,39 @@ class Progress:
         self.status: dict[str, str] = {}  # work that runs side by side: one entry each
         self.started: dict[str, float] = {}  # work by key: when it was first seen (its time left)
         self.stages: set[str] = set()
+        self.last_line = time.monotonic()
 
     def update(self, stage: str, key: str = "", text: str = "") -> None:
         """``stage`` (a line of its own the first time, off a terminal); on a terminal ``text`` of
         ``key`` shown with the others' in one line."""
+        self.status[key] = text or stage
         if not self.terminal:
+            now = time.monotonic()
             if stage not in self.stages:
                 self.stages.add(stage)
                 print(f"hdhils: {stage}", file=self.stream, flush=True)
+            elif text and now - self.last_line >= HEARTBEAT_S:
+                print(f"hdhils: {', '.join(self.status.values())}", file=self.stream, flush=True)
+            else:
+                return
+            self.last_line = now
             return
-        self.status[key] = text or stage
         print("\r  " + ", ".join(self.status.values()) + "   ", end="", file=self.stream, flush=True)
 
-    def time_left(self, key: str, fraction: float) -> str:
-        """The time left of the work ``key`` at ``fraction`` done, from its pace since it was first
-        seen here ("" until there is a pace to go by): a run on the HILS loop in real time is long."""
-        import time
-
+    def whole_s(self, key: str, fraction: float) -> float | None:
+        """The whole time of the work ``key`` at ``fraction`` done, from its pace since it was first
+        seen here (None until there is a pace to go by)."""
         now = time.monotonic()
         started = self.started.setdefault(key, now)
         if fraction <= 0.0 or now - started < 1.0:
-            return ""
-        left = (now - started) * (1.0 - fraction) / fraction
-        return f", {left / 60.0:.0f} min left" if left >= 120.0 else f", {left:.0f} s left"
+            return None
+        return (now - started) / fraction
+
+    def time_left(self, key: str, fraction: float) -> str:
+        """The time left of the work ``key`` at ``fraction`` done (:meth:`whole_s`), as ", N min
+        left" ("" until there is a pace to go by): a run on the HILS loop in real time is long."""
+        whole = self.whole_s(key, fraction)
+        return "" if whole is None else f", {duration_text(whole * (1.0 - fraction))} left"
 
     def clear(self) -> None:
         if self.terminal and self.status:
@@ -54,3 +68,10 @@ class Progress:
             yield
         finally:
             self.clear()
+
+
+def duration_text(seconds: float) -> str:
+    """``seconds`` as "N s", "N min" (from 2 min) or "H h MM min" (from 2 h)."""
+    if seconds >= 7200.0:
+        return f"{int(seconds // 3600)} h {int(seconds % 3600 // 60):02d} min"
+    return f"{seconds / 60.0:.0f} min" if seconds >= 120.0 else f"{seconds:.0f} s"

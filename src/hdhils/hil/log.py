@@ -223,6 +223,10 @@ class PieceLog:
 
 
 if __name__ == "__main__":
+    import signal
     import sys
 
+    # Ctrl-C reaches the whole process group: the HILS's process decides (it abandons the log, whose
+    # pipe then ends this one), the writer says nothing of its own
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     _writer(sys.stdin.buffer, sys.argv[1])

@@ -428,8 +428,11 @@ def stand_ins(results: dict, spec: CategorySpec, transmission: str, schedule_giv
 def _run_modes(vehicle, modes: list[Mode], transmission: str, settings: dict, schedules: dict, progress,
                jobs: int) -> dict:
     """``run_mode`` for every mode (gear positions from ``schedules`` by mode name), in order of
-    ``modes``; in ``jobs`` forked processes if > 1."""
+    ``modes``; in ``jobs`` forked processes if > 1. ``progress(mode, run, fraction)``, told the
+    modes' order and durations by its ``plan`` if it has one when they run one after another."""
     if jobs <= 1 or len(modes) == 1 or "fork" not in multiprocessing.get_all_start_methods():
+        if hasattr(progress, "plan"):
+            progress.plan({m.name: m.cycle.duration_s for m in modes})
         return {m.name: run_mode(vehicle, m, transmission, progress=progress, gear_schedule=schedules.get(m.name),
                                  **settings) for m in modes}
     from hdhils.sim import warm_up

@@ -174,10 +174,11 @@ def check_records(one_heap: Side, full: Side, hils_one_heap: Side | None, hils_f
         raise HdhilsError("--hils-one-heap and --hils-full: give both HILS runs, or neither (hdhils runs them)")
 
 
-def run_one_heap(ps, measured: Side, simulate=None, by: str = "hdhils's model") -> Side:
+def run_one_heap(ps, measured: Side, simulate=None, by: str = "hdhils's model", progress=None) -> Side:
     """§5-2 (1): the model driven by the measured accelerator, brake (and gear, clutch) as
     dot-sequential commands (:mod:`hdhils.control.pedals`), on the record's time base from 0 s;
-    ``simulate`` another model's (:func:`hdhils.fmi.cli.procedure_runs`), ``by`` what ran."""
+    ``simulate`` another model's (:func:`hdhils.fmi.cli.procedure_runs`), ``by`` what ran,
+    ``progress(fraction)`` as the run goes."""
     from hdhils.control.pedals import DriverCommands
     from hdhils.sim import drive
 
@@ -186,17 +187,17 @@ def run_one_heap(ps, measured: Side, simulate=None, by: str = "hdhils's model") 
     commands = DriverCommands(t, c["accelerator_pct"], c["brake_pct"], np.zeros(t.size),
                               c["gear"] if parallel else None, c["clutch_pct"] if parallel else None, measured.source)
     run = drive(ps.model, ps, commands, simulate, soc_pct=_initial_soc(ps, measured),
-                log_rate_hz=_log_rate_hz(measured), **run_name(simulate, "one-heap"))
+                log_rate_hz=_log_rate_hz(measured), progress=progress, **run_name(simulate, "one-heap"))
     return _run_side(ps.model, run, measured.time_s[0], f"{by}, driven by the one heap's measured manipulation "
                                                          "quantities (Ch.5 §5-2 (1))")
 
 
 def run_full(ps, measured: Side, reference_speed: str = "je05", simulate=None, by: str = "hdhils's model",
-             gears: str = "record") -> Side:
+             gears: str = "record", progress=None) -> Side:
     """§5-2 (2): the driver model on JE05's speed (``reference_speed`` "measured": the record's)
     with the measured gear positions (parallel; ``gears`` "ecu": the ECU's own, see
     :data:`FULL_GEARS`), on the record's time base from 0 s; ``simulate`` and ``by`` as for
-    :func:`run_one_heap`.
+    :func:`run_one_heap`, ``progress`` too.
 
     JE05 by default: §5-2 (2) allows "the actual vehicle speed or reference vehicle speed", and a
     measured speed carries the vehicle's own transients, which a driver model then chases. The
@@ -212,7 +213,7 @@ def run_full(ps, measured: Side, reference_speed: str = "je05", simulate=None, b
     # gears changed up to 1 s late (engine speed r² 0.954, torque 0.689 against the model's own run)
     t_ref = t
     v_ref = np.interp(t, *_je05()) if reference_speed == "je05" else c["speed_kmh"]
-    options = {"soc_pct": _initial_soc(ps, measured), "log_rate_hz": _log_rate_hz(measured),
+    options = {"soc_pct": _initial_soc(ps, measured), "log_rate_hz": _log_rate_hz(measured), "progress": progress,
                **run_name(simulate, "full")}
     if gears not in FULL_GEARS:
         raise HdhilsError(f"gears: expected one of {', '.join(FULL_GEARS)}, found {gears!r}")
