@@ -97,6 +97,46 @@ def test_usage_errors_exit_1_like_other_user_errors():
     assert_user_error(run("simulate", "parallel"), "the following arguments are required: -o/--output")
     assert_user_error(run("simulate", "parallel", "--cycle", "je05", "-o", "x.csv", "--no-such-option"),
                       "unrecognized arguments")
+    # named by the command, not "hdhils: unrecognized arguments", with the option nearest
+    assert_user_error(run("fuel-economy", "--jsn", "x.json"),
+                      "hdhils: error: fuel-economy: unrecognized arguments: --jsn (did you mean --json?)",
+                      "hdhils fuel-economy --help")
+
+
+def test_hil_refuses_a_frame_the_log_cannot_use_before_the_work(tmp_path):
+    assert_user_error(run("hil", "--cycle", "je05", "--with-emulator", "--frame-ms", "3", "-o", tmp_path / "h.mf4"),
+                      "--frame-ms: expected a frame that divides the log's 100 ms (10 Hz), found 3")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_truncated_mdf4_record_is_one_line(short_run, tmp_path):
+    """An MDF4 record cut short (a copy that did not finish): one line naming the file, for every
+    command that reads records, not asammdf's traceback (nor its complaint when the half-read file
+    is collected)."""
+    data = (short_run[0] / "run.mf4").read_bytes()
+    for name, cut in (("half.mf4", len(data) // 2), ("tail.mf4", len(data) - 2000)):
+        (tmp_path / name).write_bytes(data[:cut])
+        for args in (["convert", name, "-o", "x.csv"], ["check", "parallel", "--results", name],
+                     ["fuel-calc", name, "parallel"]):
+            code, _, err = run(*args, cwd=tmp_path)
+            assert code == 1 and err.count("\n") == 1 and "Exception ignored" not in err, err
+            assert err.startswith(f"hdhils: error: {name}: expected an ASAM MDF file, whole; cannot read"), err
+            assert "truncated or damaged?" in err
+
+
+def test_an_output_folder_that_takes_no_file_is_refused_before_the_work(tmp_path, monkeypatch):
+    """A folder the user cannot write in (its permissions, a read-only file system): refused before
+    the work, naming the output and the folder, not a temporary file after it (as root, permissions
+    do not stop a write: the file system's refusal is made here)."""
+    import tempfile
+
+    def refused(*args, dir=None, **kwargs):
+        raise PermissionError(13, "Permission denied")
+
+    monkeypatch.setattr(tempfile, "TemporaryFile", refused)
+    monkeypatch.setattr("hdhils.sim.simulator", lambda model: pytest.fail("the run started"))
+    assert_user_error(run("simulate", "parallel", "--cycle", "je05", "-o", tmp_path / "r.csv"),
+                      f"{tmp_path / 'r.csv'}: cannot write in {tmp_path} (Permission denied)")
 
 
 @pytest.mark.parametrize("args, expected", [
@@ -107,6 +147,7 @@ def test_usage_errors_exit_1_like_other_user_errors():
     (["fuel-economy", "--report", "missing/report"], "the folder missing does not exist (an output folder is made"),
     (["check", "parallel", "--mode", "sils", "--csv", "missing/c.csv"], "the folder missing does not exist"),
     (["params", "export-m", "parallel", "-o", "missing/m"], "the folder missing does not exist"),
+    (["fuel-economy", "--json", "out", "--report", "out"], "out: given as --json and as --report"),
     (["hermite", "p.csv", "--x", "a", "--y", "b", "--z", "c", "--x-grid", "1", "--y-grid", "1", "-o", "missing/t.csv"],
      "the folder missing does not exist"),
 ])
@@ -115,6 +156,15 @@ def test_outputs_are_checked_before_the_work(tmp_path, args, expected):
     assert_user_error(run(*args, cwd=tmp_path), expected)
     assert [p.name for p in tmp_path.iterdir()] == ["a_file"]  # no folder made, the file untouched
     assert (tmp_path / "a_file").read_text() == "mine\n"
+
+
+def test_an_input_is_never_an_output(tmp_path):
+    cycle = tmp_path / "mycyc.csv"
+    cycle.write_text("time_s,speed_kmh\n0,0\n10,20\n20,0\n")
+    assert_user_error(run("simulate", "parallel", "--cycle", "mycyc.csv", "-o", "./mycyc.csv", cwd=tmp_path),
+                      "mycyc.csv: given as --cycle and as --output; an output must be a path of its own, not an "
+                      "input or another output")
+    assert cycle.read_text() == "time_s,speed_kmh\n0,0\n10,20\n20,0\n" and len(list(tmp_path.iterdir())) == 1
 
 
 def test_parquet_without_pyarrow_is_refused_before_the_run(tmp_path, monkeypatch):
@@ -149,7 +199,7 @@ def test_a_write_that_fails_leaves_no_folder(tmp_path):
 
 @pytest.fixture(scope="module")
 def short_run(tmp_path_factory):
-    """A parallel run of JE05's first 120 s by simulate, as CSV and Parquet."""
+    """A parallel run of JE05's first 120 s by simulate, as CSV, Parquet and MDF4."""
     from hdhils.cycles import load_cycle
 
     folder = tmp_path_factory.mktemp("run")
@@ -157,7 +207,7 @@ def short_run(tmp_path_factory):
     keep = cycle.time_s <= 120.0
     lines = ["time_s,speed_kmh"] + [f"{t:g},{v:g}" for t, v in zip(cycle.time_s[keep], cycle.speed_kmh[keep])]
     (folder / "start.csv").write_text("\n".join(lines) + "\n")
-    for name in ("run.csv", "run.parquet"):
+    for name in ("run.csv", "run.parquet", "run.mf4"):
         code, out, err = run("simulate", "parallel", "--cycle", folder / "start.csv", "-o", folder / name)
         assert code == 0, err
     return folder, out

@@ -16,7 +16,7 @@ import numpy as np
 
 from hdhils import __version__
 from hdhils.errors import HdhilsError, ValidationError
-from hdhils.fileio import check_outputs, write_files_atomically
+from hdhils.fileio import check_outputs, note_given, write_files_atomically
 
 
 def _summary(ps, name: str) -> str:
@@ -1025,10 +1025,38 @@ def main(argv: list[str] | None = None) -> int:
 
     import shlex
 
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args, extra = parser.parse_known_args(argv)
+    command = _command_parser(parser, args)
+    if extra:  # named by the command's own parser, not the top one ("hdhils: unrecognized arguments")
+        command.error(_unrecognized(command, extra))
+    note_given({(a.option_strings[-1] if a.option_strings else a.dest): getattr(args, a.dest)
+                for a in command._actions if a.dest in vars(args) and a.dest != "help"})
     args.command_line = "hdhils " + shlex.join(sys.argv[1:] if argv is None else argv)
     _numba_cache.announce_compiles(lambda text: print(f"hdhils: {text}", file=sys.stderr, flush=True))
-    return _finished(_run(args), whole_process=argv is None)
+    try:
+        return _finished(_run(args), whole_process=argv is None)
+    finally:
+        note_given({})
+
+
+def _command_parser(parser: argparse.ArgumentParser, args) -> argparse.ArgumentParser:
+    """The parser of the (sub)command ``args`` were read for."""
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction) and getattr(args, action.dest, None) in action.choices:
+            return _command_parser(action.choices[getattr(args, action.dest)], args)
+    return parser
+
+
+def _unrecognized(parser: argparse.ArgumentParser, extra: list[str]) -> str:
+    """argparse's words for arguments a command does not take, with the option nearest the first."""
+    import difflib
+
+    message = f"unrecognized arguments: {' '.join(extra)}"
+    options = [o for action in parser._actions for o in action.option_strings if o.startswith("--")]
+    first = next((e.split("=")[0] for e in extra if e.startswith("--")), None)
+    near = difflib.get_close_matches(first, options, n=1) if first else []
+    return message + (f" (did you mean {near[0]}?)" if near else "")
 
 
 def _run(args) -> int:

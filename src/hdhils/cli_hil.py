@@ -136,6 +136,7 @@ def _emulator_child(vehicle: str, interface_file: str | None, frame_ms: float, c
 def _run(args) -> int:
     from hdhils import provenance
     from hdhils.cli import _constants, input_files
+    from hdhils.fmi.cli import frame_seconds
     from hdhils.hil.bus import open_bus
     from hdhils.hil.log import PieceLog
     from hdhils.hil.loop import run_hil
@@ -164,7 +165,7 @@ def _run(args) -> int:
     name, source, t, v, options = _trace(args, ps)
     if args.soc is not None:
         options["soc_pct"] = args.soc
-    frame_s = args.frame_ms / 1000.0
+    frame_s = frame_seconds(args.frame_ms)
     _warm_up(ps)
     progress = Progress()
     mode = "lock-step" if args.lockstep else "real time"

@@ -24,22 +24,57 @@ def read_text(path: Path | str, expected: str = "a text file") -> str:
         raise HdhilsError(f"{path}:{line}: expected {expected} in UTF-8, found {kind}") from None
 
 
+# the paths the command being run was given, resolved, each with the options that gave it (note_given)
+_GIVEN: dict[Path, list[str]] = {}
+
+
+def note_given(options: dict[str, object]) -> None:
+    """The command's options (name as the user writes it -> value), whose paths
+    :func:`check_outputs` compares: an input is never an output, nor one output another."""
+    _GIVEN.clear()
+    for name, value in options.items():
+        for v in value if isinstance(value, (list, tuple)) else [value]:
+            if isinstance(v, (str, os.PathLike)) and str(v):
+                _GIVEN.setdefault(Path(v).resolve(), []).append(name)
+
+
 def check_outputs(files=(), folders=()) -> None:
     """Refuse, before any work, outputs that could not be written. The one rule for every command:
-    an output file's folder must exist (and the file must not be a folder); an output folder (a
-    report, ``params export-m``'s) may be new, one level deep: its parent must exist, and it must
-    not be a file. ``None`` entries (options not given) are skipped."""
+    an output file's folder must exist and take a new file (and the file must not be a folder); an
+    output folder (a report, ``params export-m``'s) may be new, one level deep: its parent must
+    exist, and it must not be a file; no output is a path the command was given for anything else
+    (:func:`note_given`: an input, another output). ``None`` entries (options not given) are skipped."""
     for path in (Path(f) for f in files if f is not None):
+        _not_given_twice(path)
         if path.is_dir():
             raise HdhilsError(f"{path}: is a folder; expected the name of an output file")
         if not path.parent.is_dir():
             raise HdhilsError(f"{path}: the folder {path.parent} does not exist")
+        _writable(path.parent, path)
     for path in (Path(f) for f in folders if f is not None):
+        _not_given_twice(path)
         if path.exists() and not path.is_dir():
             raise HdhilsError(f"{path}: is a file; expected an output folder (new or existing)")
         if not path.parent.is_dir():
             raise HdhilsError(f"{path}: the folder {path.parent} does not exist (an output folder is made one "
                               "level deep)")
+        _writable(path if path.is_dir() else path.parent, path)
+
+
+def _not_given_twice(path: Path) -> None:
+    options = _GIVEN.get(path.resolve(), [])
+    if len(options) > 1:
+        raise HdhilsError(f"{path}: given as {' and as '.join(options)}; an output must be a path of its own, not "
+                          "an input or another output")
+
+
+def _writable(folder: Path, output: Path) -> None:
+    """A file can be made in ``folder`` (tried: permissions, a read-only file system, the user's rights)."""
+    try:
+        with tempfile.TemporaryFile(dir=folder):
+            pass
+    except OSError as e:
+        raise HdhilsError(f"{output}: cannot write in {folder} ({e.strerror})") from None
 
 
 def write_files_atomically(files: dict[Path, str | bytes], folders=()) -> None:

@@ -24,16 +24,18 @@ class Progress:
         self.last_line = time.monotonic()
 
     def update(self, stage: str, key: str = "", text: str = "") -> None:
-        """``stage`` (a line of its own the first time, off a terminal); on a terminal ``text`` of
-        ``key`` shown with the others' in one line."""
+        """``stage`` (a line of its own the first time, off a terminal, and then the keyed work's
+        ``text`` once every :data:`HEARTBEAT_S` at most); on a terminal ``text`` of ``key`` shown
+        with the others' in one line."""
         self.status[key] = text or stage
         if not self.terminal:
             now = time.monotonic()
             if stage not in self.stages:
                 self.stages.add(stage)
                 print(f"hdhils: {stage}", file=self.stream, flush=True)
-            elif text and now - self.last_line >= HEARTBEAT_S:
-                print(f"hdhils: {', '.join(self.status.values())}", file=self.stream, flush=True)
+            elif text and now - self.last_line >= HEARTBEAT_S:  # the keyed work's status (the stage was said)
+                shown = [v for k, v in self.status.items() if k] or list(self.status.values())
+                print(f"hdhils: {', '.join(shown)}", file=self.stream, flush=True)
             else:
                 return
             self.last_line = now

@@ -208,9 +208,9 @@ def _embedded(path: Path, suffix: str):
         text = meta.get(PARQUET_KEY.encode())
         return json.loads(text) if text else None
     if suffix in (".mf4", ".mdf"):
-        from asammdf import MDF
+        from hdhils.records import open_mdf
 
-        mdf = MDF(path)
+        mdf = open_mdf(path)
         try:
             text = mdf.header.comment
         finally:

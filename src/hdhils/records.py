@@ -8,6 +8,7 @@ and, where there is one, the line, column or channel.
 """
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -116,18 +117,37 @@ def _finite(path: Path, name: str, values: np.ndarray, row: str = "row") -> np.n
     return values
 
 
+def open_mdf(path: Path | str):
+    """``path`` opened by asammdf, or a clear error: missing, not an MDF file, truncated or damaged
+    (asammdf raises what its reader met: a seek out of range, a short read, a bad block)."""
+    import gc
+
+    from asammdf import MDF
+
+    path = Path(path)
+    if not path.is_file():
+        raise HdhilsError(f"{path}: cannot read (No such file or directory)")
+    hook = sys.unraisablehook
+    sys.unraisablehook = lambda unraisable: None  # a half-made reader fails once more when collected
+    try:
+        try:
+            return MDF(path)
+        except Exception as e:  # asammdf's own and the reader's errors alike
+            problem = _first_line(e)
+        gc.collect()  # the error and the half-made reader it held gone, while its complaint is not shown
+    finally:
+        sys.unraisablehook = hook
+    raise HdhilsError(f"{path}: expected an ASAM MDF file, whole; cannot read it ({problem}: truncated or damaged?)")
+
+
+def _first_line(e: Exception) -> str:
+    return (str(e).splitlines() or [type(e).__name__])[0]
+
+
 def _read_mdf(path: Path) -> Record:
     """The channels of an MDF file on the time raster that holds the most of them (the master
     channel, in s, as the time); those on other rasters are named, not resampled."""
-    from asammdf import MDF
-    from asammdf.blocks.utils import MdfException
-
-    try:
-        mdf = MDF(path)
-    except MdfException as e:
-        missing = not path.exists()
-        raise HdhilsError(f"{path}: cannot read (No such file or directory)" if missing else
-                          f"{path}: expected an ASAM MDF file, {e}") from None
+    mdf = open_mdf(path)
     rasters: dict[bytes, tuple[np.ndarray, dict]] = {}
     try:
         for group, entry in enumerate(mdf.groups):
@@ -142,6 +162,11 @@ def _read_mdf(path: Path) -> Record:
                 time_s, channels = rasters.setdefault(key, (np.asarray(signal.timestamps, dtype=float), {}))
                 channels[channel.name] = _finite(path, f"channel {channel.name!r}", signal.samples.astype(float),
                                                  "sample")
+    except HdhilsError:
+        raise
+    except Exception as e:  # a data block cut short: the header read, the samples not
+        raise HdhilsError(f"{path}: expected an ASAM MDF file, whole; cannot read its samples ({_first_line(e)}: "
+                          "truncated or damaged?)") from None
     finally:
         mdf.close()
     if not rasters:

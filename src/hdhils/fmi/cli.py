@@ -30,11 +30,19 @@ def add_ecu_fmu_options(p) -> None:
                                                                 "(default: each port the variable of its name)")
 
 
-def frame_seconds(frame_ms: float) -> float:
-    """``--frame-ms`` in seconds: a whole number of the models' 0.5 ms steps."""
+def frame_seconds(frame_ms: float, log_rate_hz: float = 10.0) -> float:
+    """``--frame-ms`` in seconds: a whole number of the models' 0.5 ms steps, and of frames in a
+    log interval (a run with an ECU outside the model logs every frame, keeping every n-th)."""
+    from hdhils.sim.trace import external_log_every
+
     frame_s = frame_ms / 1000.0
     if abs(frame_s / 0.0005 - round(frame_s / 0.0005)) > 1e-6:
         raise HdhilsError(f"--frame-ms: expected a whole number of 0.5 ms steps, found {frame_ms:g}")
+    try:
+        external_log_every(frame_s, log_rate_hz)
+    except HdhilsError:
+        raise HdhilsError(f"--frame-ms: expected a frame that divides the log's {1000.0 / log_rate_hz:g} ms "
+                          f"({log_rate_hz:g} Hz), found {frame_ms:g}") from None
     return frame_s
 
 
