@@ -103,6 +103,12 @@ def test_usage_errors_exit_1_like_other_user_errors():
                       "hdhils fuel-economy --help")
 
 
+def test_the_battery_limits_the_wrong_way_round_name_the_options(tmp_path):
+    assert_user_error(run("components", "battery", tmp_path / "pulses.csv", "--capacity-ah", "6", "--hour-rate", "3",
+                          "--chemistry", "nimh", "--v-min", "13", "--v-max", "9", "-o", tmp_path / "b.toml"),
+                      "--v-min 13 V, --v-max 9 V: expected the lower limit of the discharging voltage below")
+
+
 def test_hil_refuses_a_frame_the_log_cannot_use_before_the_work(tmp_path):
     assert_user_error(run("hil", "--cycle", "je05", "--with-emulator", "--frame-ms", "3", "-o", tmp_path / "h.mf4"),
                       "--frame-ms: expected a frame that divides the log's 100 ms (10 Hz), found 3")
@@ -213,6 +219,20 @@ def short_run(tmp_path_factory):
     return folder, out
 
 
+def test_simulate_as_the_procedure_runs_a_mode_gives_its_figure(tmp_path):
+    """One way to the procedure's figure from simulate: --category (the category's test mass, road
+    load and driveline, as fuel-economy runs the vehicle) and --soc the mode's SOC0 (40 % for the
+    city mode of the embedded vehicle), then fuel-calc: the city mode's km/L, 6.712 (its pinned
+    figure, tests/test_fuel_economy.py; rel 1e-3 as there)."""
+    code, out, err = run("simulate", "parallel", "--cycle", "je05", "--category", "T5", "--soc", "40", "-o",
+                         tmp_path / "city.csv")
+    assert code == 0, err
+    assert "the vehicle as Ch.3 §3-2 runs it: category T5, test mass 5735.5 kg" in out
+    code, out, err = run("fuel-calc", tmp_path / "city.csv", "parallel", "--json")
+    assert code == 0, err
+    assert json.loads(out)["km_per_l"] == pytest.approx(6.712, rel=1e-3)
+
+
 def test_simulate_labels_its_fuel_figure(short_run):
     _, out = short_run
     assert "(the engine model's flow; the procedure's figure: hdhils fuel-calc)" in out
@@ -256,8 +276,24 @@ def test_check_reads_a_run_of_hdhils_as_it_is(short_run):
     time_s, channels = read_results(folder / "run.csv", "parallel")
     assert all(col in channels for col in ITEMS["parallel"].values())
     assert np.array_equal(channels["Speed Out"], channels["Speed_Out"])
-    code, out, _ = run("check", "parallel", "--results", folder / "run.parquet")
-    assert code in (3,) and "vehicle speed" in out  # JE05's start is not Sheet 3's run: the items fail
+    # JE05's start is not a run of Sheet 3's speed pattern: refused with that reason (it failed every item)
+    assert_user_error(run("check", "parallel", "--results", folder / "run.parquet"),
+                      "results: the vehicle speed does not follow the sheet's trace over its 0.1 .. 45 s (r² 0.011, "
+                      "below 0.9)",
+                      "hdhils check parallel --mode sils runs it")
+
+
+def test_check_takes_a_simulate_run_of_the_sheets_speed_and_says_where_it_compared(tmp_path):
+    from hdhils.procedures.reference_results import reference_results
+
+    ref = reference_results("parallel")
+    lines = ["time_s,speed_kmh"] + [f"{t:.1f},{v:.4f}" for t, v in zip(ref.time_s, ref["Speed Out"])]
+    (tmp_path / "sheet3.csv").write_text("\n".join(lines) + "\n")
+    code, _, err = run("simulate", "parallel", "--cycle", tmp_path / "sheet3.csv", "-o", tmp_path / "run.mf4")
+    assert code == 0, err
+    code, out, err = run("check", "parallel", "--results", tmp_path / "run.mf4")
+    assert code == 3, err  # hdhils's model does not pass Table 1 (docs/parallel_model_notes.md)
+    assert f"compared at Attached Sheet 3's {ref.time_s.size} rows, {ref.time_s[0]:g} to {ref.time_s[-1]:g} s" in out
 
 
 class _Stream:

@@ -112,7 +112,10 @@ def test_fuel_economy_of_the_embedded_parallel_vehicle(tmp_path):
             "verification not shown, HILS running not shown)") in r.stdout
     html = (report / "index.html").read_text()
     assert "Ch.3 §3-4" in html and "Ch.3 §3-1" in html and html.count("data:image/png") == 4
+    assert html.count("<figcaption>Figure ") == 4
+    assert "<figcaption>Figure 1: the city mode&#x27;s simulated speed" in html
     assert "NOT VALID FOR APPROVAL" in html and ">PASS<" not in html
+    assert f"the parameter set's content <code>sha256 {reference('parallel').sha256()}" in html  # as params show
     assert "WARNING, the km/L rest on a physically impossible map" in html
     assert "The reference ECU&#x27;s constants not from the vehicle&#x27;s set" in html
     assert doc["reference_ecu_constants"]["shift_speeds_kmh"] == [20.0, 30.0, 40.0, 50.0]
@@ -129,6 +132,9 @@ def test_fuel_economy_bad_input(tmp_path):
     bad = tmp_path / "intercity.csv"
     bad.write_text("time_s,speed_kmh\n0,80\n1,-3\n")
     assert_user_error(hdhils("fuel-economy", "--intercity", bad, "--report", report), "negative speed")
+    bad.write_text("time_s,speed_kmh\n0,80\n1,500\n")  # gave intercity inf km/L and a combined figure
+    assert_user_error(hdhils("fuel-economy", "--intercity", bad, "--report", report),
+                      "intercity.csv:3: speed 500 km/h; expected a heavy-duty vehicle's trace, at most 150 km/h")
     from importlib import resources
     user_file = resources.files("hdhils.params.data") / "parallel.toml"
     assert_user_error(hdhils("fuel-economy", user_file, "--report", report), "give the vehicle's fuel-economy category")
@@ -138,6 +144,20 @@ def test_fuel_economy_bad_input(tmp_path):
                       "wrong.toml:3: meta.model: expected one of 'parallel', 'series', found 'mild-hybrid'")
     assert_user_error(hdhils("fuel-economy", "--jobs", "0", "--report", report), "--jobs: expected a whole number >= 1")
     assert not report.exists()
+
+
+def test_no_combined_figure_of_a_mode_that_is_not_valid():
+    """Ch.3 §3-5's combined figure only of valid modes: one of a mode the vehicle did not run (a
+    trace not followed, no finite km/L) is none, said with the mode."""
+    from types import SimpleNamespace
+
+    from hdhils.report.fuel_economy import combined_text
+
+    modes = {"city": SimpleNamespace(valid=True), "intercity": SimpleNamespace(valid=False)}
+    assert combined_text(SimpleNamespace(combined_km_per_l=float("nan"), modes=modes, provisional=False)) == \
+        "none: the intercity mode not valid"
+    assert combined_text(SimpleNamespace(combined_km_per_l=6.8, modes=modes, provisional=True)) == \
+        "6.800 km/L (provisional)"
 
 
 def test_fuel_economy_series_route_bus_end_to_end(tmp_path):

@@ -78,7 +78,10 @@ def test_the_example_meets_the_criteria_but_hdhils_model_is_not_a_hils(example):
     assert full["fe_ratio"] == pytest.approx(full["fe_hils_km_per_l"] / full["fe_vehicle_km_per_l"])
     manifest = json.loads((report / "manifest.json").read_text())
     assert manifest["criteria_met"] is True and str(FULL) in manifest["inputs"]
-    assert "Ch.5 §6-2-3" in (report / "index.html").read_text()
+    page = (report / "index.html").read_text()
+    assert "Ch.5 §6-2-3" in page
+    # the warning stderr gives (Sheet 1's regeneration map, tests/test_plausibility.py) on the page too
+    assert "WARNING, the figures rest on a physically impossible map: motor_tq_reduction" in page
 
 
 def test_for_the_emission_test_the_engine_torque_is_judged(tmp_path):

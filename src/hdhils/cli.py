@@ -379,6 +379,15 @@ def cmd_simulate(args) -> int:
     simulate = simulator(args.model)
     ps = load(args.vehicle or args.model, args.model)
     _check_ecu(ps, args.ecu)
+    category = None
+    if args.category:  # the vehicle as Ch.3 runs it: a fuel-economy mode's run, to the bit at its SOC
+        from hdhils.procedures.categories import category_spec
+        from hdhils.procedures.fuel_economy import apply_category, default_transmission
+
+        spec = category_spec(args.category)
+        ps, _ = apply_category(ps, spec, default_transmission(ps.model))
+        category = f"as Ch.3 §3-2 runs it: category {spec.category}, test mass {spec.test_mass_kg:g} kg and its " \
+                   "road load"
     options = {"fluid_coupling": True} if args.fluid_coupling else {}
     if args.fluid_coupling and args.model != "parallel":
         raise HdhilsError("--fluid-coupling: the series model has no clutch or coupling between engine and wheels")
@@ -448,6 +457,8 @@ def cmd_simulate(args) -> int:
     print(f"{name}: {run.time_s[-1] - run.time_s[0]:.1f} s, {distance}, {fuel}, "
           f"{'RESS' if plant else args.ress} {run.delta_ah:+.4f} Ah{limited}; wrote {out} ({len(run.time_s)} rows at "
           f"{args.log_rate:g} Hz)")
+    if category:
+        print(f"the vehicle {category}")
     if fmu is not None:
         fmu.report()
     if failed:
@@ -599,11 +610,15 @@ def finish_procedure(args, result, text: str, files: dict, report=None, warnings
     from hdhils import provenance
     from hdhils.report.html import render
 
+    said = list(result.warnings if warnings is None else warnings)
     if args.json:
         doc = result.to_json() if prov is None else provenance.with_json(result.to_json(), prov)
         files[Path(args.json)] = json.dumps(doc, indent=1) + "\n"
     if args.report:
         built = report()
+        # what stderr warns of, on the page too (each report's own wording where it has one)
+        built.notes += [f"WARNING, the figures rest on a physically impossible map: {w}" for w in said
+                        if not any(w in note for note in built.notes)]
         if prov is not None:
             built.manifest["provenance"] = prov
         if prov is not None and prov.get("hil_runs"):  # the runs on the HILS loop, each with its log
@@ -621,7 +636,7 @@ def finish_procedure(args, result, text: str, files: dict, report=None, warnings
                              (prov.get("ecu") or {}).get("kind") in ("fmu", "reference-frame")):
         print(f"ran: {provenance.describe_model(prov['model'])}; ECU: {prov['ecu']['description']}"
               + (f" ({Path(prov['ecu']['file']).name})" if "file" in prov["ecu"] else ""))
-    _warn(result.warnings if warnings is None else warnings)  # the procedure's own, after the work
+    _warn(said)  # the procedure's own, after the work
     return 0 if result.passed else 3
 
 
@@ -908,7 +923,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(*ECU_OPTION[0], **ECU_OPTION[1])
     p.add_argument(*CONSTANTS_OPTION[0], **CONSTANTS_OPTION[1])
     p.add_argument("--soc", type=PERCENT, help="initial SOC [%%] (default: initial_batt_capacity, or "
-                                             "initial_capa_capacity with --ress capacitor)")
+                                             "initial_capa_capacity with --ress capacitor); a fuel-economy mode's "
+                                             "SOC0 with --category gives that mode's run")
+    p.add_argument("--category", metavar="T5", help="run the vehicle as the fuel-economy procedure does: the "
+                                                    "category's test mass, road load and driveline (Ch.3 §3-2, "
+                                                    "Ch.1 §10); its figure then from hdhils fuel-calc")
     p.add_argument("--ress", choices=["battery", "capacitor"], default="battery",
                    help="electric storage device, the switch RESS_change of Table 4 (default: battery)")
     p.add_argument("--capacitor-soc", choices=["voltage", "energy"], default="voltage",

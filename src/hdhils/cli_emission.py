@@ -97,8 +97,13 @@ def cmd_emission_validate(args) -> int:
                     engine_stopped=args.engine_stopped)
     v.prerequisites = [prerequisites.cycle_prerequisite(args.cycle)]
     inputs = [Path(p) for p in (args.cycle, args.measured, args.emissions) if p]
+    warnings = []
     if args.vehicle:
+        from hdhils.cli import _implausible
+        from hdhils.params import load
+
         inputs += vehicle_inputs(args.vehicle, ())
+        warnings = _implausible(load(args.vehicle))
     cycle_prov, _ = provenance.read(args.cycle)
     prov = provenance.record("emission-validation", command=args.command_line,
                              model=(cycle_prov or {}).get("model"), ecu=(cycle_prov or {}).get("ecu"),
@@ -107,7 +112,7 @@ def cmd_emission_validate(args) -> int:
                              + [f"{p.short} {p.status}: {p.evidence}" for p in v.prerequisites if not p.passed],
                              upstream={"cycle": cycle_prov})
     return finish_procedure(args, v, validation_text(v, args.cycle, args.measured), {},
-                            lambda: validation_report(v, inputs), warnings=(), prov=prov)
+                            lambda: validation_report(v, inputs), warnings=warnings, prov=prov)
 
 
 def _time_shift(text: str):

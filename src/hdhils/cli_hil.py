@@ -198,12 +198,15 @@ def _run(args) -> int:
             frame_ms=args.frame_ms, trace=source)
         log = PieceLog(out, {**channel_units(ps.model)}, provenance.compact(prov), args.log_piece_s)
         try:
-            with progress.stage(f"{name}: {mode} against {ecu}, {args.frame_ms:g} ms frames"):
+            stage = f"{name}: {mode} against {ecu}, {args.frame_ms:g} ms frames"
+            with progress.stage(stage):
                 result = run_hil(ps, t, v, bus=bus, interface=interface, frame_s=frame_s, realtime=not args.lockstep,
                                  log=log, overrun_limit=args.overrun_limit, wait_for_ecu_s=wait,
                                  max_jitter_s=args.max_jitter_ms / 1000.0,
                                  max_latency_s=None if args.max_latency_ms is None else args.max_latency_ms / 1000.0,
-                                 ecu=None if fmu is None else fmu.side, ecu_constants=constants, **options)
+                                 ecu=None if fmu is None else fmu.side, ecu_constants=constants, **options,
+                                 progress=lambda f: progress.update(
+                                     stage, "run", f"{name} {f * 100:3.0f} %{progress.time_left('run', f)}"))
         except BaseException as e:
             log.abandon()
             if child is not None and isinstance(e, HdhilsError):

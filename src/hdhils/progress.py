@@ -8,9 +8,11 @@ thousands of lines.
 from __future__ import annotations
 
 import sys
+import math
 import time
 from contextlib import contextmanager
 
+REDRAW_S = 0.2  # on a terminal, the line redrawn this often at most
 HEARTBEAT_S = 60.0  # off a terminal, the status again after this long (a run on the HILS loop is half an hour)
 
 
@@ -22,11 +24,13 @@ class Progress:
         self.started: dict[str, float] = {}  # work by key: when it was first seen (its time left)
         self.stages: set[str] = set()
         self.last_line = time.monotonic()
+        self.last_draw = -math.inf
 
     def update(self, stage: str, key: str = "", text: str = "") -> None:
         """``stage`` (a line of its own the first time, off a terminal, and then the keyed work's
         ``text`` once every :data:`HEARTBEAT_S` at most); on a terminal ``text`` of ``key`` shown
         with the others' in one line."""
+        new_key = key not in self.status
         self.status[key] = text or stage
         if not self.terminal:
             now = time.monotonic()
@@ -40,7 +44,10 @@ class Progress:
                 return
             self.last_line = now
             return
-        print("\r  " + ", ".join(self.status.values()) + "   ", end="", file=self.stream, flush=True)
+        now = time.monotonic()
+        if new_key or now - self.last_draw >= REDRAW_S:  # a run with an ECU outside the model reports every frame
+            self.last_draw = now
+            print("\r  " + ", ".join(self.status.values()) + "   ", end="", file=self.stream, flush=True)
 
     def whole_s(self, key: str, fraction: float) -> float | None:
         """The whole time of the work ``key`` at ``fraction`` done, from its pace since it was first

@@ -56,8 +56,13 @@ def process_battery(path: Path | str, *, capacity_ah: float, hour_rate_h: float,
     """Open-voltage and internal-resistance maps vs SOC from current-voltage pulse tests."""
     if chemistry not in C.BATTERY_HOUR_RATES:
         raise HdhilsError(f"chemistry must be one of {', '.join(C.BATTERY_HOUR_RATES)}, found {chemistry!r}")
-    if capacity_ah <= 0 or units < 1 or connection_ohm < 0 or not v_min < v_max:
-        raise HdhilsError("capacity must be > 0, units >= 1, connection resistance >= 0 and v_min < v_max")
+    for wrong, what in ((capacity_ah <= 0, f"--capacity-ah: expected > 0, found {capacity_ah:g}"),
+                        (units < 1, f"--units: expected >= 1, found {units}"),
+                        (connection_ohm < 0, f"--connection-resistance-ohm: expected >= 0, found {connection_ohm:g}"),
+                        (not v_min < v_max, f"--v-min {v_min:g} V, --v-max {v_max:g} V: expected the lower limit of "
+                                            "the discharging voltage below the upper limit of the charging one")):
+        if wrong:
+            raise HdhilsError(what)
     m = read_measurements(path, {"depth": "depth", "current": "current", "voltage": "voltage"})
     dod, cur, volt = m["depth"], m["current"], m["voltage"]
     checks: list[Check] = []
@@ -131,7 +136,9 @@ def process_battery(path: Path | str, *, capacity_ah: float, hour_rate_h: float,
         "open_voltage": (v_d + v_c) / 2.0, "disch_open_voltage": v_d, "ch_open_voltage": v_c,
         "disch_inside_resi": r_d, "ch_inside_resi": r_c,
     }
-    result.plots.append(lambda fig: _plot_lines(fig, fits, units, connection_ohm))
+    result.plots.append(("the pulse tests' current-voltage points and the lines fitted per depth of discharge, "
+                         "whose slope is the internal resistance and intercept the open voltage (Ch.2 §5-1-5)",
+                         lambda fig: _plot_lines(fig, fits, units, connection_ohm)))
     return result
 
 

@@ -59,7 +59,7 @@ class ComponentResult:
     checks: list[Check]
     notes: list[str] = field(default_factory=list)
     inputs: list[Path] = field(default_factory=list)
-    plots: list = field(default_factory=list)  # callables drawing on a matplotlib Figure
+    plots: list = field(default_factory=list)  # (caption, a callable drawing on a matplotlib Figure)
 
     def require(self) -> "ComponentResult":
         """Raise :class:`RuleFailure` if any rule failed."""

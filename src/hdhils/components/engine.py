@@ -177,7 +177,9 @@ def process_engine(torque_csv, friction_csv=None, fuel_csv=None, *, idle_rpm: fl
         "eg_loss": np.minimum(loss, 0.0), "accessory_loss": np.zeros(speeds.size),
     }
     plot_points = (t["speed"], t["command"], t["torque"])
-    result.plots.append(lambda fig: _plot_torque(fig, plot_points, speeds, grid_cmds, table, loss))
+    result.plots.append(("the engine torque map eg_tq_map, one line per command value, over the measured points and "
+                         "the friction curve (Ch.2 §3-5)",
+                         lambda fig: _plot_torque(fig, plot_points, speeds, grid_cmds, table, loss)))
     if fuel is not None:
         f_speed, f_target, f_torque, f_lph = fuel
         rows = np.unique(f_target)
@@ -188,7 +190,8 @@ def process_engine(torque_csv, friction_csv=None, fuel_csv=None, *, idle_rpm: fl
         notes.append("fuel_consumption beyond a speed's measured torques holds the nearest measured flow (clamp); "
                      "set the motored (negative torque) column by hand if fuel is cut there")
         result.parameters.update({"eg_fuel_rev": rows, "eg_fuel_tq": tq_grid, "fuel_consumption": fmap})
-        result.plots.append(lambda fig: _plot_fuel(fig, (f_target, f_torque, f_lph), rows, tq_grid, fmap))
+        result.plots.append(("the fuel map over engine speed and torque, with the measured points (Ch.2 §3)",
+                             lambda fig: _plot_fuel(fig, (f_target, f_torque, f_lph), rows, tq_grid, fmap)))
     return result
 
 

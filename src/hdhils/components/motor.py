@@ -135,7 +135,9 @@ def process_motor(paths, *, max_speed_rpm: float, min_speed_rpm: float = 0.0, mo
     notes.append(f"peak shaft output {peak.max():.1f} kW driving, {peak.min():.1f} kW regenerating (Ch.2 §4-4-3)")
     notes.append(f"electric power in {spec_unit}, the unit of {names['p_drive']} in the {model} model")
     result.parameters = params
-    result.plots.append(lambda fig: _plot_maps(fig, d, speeds, commands, volts, maps, power_factor, spec_unit))
+    result.plots.append(("the motor's torque and electric power maps over speed, one line per command value and "
+                         "mode (Ch.2 §4)", lambda fig: _plot_maps(fig, d, speeds, commands, volts, maps, power_factor,
+                                                                  spec_unit)))
     return result
 
 

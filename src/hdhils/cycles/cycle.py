@@ -31,6 +31,9 @@ from hdhils.errors import HdhilsError
 SHIPPED = {"je05": "je05.csv", "whvc": "whvc.csv", "hd-udds": "hd_udds.csv"}
 URBAN_START_S, URBAN_END_S = 644.0, 1410.0  # Ch.3 §3-3: the 644th to the 1410th second of JE05
 DISTANCE_STEP_S = 1.0  # time step of a trace made from a distance-based file
+# no heavy-duty vehicle's trace goes faster (the shipped cycles reach 87.6-93.3 km/h; Japan's heavy trucks are
+# limited to 90 km/h): a faster one is a mistake (m/s for km/h, a column shifted), refused at load
+MAX_SPEED_KMH = 150.0
 
 
 @dataclass(frozen=True)
@@ -66,8 +69,15 @@ def _parse(text: str, where: str, name: str, source: str) -> Cycle:
         raise HdhilsError(f"{where}: a cycle needs two or more rows")
     for k in np.flatnonzero(speed < 0)[:1]:
         raise HdhilsError(f"{table.where(k)}: negative speed {speed[k]:g} km/h")
+    _check_top_speed(table, speed)
     check_time_base(table, time)
     return Cycle(name, time, speed, grade, source)
+
+
+def _check_top_speed(table, speed) -> None:
+    for k in np.flatnonzero(speed > MAX_SPEED_KMH)[:1]:
+        raise HdhilsError(f"{table.where(k)}: speed {speed[k]:g} km/h; expected a heavy-duty vehicle's trace, at "
+                          f"most {MAX_SPEED_KMH:g} km/h (speed_kmh in km/h)")
 
 
 def check_time_base(table, time) -> None:
@@ -107,6 +117,7 @@ def _parse_distance(text: str, where: str, name: str, source: str) -> Cycle:
     for k in np.flatnonzero(speed <= 0)[:1]:
         raise HdhilsError(f"{table.where(k)}: speed {speed[k]:g} km/h; a distance-based mode needs a positive "
                           "speed at every point (a stop has no length)")
+    _check_top_speed(table, speed)
     for k in np.flatnonzero(np.diff(distance) <= 0)[:1]:
         raise HdhilsError(f"{table.where(k + 1)}: distance {distance[k + 1]:g} m does not follow {distance[k]:g} m "
                           "(it must increase)")

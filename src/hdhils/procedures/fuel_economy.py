@@ -200,7 +200,7 @@ class ModeResult:
     @property
     def valid(self) -> bool:
         """Balanced, on the trace, and no run whose ECU's commands were released."""
-        return bool(self.balanced and self.trace.passed and self.released == 0)
+        return bool(self.balanced and self.trace.passed and self.released == 0 and math.isfinite(self.km_per_l))
 
     def to_json(self) -> dict:
         return {"ecu_fail_release_events": self.released, "distance_km": self.distance_km, "fuel_l": self.fuel_l,
@@ -260,9 +260,13 @@ def run_mode(ps, mode: Mode, transmission: str, *, simulate, nominal_v: float, d
     runs = {}
 
     def balance(soc: float) -> float:
-        run = simulate(ps, cycle.time_s, cycle.speed_kmh, grade_pct=cycle.grade_pct, soc_pct=soc, **gears,
-                       progress=None if progress is None else (lambda f: progress(mode.name, len(iterations), f)),
-                       **run_name(simulate, f"{mode.name}-{len(iterations) + 1}"))
+        try:
+            run = simulate(ps, cycle.time_s, cycle.speed_kmh, grade_pct=cycle.grade_pct, soc_pct=soc, **gears,
+                           progress=None if progress is None else (lambda f: progress(mode.name, len(iterations), f)),
+                           **run_name(simulate, f"{mode.name}-{len(iterations) + 1}"))
+        except HdhilsError as e:  # which run of the procedure stopped (a storage too small for the mode, ...)
+            raise HdhilsError(f"{mode.name} mode, SOC search run {len(iterations) + 1} (initial SOC {soc:.2f} %): "
+                              f"{e}") from None
         names = CHANNELS[ps.model]
         fuel = fuel_from_operating_points(ps, run.time_s, run.channels[names.engine_speed],
                                           run.channels[names.engine_torque], run.channels[names.speed])
@@ -330,7 +334,8 @@ class FuelEconomyResult:
     def to_json(self) -> dict:
         return {"vehicle": self.vehicle, "model": self.model, "category": self.category.category,
                 "transmission": self.transmission, "modes": {k: m.to_json() for k, m in self.modes.items()},
-                "combined_km_per_l": self.combined_km_per_l, "intercity_ratio_pct": self.category.intercity_ratio_pct,
+                "combined_km_per_l": self.combined_km_per_l if math.isfinite(self.combined_km_per_l) else None,
+                "intercity_ratio_pct": self.category.intercity_ratio_pct,
                 "provisional": self.provisional, "stand_ins": self.stand_ins, "pass": self.passed,
                 "criteria_met": self.criteria_met, "valid_for_approval": self.passed,
                 "prerequisites": [p.to_json() for p in self.prerequisites],
@@ -400,7 +405,10 @@ def fuel_economy(ps, spec: CategorySpec, transmission: str, *, intercity_file=No
     results = _run_modes(vehicle, modes, transmission, settings, schedules, progress, jobs or os.cpu_count() or 1)
     checks.append(prerequisites.hils_running("Ch.3 §3-3", runs_by, run_provenance, vehicle))
     intercity_km_per_l = results["intercity"].km_per_l if "intercity" in results else math.nan  # not used at 0 %
-    combined = combined_km_per_l(results["city"].km_per_l, intercity_km_per_l, spec.intercity_ratio_pct)
+    combined_of = [results["city"]] + ([results["intercity"]] if spec.intercity_ratio_pct > 0.0 else [])
+    # a combined figure only of valid modes: one of a mode the vehicle did not run is no figure at all
+    combined = combined_km_per_l(results["city"].km_per_l, intercity_km_per_l, spec.intercity_ratio_pct) \
+        if all(m.valid for m in combined_of) else math.nan
     return FuelEconomyResult(ps.source, ps.model, spec, transmission, results, combined, notes, nominal,
                              density_kg_l, lower_heating_value_j_kg, checks, conversion_warnings(ps),
                              stand_ins(results, spec, transmission, shift_schedule is not None, strategy),

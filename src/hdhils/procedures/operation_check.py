@@ -25,6 +25,10 @@ from hdhils.records import read_record
 
 # Table 1 verification items -> the reference sheet's column. The series check adds the
 # generator's speed and torque, which Attached Sheet 4 records as well.
+# a results record whose vehicle speed correlates less with the sheet's is not a run of the sheet's
+# trace (the first 45 s of a JE05 run: r² 0.011; hdhils's own runs of the sheets: above 0.99):
+# refused with that reason, not judged item by item
+FOLLOWS_TRACE_R2 = 0.9
 ITEMS = {
     "parallel": {
         "vehicle speed": "Speed Out", "motor speed": "Motor Rev", "motor torque": "Motor Tq",
@@ -63,6 +67,7 @@ class OperationCheck:
 
     def to_json(self) -> dict:
         return {"model": self.model, "clause": "Kokujikan No. 281, Ch.1 §8, Table 1", "pass": self.passed,
+                "compared": window_text(self),
                 "items": [{"item": i.item, "slope": i.regression.slope, "intercept": i.regression.intercept,
                            "intercept_limit": i.intercept_limit, "r2": i.regression.r2, "n": i.regression.n,
                            "slope_ok": i.slope_ok, "intercept_ok": i.intercept_ok, "r2_ok": i.r2_ok,
@@ -88,6 +93,13 @@ def check_results(model: str, time_s, channels: dict[str, np.ndarray], *,
                           f"{', '.join(ITEMS[model].values())}")
     at_ref = {col: np.interp(ref.time_s, time_s, np.asarray(channels[col], dtype=float))
               for col in ITEMS[model].values()}
+    speed = ITEMS[model]["vehicle speed"]
+    followed = table1_check("vehicle speed", ref[speed], at_ref[speed]).regression.r2
+    if not followed >= FOLLOWS_TRACE_R2:  # NaN too: a run at rest
+        raise HdhilsError(f"results: the vehicle speed does not follow the sheet's trace over its {ref.time_s[0]:g} .. "
+                          f"{ref.time_s[-1]:g} s (r² {followed:.3f}, below {FOLLOWS_TRACE_R2:g}): the check "
+                          f"compares a run of Attached Sheet {3 if model == 'parallel' else 4}'s own speed pattern "
+                          f"(hdhils check {model} --mode sils runs it), not of another cycle")
     items = [table1_check(item, ref[col], at_ref[col]) for item, col in ITEMS[model].items()]
     return OperationCheck(model, items, ref.time_s, at_ref, tuple(inputs))
 
@@ -109,10 +121,16 @@ def results_csv(check: OperationCheck) -> str:
     return columns_csv(TIME, check.time_s, check.results, ".1f")
 
 
+def window_text(check: OperationCheck) -> str:
+    """Where the results were compared: the sheet's rows (a longer run is read there only)."""
+    sheet = 3 if check.model == "parallel" else 4
+    return f"Attached Sheet {sheet}'s {check.time_s.size} rows, {check.time_s[0]:g} to {check.time_s[-1]:g} s"
+
+
 def table_text(check: OperationCheck) -> str:
     head = f"{'item':<18}{'slope':>10}{'intercept':>12}{'limit':>10}{'r2':>9}  result"
     lines = [f"Operation check, {check.model} model (Ch.1 §8, Table 1: slope 0.9995-1.0005, "
-             f"|intercept| <= 0.05 % of max, r2 >= 0.995)", head]
+             f"|intercept| <= 0.05 % of max, r2 >= 0.995)", f"compared at {window_text(check)}", head]
     for i in check.items:
         r = i.regression
         flags = "" if i.passed else " (" + ", ".join(n for n, ok in (("slope", i.slope_ok), ("intercept",

@@ -80,7 +80,9 @@ def cycle_report(r, inputs, vehicle_name: str) -> Report:
     report.tables.append(("Other rows flagged: gear changes (§8-1-3), motoring replaced by the friction curve (§8-2)",
                           ["flag", "rows"], [[k, str(int(np.sum(c.columns[k] > 0.5)))] for k in OTHER_FLAGS]))
     report.tables.append(constants_table(r))
-    report.figures.append(lambda fig: _cycle_traces(fig, r))
+    report.figures.append(("the JE05 run's speed (simulated thick, light; JE05 thin, dark) and the measurement "
+                           "cycle's engine speed and torque at 1 Hz, the friction curve where motored (Ch.4 §8)",
+                           lambda fig: _cycle_traces(fig, r)))
     return report
 
 

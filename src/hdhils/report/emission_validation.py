@@ -98,8 +98,10 @@ def validation_report(v, inputs) -> Report:
     if v.emissions_g:
         report.tables.append(("Emissions per unit work (§10, §11)", ["component", "g", "g/kWh"],
                               [[k, f"{v.emissions_g[k]:.4g}", f"{g:.4g}"] for k, g in v.emissions_g_per_kwh.items()]))
-    report.figures.append(lambda fig: _scatter(fig, v))
-    report.figures.append(lambda fig: _traces(fig, v))
+    report.figures.append(("measured against the cycle, item by item, the points used and those excluded, with "
+                           "the regression of Ch.4 §9-3-3", lambda fig: _scatter(fig, v)))
+    report.figures.append(("the cycle (thin, dark) and the measured record shifted in time (thick, light) over "
+                           "time, the excluded points marked x", lambda fig: _traces(fig, v)))
     return report
 
 

@@ -55,7 +55,7 @@ def table_text(result) -> str:
     if "intercity" not in result.modes:
         lines.append("intercity mode not run: the category's intercity running ratio is 0 %")
     lines.append(f"combined (city + intercity, a = {result.category.intercity_ratio_pct:g} %): "
-                 f"{result.combined_km_per_l:.3f} km/L{' (provisional)' if result.provisional else ''}")
+                 + combined_text(result))
     for name, m in result.modes.items():
         lines += deviation_lines(m.trace, f"{name} ")
         if m.exempt_s > 0.0:
@@ -122,7 +122,7 @@ def build_report(result, vehicle_ps, inputs, vehicle_name: str) -> Report:
                             f"{m.initial_soc_pct:.3f}", f"{m.delta_ah:+.4f}", ratio_text(m.dE_over_C),
                             ("yes" if m.valid else "NO") + (" (provisional)" if m.provisional else "")]
                            for n, m in result.modes.items()]
-                          + [["combined", "", "", f"{result.combined_km_per_l:.3f}", "", "", "", ""]]))
+                          + [["combined", "", "", combined_text(result, unit=""), "", "", "", ""]]))
     report.tables.append(("Initial SOC search (Ch.3 §3-4)", ["mode", "run", "initial SOC %", "dAh", "dE/C"],
                           [[n, str(k + 1), f"{i.initial_soc_pct:.4f}", f"{i.delta_ah:+.4f}", ratio_text(i.dE_over_C)]
                            for n, m in result.modes.items() for k, i in enumerate(m.iterations)]))
@@ -132,8 +132,13 @@ def build_report(result, vehicle_ps, inputs, vehicle_name: str) -> Report:
     report.tables.append(("Speed deviations (Ch.3 §3-3)", ["mode", "start s", "duration s", "side", "worst km/h",
                                                            "start/gear change"], deviations or [["none"] + [""] * 5]))
     for name, m in result.modes.items():
-        report.figures.append(lambda fig, name=name, m=m: _speed_and_soc(fig, name, m, CHANNELS[result.model]))
-    report.figures.append(lambda fig: _operating_points(fig, result.modes, vehicle_ps, CHANNELS[result.model]))
+        report.figures.append((f"the {name} mode's simulated speed (thick, light) over the reference (thin, dark) "
+                               "in the tolerance band, deviations shaded red; below, the storage's SOC (Ch.3 §3-3, "
+                               "§3-4)", lambda fig, name=name, m=m: _speed_and_soc(fig, name, m,
+                                                                                   CHANNELS[result.model])))
+    report.figures.append(("every mode's engine operating points (logged every 0.1 s) over the fuel map and the "
+                           "full-load curve: where the km/L are read (Ch.3 §3-5)",
+                           lambda fig: _operating_points(fig, result.modes, vehicle_ps, CHANNELS[result.model])))
     return report
 
 
@@ -144,8 +149,8 @@ def _speed_and_soc(fig, name, m, names):
     t, ch = m.run.time_s, m.run.channels
     ax1, ax2 = fig.subplots(2, 1, sharex=True, height_ratios=[3, 1])
     ax1.fill_between(t, m.trace.lower_kmh, m.trace.upper_kmh, color="#cde", label="tolerance band (±2 km/h, ±1 s)")
-    ax1.plot(t, ch["v_ref_kmh"], color="#246", lw=0.6, label="reference")
-    ax1.plot(t, ch[names.speed], color="#c40", lw=0.6, label="simulated")
+    ax1.plot(t, ch[names.speed], color="#f0a070", lw=1.6, label="simulated", zorder=1)  # under: the reference shows
+    ax1.plot(t, ch["v_ref_kmh"], color="#246", lw=0.6, label="reference", zorder=2)
     for d in m.trace.deviations:
         ax1.axvspan(d.start_s, d.start_s + d.duration_s, color="red", alpha=0.3)
     ax1.set_ylabel("speed [km/h]")
@@ -176,3 +181,11 @@ def _operating_points(fig, modes, ps, names):
     ax.set_ylabel("engine torque [Nm]")
     ax.set_title("Engine operating points over the fuel map (Ch.3 §3-5)")
     ax.legend(loc="upper right", fontsize=8, markerscale=6)
+
+
+def combined_text(result, unit: str = " km/L") -> str:
+    """The combined figure, or why there is none (a mode it needs not valid)."""
+    if not math.isfinite(result.combined_km_per_l):
+        invalid = [n for n, m in result.modes.items() if not m.valid]
+        return f"none: the {' and '.join(invalid)} mode{'s' if len(invalid) > 1 else ''} not valid"
+    return f"{result.combined_km_per_l:.3f}{unit}{' (provisional)' if result.provisional else ''}"

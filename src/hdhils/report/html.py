@@ -20,7 +20,7 @@ class Report:
     rows: list[tuple[str, str, str, bool | None]] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
     tables: list[tuple[str, list[str], list[list[str]]]] = field(default_factory=list)
-    figures: list = field(default_factory=list)  # callables drawing on a matplotlib Figure
+    figures: list = field(default_factory=list)  # (caption, a callable drawing on a matplotlib Figure)
     inputs: list[Path] = field(default_factory=list)
     outputs: list[str] = field(default_factory=list)
     verdict: str = ""  # the overall line, if more than PASS / FAIL (e.g. criteria met, a prerequisite not)
@@ -73,11 +73,15 @@ def render(report: Report) -> dict[str, str]:
         parts.append("</table>")
     if report.figures:
         parts.append("<h2>Figures</h2>")
-        parts.extend(f"<p><img style='max-width:100%' alt='figure {k + 1}' "
-                     f"src='data:image/png;base64,{_figure_png(draw)}'></p>"
-                     for k, draw in enumerate(report.figures))
-    parts.append("<h2>Inputs</h2><ul>" + "".join(f"<li>{e(str(p))} <code>sha256 {sha256_of(p)}</code></li>"
-                                                 for p in report.inputs) + "</ul></body></html>\n")
+        parts.extend(f"<figure style='margin:1em 0'><img style='max-width:100%' alt='figure {k + 1}: {e(caption)}' "
+                     f"src='data:image/png;base64,{_figure_png(draw)}'><figcaption>Figure {k + 1}: {e(caption)}"
+                     "</figcaption></figure>" for k, (caption, draw) in enumerate(report.figures))
+    content = (report.manifest.get("provenance") or {}).get("parameters_sha256")
+    named = [f"<li>the parameter set's content <code>sha256 {e(content)}</code>: the hash hdhils params show and "
+             "every provenance record name it by (a file's own hash, beside it, changes with its comments and "
+             "layout)</li>"] if content else []
+    parts.append("<h2>Inputs</h2><ul>" + "".join(named) + "".join(
+        f"<li>{e(str(p))} <code>sha256 {sha256_of(p)}</code></li>" for p in report.inputs) + "</ul></body></html>\n")
     manifest = {"tool": "hdhils", "version": __version__, "title": report.title, "pass": passed,
                 "verdict": report.verdict or ("PASS" if passed else "FAIL"),
                 "inputs": {str(p): sha256_of(p) for p in report.inputs}, "outputs": report.outputs, **report.manifest}

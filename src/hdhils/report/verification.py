@@ -77,8 +77,11 @@ def build_report(r, inputs, vehicle_name: str) -> Report:
                        "around gear changes (§6-1, §6-2-1)" for c in (r.one_heap, r.full)), *r.notes]
     report.manifest.update(criteria_met=r.criteria_met, one_heap_pass=r.one_heap.passed, full_pass=r.full.passed)
     for comparison in (r.one_heap, r.full):
-        report.figures.append(lambda fig, c=comparison: _overlay(fig, c))
-        report.figures.append(lambda fig, c=comparison: _scatter(fig, c))
+        report.figures.append((f"{comparison.condition}: each item over time, the HILS (thick, light) under the "
+                               "vehicle test (thin, dark); grey: the points left out around gear changes",
+                               lambda fig, c=comparison: _overlay(fig, c)))
+        report.figures.append((f"{comparison.condition}: each item, HILS against vehicle test, with its regression "
+                               "and r²", lambda fig, c=comparison: _scatter(fig, c)))
     return report
 
 
@@ -86,8 +89,8 @@ def _overlay(fig, c):
     keys = list(c.items)
     axes = fig.subplots(len(keys), 1, sharex=True)
     for ax, key in zip(axes, keys):
-        ax.plot(c.time_s, c.vehicle[key], color="#246", lw=0.6, label="vehicle test")
-        ax.plot(c.time_s, c.hils[key], color="#c40", lw=0.6, label="HILS")
+        ax.plot(c.time_s, c.hils[key], color="#f0a070", lw=1.6, label="HILS", zorder=1)  # under: both show
+        ax.plot(c.time_s, c.vehicle[key], color="#246", lw=0.6, label="vehicle test", zorder=2)
         if c.omitted.any():
             ax.fill_between(c.time_s, 0, 1, where=c.omitted, transform=ax.get_xaxis_transform(), color="#ddd")
         ax.set_ylabel(UNITS[key], fontsize=7)
