@@ -17,7 +17,9 @@ whole of JE05 (2026-12-17, the taper at the motor's rotation limit): vehicle spe
 0.028 km/h, engine speed r² 0.99968, fuel +0.017 %, no events, 182900 frames in 77 s.
 2026-12-22 (a million Python additions in 78 ms), the parallel model, the whole of JE05: 182900
 frames in 31.0 s, 5903 frames/s (the interface's encode and decode planned once per message; the
-same hour without that, 300 s: 5303 frames/s, with it 5814).
+same hour without that, 300 s: 5303 frames/s, with it 5814). 2026-12-24 (a million additions in 313 ms,
+a test suite beside it), 120 s, with the gear pattern's fifth HILS frame: 1017 and 1404 frames/s,
+without it (a8bdc1b, alternated) 1379 and 1549.
 """
 import argparse
 import json

@@ -7,8 +7,8 @@ thousands of lines.
 """
 from __future__ import annotations
 
-import sys
 import math
+import sys
 import time
 from contextlib import contextmanager
 
