@@ -223,8 +223,9 @@ def test_a_procedure_on_a_can_bus_without_an_ecu_stops_naming_its_first_run(tmp_
                "--wait-for-ecu", "0.2", "--ecu-settle-s", "0.1", "--json", out)
     last = r.stderr.strip().splitlines()[-1]  # after the kernel's compile note, on a cold cache
     assert r.returncode == 1 and "Traceback" not in r.stderr, r.stderr
-    assert last.startswith("hdhils: error: run city-1: no answer from the ECU within 0.2 s") and \
-        last.endswith("(after one repeat)") and not out.exists()
+    assert last.startswith("hdhils: error: city mode, SOC search run 1 (initial SOC 60.00 %): run city-1: no "
+                           "answer from the ECU within 0.2 s") and last.endswith("(after one repeat)")
+    assert not out.exists()
 
 
 def test_the_invalid_runs_are_named_with_their_first_event_and_log():

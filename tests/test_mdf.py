@@ -89,4 +89,5 @@ def test_convert_between_the_formats(runs, tmp_path):
     assert list(a.columns) == list(b.columns)
     assert all(np.allclose(a.columns[k], b.columns[k], rtol=1e-5, atol=1e-9) for k in a.columns)
     assert_user_error(hdhils("convert", runs[".mf4"], "-o", tmp_path / "r.xlsx"), "expected a .csv, .parquet or .mf4")
-    assert_user_error(hdhils("convert", back, "-o", back), "the output is the input")
+    assert_user_error(hdhils("convert", back, "-o", back), "given as input and as --output; an output must be a "
+                                                           "path of its own")

@@ -133,9 +133,7 @@ def cmd_convert(args) -> int:
 
     out = Path(args.output)
     check_columns_output(out)
-    check_outputs([out])
-    if out.resolve() == Path(args.input).resolve():
-        raise HdhilsError(f"{out}: the output is the input; expected another file")
+    check_outputs([out])  # the input is never the output (hdhils.fileio.note_given)
     from hdhils import provenance
 
     record = read_record(args.input, time_names=(args.time_column,))
