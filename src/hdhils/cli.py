@@ -491,7 +491,7 @@ class SocSearchDisplay:
                 self.progress.status.pop(done, None)
         self.begun.add(mode)
         key = f"{mode}-{run}"
-        text = f"{mode} run {run + 1} {fraction * 100:3.0f} %{self.progress.time_left(key, fraction)}"
+        text = self.progress.share(f"{mode} run {run + 1}", key, fraction)
         rest = [m for m in self.durations_s if m not in self.begun]
         whole = self.progress.whole_s(key, fraction)
         if rest and whole is not None and self.durations_s.get(mode):

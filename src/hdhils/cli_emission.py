@@ -46,7 +46,7 @@ def cmd_emission_cycle(args) -> int:
                                     run_provenance=getattr(ecu, "provenance", None),
                                     progress=lambda run, f: progress.update(
                                         f"JE05: SOC search run {run + 1}", "",
-                                        f"JE05 run {run + 1} {f * 100:3.0f} %{progress.time_left(str(run), f)}"))
+                                        progress.share(f"JE05 run {run + 1}", str(run), f)))
         finally:
             progress.clear()
     result.warnings += released_warnings(result, hil_runs(ecu))

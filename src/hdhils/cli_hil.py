@@ -206,7 +206,7 @@ def _run(args) -> int:
                                  max_latency_s=None if args.max_latency_ms is None else args.max_latency_ms / 1000.0,
                                  ecu=None if fmu is None else fmu.side, ecu_constants=constants, **options,
                                  progress=lambda f: progress.update(
-                                     stage, "run", f"{name} {f * 100:3.0f} %{progress.time_left('run', f)}"))
+                                     stage, "run", progress.share(name, "run", f)))
         except BaseException as e:
             log.abandon()
             if child is not None and isinstance(e, HdhilsError):

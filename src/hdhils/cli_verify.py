@@ -38,7 +38,7 @@ def cmd_verify(args) -> int:
             stage = f"running the HILS side of both test conditions: {by}"
 
             def show(run):
-                return lambda f: progress.update(stage, "run", f"{run} {f * 100:3.0f} %{progress.time_left(run, f)}")
+                return lambda f: progress.update(stage, "run", progress.share(run, run, f))
 
             with progress.stage(stage):
                 hils = {"hils_one_heap": vf.run_one_heap(ps, one_heap, simulate, by, show("one heap")),

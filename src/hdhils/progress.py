@@ -58,6 +58,10 @@ class Progress:
             return None
         return (now - started) / fraction
 
+    def share(self, label: str, key: str, fraction: float) -> str:
+        """``label``, the share done and the time left of the work ``key``: "city run 2  40 %, 12 min left"."""
+        return f"{label} {fraction * 100:3.0f} %{self.time_left(key, fraction)}"
+
     def time_left(self, key: str, fraction: float) -> str:
         """The time left of the work ``key`` at ``fraction`` done (:meth:`whole_s`), as ", N min
         left" ("" until there is a pace to go by): a run on the HILS loop in real time is long."""
