@@ -366,7 +366,7 @@ def test_the_soc_search_display_says_the_least_time_the_modes_not_begun_take(mon
     one run each at its pace, 20 min."""
     import time
 
-    from hdhils.cli import SocSearchDisplay
+    from hdhils.cli.fuel import SocSearchDisplay
 
     clock = [1000.0]
     monkeypatch.setattr(time, "monotonic", lambda: clock[0])

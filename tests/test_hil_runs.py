@@ -233,7 +233,7 @@ def test_the_invalid_runs_are_named_with_their_first_event_and_log():
     by name with its reasons, its first event and its log."""
     from types import SimpleNamespace
 
-    from hdhils.fmi.cli import released_warnings
+    from hdhils.cli.procedure import released_warnings
 
     city = SimpleNamespace(released=3, iterations=[SimpleNamespace(released=3), SimpleNamespace(released=0)])
     runs = [{"run": "city-1", "valid": False, "reasons": ["fail-release events: 3 (limit 0)"],

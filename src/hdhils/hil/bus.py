@@ -71,3 +71,34 @@ def loopback_bus(channel: str):
         bus.shutdown()
         server.shutdown()
         server.server_close()
+
+
+def need_hil_extra() -> None:
+    """The HIL extra's libraries installed, or the command that installs them."""
+    from importlib.util import find_spec
+
+    missing = [name for name, module in (("python-can", "can"), ("cantools", "cantools"),
+                                         ("python-can-remote", "can_remote")) if find_spec(module) is None]
+    if missing:
+        raise HdhilsError(f"this command needs {', '.join(missing)}: python -m pip install 'hdhils[hil]'")
+
+
+def can_options(pairs) -> dict:
+    """``--can-option KEY=VALUE`` as python-can keywords (numbers and true/false converted)."""
+    out = {}
+    for pair in pairs or ():
+        key, sep, text = pair.partition("=")
+        if not sep or not key:
+            raise HdhilsError(f"--can-option: expected KEY=VALUE, found {pair!r}")
+        value: object = text
+        if text.lower() in ("true", "false"):
+            value = text.lower() == "true"
+        else:
+            for kind in (int, float):
+                try:
+                    value = kind(text)
+                    break
+                except ValueError:
+                    pass
+        out[key] = value
+    return out

@@ -169,6 +169,15 @@ def default_interface(model: str) -> Interface:
                            default_database(model))
 
 
+def interface_for(model: str, path=None) -> Interface:
+    """The interface of the file ``path`` (hdhils's default for ``model`` without one), refused if
+    it is another model's."""
+    interface = load_interface(path) if path else default_interface(model)
+    if interface.model != model:
+        raise HdhilsError(f"{path}: an interface of the {interface.model} model; the vehicle is {model}")
+    return interface
+
+
 def _database(model: str, dbc: str, path: Path):
     import cantools
 

@@ -21,74 +21,6 @@ from pathlib import Path
 from hdhils.errors import HdhilsError
 
 
-
-def procedure_hil_runs(args, ps, stack):
-    """``--ecu emulator|can`` of a procedure: ``(wrap, ecu_record, None)`` as
-    :func:`hdhils.fmi.cli.procedure_runs` gives, every run a HIL run (:class:`HilRuns`): with
-    ``--lockstep`` and the emulator, in this process over python-can's virtual bus; else on a bus
-    the command holds for the whole procedure (``stack``, an ExitStack): the emulator as a process
-    of its own on a loopback bus, or the actual ECU on ``--can-interface`` / ``--channel``. Each
-    run's log in ``--report DIR/runs/``; ``wrap.records`` the runs."""
-    from hdhils import provenance
-    from hdhils.fmi.cli import bound_like, frame_seconds
-
-    for option, value in (("--ecu-fmu", args.ecu_fmu), ("--model-fmu", getattr(args, "model_fmu", None))):
-        if value is not None:
-            raise HdhilsError(f"{option}: --ecu {args.ecu} runs hdhils's model against that ECU (HIL runs)")
-    if args.ecu == "can" and (args.can_interface is None or args.channel is None):
-        raise HdhilsError("--ecu can: give the ECU's bus, --can-interface NAME --channel CH")
-    if args.ecu != "can" and args.can_interface is not None:
-        raise HdhilsError("--can-interface: goes with --ecu can")
-    if args.resume and not args.report:
-        raise HdhilsError("--resume: give the --report DIR whose runs/ hold the interrupted procedure's runs")
-    frame_ms = 10.0 if args.frame_ms is None else args.frame_ms
-    frame_s = frame_seconds(frame_ms)
-    interface = _interface(args, ps)
-    rig, bus = _rig(args, ps, interface, frame_ms, stack)
-    record = provenance.ecu("can" if args.ecu == "can" else "emulator", bus=bus, interface=interface.source,
-                            interface_sha256=interface.sha256(), frame_ms=frame_ms,
-                            mode="lock-step" if args.lockstep else "real time")
-    runs = HilRuns(frame_s, Path(args.report) / "runs" if args.report else None, args.command_line, record, rig=rig,
-                   settle_s=args.ecu_settle_s, resume=args.resume)
-
-    def wrap(simulate):
-        return bound_like(runs, simulate)
-
-    wrap.records, wrap.provenance = runs.records, runs.provenance
-    return wrap, record, None
-
-
-def _interface(args, ps):
-    from hdhils.hil.interface import default_interface, load_interface
-
-    interface = load_interface(args.interface) if args.interface else default_interface(ps.model)
-    if interface.model != ps.model:
-        raise HdhilsError(f"{args.interface}: an interface of the {interface.model} model; the vehicle is {ps.model}")
-    return interface
-
-
-def _rig(args, ps, interface, frame_ms: float, stack):
-    """``(rig, description)``: how each run reaches the ECU (None: the emulator in this process,
-    lock-step); a bus is opened now, before the work, and held by ``stack``."""
-    from hdhils.cli_hil import WAIT_FOR_ECU_S, WAIT_FOR_EMULATOR_S, _can_options, _need_hil_extra
-
-    _need_hil_extra()
-    if args.ecu == "emulator" and args.lockstep:
-        return None, "python-can virtual bus, in this process (lock-step)"
-    settings = dict(realtime=not args.lockstep, overrun_limit=args.overrun_limit,
-                    max_jitter_s=args.max_jitter_ms / 1000.0)
-    if args.ecu == "emulator":
-        wait = WAIT_FOR_EMULATOR_S if args.wait_for_ecu is None else args.wait_for_ecu
-        rig = EmulatorRig(args.vehicle, args.interface, frame_ms, getattr(args, "fitted_constants", None), interface,
-                          wait_for_ecu_s=wait, **settings)
-        return rig, "the reference ECU emulator, a process of its own per run on a loopback bus (127.0.0.1)"
-    from hdhils.hil.bus import open_bus
-
-    bus = stack.enter_context(open_bus(args.can_interface, args.channel, args.bitrate, _can_options(args.can_option)))
-    return BusRig(bus, interface, wait_for_ecu_s=WAIT_FOR_ECU_S if args.wait_for_ecu is None else args.wait_for_ecu,
-                  **settings), f"the ECU on {args.can_interface} {args.channel}"
-
-
 class BusRig:
     """The ECU on a bus the procedure holds (an actual ECU, which restarts on its own in the settle
     time between runs): each run a :func:`hdhils.hil.loop.run_hil` on it."""
@@ -116,9 +48,9 @@ class EmulatorRig(BusRig):
         self.child_args = (vehicle, interface_file, frame_ms, constants)
 
     def run(self, ps, time_s, speed_kmh, *, frame_s: float, log, **options):
-        from hdhils.cli_hil import _emulator_child, emulator_ended
+        from hdhils.hil.emulator_process import emulator_ended, emulator_process
 
-        with _emulator_child(*self.child_args) as (bus, _, child, errors):
+        with emulator_process(*self.child_args) as (bus, _, child, errors):
             self.bus = bus
             try:
                 return super().run(ps, time_s, speed_kmh, frame_s=frame_s, log=log, **options)

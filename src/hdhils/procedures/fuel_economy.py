@@ -371,7 +371,7 @@ def fuel_economy(ps, spec: CategorySpec, transmission: str, *, intercity_file=No
     the model, a function of the model's ``simulate`` giving the ``simulate`` of the runs
     (:class:`hdhils.fmi.ecu.FmuSimulate`); a mode any of whose runs had its commands released is
     not valid. ``model``: the provenance record of a model FMU the runs use in place of hdhils's
-    model (``ecu`` then gives its ``simulate``, :func:`hdhils.fmi.cli.procedure_runs`): only a
+    model (``ecu`` then gives its ``simulate``, :func:`hdhils.cli.procedure.procedure_runs`): only a
     check of that model shows the operation check. ``runs_by``: what the runs were made with, in
     words; ``run_provenance``: the runs' provenance as the HILS loop makes them (filled during the work,
     :class:`hdhils.hil.runs.HilRuns`), which shows the HILS running of §3-3 or not."""

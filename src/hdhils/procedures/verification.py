@@ -177,7 +177,7 @@ def check_records(one_heap: Side, full: Side, hils_one_heap: Side | None, hils_f
 def run_one_heap(ps, measured: Side, simulate=None, by: str = "hdhils's model", progress=None) -> Side:
     """§5-2 (1): the model driven by the measured accelerator, brake (and gear, clutch) as
     dot-sequential commands (:mod:`hdhils.control.pedals`), on the record's time base from 0 s;
-    ``simulate`` another model's (:func:`hdhils.fmi.cli.procedure_runs`), ``by`` what ran,
+    ``simulate`` another model's (:func:`hdhils.cli.procedure.procedure_runs`), ``by`` what ran,
     ``progress(fraction)`` as the run goes."""
     from hdhils.control.pedals import DriverCommands
     from hdhils.sim import drive
@@ -454,7 +454,7 @@ def verify(ps, one_heap: Side, full: Side, *, hils_one_heap: Side | None = None,
     """Ch.5 §5 and §6 on the two vehicle tests (see the module). ``hils_provenance``: for the HILS
     runs given, condition (``hils_one_heap``, ``hils_full``) -> the run's provenance record, or the
     reason it has none (:func:`hils_side_prerequisite`). ``simulate``, ``by``: the HILS side run
-    here by another model or ECU (FMUs, :func:`hdhils.fmi.cli.procedure_runs`) and what it is;
+    here by another model or ECU (FMUs, :func:`hdhils.cli.procedure.procedure_runs`) and what it is;
     ``full_gears`` the entire JE05's gears (:data:`FULL_GEARS`)."""
     from hdhils.procedures.fuel import (DIESEL_DENSITY_KG_L, DIESEL_LOWER_HEATING_VALUE_J_KG,
                                         fuel_from_operating_points)

@@ -5,33 +5,22 @@ acted, or more overruns than the limit), 1 on a user error."""
 from __future__ import annotations
 
 import json
-import os
-import subprocess
 import sys
-import tempfile
-from contextlib import ExitStack, contextmanager
+from contextlib import ExitStack
 from pathlib import Path
 
+from hdhils.cli.common import (CONSTANTS_OPTION, NON_NEGATIVE, PERCENT, POSITIVE, add_bus_options, fitted_constants,
+                               frame_seconds, input_files, number)
 from hdhils.errors import HdhilsError
 from hdhils.fileio import check_outputs, write_files_atomically
-
-WAIT_FOR_EMULATOR_S = 120.0  # a first run's emulator loads (or compiles) the reference ECU's functions
-WAIT_FOR_ECU_S = 10.0
-
-
-def _need_hil_extra() -> None:
-    from importlib.util import find_spec
-
-    missing = [name for name, module in (("python-can", "can"), ("cantools", "cantools"),
-                                         ("python-can-remote", "can_remote")) if find_spec(module) is None]
-    if missing:
-        raise HdhilsError(f"this command needs {', '.join(missing)}: python -m pip install 'hdhils[hil]'")
+from hdhils.hil.bus import can_options, need_hil_extra
+from hdhils.hil.emulator_process import WAIT_FOR_ECU_S, WAIT_FOR_EMULATOR_S, emulator_ended, emulator_process
 
 
 def cmd_hil(args) -> int:
     from hdhils.hil.defaults import default_dbc, default_toml
 
-    _need_hil_extra()
+    need_hil_extra()
     if args.print_default_interface:
         print(default_toml(args.print_default_interface), end="")
         return 0
@@ -45,36 +34,12 @@ def cmd_hil(args) -> int:
     return _run(args)
 
 
-def _can_options(pairs) -> dict:
-    """``--can-option KEY=VALUE`` as python-can keywords (numbers and true/false converted)."""
-    out = {}
-    for pair in pairs or ():
-        key, sep, text = pair.partition("=")
-        if not sep or not key:
-            raise HdhilsError(f"--can-option: expected KEY=VALUE, found {pair!r}")
-        value: object = text
-        if text.lower() in ("true", "false"):
-            value = text.lower() == "true"
-        else:
-            for kind in (int, float):
-                try:
-                    value = kind(text)
-                    break
-                except ValueError:
-                    pass
-        out[key] = value
-    return out
-
-
 def _vehicle_and_interface(vehicle: str, interface_file: str | None):
-    from hdhils.hil.interface import default_interface, load_interface
+    from hdhils.hil.interface import interface_for
     from hdhils.params import load
 
     ps = load(vehicle)
-    interface = load_interface(interface_file) if interface_file else default_interface(ps.model)
-    if interface.model != ps.model:
-        raise HdhilsError(f"{interface_file}: an interface of the {interface.model} model; the vehicle is {ps.model}")
-    return ps, interface
+    return ps, interface_for(ps.model, interface_file)
 
 
 def _trace(args, ps):
@@ -97,46 +62,8 @@ def _trace(args, ps):
     return cycle.name, cycle.source, cycle.time_s[keep], cycle.speed_kmh[keep], {}
 
 
-def emulator_ended(error: HdhilsError, child, errors) -> None:
-    """A run's error when the emulator's process has ended: raised again with its exit code and the
-    last line it said (else nothing: the error stands as it is)."""
-    if child.poll() is None:
-        return
-    errors.seek(0)
-    said = errors.read().strip().splitlines()
-    raise HdhilsError(f"{error}; the emulator ended (exit {child.returncode})" + (f": {said[-1]}" if said else "")) \
-        from None
-
-
-@contextmanager
-def _emulator_child(vehicle: str, interface_file: str | None, frame_ms: float, constants: str | None):
-    """The reference ECU emulator as a process of its own on a loopback bus (python-can-remote on
-    127.0.0.1): ``(bus, description)`` of the HILS's side."""
-    from hdhils.hil.bus import loopback_bus
-
-    with loopback_bus(f"hdhils-hil-{os.getpid()}") as (bus, url), tempfile.TemporaryFile("w+") as errors:
-        cmd = [sys.executable, "-m", "hdhils", "ecu-emulator", vehicle, "--can-interface", "remote", "--channel", url,
-               "--frame-ms", f"{frame_ms:g}"]
-        if interface_file:
-            cmd += ["--interface", interface_file]
-        if constants:
-            cmd += ["--fitted-constants", constants]
-        child = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=errors)
-        try:
-            yield bus, f"the reference ECU emulator (process {child.pid}) over {url}", child, errors
-        finally:
-            if child.poll() is None:
-                child.terminate()
-                try:
-                    child.wait(5)
-                except subprocess.TimeoutExpired:
-                    child.kill()
-
-
 def _run(args) -> int:
     from hdhils import provenance
-    from hdhils.cli import _constants, input_files
-    from hdhils.fmi.cli import frame_seconds
     from hdhils.hil.bus import open_bus
     from hdhils.hil.log import PieceLog
     from hdhils.hil.loop import run_hil
@@ -161,7 +88,7 @@ def _run(args) -> int:
         raise HdhilsError(f"{out}: hil logs to ASAM MDF4 (.mf4); `hdhils convert` makes CSV or Parquet of it")
     check_outputs([out, args.json])
     ps, interface = _vehicle_and_interface(args.vehicle, args.interface)
-    constants = _constants(args, ps)
+    constants = fitted_constants(args, ps)
     name, source, t, v, options = _trace(args, ps)
     if args.soc is not None:
         options["soc_pct"] = args.soc
@@ -172,19 +99,19 @@ def _run(args) -> int:
     with ExitStack() as stack:
         fmu = None
         if args.ecu_fmu is not None:
-            from hdhils.fmi.cli import ecu_fmu_side
+            from hdhils.cli.procedure import ecu_fmu_side
 
             fmu = ecu_fmu_side(args, ps)
             stack.callback(fmu.side.close)
             interface, bus, child, child_errors, wait = fmu.side.interface, None, None, None, None
             ecu = f"the ECU FMU {Path(args.ecu_fmu).name}"
         elif args.with_emulator:
-            bus, ecu, child, child_errors = stack.enter_context(_emulator_child(
+            bus, ecu, child, child_errors = stack.enter_context(emulator_process(
                 args.vehicle, args.interface, args.frame_ms, args.fitted_constants))
             wait = args.wait_for_ecu if args.wait_for_ecu is not None else WAIT_FOR_EMULATOR_S
         else:
             bus = stack.enter_context(open_bus(args.can_interface, args.channel, args.bitrate,
-                                               _can_options(args.can_option)))
+                                               can_options(args.can_option)))
             ecu, child, child_errors = f"the ECU on {args.can_interface} {args.channel}", None, None
             wait = args.wait_for_ecu if args.wait_for_ecu is not None else WAIT_FOR_ECU_S
         prov = provenance.record(
@@ -247,19 +174,18 @@ def _warm_up(ps) -> None:
 
 def cmd_ecu_emulator(args) -> int:
     """The reference ECU model on a bus until the HILS's frames stop for ``--idle-exit`` seconds."""
-    from hdhils.cli import _constants
     from hdhils.hil.bus import open_bus
     from hdhils.hil.emulator import EmulatorNode, FaultyEcu, reference_ecu
 
-    _need_hil_extra()
+    need_hil_extra()
     ps, interface = _vehicle_and_interface(args.vehicle, args.interface)
-    constants = _constants(args, ps)
+    constants = fitted_constants(args, ps)
     # its compiled functions loaded before it is on the bus: its first answer is as quick as the others
     reference_ecu(ps, args.frame_ms / 1000.0, constants).step({b.port: 0.0 for b in interface.to_ecu})
     ecu = reference_ecu(ps, args.frame_ms / 1000.0, constants)
     if args.fault:
         ecu = FaultyEcu(ecu, args.fault, args.fault_after, interface, args.late_ms / 1000.0)
-    with open_bus(args.can_interface, args.channel, args.bitrate, _can_options(args.can_option)) as bus:
+    with open_bus(args.can_interface, args.channel, args.bitrate, can_options(args.can_option)) as bus:
         node = EmulatorNode(interface, ecu, bus)
         print(f"hdhils ecu-emulator: the {ps.model} reference ECU on {bus.channel_info}", file=sys.stderr, flush=True)
         try:
@@ -272,45 +198,7 @@ def cmd_ecu_emulator(args) -> int:
     return 0
 
 
-def _bus_options(p, required: bool) -> None:
-    from hdhils.cli import COUNT
-
-    p.add_argument("--can-interface", metavar="NAME", required=required,
-                   help="python-can's interface: socketcan, pcan, vector, kvaser, remote, virtual, ...")
-    p.add_argument("--channel", metavar="CH", required=required, help="the interface's channel (can0, PCAN_USBBUS1, "
-                                                                      "ws://127.0.0.1:54701/, ...)")
-    p.add_argument("--bitrate", type=COUNT, metavar="B", help="the bus's bit rate [bit/s]")
-    p.add_argument("--can-option", action="append", metavar="KEY=VALUE",
-                   help="a further keyword of the python-can interface (repeatable), e.g. app_name=CANalyzer")
-
-
-def add_hil_run_options(p) -> None:
-    """A procedure's options for its runs on the HILS loop (``--ecu emulator|can``, :mod:`hdhils.hil.runs`)."""
-    from hdhils.cli import NON_NEGATIVE, POSITIVE, _number
-
-    _bus_options(p, required=False)
-    p.add_argument("--interface", metavar="IFACE.toml", help="with --ecu emulator|can: the interface conversion model "
-                                                             "(default: hdhils's)")
-    p.add_argument("--lockstep", action="store_true", help="with --ecu emulator|can: frame by frame as fast as the "
-                                                           "ECU answers (no wall clock)")
-    p.add_argument("--wait-for-ecu", type=NON_NEGATIVE, metavar="S",
-                   help=f"with --ecu emulator|can: wait this long for the ECU's first answer of each run (default "
-                        f"{WAIT_FOR_ECU_S:g} s, {WAIT_FOR_EMULATOR_S:g} s for the emulator); a run without one is made "
-                        "once more")
-    p.add_argument("--ecu-settle-s", type=NON_NEGATIVE, default=1.0, metavar="S",
-                   help="with --ecu emulator|can: the time the ECU is given to restart between runs (default 1)")
-    p.add_argument("--overrun-limit", type=_number(0, integer=True), default=0, metavar="N",
-                   help="with --ecu emulator|can in real time: a run with more overruns is invalid (default 0)")
-    p.add_argument("--max-jitter-ms", type=POSITIVE, default=1.0, metavar="MS",
-                   help="with --ecu emulator|can in real time: a run with a frame started later is invalid (default 1)")
-    p.add_argument("--resume", action="store_true", help="with --ecu emulator|can and --report DIR: keep the finished "
-                                                         "runs of an interrupted procedure (DIR/runs/) and go on from "
-                                                         "the first unfinished one")
-
-
 def add_commands(sub) -> None:
-    from hdhils.cli import CONSTANTS_OPTION, NON_NEGATIVE, PERCENT, POSITIVE, _number
-
     p = sub.add_parser("hil", help="the model against an ECU over CAN, in real time or lock-step "
                                    "(Ch.1 §1, §3-4, §9)")
     p.add_argument("vehicle", nargs="?", default="parallel", help="'parallel', 'series' (embedded) or a parameter file")
@@ -322,7 +210,7 @@ def add_commands(sub) -> None:
                                               "ECU as the shift pattern, the clutch in place of the ECU's")
     p.add_argument("--interface", metavar="IFACE.toml", help="the interface conversion model (default: hdhils's, "
                                                              "hdhils hil --print-default-interface parallel)")
-    _bus_options(p, required=False)
+    add_bus_options(p, required=False)
     p.add_argument("--with-emulator", action="store_true", help="the reference ECU model as the ECU, a process of its "
                                                                "own on a loopback bus (127.0.0.1): no hardware needed")
     p.add_argument("--ecu-fmu", metavar="ECU.fmu", help="an ECU as an FMU (a virtual ECU) in place of the bus, with "
@@ -335,7 +223,7 @@ def add_commands(sub) -> None:
     p.add_argument("--wait-for-ecu", type=NON_NEGATIVE, metavar="S",
                    help=f"wait this long for the ECU's first answer (default {WAIT_FOR_ECU_S:g} s, "
                         f"{WAIT_FOR_EMULATOR_S:g} s for --with-emulator)")
-    p.add_argument("--overrun-limit", type=_number(0, integer=True), default=0, metavar="N",
+    p.add_argument("--overrun-limit", type=number(0, integer=True), default=0, metavar="N",
                    help="a real-time run with more overruns is invalid (default 0)")
     p.add_argument("--max-jitter-ms", type=POSITIVE, default=1.0, metavar="MS",
                    help="a real-time run with a frame started later than this is invalid (default 1)")
@@ -358,7 +246,7 @@ def add_commands(sub) -> None:
                                             "'actual ECU' for demos, tests and commissioning")
     p.add_argument("vehicle", help="'parallel', 'series' (embedded) or a parameter file")
     p.add_argument("--interface", metavar="IFACE.toml", help="the interface conversion model (default: hdhils's)")
-    _bus_options(p, required=True)
+    add_bus_options(p, required=True)
     p.add_argument("--frame-ms", type=POSITIVE, default=10.0, help="the HILS's frame [ms]: the ECU's timers' step")
     p.add_argument("--idle-exit", type=POSITIVE, default=5.0, metavar="S",
                    help="stop when no HILS frame has come for S seconds (default 5)")

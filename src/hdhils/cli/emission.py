@@ -1,13 +1,15 @@
-"""The exhaust-emission commands of the ``hdhils`` command line (Ch.4): ``emission-cycle`` (§8) and
+"""The exhaust-emission commands (Ch.4): ``emission-cycle`` (§8) and
 ``emission-validate`` (§9-3, §11). Exit 0 when every criterion holds, 3 when one fails, 1 on a
 user error (nothing written)."""
 from __future__ import annotations
 
 from pathlib import Path
 
-from hdhils.cli import (CONSTANTS_OPTION, COUNT, ECU_OPTION, OPERATION_CHECK_OPTION, POSITIVE, PROCEDURE_ECU_OPTION,
-                        _check_ecu, _constants, hil_runs, runs_by,
-                        _number, channel_map, finish_procedure, procedure_provenance, vehicle_inputs, vehicle_name)
+from hdhils.cli.common import (CONSTANTS_OPTION, COUNT, OPERATION_CHECK_OPTION, POSITIVE, PROCEDURE_ECU_OPTION,
+                               add_ecu_fmu_options, add_hil_run_options, channel_map, check_ecu, fitted_constants,
+                               implausible, number)
+from hdhils.cli.procedure import (finish_procedure, hil_runs, procedure_provenance, procedure_runs, released_warnings,
+                                  runs_by, vehicle_inputs, vehicle_name)
 from hdhils.errors import HdhilsError
 from hdhils.fileio import check_outputs
 
@@ -28,10 +30,8 @@ def cmd_emission_cycle(args) -> int:
     check_columns_output(out)
     check_outputs([out, args.json], [args.report])
     ps = load(args.vehicle)
-    _check_ecu(ps, args.ecu)
+    check_ecu(ps, args.ecu)
     from contextlib import ExitStack
-
-    from hdhils.fmi.cli import procedure_runs, released_warnings
 
     with ExitStack() as stack:  # a HIL run's bus, held for the whole procedure
         ecu, ecu_record, model_record = procedure_runs(args, ps, stack)
@@ -41,7 +41,7 @@ def cmd_emission_cycle(args) -> int:
                                     shift_schedule=args.shift_schedule, hold_shifts=args.hold_shifts,
                                     nominal_v=args.nominal_voltage, operation_check_file=args.operation_check,
                                     jobs=1 if hil_runs(ecu) is not None else args.jobs,  # a HILS runs one at a time
-                                    verification_file=args.verification, ecu_constants=_constants(args, ps),
+                                    verification_file=args.verification, ecu_constants=fitted_constants(args, ps),
                                     model=model_record, runs_by=runs_by(args),
                                     run_provenance=getattr(ecu, "provenance", None),
                                     progress=lambda run, f: progress.update(
@@ -99,11 +99,10 @@ def cmd_emission_validate(args) -> int:
     inputs = [Path(p) for p in (args.cycle, args.measured, args.emissions) if p]
     warnings = []
     if args.vehicle:
-        from hdhils.cli import _implausible
         from hdhils.params import load
 
         inputs += vehicle_inputs(args.vehicle, ())
-        warnings = _implausible(load(args.vehicle))
+        warnings = implausible(load(args.vehicle))
     cycle_prov, _ = provenance.read(args.cycle)
     prov = provenance.record("emission-validation", command=args.command_line,
                              model=(cycle_prov or {}).get("model"), ecu=(cycle_prov or {}).get("ecu"),
@@ -123,7 +122,7 @@ def _time_shift(text: str):
     if text == "auto":
         return None
     try:
-        return _number()(text)
+        return number()(text)
     except argparse.ArgumentTypeError:
         raise argparse.ArgumentTypeError(f"expected 'auto' or a number of seconds, found {text!r}") from None
 
@@ -135,8 +134,6 @@ def add_commands(sub) -> None:
                    help="'parallel', 'series' (embedded) or a parameter file; its own mass and road load are used "
                         "(default: parallel)")
     p.add_argument(*PROCEDURE_ECU_OPTION[0], **PROCEDURE_ECU_OPTION[1])
-    from hdhils.cli_hil import add_hil_run_options
-
     add_hil_run_options(p)
     p.add_argument(*CONSTANTS_OPTION[0], **CONSTANTS_OPTION[1])
     p.add_argument("--transmission", choices=["MT", "AT", "AMT"],
@@ -155,8 +152,6 @@ def add_commands(sub) -> None:
     p.add_argument("--json", metavar="OUT.json", help="write the results as JSON")
     p.add_argument("--report", metavar="DIR", help="write an HTML report with plots and a manifest")
     p.add_argument("-o", "--output", required=True, help="the cycle file: .csv (or .mf4, .parquet)")
-    from hdhils.fmi.cli import add_ecu_fmu_options
-
     add_ecu_fmu_options(p)
     p.set_defaults(func=cmd_emission_cycle)
 

@@ -3,10 +3,11 @@ criterion and prerequisite holds, 3 when one does not, 1 on a user error (nothin
 from __future__ import annotations
 
 from contextlib import ExitStack
-from pathlib import Path
 
-from hdhils.cli import (POSITIVE, _check_ecu, _number, channel_map, finish_procedure, hil_runs, procedure_provenance,
-                        vehicle_inputs, vehicle_name)
+from hdhils.cli.common import (POSITIVE, PROCEDURE_ECU_OPTION, add_ecu_fmu_options, add_hil_run_options, channel_map,
+                               check_ecu, number)
+from hdhils.cli.procedure import (finish_procedure, hil_runs, procedure_provenance, procedure_runs, runs_by,
+                                  vehicle_inputs, vehicle_name)
 from hdhils.fileio import check_outputs
 
 
@@ -19,7 +20,7 @@ def cmd_verify(args) -> int:
 
     check_outputs([args.json], [args.report])
     ps = load(args.vehicle)
-    _check_ecu(ps, args.ecu)
+    check_ecu(ps, args.ecu)
     names = channel_map(args.channels, vf.NAMES)
     one_heap = vf.read_measured(args.one_heap, ps, names)
     full = vf.read_measured(args.full, ps, names)
@@ -66,9 +67,7 @@ def _hils_side_runs(args, ps, given: bool, stack):
     """``--ecu-fmu`` / ``--model-fmu`` / ``--ecu emulator|can``: the HILS side run here with FMUs or
     as HIL runs (``simulate.provenance`` then holds each run's), ``(simulate, what ran, ECU record,
     model record)``; hdhils's own model and reference ECU without them."""
-    from hdhils.cli import runs_by
     from hdhils.errors import HdhilsError
-    from hdhils.fmi.cli import procedure_runs
     from hdhils.sim import simulator
 
     wrap, ecu_record, model_record = procedure_runs(args, ps, stack)
@@ -84,9 +83,6 @@ def _hils_side_runs(args, ps, given: bool, stack):
 
 
 def add_commands(sub) -> None:
-    from hdhils.cli import PROCEDURE_ECU_OPTION
-    from hdhils.fmi.cli import add_ecu_fmu_options
-
     p = sub.add_parser("verify", help="verify the HILS system against the actual vehicle: one heap and entire JE05 "
                                       "(Ch.5); exit 3 if a criterion fails")
     p.add_argument("vehicle", nargs="?", default="parallel",
@@ -109,15 +105,13 @@ def add_commands(sub) -> None:
                    help="the test the HILS serves: the engine torque r² is judged for 'emission' only (§6-2-4)")
     p.add_argument("--omit-shifts", action="store_true",
                    help="leave out the gear changes and 1 s before and after (§6-1, §6-2-1)")
-    p.add_argument("--max-lag-s", type=_number(0.0, 10.0), default=0.0, metavar="S",
+    p.add_argument("--max-lag-s", type=number(0.0, 10.0), default=0.0, metavar="S",
                    help="search the record's lag against the HILS within +-S s (default 0: none, Ch.5 is silent; "
                         "the r² at lag 0 are shown beside)")
     p.add_argument("--channels", metavar="NAME=COLUMN,...", help="the records' names for time_s, speed_kmh, ...")
     p.add_argument("--nominal-voltage", type=POSITIVE, help="V_nominal [V] for dE (§6-2-3; default as in Ch.3)")
     p.add_argument(*PROCEDURE_ECU_OPTION[0], **PROCEDURE_ECU_OPTION[1])
     add_ecu_fmu_options(p)
-    from hdhils.cli_hil import add_hil_run_options
-
     add_hil_run_options(p)
     p.add_argument("--json", metavar="OUT.json", help="write the results as JSON")
     p.add_argument("--report", metavar="DIR", help="write an HTML report with plots and a manifest")
