@@ -58,11 +58,11 @@ def test_buses_and_tractors():
 
 
 def test_category_cli_json_keys():
-    doc = json.loads(hdhils("category", "T7", "--json").stdout)
+    doc = json.loads(hdhils("category", "T7", "--json", "-").stdout)
     assert list(doc) == ["category", "vehicle_type", "kerb_mass_kg", "max_load_kg", "riding_capacity", "height_m",
                          "width_m", "width_assumed", "test_mass_kg", "mu_r", "mu_a_A", "intercity_ratio_pct"]
     assert doc["width_assumed"] is False  # T7's width is printed (Table 1); a tractor's is not (Table 2)
-    assert json.loads(hdhils("category", "TT1", "--json").stdout)["width_assumed"] is True
+    assert json.loads(hdhils("category", "TT1", "--json", "-").stdout)["width_assumed"] is True
     assert_user_error(hdhils("category", "T12"), "unknown category 'T12'")
 
 
@@ -90,7 +90,7 @@ def test_fuel_from_operating_points_by_hand():
 def test_fuel_calc_cli(tmp_path):
     run = tmp_path / "run.csv"
     run.write_text("time_s,Ne_rpm_Out,Eng_Tq,Speed_Out\n0,2000,200,36\n10,2000,200,36\n20,2000,200,36\n")
-    r = hdhils("fuel-calc", run, "parallel", "--json")
+    r = hdhils("fuel-calc", run, "parallel", "--json", "-")
     assert r.returncode == 0, r.stderr
     assert json.loads(r.stdout)["fuel_l"] == pytest.approx(12.0 * 20 / 3600)
     run.write_text("time_s,rpm,Eng_Tq\n0,2000,200\n10,2000,200\n")

@@ -34,7 +34,7 @@ def test_params_show_and_json(model):
     r = hdhils("params", "show", model)
     assert r.returncode == 0
     assert f"{model} HEV model parameter set" in r.stdout and "[engine]" in r.stdout
-    r = hdhils("params", "show", model, "--json")
+    r = hdhils("params", "show", model, "--json", "-")
     doc = json.loads(r.stdout)
     assert doc["model"] == model and list(doc["parameters"]) == list(SCHEMAS[model])
     assert np.array_equal(np.array(doc["parameters"]["eg_tq_map"]), reference(model)["eg_tq_map"])

@@ -2,6 +2,7 @@
 nothing written, outputs checked before the work, tools that chain (the first-hour issue)."""
 import json
 import os
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -173,6 +174,54 @@ def test_an_input_is_never_an_output(tmp_path):
     assert cycle.read_text() == "time_s,speed_kmh\n0,0\n10,20\n20,0\n" and len(list(tmp_path.iterdir())) == 1
 
 
+BATTERY = ["components", "battery", Path(__file__).parents[1] / "examples" / "components" / "battery.csv",
+           "--capacity-ah", "6", "--hour-rate", "3", "--chemistry", "nimh", "--v-min", "9", "--v-max", "13"]
+
+
+def test_a_report_goes_into_a_new_empty_or_earlier_report_folder(tmp_path):
+    """--report onto a folder of the user's own files is refused before the work (its index.html
+    would be lost); over an earlier hdhils report it is replaced, and the command says so."""
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "index.html").write_text("my page\n")
+    (mine / "notes.txt").write_text("mine\n")
+    assert_user_error(run(*BATTERY, "-o", tmp_path / "b.toml", "--report", mine),
+                      f"{mine}: holds files that are not an hdhils report (notes.txt); give a new or empty folder")
+    assert (mine / "index.html").read_text() == "my page\n" and not (tmp_path / "b.toml").exists()
+    (mine / "notes.txt").unlink()
+    (mine / "manifest.json").write_text('{"tool": "another"}\n')
+    assert_user_error(run(*BATTERY, "-o", tmp_path / "b.toml", "--report", mine), "manifest.json (not hdhils's)")
+
+    report = tmp_path / "report"
+    code, out, _ = run(*BATTERY, "-o", tmp_path / "b.toml", "--report", report)
+    assert code == 0 and "replaced" not in out
+    first = (report / "index.html").read_text()
+    code, out, _ = run(*BATTERY, "-o", tmp_path / "b2.toml", "--report", report)
+    assert code == 0 and f"note: {report}: the report made there before replaced" in out, out
+    assert (report / "index.html").read_text() == first.replace("b.toml", "b2.toml")
+    assert sorted(p.name for p in report.iterdir()) == ["index.html", "manifest.json"]
+
+
+def test_a_report_is_never_written_over_an_input(tmp_path):
+    report = tmp_path / "report"
+    report.mkdir()
+    (report / "manifest.json").write_text('{"tool": "hdhils"}\n')
+    assert_user_error(run("fuel-economy", "--operation-check", report / "manifest.json", "--report", report),
+                      f"{report / 'manifest.json'}: given as --operation-check; the report in {report} would be "
+                      "written over it")
+
+
+@pytest.mark.parametrize("command", [["params", "show", "parallel"], ["signals", "series"], ["category", "T7"]])
+def test_json_takes_a_file_or_stdout_as_every_command_does(tmp_path, command):
+    code, text, _ = run(*command)
+    code_file, text_file, _ = run(*command, "--json", tmp_path / "out.json")
+    code_dash, dumped, _ = run(*command, "--json", "-")
+    assert code == code_file == code_dash == 0
+    assert text_file == text  # the file beside the text, as a procedure's --json
+    assert json.loads(dumped) == json.loads((tmp_path / "out.json").read_text())
+    assert_user_error(run(*command, "--json", tmp_path / "missing" / "out.json"), "the folder")
+
+
 def test_parquet_without_pyarrow_is_refused_before_the_run(tmp_path, monkeypatch):
     import builtins
 
@@ -228,7 +277,7 @@ def test_simulate_as_the_procedure_runs_a_mode_gives_its_figure(tmp_path):
                          tmp_path / "city.csv")
     assert code == 0, err
     assert "the vehicle as Ch.3 §3-2 runs it: category T5, test mass 5735.5 kg" in out
-    code, out, err = run("fuel-calc", tmp_path / "city.csv", "parallel", "--json")
+    code, out, err = run("fuel-calc", tmp_path / "city.csv", "parallel", "--json", "-")
     assert code == 0, err
     assert json.loads(out)["km_per_l"] == pytest.approx(6.712, rel=1e-3)
 
@@ -241,7 +290,7 @@ def test_simulate_labels_its_fuel_figure(short_run):
 @pytest.mark.parametrize("name", ["run.csv", "run.parquet"])
 def test_fuel_calc_reads_what_simulate_writes(short_run, name):
     folder, _ = short_run
-    code, out, err = run("fuel-calc", folder / name, "parallel", "--json")
+    code, out, err = run("fuel-calc", folder / name, "parallel", "--json", "-")
     assert code == 0, err
     doc = json.loads(out)
     assert doc["points"] == 1201 and doc["fuel_l"] > 0 and doc["km_per_l"] > 0
@@ -250,7 +299,7 @@ def test_fuel_calc_reads_what_simulate_writes(short_run, name):
 
 def test_the_two_formats_give_the_same_fuel_figure(short_run):
     folder, _ = short_run
-    docs = [json.loads(run("fuel-calc", folder / n, "parallel", "--json")[1]) for n in ("run.csv", "run.parquet")]
+    docs = [json.loads(run("fuel-calc", folder / n, "parallel", "--json", "-")[1]) for n in ("run.csv", "run.parquet")]
     # the CSV holds 6 significant digits, the Parquet file the floats: the figures agree to that
     assert docs[0]["fuel_l"] == pytest.approx(docs[1]["fuel_l"], rel=1e-5)
 
@@ -261,7 +310,7 @@ def test_fuel_calc_without_a_speed_says_the_distance_is_unknown(short_run, tmp_p
     header = text[0].split(",")
     keep = [i for i, h in enumerate(header) if h not in ("Speed_Out", "Vehicle_Speed")]
     (tmp_path / "nospeed.csv").write_text("\n".join(",".join(row.split(",")[i] for i in keep) for row in text) + "\n")
-    code, out, _ = run("fuel-calc", tmp_path / "nospeed.csv", "parallel", "--json")
+    code, out, _ = run("fuel-calc", tmp_path / "nospeed.csv", "parallel", "--json", "-")
     doc = json.loads(out)
     assert code == 0 and doc["km_per_l"] is None and doc["distance_km"] is None and doc["fuel_l"] > 0
     code, out, _ = run("fuel-calc", tmp_path / "nospeed.csv", "parallel")
@@ -382,6 +431,24 @@ def test_the_soc_search_display_says_the_least_time_the_modes_not_begun_take(mon
     clock[0] += 10.0
     show("intercity", 0, 0.5)
     assert screen.text.endswith("\r  intercity run 1  50 %, 10 s left; then urban: 20 s at least   ")  # city's gone
+
+
+@pytest.mark.parametrize("command, runs", [
+    (["check", "series", "--mode", "sils"], ["the sheet's run"]),
+    (["verify", "--one-heap", "{ex}/one_heap.csv", "--full", "{ex}/full.csv"], ["one heap", "entire JE05"]),
+])
+def test_check_and_verify_show_their_runs_share(monkeypatch, command, runs):
+    """Progress on every command that can take over 5 s (an FMU's run, a cold compile): the runs of
+    check and verify give their share done (every update shown here: no minute between lines)."""
+    import re
+
+    monkeypatch.setattr("hdhils.progress.HEARTBEAT_S", 0.0)
+    examples = Path(__file__).parents[1] / "examples" / "verification"
+    code, _, err = run(*(a.replace("{ex}", str(examples)) for a in command))
+    assert code in (0, 3) and "Traceback" not in err, err
+    for name in runs:
+        shares = [int(s) for s in re.findall(rf"{name} +(\d+) %", err)]
+        assert shares and shares[-1] == 100 and shares == sorted(shares), (name, err[:2000])
 
 
 def test_progress_updates_one_line_on_a_terminal():

@@ -43,7 +43,7 @@ def test_a_run_as_mdf4_has_the_csvs_channels_with_their_units(runs):
 
 
 def test_fuel_calc_and_check_read_mdf4_as_they_read_csv(runs):
-    docs = [json.loads(hdhils("fuel-calc", runs[s], "parallel", "--json").stdout) for s in (".csv", ".mf4")]
+    docs = [json.loads(hdhils("fuel-calc", runs[s], "parallel", "--json", "-").stdout) for s in (".csv", ".mf4")]
     assert docs[1]["fuel_l"] == pytest.approx(docs[0]["fuel_l"], rel=1e-5) and docs[1]["points"] == docs[0]["points"]
     t, channels = read_results(runs[".mf4"], "parallel")
     assert t.size == docs[0]["points"] and "Speed Out" in channels  # the sheet's names, as from a CSV

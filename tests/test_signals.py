@@ -30,7 +30,7 @@ def test_rows_as_printed():
 
 
 def test_cli_json_lists_every_signal():
-    r = hdhils("signals", "parallel", "--json")
+    r = hdhils("signals", "parallel", "--json", "-")
     doc = json.loads(r.stdout)
     assert r.returncode == 0 and len(doc) == 66
     assert set(doc[0]) == {"block", "direction", "number", "name", "key", "designation", "unit", "remarks"}

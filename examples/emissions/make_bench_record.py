@@ -13,6 +13,7 @@ which ``--time-shift auto`` finds), the torque 2 % short, noise 8 r/min and 4 Nm
 ``masses.csv`` holds emission masses invented for the illustration (of the order of a diesel
 truck's over JE05), not measurements.
 """
+import os
 from pathlib import Path
 
 import numpy as np
@@ -27,7 +28,8 @@ NOISE_RPM, NOISE_NM = 8.0, 4.0
 
 
 def main() -> None:
-    hdhils(["emission-cycle", "-o", str(HERE / "cycle.csv")])  # exit 3: the cycle is not valid for approval
+    os.chdir(HERE)  # the cycle's provenance names it as a user here makes it: 'hdhils emission-cycle -o cycle.csv'
+    hdhils(["emission-cycle", "-o", "cycle.csv"])  # exit 3: the cycle is not valid for approval
     cycle = read_cycle(HERE / "cycle.csv")
     t = np.round(np.arange(cycle.time_s[0] - PAD_S, cycle.time_s[-1] + PAD_S + 1e-9, 1.0 / RATE_HZ), 6)
     rng = np.random.default_rng(2007)

@@ -38,12 +38,17 @@ def note_given(options: dict[str, object]) -> None:
                 _GIVEN.setdefault(Path(v).resolve(), []).append(name)
 
 
-def check_outputs(files=(), folders=()) -> None:
+def check_outputs(files=(), folders=(), reports=()) -> None:
     """Refuse, before any work, outputs that could not be written. The one rule for every command:
     an output file's folder must exist and take a new file (and the file must not be a folder); an
     output folder (a report, ``params export-m``'s) may be new, one level deep: its parent must
     exist, and it must not be a file; no output is a path the command was given for anything else
-    (:func:`note_given`: an input, another output). ``None`` entries (options not given) are skipped."""
+    (:func:`note_given`: an input, another output). A report's folder (``reports``) is also new,
+    empty or an earlier hdhils report (:func:`_check_report_folder`). ``None`` entries (options not
+    given) are skipped."""
+    for path in (Path(f) for f in reports if f is not None):
+        _check_report_folder(path)
+    folders = [*folders, *reports]
     for path in (Path(f) for f in files if f is not None):
         _not_given_twice(path)
         if path.is_dir():
@@ -59,6 +64,52 @@ def check_outputs(files=(), folders=()) -> None:
             raise HdhilsError(f"{path}: the folder {path.parent} does not exist (an output folder is made one "
                               "level deep)")
         _writable(path if path.is_dir() else path.parent, path)
+
+
+# what a report folder holds (hdhils.report.html.render; runs/: the logs of runs on the HILS loop)
+REPORT_ENTRIES = ("index.html", "manifest.json", "runs")
+
+
+def _check_report_folder(folder: Path) -> None:
+    """A report is written into a new or empty folder, or over an earlier hdhils report (its
+    index.html and manifest.json, which :func:`earlier_report` names): never into a folder of other
+    files, whose own index.html would be lost, nor over a file the command reads."""
+    if not folder.is_dir():
+        return
+    others = sorted(e.name for e in folder.iterdir() if e.name not in REPORT_ENTRIES)
+    manifest = folder / "manifest.json"
+    if not others and manifest.is_file() and _manifest(manifest).get("tool") != "hdhils":
+        others = ["manifest.json (not hdhils's)"]
+    if others:
+        shown = ", ".join(others[:3]) + (f" and {len(others) - 3} more" if len(others) > 3 else "")
+        raise HdhilsError(f"{folder}: holds files that are not an hdhils report ({shown}); give a new or empty "
+                          "folder for the report (index.html, manifest.json and, of runs on the HILS loop, runs/)")
+    for name in REPORT_ENTRIES[:2]:
+        given = _GIVEN.get((folder / name).resolve())
+        if given:
+            raise HdhilsError(f"{folder / name}: given as {given[0]}; the report in {folder} would be written over it "
+                              "(give another folder for the report)")
+
+
+def _manifest(path: Path) -> dict:
+    """A report's manifest.json, {} if it is no JSON object."""
+    import json
+
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return {}
+    return doc if isinstance(doc, dict) else {}
+
+
+def earlier_report(folder) -> str | None:
+    """The note that a report replaces the one made in ``folder`` before (with what made it), or
+    None: taken before the new one is written."""
+    manifest = Path(folder) / "manifest.json" if folder else None
+    if manifest is None or not manifest.is_file():
+        return None
+    made = (_manifest(manifest).get("provenance") or {}).get("command")
+    return f"{folder}: the report made there before{f' ({made})' if made else ''} replaced"
 
 
 def _not_given_twice(path: Path) -> None:

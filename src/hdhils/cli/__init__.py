@@ -44,11 +44,13 @@ def main(argv: list[str] | None = None) -> int:
     note_given({(a.option_strings[-1] if a.option_strings else a.dest): getattr(args, a.dest)
                 for a in command._actions if a.dest in vars(args) and a.dest != "help"})
     args.command_line = "hdhils " + shlex.join(sys.argv[1:] if argv is None else argv)
-    _numba_cache.announce_compiles(lambda text: print(f"hdhils: {text}", file=sys.stderr, flush=True))
+    fresh_line = "\r\033[K" if sys.stderr.isatty() else ""  # over a progress line being drawn, not after it
+    _numba_cache.announce_compiles(lambda text: print(f"{fresh_line}hdhils: {text}", file=sys.stderr, flush=True))
     try:
         return _finished(_run(args), whole_process=argv is None)
     finally:
         note_given({})
+
 
 def _command_parser(parser: argparse.ArgumentParser, args) -> argparse.ArgumentParser:
     """The parser of the (sub)command ``args`` were read for."""
@@ -56,6 +58,7 @@ def _command_parser(parser: argparse.ArgumentParser, args) -> argparse.ArgumentP
         if isinstance(action, argparse._SubParsersAction) and getattr(args, action.dest, None) in action.choices:
             return _command_parser(action.choices[getattr(args, action.dest)], args)
     return parser
+
 
 def _unrecognized(parser: argparse.ArgumentParser, extra: list[str]) -> str:
     """argparse's words for arguments a command does not take, with the option nearest the first."""
@@ -66,6 +69,7 @@ def _unrecognized(parser: argparse.ArgumentParser, extra: list[str]) -> str:
     first = next((e.split("=")[0] for e in extra if e.startswith("--")), None)
     near = difflib.get_close_matches(first, options, n=1) if first else []
     return message + (f" (did you mean {near[0]}?)" if near else "")
+
 
 def _run(args) -> int:
     try:
@@ -85,6 +89,7 @@ def _run(args) -> int:
         print(f"hdhils: interrupted: {_kept_runs(args)}", file=sys.stderr)
         return 130
 
+
 def _kept_runs(args) -> str:
     """What an interrupted command leaves: the finished HIL runs of a procedure (their logs in
     ``--report DIR/runs``, which ``--resume`` goes on from), else nothing."""
@@ -95,6 +100,7 @@ def _kept_runs(args) -> str:
         return "nothing written"
     return (f"{len(runs)} finished run(s) kept in {Path(report) / 'runs'} (give the same command with --resume to go "
             "on from them); nothing else written")
+
 
 def _finished(code: int, whole_process: bool) -> int:
     """The exit code; a command run as the process (``hdhils …``, not ``main(argv)`` from Python)

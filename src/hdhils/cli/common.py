@@ -21,6 +21,7 @@ class Parser(argparse.ArgumentParser):
         self.exit(1, f"hdhils: error: {self.prog.removeprefix('hdhils ')}: {message}\n"
                      f"(the options: {self.prog} --help)\n")
 
+
 def number(low: float | None = None, high: float | None = None, *, above: bool = False, integer: bool = False):
     """An option's converter: a finite number (whole with ``integer``) of at least ``low`` (more than
     it with ``above``) and at most ``high``, checked when the command line is read."""
@@ -40,7 +41,9 @@ def number(low: float | None = None, high: float | None = None, *, above: bool =
 
     return convert
 
+
 POSITIVE, NON_NEGATIVE, PERCENT = number(0.0, above=True), number(0.0), number(0.0, 100.0)
+
 
 FRACTION, COUNT = number(0.0, 1.0, above=True), number(1, integer=True)
 
@@ -50,11 +53,13 @@ CONSTANTS_OPTION = (["--fitted-constants"], dict(metavar="FILE.toml", help="the 
                                                  "Attached Sheets 3-4 by default) and generator_inertia, as name = "
                                                  "value (docs/reference_ecu.md)"))
 
+
 # the operation check a procedure's prerequisite takes (Ch.3 §3-1, Ch.4 §8-1-1; docs/provenance.md)
 OPERATION_CHECK_OPTION = (["--operation-check"], dict(
     metavar="CHECK.json", help="an operation check ('hdhils check --json') or a run whose provenance shows the model "
                                "behind these figures with the SILS reference parameters and ECU (Ch.1 §8, "
                                "docs/provenance.md); default: hdhils's own model, checked now"))
+
 
 # the ECU of the closed-loop runs (Ch.1 §7; the set's switch ECU, checked by check_ecu)
 # fuel-economy and emission-cycle: their runs on the HILS loop too (hdhils.hil.runs)
@@ -62,6 +67,7 @@ PROCEDURE_ECU_OPTION = (["--ecu"], dict(choices=["reference", "emulator", "can"]
     "reference: the reference ECU model for SILS in the simulation (also when the set's switch ECU = 1 selects "
     "the actual ECU); emulator, can: every run a HIL run against the reference ECU emulator or the ECU on "
     "--can-interface/--channel, in real time or --lockstep (its logs in --report DIR/runs/, docs/hil.md)")))
+
 
 ECU_OPTION = (["--ecu"], dict(choices=["reference"], help="run with the reference ECU model for SILS (Ch.1 §7), also "
                                                           "when the set's switch ECU = 1 selects the actual ECU"))
@@ -94,6 +100,7 @@ def add_bus_options(p, required: bool) -> None:
     p.add_argument("--can-option", action="append", metavar="KEY=VALUE",
                    help="a further keyword of the python-can interface (repeatable), e.g. app_name=CANalyzer")
 
+
 def add_hil_run_options(p) -> None:
     """A procedure's options for its runs on the HILS loop (``--ecu emulator|can``, :mod:`hdhils.hil.runs`)."""
     add_bus_options(p, required=False)
@@ -116,6 +123,33 @@ def add_hil_run_options(p) -> None:
                                                          "the first unfinished one")
 
 
+def add_json_option(p, what: str) -> None:
+    """``--json OUT.json`` of a command that shows something: the file, as every command's ``--json``
+    takes, or ``-`` for stdout in place of the text (:func:`show_json`)."""
+    p.add_argument("--json", metavar="OUT.json", help=f"write {what} as JSON to OUT.json ('-': to stdout, in place "
+                                                      "of the text)")
+
+
+def json_file(args) -> str | None:
+    """The file of ``--json`` to check before the work (None: not given, or stdout)."""
+    return None if args.json in (None, "-") else args.json
+
+
+def show_json(args, doc) -> bool:
+    """``doc`` as ``--json`` asks: True when it took stdout (the command prints nothing else)."""
+    import json
+
+    from hdhils.fileio import write_files_atomically
+
+    text = json.dumps(doc, indent=1, ensure_ascii=False) + "\n"
+    if args.json == "-":
+        print(text, end="")
+        return True
+    if args.json:
+        write_files_atomically({Path(args.json): text})
+    return False
+
+
 def check_ecu(ps, ecu: str | None) -> None:
     """The set's ECU switch (Ch.1 §7: 0 the reference ECU model for SILS, 1 the actual ECU): the
     offline runs are made with the reference ECU model; a set that selects the actual ECU runs only
@@ -125,11 +159,13 @@ def check_ecu(ps, ecu: str | None) -> None:
         raise HdhilsError(f"{ps.source}: ECU = 1 selects the actual ECU (Ch.1 §7), which 'hdhils hil' runs against "
                           "the model over CAN (Ch.1 §3-4); run the reference ECU model for SILS with --ecu reference")
 
+
 def fitted_constants(args, ps) -> dict | None:
     """The constants file of ``--fitted-constants``, read and checked against ``ps``'s ECU."""
     from hdhils.control.ecu_constants import read_constants
 
     return read_constants(args.fitted_constants, ps) if args.fitted_constants else None
+
 
 def channel_map(text: str | None, allowed) -> dict[str, str]:
     """``--channels engine_speed_rpm=Ne,time_s=t``: our name (one of ``allowed``) -> the record's."""
@@ -143,15 +179,18 @@ def channel_map(text: str | None, allowed) -> dict[str, str]:
         mapping[ours] = theirs
     return mapping
 
+
 def input_files(*names) -> list[Path]:
     """The files among ``names`` (None, and embedded names such as 'parallel' or 'je05', skipped)."""
     return [Path(n) for n in names if n is not None and Path(n).is_file()]
+
 
 def implausible(ps) -> list[str]:
     """The set's physically impossible maps (hdhils.params.plausibility)."""
     from hdhils.params.plausibility import conversion_warnings
 
     return conversion_warnings(ps)
+
 
 def warn(lines) -> None:
     for line in lines:

@@ -17,6 +17,7 @@ def _grid(text: str | None, option: str):
 
     return None if text is None else parse_grid(text, option)
 
+
 def _finish_component(result, args) -> int:
     from hdhils.components.output import finish
 
@@ -29,6 +30,7 @@ def _finish_component(result, args) -> int:
         print(f"wrote {path}")
     return 0
 
+
 def _component_model(args) -> str:
     if args.merge is None:
         return args.model or "parallel"
@@ -39,10 +41,11 @@ def _component_model(args) -> str:
         raise HdhilsError(f"--model {args.model} disagrees with --merge {args.merge}, a {model} set")
     return model
 
+
 def cmd_components_engine(args) -> int:
     from hdhils.components import process_engine
 
-    check_outputs([args.output], [args.report])
+    check_outputs([args.output], reports=[args.report])
     result = process_engine(args.torque, args.friction, args.fuel, idle_rpm=args.idle_rpm, governor=args.governor,
                             unloaded_max_rpm=args.unloaded_max_rpm, loaded_max_rpm=args.loaded_max_rpm,
                             gear_ratio=args.gear_ratio, gear_efficiency=args.gear_efficiency,
@@ -52,23 +55,26 @@ def cmd_components_engine(args) -> int:
                             volume_coefficient=args.volume_coefficient, model=_component_model(args))
     return _finish_component(result, args)
 
+
 def cmd_components_motor(args) -> int:
     from hdhils.components import process_motor
 
-    check_outputs([args.output], [args.report])
+    check_outputs([args.output], reports=[args.report])
     result = process_motor(args.inputs, max_speed_rpm=args.max_speed_rpm, min_speed_rpm=args.min_speed_rpm,
                            model=_component_model(args), kind=args.kind,
                            command_grid=_grid(args.command_grid, "--command-grid"))
     return _finish_component(result, args)
 
+
 def cmd_components_battery(args) -> int:
     from hdhils.components import process_battery
 
-    check_outputs([args.output], [args.report])
+    check_outputs([args.output], reports=[args.report])
     result = process_battery(args.input, capacity_ah=args.capacity_ah, hour_rate_h=args.hour_rate,
                              chemistry=args.chemistry, v_min=args.v_min, v_max=args.v_max, units=args.units,
                              connection_ohm=args.connection_resistance_ohm, model=_component_model(args))
     return _finish_component(result, args)
+
 
 def _add_component_outputs(p) -> None:
     p.add_argument("-o", "--output", required=True, help="TOML file to write (a fragment unless --merge)")
@@ -77,6 +83,7 @@ def _add_component_outputs(p) -> None:
     p.add_argument("--model", choices=["parallel", "series"], help="model whose layout and units to use "
                                                                   "(default: that of --merge, else parallel)")
     p.add_argument("--report", metavar="DIR", help="write an HTML report with plots and the rules checked")
+
 
 def cmd_hermite(args) -> int:
     from hdhils.hermite import RECOMMENDED_GRID, hermite_table, parse_grid, read_points, table_csv

@@ -13,6 +13,7 @@ from hdhils.cli.procedure import (finish_procedure, hil_runs, procedure_provenan
 from hdhils.errors import HdhilsError
 from hdhils.fileio import check_outputs
 
+
 CYCLE_JSON_KEYS = ("initial_soc_pct", "delta_ah", "dE_over_W", "speed_violations", "w_eng_ref_kwh", "w_sys_ref_kwh",
                    "max_torque_nm", "max_power_kw", "n", "duration_s", "valid", "pass")
 
@@ -28,7 +29,7 @@ def cmd_emission_cycle(args) -> int:
 
     out = Path(args.output)
     check_columns_output(out)
-    check_outputs([out, args.json], [args.report])
+    check_outputs([out, args.json], reports=[args.report])
     ps = load(args.vehicle)
     check_ecu(ps, args.ecu)
     from contextlib import ExitStack
@@ -86,7 +87,7 @@ def cmd_emission_validate(args) -> int:
     from hdhils.records import read_record
     from hdhils.report.emission_validation import validation_report, validation_text
 
-    check_outputs([args.json], [args.report])
+    check_outputs([args.json], reports=[args.report])
     names = channel_map(args.channels, ev.MEASURED_NAMES)
     max_nm, max_kw = _maxima(args)
     cycle = read_cycle(args.cycle)

@@ -3,12 +3,11 @@
 efficiency calculation program, Ch.1 §2)."""
 from __future__ import annotations
 
-import json
 import textwrap
 
 from hdhils.cli.common import (CONSTANTS_OPTION, COUNT, OPERATION_CHECK_OPTION, PERCENT, POSITIVE,
-                               PROCEDURE_ECU_OPTION, add_ecu_fmu_options, add_hil_run_options, check_ecu,
-                               fitted_constants)
+                               PROCEDURE_ECU_OPTION, add_ecu_fmu_options, add_hil_run_options, add_json_option,
+                               check_ecu, fitted_constants, json_file, show_json)
 from hdhils.cli.procedure import (finish_procedure, hil_runs, procedure_provenance, procedure_runs, released_warnings,
                                   runs_by, vehicle_inputs, vehicle_name)
 from hdhils.errors import HdhilsError
@@ -51,13 +50,14 @@ class SocSearchDisplay:
     def clear(self) -> None:
         self.progress.clear()
 
+
 def cmd_fuel_economy(args) -> int:
     from hdhils.params import load
     from hdhils.procedures.categories import category_spec
     from hdhils.procedures.fuel_economy import DEFAULT_CATEGORY, default_transmission, fuel_economy
     from hdhils.report.fuel_economy import build_report, table_text
 
-    check_outputs([args.json], [args.report])
+    check_outputs([args.json], reports=[args.report])
     ps = load(args.vehicle)
     check_ecu(ps, args.ecu)
     transmission = args.transmission or default_transmission(ps.model)
@@ -92,13 +92,14 @@ def cmd_fuel_economy(args) -> int:
                             lambda: build_report(result, ps, vehicle_inputs(args.vehicle, inputs),
                                                  vehicle_name(args.vehicle)), prov=prov)
 
+
 def cmd_category(args) -> int:
     from hdhils.procedures.categories import category_spec
 
+    check_outputs([json_file(args)])
     spec = category_spec(args.category, width_m=args.width_m, intercity_ratio_pct=args.intercity_ratio)
     doc = spec.to_json()
-    if args.json:
-        print(json.dumps(doc, indent=1))
+    if show_json(args, doc):
         return 0
     print(f"{spec.category}: {spec.vehicle_type}, {spec.gross_vehicle_weight} (Ch.3 Attached Sheet 1; Ch.1 §10-5)")
     for key, value in doc.items():
@@ -106,6 +107,7 @@ def cmd_category(args) -> int:
         shown = f"{value:.6g}" if isinstance(value, float) else str(value)
         print(f"  {key:<20} {shown:>12} {unit:<14} {meaning}".rstrip())
     return 0
+
 
 CATEGORY_UNITS = {"kerb_mass_kg": ("kg", "kerb mass"), "max_load_kg": ("kg", "maximum load"),
                   "riding_capacity": ("persons", "riding capacity"), "height_m": ("m", "overall height H"),
@@ -115,12 +117,14 @@ CATEGORY_UNITS = {"kerb_mass_kg": ("kg", "kerb mass"), "max_load_kg": ("kg", "ma
                   "mu_a_A": ("kg/(km/h)^2", "air resistance coefficient x area, 0.00299 B H - 0.000832"),
                   "intercity_ratio_pct": ("%", "intercity running ratio a (Ch.3 §3-5)")}
 
+
 def cmd_fuel_calc(args) -> int:
     from hdhils.params import load
     from hdhils.procedures.fuel import fuel_from_operating_points
     from hdhils.procedures.reference_results import TIME
     from hdhils.records import read_record
 
+    check_outputs([json_file(args)])
     ps = load(args.vehicle)
     run = read_record(args.run, time_names=("time_s", TIME))
     names = lambda wanted, candidates: [wanted] if wanted else candidates  # noqa: E731
@@ -138,9 +142,7 @@ def cmd_fuel_calc(args) -> int:
     doc = {"fuel_l": result.fuel_l, "distance_km": result.distance_km if known else None,
            "km_per_l": result.km_per_l if known else None, "duration_s": result.duration_s,
            "points": result.points, "points_outside_map": result.points_outside_map, "method": FUEL_CALC_METHOD}
-    if args.json:
-        print(json.dumps(doc, indent=1))
-    else:
+    if not show_json(args, doc):
         print(f"fuel efficiency calculation (Ch.1 §2, Ch.3 §3-5) on {args.run} with the fuel map of {ps.source}")
         for key, value in doc.items():
             if value is None:
@@ -149,6 +151,7 @@ def cmd_fuel_calc(args) -> int:
                 print(f"  {key:<20} {value:.6g}" if isinstance(value, float) else f"  {key:<20} {value}")
         print(textwrap.fill(f"note: {FUEL_CALC_METHOD}", 100, subsequent_indent="  "))
     return 0
+
 
 # what fuel-calc's figure is, beside simulate's (docs/fuel_economy.md, "Two fuel figures of one run")
 FUEL_CALC_METHOD = ("the fuel efficiency calculation-assisting program (Ch.1 §2): the fuel map read at the "
@@ -193,7 +196,7 @@ def add_commands(sub) -> None:
     p = sub.add_parser("category", help="standard vehicle specification of a fuel-economy category "
                                         "(Ch.3 Attached Sheet 1, Ch.1 §10-5)")
     p.add_argument("category", help="T1..T11, TT1, TT2, BR1..BR5, B1..B7")
-    p.add_argument("--json", action="store_true", help="the specification as JSON (keys with their units)")
+    add_json_option(p, "the specification (keys with their units)")
     p.add_argument("--width-m", type=POSITIVE, help="overall width (Table 2 prints none for tractors)")
     p.add_argument("--intercity-ratio", type=PERCENT, help="intercity running ratio [%%] instead of the table's")
     p.set_defaults(func=cmd_category)
@@ -205,5 +208,5 @@ def add_commands(sub) -> None:
     p.add_argument("--speed-col", help="engine speed column [r/min] (default: Ne_rpm_Out, Ne_out, Eng_Ne ...)")
     p.add_argument("--torque-col", help="engine torque column [Nm] (default: Eng_Tq, EgDriveTq ...)")
     p.add_argument("--vehicle-speed-col", help="vehicle speed column [km/h] for the distance")
-    p.add_argument("--json", action="store_true")
+    add_json_option(p, "the figures and how they were made")
     p.set_defaults(func=cmd_fuel_calc)

@@ -8,8 +8,9 @@ import math
 import sys
 from pathlib import Path
 
-from hdhils.cli.common import (CONSTANTS_OPTION, ECU_OPTION, PERCENT, POSITIVE, add_ecu_fmu_options, check_ecu,
-                               fitted_constants, implausible, input_files, number, warn)
+from hdhils.cli.common import (CONSTANTS_OPTION, ECU_OPTION, PERCENT, POSITIVE, add_ecu_fmu_options, add_json_option,
+                               check_ecu, fitted_constants, implausible, input_files, json_file, number, show_json,
+                               warn)
 from hdhils.cli.procedure import ecu_fmu_side, model_fmu_side
 from hdhils.errors import HdhilsError
 from hdhils.fileio import check_outputs, write_files_atomically
@@ -116,6 +117,7 @@ def cmd_simulate(args) -> int:
     warn(implausible(ps))  # after the work: an error that stops it stays the first line of stderr
     return 0 if not reasons else 3
 
+
 def _driver_options(args) -> dict:
     """The driver model's tuning from ``--driver-response-s`` / ``--driver-preview-s`` (their ranges
     checked when the command line is read)."""
@@ -127,6 +129,7 @@ def _driver_options(args) -> dict:
     if driver and args.driver_file:
         raise HdhilsError("--driver-response-s, --driver-preview-s: the driver file replaces the driver model")
     return driver
+
 
 def cmd_check(args) -> int:
     from hdhils.procedures import operation_check as oc
@@ -172,8 +175,11 @@ def cmd_check(args) -> int:
             made["ecu"] = fmu.ecu
         ecu = "the ECU FMU" if fmu is not None else "its reference ECU"
         model = f"model FMU {Path(args.model_fmu).name}" if plant is not None else "model"
+        progress = Progress()
+        stage = f"running the {args.model} {model} with {ecu} and the driver (SILS)"
+        options["progress"] = lambda f: progress.update(stage, "run", progress.share("the sheet's run", "run", f))
         try:
-            with Progress().stage(f"running the {args.model} {model} with {ecu} and the driver (SILS)"):
+            with progress.stage(stage):
                 time_s, channels = (sils.run_parallel_sils(matched_shifts=args.shifts == "matched",
                                                            ecu_constants=constants, **options)
                                     if args.model == "parallel" else
@@ -201,6 +207,7 @@ def cmd_check(args) -> int:
     print(oc.table_text(check), end="")
     return 0 if check.passed else 3
 
+
 def _results_provenance(path) -> dict:
     """What made a results file, from its provenance (an unknown model and ECU without one), for
     the check's own record."""
@@ -212,12 +219,13 @@ def _results_provenance(path) -> dict:
     return {"model": prov.get("model"), "ecu": prov.get("ecu"), "upstream": {"results": prov},
             "parameters_sha256": prov.get("parameters_sha256"), "parameters_source": prov.get("parameters_source")}
 
+
 def cmd_signals(args) -> int:
     from hdhils.sim.signals import signals
 
+    check_outputs([json_file(args)])
     table = signals(args.model)
-    if args.json:
-        print(json.dumps([s.to_dict() for s in table], indent=1, ensure_ascii=False))
+    if show_json(args, [s.to_dict() for s in table]):
         return 0
     n_in = sum(s.direction == "input" for s in table)
     print(f"{args.model} HEV model interface (Ch.1 §9, Table {2 if args.model == 'parallel' else 3}): "
@@ -226,6 +234,7 @@ def cmd_signals(args) -> int:
         print(f"  {s.block:<17} {s.direction:<6} {s.number:>2}  {s.name:<22} {s.unit or '-':<7} {s.designation}"
               + (f" ({s.remarks})" if s.remarks else ""))
     return 0
+
 
 def cmd_convert(args) -> int:
     """A logged or measured record from one format to another (CSV, Parquet, MDF4): the time and
@@ -322,5 +331,5 @@ def add_commands(sub) -> None:
 
     p = sub.add_parser("signals", help="the models' input and output signals (Ch.1 §9, Tables 2 and 3)")
     p.add_argument("model", choices=["parallel", "series"])
-    p.add_argument("--json", action="store_true", help="name, key, direction, unit, designation of each signal")
+    add_json_option(p, "name, key, direction, unit, designation of each signal")
     p.set_defaults(func=cmd_signals)

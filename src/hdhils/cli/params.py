@@ -2,13 +2,12 @@
 to the official MATLAB files (Ch.1 §6, Table 4)."""
 from __future__ import annotations
 
-import json
 import sys
 from pathlib import Path
 
 import numpy as np
 
-from hdhils.cli.common import implausible, warn
+from hdhils.cli.common import add_json_option, implausible, json_file, show_json, warn
 from hdhils.errors import HdhilsError, ValidationError
 from hdhils.fileio import check_outputs, write_files_atomically
 
@@ -22,16 +21,14 @@ def _summary(ps, name: str) -> str:
     size = f"{value.size} points" if value.ndim == 1 else "x".join(map(str, value.shape))
     return f"{size}, {value.min():g} .. {value.max():g}"
 
+
 def cmd_params_show(args) -> int:
     from hdhils.params import load
 
+    check_outputs([json_file(args)])
     ps = load(args.set, args.model)
-    if args.json:
-        doc = {"model": ps.model, "source": ps.source, "sha256": ps.sha256(),
-               "parameters": ps.to_jsonable(),
-               "units": {n: ps.spec(n).unit for n in ps},
-               "groups": ps.groups()}
-        print(json.dumps(doc, indent=1))
+    if show_json(args, {"model": ps.model, "source": ps.source, "sha256": ps.sha256(), "parameters": ps.to_jsonable(),
+                        "units": {n: ps.spec(n).unit for n in ps}, "groups": ps.groups()}):
         return 0
     print(f"{ps.model} HEV model parameter set")
     print(f"source: {ps.source}")
@@ -45,6 +42,7 @@ def cmd_params_show(args) -> int:
             print(f"  {name:<{width}}  {_summary(ps, name):<28} {spec.unit:<14} {spec.meaning}{axes}")
     return 0
 
+
 def cmd_params_validate(args) -> int:
     from hdhils.params import load
 
@@ -52,6 +50,7 @@ def cmd_params_validate(args) -> int:
     print(f"{args.file}: valid {ps.model} parameter set ({len(list(ps))} parameters, sha256 {ps.sha256()[:16]})")
     warn(implausible(ps))
     return 0
+
 
 def cmd_params_import_m(args) -> int:
     from hdhils.params import dumps_toml, import_m
@@ -64,6 +63,7 @@ def cmd_params_import_m(args) -> int:
     print(f"wrote {args.output} ({ps.model}, {len(list(ps))} parameters)")
     return 0
 
+
 def cmd_params_export_m(args) -> int:
     from hdhils.params import export_m, load
 
@@ -72,6 +72,7 @@ def cmd_params_export_m(args) -> int:
     for path in export_m(ps, args.output):
         print(f"wrote {path}")
     return 0
+
 
 def cmd_params_diff(args) -> int:
     from hdhils.params import load
@@ -83,6 +84,7 @@ def cmd_params_diff(args) -> int:
     if not lines:
         print("identical")
     return 0 if not lines else 3
+
 
 def cmd_params_merge(args) -> int:
     from hdhils.params import load
@@ -113,7 +115,7 @@ def add_commands(sub) -> None:
 
     p = psub.add_parser("show", help="show a parameter set (embedded name, .toml or .m)")
     p.add_argument("set", help="'parallel', 'series', or a parameter file")
-    p.add_argument("--json", action="store_true", help="full machine-readable dump")
+    add_json_option(p, "every parameter by its Attached-Sheet name (arrays as nested lists), unit and group")
     p.add_argument("--model", **model)
     p.set_defaults(func=cmd_params_show)
 

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from hdhils.cli.common import frame_seconds, warn
 from hdhils.errors import HdhilsError
-from hdhils.fileio import write_files_atomically
+from hdhils.fileio import earlier_report, write_files_atomically
 
 
 @dataclass
@@ -27,6 +27,7 @@ class EcuFmu:
             print(f"  {e.time_s:.2f} s  {e.port} ({e.signal}): {e.cause}")
         if self.side.state.events:
             print("run INVALID: the ECU FMU's commands were released (docs/fmi.md)")
+
 
 def ecu_fmu_side(args, ps) -> EcuFmu | None:
     """``--ecu-fmu`` of a command: the FMU, its binding and the side that steps it, checked before
@@ -52,11 +53,13 @@ def ecu_fmu_side(args, ps) -> EcuFmu | None:
     return EcuFmu(side, provenance.ecu("fmu", **fmu_identity(path, md), binding=interface.source,
                                        binding_sha256=binding, frame_ms=frame_ms))
 
+
 @dataclass
 class ModelFmu:
     simulate: object  # hdhils.fmi.plant.PlantFmuSimulate
     model: dict  # the provenance's model record
     ecu: dict  # the provenance's ECU record of its runs without --ecu-fmu: the reference ECU once a frame
+
 
 def model_fmu_side(args, ps) -> ModelFmu | None:
     """``--model-fmu`` of a command: the plant FMU's ``simulate`` and the provenance's model record,
@@ -89,6 +92,7 @@ def model_fmu_side(args, ps) -> ModelFmu | None:
     return ModelFmu(PlantFmuSimulate(path, binding_path, frame_s), record,
                     provenance.ecu("reference-frame", frame_ms=args.frame_ms))
 
+
 def procedure_runs(args, ps, stack=None):
     """The runs of a procedure (fuel-economy, emission-cycle): ``(wrap, ecu_record, model_record)``,
     ``wrap(simulate)`` the ``simulate`` its runs use (hdhils's model or ``--model-fmu``'s, with the
@@ -109,12 +113,14 @@ def procedure_runs(args, ps, stack=None):
 
     return wrap, ecu_record or model.ecu, model.model
 
+
 def bound_like(runs, simulate):
     """``runs`` (a ``simulate`` in place of the procedure's) with the options the procedure bound to
     its ``simulate`` (a ``functools.partial``: the reference ECU's constants)."""
     import functools
 
     return functools.partial(runs, **simulate.keywords) if isinstance(simulate, functools.partial) else runs
+
 
 def procedure_ecu(args, ps):
     """``--ecu-fmu`` of a procedure (fuel-economy, emission-cycle): ``(ecu, record)``, the function
@@ -130,6 +136,7 @@ def procedure_ecu(args, ps):
     path, binding, frame_s = Path(args.ecu_fmu), Path(args.ecu_binding) if args.ecu_binding else None, \
         checked.side.frame_s
     return (lambda simulate: FmuSimulate(simulate, path, binding, ps.model, frame_s)), checked.ecu
+
 
 def released_warnings(result, runs=None) -> list[str]:
     """The procedure's runs whose ECU's commands were released (an ECU FMU's, or on the HILS loop),
@@ -224,6 +231,7 @@ def procedure_provenance(args, artefact: str, result, ps, inputs, criteria_met: 
                              reasons=reasons, upstream=upstream, criteria_met=bool(criteria_met),
                              **({"hil_runs": hil_runs} if hil_runs is not None else {}))
 
+
 def runs_by(args) -> str:
     """What a procedure's runs were made with, in words (its HILS-running prerequisite's evidence)."""
     model = f"the model FMU {Path(args.model_fmu).name}" if args.model_fmu else "hdhils's model"
@@ -234,10 +242,12 @@ def runs_by(args) -> str:
     ecu = f"the ECU FMU {Path(args.ecu_fmu).name}" if args.ecu_fmu else "its reference ECU model for SILS"
     return f"{model} with {ecu} (SILS)"
 
+
 def hil_runs(ecu) -> list | None:
     """The HIL runs' records of a procedure whose runs were HIL runs (``ecu`` from
     :func:`procedure_runs`), else None."""
     return getattr(ecu, "records", None)
+
 
 def vehicle_inputs(vehicle: str, files) -> list[Path]:
     """A report's inputs: the vehicle's set (the embedded set's TOML, or the file given) and the
@@ -249,11 +259,13 @@ def vehicle_inputs(vehicle: str, files) -> list[Path]:
     path = Path(str(resources.files("hdhils.params.data") / f"{vehicle}.toml")) if vehicle in MODELS else Path(vehicle)
     return [path] + [Path(f) for f in files if f]
 
+
 def vehicle_name(vehicle: str) -> str:
     """The short name a report's title gives a vehicle argument."""
     from hdhils.params.io import MODELS
 
     return f"the embedded {vehicle} vehicle" if vehicle in MODELS else Path(vehicle).name
+
 
 def finish_procedure(args, result, text: str, files: dict, report=None, warnings=None, prov=None) -> int:
     """The end of every procedure command: ``files`` (path -> content), the JSON (``--json``, with
@@ -283,8 +295,11 @@ def finish_procedure(args, result, text: str, files: dict, report=None, warnings
         built.outputs = [str(p) for p in files]
         for name, content in render(built).items():
             files[Path(args.report) / name] = content
+    replaced = earlier_report(args.report)
     write_files_atomically(files, [args.report])
     print(text, end="")
+    if replaced:
+        print(f"note: {replaced}")
     if prov is not None and ((prov.get("model") or {}).get("kind") == "fmu" or
                              (prov.get("ecu") or {}).get("kind") in ("fmu", "reference-frame")):
         print(f"ran: {provenance.describe_model(prov['model'])}; ECU: {prov['ecu']['description']}"

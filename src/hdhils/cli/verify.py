@@ -18,7 +18,7 @@ def cmd_verify(args) -> int:
     from hdhils.progress import Progress
     from hdhils.report.verification import build_report, table_text
 
-    check_outputs([args.json], [args.report])
+    check_outputs([args.json], reports=[args.report])
     ps = load(args.vehicle)
     check_ecu(ps, args.ecu)
     names = channel_map(args.channels, vf.NAMES)
@@ -34,23 +34,25 @@ def cmd_verify(args) -> int:
             given[key] = prov if prov is not None else why
     with ExitStack() as stack:  # a HIL run's bus, held for both conditions
         simulate, by, ecu_record, model_record = _hils_side_runs(args, ps, any(hils.values()), stack)
-        if hil_runs(simulate) is not None:  # HIL runs: made here, then judged as given ones
-            progress = Progress()
-            stage = f"running the HILS side of both test conditions: {by}"
+        progress = Progress()
+        stage = f"running the HILS side of both test conditions: {by}"
 
-            def show(run):
-                return lambda f: progress.update(stage, "run", progress.share(run, run, f))
+        def show(condition):
+            return lambda f: progress.update(stage, condition, progress.share(condition, condition, f))
 
-            with progress.stage(stage):
+        try:
+            progress.update("comparing the HILS with the vehicle" if any(hils.values()) else stage)
+            if hil_runs(simulate) is not None:  # HIL runs: made here, then judged as given ones
                 hils = {"hils_one_heap": vf.run_one_heap(ps, one_heap, simulate, by, show("one heap")),
                         "hils_full": vf.run_full(ps, full, args.reference_speed, simulate, by, args.full_gears,
                                                  show("entire JE05"))}
-            given = dict(zip(hils, simulate.provenance))
-        with Progress().stage("comparing" if any(hils.values()) else "running the HILS side of both test conditions"):
+                given = dict(zip(hils, simulate.provenance))
             result = vf.verify(ps, one_heap, full, **hils, reference_speed=args.reference_speed, purpose=args.purpose,
                                omit_shifts=args.omit_shifts, nominal_v=args.nominal_voltage,
                                hils_provenance=given or None, max_lag_s=args.max_lag_s, simulate=simulate, by=by,
-                               full_gears=args.full_gears)
+                               full_gears=args.full_gears, progress=show)
+        finally:
+            progress.clear()
     inputs = vehicle_inputs(args.vehicle, (args.one_heap, args.full, args.hils_one_heap, args.hils_full,
                                            args.ecu_fmu, args.ecu_binding, args.model_fmu, args.model_binding))
     runs = {k: v for k, v in given.items() if isinstance(v, dict)}

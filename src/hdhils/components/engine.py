@@ -284,13 +284,13 @@ def _plot_torque(fig, points, speeds, cmds, table, loss):
     ax = fig.add_subplot(1, 1, 1)
     ax.plot(points[0], points[2], ".", color="0.6", markersize=3, label="measured")
     for j in range(cmds.size):
-        ax.plot(speeds, table[:, j], "-", linewidth=1)
+        ax.plot(speeds, table[:, j], "-", linewidth=1, label=f"command {cmds[j]:g} %")
     ax.plot(speeds, loss, "k--", label="friction (eg_loss)")
     ax.set_xlabel("engine speed (r/min)")
     ax.set_ylabel("torque (Nm)")
     ax.set_title("Ch.2 §3-5: eg_tq_map, one line per command value")
     ax.grid(True)
-    ax.legend(fontsize=7)
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))  # beside the lines, none hidden
 
 
 def _plot_fuel(fig, points, rows, tq_grid, fmap):

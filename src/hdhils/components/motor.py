@@ -156,5 +156,5 @@ def _plot_maps(fig, d, speeds, commands, volts, maps, power_factor, unit):
         ax.set_ylabel(label)
         ax.grid(True)
     axes[0].set_title(f"Ch.2 §4: maps at {v:g} V (points: measured)")
-    axes[0].legend(fontsize=6, ncol=2)
+    axes[0].legend(fontsize=6, loc="upper left", bbox_to_anchor=(1.01, 1.0))  # beside the lines, none hidden
     axes[1].set_xlabel("speed (r/min)")

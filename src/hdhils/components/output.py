@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from hdhils.components.common import ComponentResult
-from hdhils.fileio import write_files_atomically
+from hdhils.fileio import earlier_report, write_files_atomically
 from hdhils.params import load, reference
 from hdhils.params.io import dumps_toml, dumps_toml_values, merge
 from hdhils.params.paramset import RawValue
@@ -46,6 +46,7 @@ def finish(result: ComponentResult, output: Path | str, merge_into: str | None =
                                 f"{np.max(v):g}"] for name, v in result.parameters.items()]))
         for name, text_ in render(report).items():
             files[report_dir / name] = text_
+    replaced = earlier_report(report_dir)
     write_files_atomically(files, [report_dir])
-    return list(files), notes
+    return list(files), notes + ([replaced] if replaced else [])
 

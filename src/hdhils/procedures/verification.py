@@ -450,12 +450,13 @@ def verify(ps, one_heap: Side, full: Side, *, hils_one_heap: Side | None = None,
            nominal_v: float | None = None, density_kg_l: float | None = None,
            lower_heating_value_j_kg: float | None = None, hils_provenance: dict | None = None,
            max_lag_s: float = 0.0, simulate=None, by: str = prerequisites.SILS_RUNS,
-           full_gears: str = "record") -> VerificationResult:
+           full_gears: str = "record", progress=None) -> VerificationResult:
     """Ch.5 §5 and §6 on the two vehicle tests (see the module). ``hils_provenance``: for the HILS
     runs given, condition (``hils_one_heap``, ``hils_full``) -> the run's provenance record, or the
     reason it has none (:func:`hils_side_prerequisite`). ``simulate``, ``by``: the HILS side run
     here by another model or ECU (FMUs, :func:`hdhils.cli.procedure.procedure_runs`) and what it is;
-    ``full_gears`` the entire JE05's gears (:data:`FULL_GEARS`)."""
+    ``full_gears`` the entire JE05's gears (:data:`FULL_GEARS`); ``progress(condition)`` gives the
+    ``progress(fraction)`` of that condition's run made here ("one heap", "entire JE05")."""
     from hdhils.procedures.fuel import (DIESEL_DENSITY_KG_L, DIESEL_LOWER_HEATING_VALUE_J_KG,
                                         fuel_from_operating_points)
     from hdhils.procedures.fuel_economy import nominal_voltage_v
@@ -468,8 +469,9 @@ def verify(ps, one_heap: Side, full: Side, *, hils_one_heap: Side | None = None,
         hils_one_heap, hils_full = (Side(h.source, h.time_s - h.time_s[0] + m.time_s[0], h.columns, h.notes)
                                     for h, m in ((hils_one_heap, one_heap), (hils_full, full)))
     else:
-        hils_one_heap, hils_full = run_one_heap(ps, one_heap, simulate, by), \
-            run_full(ps, full, reference_speed, simulate, by, full_gears)
+        show = progress or (lambda condition: None)
+        hils_one_heap, hils_full = run_one_heap(ps, one_heap, simulate, by, show("one heap")), \
+            run_full(ps, full, reference_speed, simulate, by, full_gears, show("entire JE05"))
     first = compare("one heap of JE05 (Ch.5 §6-1, Table 1)", hils_one_heap, one_heap, TABLE1_R2, omit_shifts,
                     max_lag_s=max_lag_s)
     judged = ("speed", "engine_torque") if purpose == "emission" else ("speed",)

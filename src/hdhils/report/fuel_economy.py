@@ -173,14 +173,19 @@ def _operating_points(fig, modes, ps, names):
     grid = ax.contourf(n, tq, np.asarray(ps["fuel_consumption"]).T, levels=12, cmap="Greys", alpha=0.6)
     fig.colorbar(grid, ax=ax, label="fuel [L/h]")
     ax.plot(ps["eg_rev"], ps["eg_max_trq"], color="black", lw=1, label="maximum torque")
-    for name, m in modes.items():
-        ch = m.run.channels
-        ax.plot(ch[names.engine_speed], ch[names.engine_torque], ".", ms=1.5, color=MODE_COLOURS.get(name, "#555"),
-                label=f"operating points, {name} mode")
+    def spread(item):  # the operating points' number of distinct 10 r/min x 5 Nm cells
+        ch = item[1].run.channels
+        return len(set(zip(np.round(ch[names.engine_speed] / 10.0), np.round(ch[names.engine_torque] / 5.0))))
+
+    for item in sorted(modes.items(), key=spread, reverse=True):  # the most spread first: none hides another
+        name, ch = item[0], item[1].run.channels
+        ax.plot(ch[names.engine_speed], ch[names.engine_torque], ".", ms=1.5 if spread(item) > 100 else 6.0,
+                color=MODE_COLOURS.get(name, "#555"), label=f"operating points, {name} mode")  # a steady mode: big
     ax.set_xlabel("engine speed [r/min]")
     ax.set_ylabel("engine torque [Nm]")
     ax.set_title("Engine operating points over the fuel map (Ch.3 §3-5)")
-    ax.legend(loc="upper right", fontsize=8, markerscale=6)
+    for handle in ax.legend(loc="lower right", fontsize=8).legend_handles:
+        handle.set_markersize(6.0)
 
 
 def combined_text(result, unit: str = " km/L") -> str:
