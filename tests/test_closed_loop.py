@@ -110,7 +110,7 @@ def test_simulate_cli_on_a_short_cycle(tmp_path):
     assert np.abs(data["Speed_Out"] - data["v_ref_kmh"]).max() < 4.0
     assert data["Fuel_Consumption"][-1] > 0 and np.all(np.isfinite(data["RESS_SOC"]))
     assert_user_error(hdhils("simulate", "parallel", "--cycle", cycle, "--log-rate", "3", "-o", out),
-                      "log rate 3 Hz is not a whole number")
+                      "argument --log-rate: expected a rate whose interval is a whole number of 0.5 ms steps")
 
 
 def test_uniform_interpolation_equals_numpy_interp():

@@ -327,7 +327,7 @@ def test_check_reads_a_run_of_hdhils_as_it_is(short_run):
     assert np.array_equal(channels["Speed Out"], channels["Speed_Out"])
     # JE05's start is not a run of Sheet 3's speed pattern: refused with that reason (it failed every item)
     assert_user_error(run("check", "parallel", "--results", folder / "run.parquet"),
-                      "results: the vehicle speed does not follow the sheet's trace over its 0.1 .. 45 s (r² 0.011, "
+                      f"{folder / 'run.parquet'}: the vehicle speed does not follow the sheet's trace over its 0.1 .. 45 s (r² 0.011, "
                       "below 0.9)",
                       "hdhils check parallel --mode sils runs it")
 

@@ -5,6 +5,7 @@ paragraph it comes from.
 """
 
 # Chapter 1
+MODEL_STEP_S = 0.0005  # the models' fixed step, 0.5 ms (the official Simulink models'; a frame or log interval is a whole number of it)
 GRAVITY_M_S2 = 9.80665  # Ch.1 §6-4 (1)
 TABLE1_SLOPE = (0.9995, 1.0005)  # Ch.1 §8 Table 1: slope of the result against the SILS reference
 TABLE1_INTERCEPT_FRACTION = 0.0005  # Ch.1 §8 Table 1: intercept +-0.05 % or less of the maximum value

@@ -9,6 +9,7 @@ import math
 import sys
 from pathlib import Path
 
+from hdhils.constants import MODEL_STEP_S
 from hdhils.errors import HdhilsError
 from hdhils.hil.emulator_process import WAIT_FOR_ECU_S, WAIT_FOR_EMULATOR_S
 
@@ -43,9 +44,18 @@ def number(low: float | None = None, high: float | None = None, *, above: bool =
 
 
 POSITIVE, NON_NEGATIVE, PERCENT = number(0.0, above=True), number(0.0), number(0.0, 100.0)
-
-
 FRACTION, COUNT = number(0.0, 1.0, above=True), number(1, integer=True)
+
+
+def log_rate(text: str) -> float:
+    """``--log-rate``'s converter: a rate whose interval is a whole number of the models' 0.5 ms
+    steps, checked when the command line is read (not after the run's start)."""
+    rate = POSITIVE(text)
+    steps = 1.0 / (rate * MODEL_STEP_S)
+    if round(steps) < 1 or abs(steps - round(steps)) > 1e-6:
+        raise argparse.ArgumentTypeError(f"expected a rate whose interval is a whole number of 0.5 ms steps "
+                                         f"(1, 10, 20, 100, 2000 Hz, ...), found {text!r}")
+    return rate
 
 
 # the reference ECU's constants not from the set (hdhils.control.ecu_constants, docs/reference_ecu.md)
@@ -203,7 +213,7 @@ def frame_seconds(frame_ms: float, log_rate_hz: float = 10.0) -> float:
     from hdhils.sim.trace import external_log_every
 
     frame_s = frame_ms / 1000.0
-    if abs(frame_s / 0.0005 - round(frame_s / 0.0005)) > 1e-6:
+    if abs(frame_s / MODEL_STEP_S - round(frame_s / MODEL_STEP_S)) > 1e-6:
         raise HdhilsError(f"--frame-ms: expected a whole number of 0.5 ms steps, found {frame_ms:g}")
     try:
         external_log_every(frame_s, log_rate_hz)

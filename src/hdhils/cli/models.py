@@ -9,8 +9,8 @@ import sys
 from pathlib import Path
 
 from hdhils.cli.common import (CONSTANTS_OPTION, ECU_OPTION, PERCENT, POSITIVE, add_ecu_fmu_options, add_json_option,
-                               check_ecu, fitted_constants, implausible, input_files, json_file, number, show_json,
-                               warn)
+                               check_ecu, fitted_constants, implausible, input_files, json_file, log_rate, number,
+                               show_json, warn)
 from hdhils.cli.procedure import ecu_fmu_side, model_fmu_side
 from hdhils.errors import HdhilsError
 from hdhils.fileio import check_outputs, write_files_atomically
@@ -192,7 +192,7 @@ def cmd_check(args) -> int:
             raise HdhilsError(f"--ecu-fmu {args.ecu_fmu}: the FMU's commands were released ({fmu.reasons()[0]}); "
                               "the check is not made on a run with fail release")
     check = oc.check_results(args.model, time_s, channels, include_initial_row=args.include_initial_row,
-                             inputs=inputs)
+                             inputs=inputs, source=args.results or "the run")
     files = {}
     if args.csv:
         files[Path(args.csv)] = oc.results_csv(check)
@@ -317,7 +317,8 @@ def add_commands(sub) -> None:
                    help="the driver model's speed response (default 0.5 s; hdhils.control.driver.driver_params)")
     p.add_argument("--driver-preview-s", type=number(0.0, 5.0), metavar="S",
                    help="how far the driver model looks ahead on the reference speed (default 0.2 s)")
-    p.add_argument("--log-rate", type=POSITIVE, default=10.0, help="logging rate [Hz], a whole number of steps")
+    p.add_argument("--log-rate", type=log_rate, default=10.0, help="logging rate [Hz]: its interval a whole number of "
+                                                                   "0.5 ms steps (default 10)")
     add_ecu_fmu_options(p)
     p.add_argument("-o", "--output", required=True, help="file of the logged channels: .csv, .mf4 (ASAM MDF4), or "
                                                          ".parquet (needs pip install 'hdhils[parquet]')")

@@ -76,27 +76,29 @@ class OperationCheck:
 
 
 def check_results(model: str, time_s, channels: dict[str, np.ndarray], *,
-                  include_initial_row: bool = False, inputs: tuple[str, ...] = ()) -> OperationCheck:
+                  include_initial_row: bool = False, inputs: tuple[str, ...] = (),
+                  source: str = "results") -> OperationCheck:
     """Table 1 on every verification item; ``channels`` are keyed by the sheet's column names.
-    ``inputs``: items the model was fed from the sheet (a replay), shown but not judged."""
+    ``inputs``: items the model was fed from the sheet (a replay), shown but not judged; ``source``
+    the results' name in an error (their file)."""
     ref = reference_results(model, include_initial_row=include_initial_row)
     time_s = np.asarray(time_s, dtype=float)
     if time_s.ndim != 1 or time_s.size < 2 or np.any(np.diff(time_s) <= 0):
-        raise HdhilsError("results: the time column must increase strictly")
+        raise HdhilsError(f"{source}: the time column must increase strictly")
     tol = 1e-9
     if time_s[0] > ref.time_s[0] + tol or time_s[-1] < ref.time_s[-1] - tol:
-        raise HdhilsError(f"results: time {time_s[0]:g} .. {time_s[-1]:g} s does not cover the reference "
+        raise HdhilsError(f"{source}: time {time_s[0]:g} .. {time_s[-1]:g} s does not cover the reference "
                           f"{ref.time_s[0]:g} .. {ref.time_s[-1]:g} s")
     missing = [col for col in ITEMS[model].values() if col not in channels]
     if missing:
-        raise HdhilsError(f"results: missing column(s) {', '.join(missing)}; the check needs "
+        raise HdhilsError(f"{source}: missing column(s) {', '.join(missing)}; the check needs "
                           f"{', '.join(ITEMS[model].values())}")
     at_ref = {col: np.interp(ref.time_s, time_s, np.asarray(channels[col], dtype=float))
               for col in ITEMS[model].values()}
     speed = ITEMS[model]["vehicle speed"]
     followed = table1_check("vehicle speed", ref[speed], at_ref[speed]).regression.r2
     if not followed >= FOLLOWS_TRACE_R2:  # NaN too: a run at rest
-        raise HdhilsError(f"results: the vehicle speed does not follow the sheet's trace over its {ref.time_s[0]:g} .. "
+        raise HdhilsError(f"{source}: the vehicle speed does not follow the sheet's trace over its {ref.time_s[0]:g} .. "
                           f"{ref.time_s[-1]:g} s (r² {followed:.3f}, below {FOLLOWS_TRACE_R2:g}): the check "
                           f"compares a run of Attached Sheet {3 if model == 'parallel' else 4}'s own speed pattern "
                           f"(hdhils check {model} --mode sils runs it), not of another cycle")
