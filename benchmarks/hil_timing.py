@@ -1,11 +1,13 @@
 """The real-time HILS loop's timing against the reference ECU emulator in a second process (the HIL
 issue's figures): frame-start jitter, the work per frame, overruns; and where the work goes.
 
-    python benchmarks/hil_timing.py [--duration 60] [--frame-ms 10]
+    python benchmarks/hil_timing.py [--duration 60] [--frame-ms 10] [--interface default|default-j1939]
 
 Runs ``hdhils hil parallel --cycle je05 --duration D --with-emulator`` (real time, the emulator a
 process of its own on the loopback bus, the log in 30 s pieces by the writer process) and prints
-its summary's timing as JSON, with the machine's load average. Then profiles the HILS side of 2000
+its summary's timing as JSON (the ECU's latency, each answer's arrival after its frame's send,
+among it), with the machine's load average; ``--interface default-j1939`` the same messages on
+J1939's 29-bit identifiers. Then profiles the HILS side of 2000
 lock-step frames in this process, the emulator in a thread (cProfile: its figures are inflated by
 the profiler, their shares less so), and prints the microseconds per frame of each part of the
 work: the interface's encode, the bus, the decode and fail release, the log, the compiled model's
@@ -62,21 +64,23 @@ def machine_baseline(seconds: float, frame_ms: float) -> dict:
             "idle_loop_frames_late_over_1ms": int((late > 1000).sum())}
 
 
-def real_time_run(duration_s: float, frame_ms: float) -> dict:
+def real_time_run(duration_s: float, frame_ms: float, interface: str) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         summary = Path(tmp) / "s.json"
         r = subprocess.run([sys.executable, "-m", "hdhils", "hil", "parallel", "--cycle", "je05", "--duration",
                             f"{duration_s:g}", "--frame-ms", f"{frame_ms:g}", "--with-emulator", "-o",
-                            str(Path(tmp) / "run.mf4"), "--json", str(summary)], capture_output=True, text=True)
+                            str(Path(tmp) / "run.mf4"), "--json", str(summary), "--interface", interface],
+                           capture_output=True, text=True)
         if r.returncode not in (0, 3):
             sys.exit(r.stderr)
         doc = json.loads(summary.read_text())
     keys = ("frames", "overruns", "jitter_p50_us", "jitter_p99_us", "jitter_max_us", "compute_p50_us",
-            "compute_p99_us", "compute_max_us", "io_p99_us", "model_p99_us", "valid")
+            "compute_p99_us", "compute_max_us", "io_p99_us", "model_p99_us", "latency_p50_us", "latency_p99_us",
+            "latency_max_us", "answers_behind_max", "valid")
     return {k: doc[k] for k in keys} | {"events": len(doc["events"]), "load_average": os.getloadavg()}
 
 
-def profile(frames: int, frame_ms: float) -> dict:
+def profile(frames: int, frame_ms: float, interface_name: str) -> dict:
     """The HILS side's work per frame in lock-step against the emulator in a thread of this process
     (cProfile sees the main thread only: the emulator's work is not counted)."""
     import threading
@@ -85,13 +89,13 @@ def profile(frames: int, frame_ms: float) -> dict:
 
     from hdhils.cycles import load_cycle
     from hdhils.hil.emulator import EmulatorNode, reference_ecu
-    from hdhils.hil.interface import default_interface
+    from hdhils.hil.interface import interface_for
     from hdhils.hil.log import PieceLog
     from hdhils.hil.loop import run_hil
     from hdhils.params import load
     from hdhils.sim.signals import channel_units
 
-    ps, je05, interface = load("parallel"), load_cycle("je05"), default_interface("parallel")
+    ps, je05, interface = load("parallel"), load_cycle("je05"), interface_for("parallel", interface_name)
     keep = (je05.time_s >= 100.0) & (je05.time_s <= 100.0 + frames * frame_ms / 1000.0)  # a stretch with driving
     t, v = je05.time_s[keep], je05.speed_kmh[keep]
     frame_s = frame_ms / 1000.0
@@ -121,10 +125,11 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=60.0)
     parser.add_argument("--frame-ms", type=float, default=10.0)
+    parser.add_argument("--interface", default="default", help="default, default-j1939 or an interface TOML")
     args = parser.parse_args()
-    print(json.dumps({"machine": machine_baseline(10.0, args.frame_ms),
-                      "real_time": real_time_run(args.duration, args.frame_ms),
-                      "work_per_frame_us_profiled": profile(2000, args.frame_ms)}, indent=1))
+    print(json.dumps({"interface": args.interface, "machine": machine_baseline(10.0, args.frame_ms),
+                      "real_time": real_time_run(args.duration, args.frame_ms, args.interface),
+                      "work_per_frame_us_profiled": profile(2000, args.frame_ms, args.interface)}, indent=1))
 
 
 if __name__ == "__main__":

@@ -1,9 +1,13 @@
 """The interface conversion model (Ch.1 §9, hdhils.hil.interface): DBC signals bound to the Table 2 /
 3 ports, level tuning and fail release, over python-can's virtual bus (one process, no network)."""
+import re
+
 import can
+import numpy as np
 import pytest
 
 from hdhils.errors import HdhilsError
+from hdhils.hil.bus import send
 from hdhils.hil.defaults import default_dbc, default_toml
 from hdhils.hil.interface import CommandState, default_interface, load_interface
 
@@ -48,8 +52,7 @@ def test_a_frame_round_trip_over_the_virtual_bus():
                                                    "RESS_Current": 123.4, "shift_p": 4}
     with can.Bus(interface="virtual", channel="hdhils-test", receive_own_messages=False) as hils, \
             can.Bus(interface="virtual", channel="hdhils-test") as ecu:
-        for frame_id, data in iface.encode(values):
-            hils.send(can.Message(arbitration_id=frame_id, data=data, is_extended_id=False))
+        send(hils, iface.encode(values))
         got = {}
         for _ in iface.messages("to_ecu"):
             msg = ecu.recv(timeout=1.0)
@@ -140,3 +143,161 @@ def test_a_malformed_dbc_is_named(tmp_path):
     (tmp_path / "bad.dbc").write_text("BO_ 256 HILS_Driver: 8 HILS\n")
     with pytest.raises(HdhilsError, match=r"i.toml: messages.HILS_Powertrain: no such message in the DBC"):
         load_interface(path)
+
+
+def test_a_29_bit_message_of_a_dbc_goes_as_an_extended_frame(tmp_path):
+    """A DBC's 0x18FF0100 is sent with a 29-bit identifier (python-can refuses it as an 11-bit
+    one: "Normal arbitration IDs must be less than 2^11") and read back by its identifier."""
+    # a DBC writes a 29-bit identifier with bit 31 set: 0x18FF0100 | 0x80000000 = 2566848768
+    dbc = default_dbc("parallel").replace("BO_ 256 HILS_Driver: 8 HILS", "BO_ 2566848768 HILS_Driver: 8 HILS")
+    (tmp_path / "v.dbc").write_text(dbc)
+    (tmp_path / "v.toml").write_text(default_toml("parallel", "v.dbc"))
+    iface = load_interface(tmp_path / "v.toml")
+    values = {b.port: 0.0 for b in iface.to_ecu} | {"Speed_Out": 42.37}
+    with can.Bus(interface="virtual", channel="hdhils-29", receive_own_messages=False) as hils, \
+            can.Bus(interface="virtual", channel="hdhils-29") as ecu:
+        send(hils, iface.encode(values))
+        got = {}
+        for _ in iface.messages("to_ecu"):
+            msg = ecu.recv(timeout=1.0)
+            got[iface.message_name(msg.arbitration_id, msg.is_extended_id)] = msg
+    driver = got["HILS_Driver"]
+    assert driver.is_extended_id and driver.arbitration_id == 0x18FF0100
+    assert not got["HILS_Powertrain"].is_extended_id and got["HILS_Powertrain"].arbitration_id == 0x101
+    assert iface.message_name(0x100, False) is None  # the 11-bit 0x100 is no longer the driver's frame
+
+
+def test_a_j1939_ecu_at_another_source_address_or_priority_is_read_by_its_parameter_group():
+    iface = default_interface("parallel", j1939=True)
+    engine = iface.database.get_message_by_name("ECU_Engine")
+    assert engine.frame_id == 0x18FF1081 and engine.is_extended_frame
+    other_ecu = (engine.frame_id & ~0xFF) | 0x27  # source address 0x27
+    urgent = (engine.frame_id & ~(0x7 << 26)) | (3 << 26)  # priority 3
+    assert iface.message_name(other_ecu, True) == iface.message_name(urgent, True) == "ECU_Engine"
+    assert iface.message_name(engine.frame_id, False) is None  # an 11-bit frame of that number is not it
+    state = CommandState(iface)
+    state.receive(other_ecu, engine.encode({s.name: 0 for s in engine.signals} | {"ThrottleCmd": 37.5}), 0.0, True)
+    assert state.commands(0.0)["ACCkaido"] == pytest.approx(37.5)
+
+
+@pytest.mark.parametrize("line, edited, words", [
+    (' SG_ ThrottleCmd : 0|16@1+ (0.01,0.0) [0|100]', ' SG_ ThrottleCmd : 0|16@1+ (0,0.0) [0|100]',
+     "from_ecu[0]: signal 'ThrottleCmd': the DBC's scale is 0"),
+    (' SG_ ThrottleCmd : 0|16@1+ (0.01,0.0) [0|100]', ' SG_ ThrottleCmd : 0|16@1+ (0.01,200.0) [0|100]',
+     "from_ecu[0]: signal 'ThrottleCmd' carries 200 .. 855.35 (its bits, scale and offset, and the binding's), "
+     "outside min-max 0 .. 100"),
+    (' SG_ ThrottleCmd : 0|16@1+', ' SG_ Mux M : 63|1@1+ (1,0) [0|1] "" HILS\n SG_ ThrottleCmd m0 : 0|16@1+',
+     "its message ECU_Engine is multiplexed"),
+])
+def test_a_dbc_that_would_fail_at_run_time_is_refused_at_load(tmp_path, line, edited, words):
+    dbc = default_dbc("parallel").replace("\r\n", "\n")
+    assert line in dbc
+    (tmp_path / "v.dbc").write_text(dbc.replace(line, edited))
+    (tmp_path / "v.toml").write_text(default_toml("parallel", "v.dbc"))
+    with pytest.raises(HdhilsError, match=re.escape(words)):
+        load_interface(tmp_path / "v.toml")
+
+
+def test_a_value_beyond_what_a_signal_carries_is_sent_at_its_end(tmp_path):
+    """A DBC signal of 8 bits at 1 km/h per bit and the DBC editors' [0|0] (no limits): 300 km/h
+    goes as 255, not as cantools' OverflowError in the middle of a run; a signal with limits at
+    them; an ECU's command beyond its bits (the emulator's) at what the bits carry, 655.35 %."""
+    dbc = default_dbc("parallel").replace(' SG_ VehicleSpeed : 32|16@1+ (0.01,0.0) [0|655]',
+                                          ' SG_ VehicleSpeed : 32|8@1+ (1,0) [0|0]')
+    (tmp_path / "v.dbc").write_text(dbc)
+    (tmp_path / "v.toml").write_text(default_toml("parallel", "v.dbc"))
+    iface = load_interface(tmp_path / "v.toml")
+    frames = iface.encode({b.port: 0.0 for b in iface.to_ecu} | {"Speed_Out": 300.0, "v_ref_kmh": 700.0})
+    driver = iface.database.get_message_by_name("HILS_Driver")
+    decoded = driver.decode(next(f.data for f in frames if f.frame_id == driver.frame_id))
+    assert decoded["VehicleSpeed"] == 255 and decoded["RefSpeed"] == 655  # its DBC limits [0|655]
+    commands = {b.port: 0.0 for b in iface.from_ecu} | {"ACCkaido": 1e6}
+    engine = iface.database.get_message_by_name("ECU_Engine")
+    sent = next(f.data for f in iface.encode(commands, "from_ecu") if f.frame_id == engine.frame_id)
+    assert engine.decode(sent)["ThrottleCmd"] == pytest.approx(655.35)
+
+
+def test_the_bus_takes_its_settings_from_the_command_line_alone(tmp_path, monkeypatch):
+    """python-can's environment (CAN_CONFIG, ~/.canrc) only with --can-config env; a file of its
+    format only when named: a receive_own_messages there made the HILS's frames come back."""
+    from hdhils.hil.bus import open_bus
+
+    monkeypatch.setenv("CAN_CONFIG", '{"receive_own_messages": true}')
+
+    def echoes(**config) -> bool:
+        with open_bus("virtual", f"hdhils-config-{len(config)}-{config.get('config')}", **config) as bus:
+            send(bus, [(0x123, b"\x01")])
+            return bus.recv(timeout=0.05) is not None
+
+    assert not echoes() and echoes(config="env")
+    monkeypatch.delenv("CAN_CONFIG")
+    (tmp_path / "can.ini").write_text("[default]\nreceive_own_messages = True\n")
+    assert echoes(config=str(tmp_path / "can.ini"))
+    (tmp_path / "bad.ini").write_text("[other]\nbitrate = 500000\n")
+    for path, words in ((tmp_path / "bad.ini", "expected a [default] section (python-can's format), found other"),
+                        (tmp_path / "none.ini", "no such file (or give 'env'")):
+        with pytest.raises(HdhilsError, match=re.escape(f"--can-config {path}: {words}")):
+            open_bus("virtual", "hdhils-config-bad", config=str(path))
+
+
+class _Log:
+    """What a HILS side logs, kept in memory (the PieceLog's calls)."""
+
+    def __init__(self):
+        self.frames, self.rows = [], []
+
+    def tick(self, t):
+        pass
+
+    def add_frames(self, t, direction, frames):
+        self.frames += [(t, direction, f) for f in frames]
+
+    def add(self, group, t, values):
+        self.rows.append((group, t, values))
+
+    def add_event(self, t, text):
+        pass
+
+
+def test_received_frames_are_logged_at_their_arrival_and_commands_with_their_age():
+    """Frames the ECU sends 2 ms apart between two frame starts of a real-time run: each logged at
+    its arrival on the run's clock (bus timestamps; before, all at the next frame's start), in
+    order and at least 2 ms apart; the commands logged with the age of the frame they come from."""
+    import time
+
+    from hdhils.hil.loop import HilsSide
+
+    iface = default_interface("parallel")
+    values = {b.port: 0.0 for b in iface.to_ecu}
+    log = _Log()
+    with can.Bus(interface="virtual", channel="hdhils-arrival", receive_own_messages=False) as hils, \
+            can.Bus(interface="virtual", channel="hdhils-arrival") as ecu:
+        side = HilsSide(iface, hils, CommandState(iface), frame_s=0.05, realtime=True, log=log, log_every=1)
+        side(0.0, values)
+        engine = ecu_frame(iface, "ECU_Engine", ThrottleCmd=10)
+        for _ in range(4):
+            send(ecu, [engine])
+            time.sleep(0.002)
+        side(0.05, values)
+    arrivals = [t for t, direction, _ in log.frames if direction == 0]
+    assert len(arrivals) == 4 and all(0.0 < t < 0.05 for t in arrivals), arrivals
+    assert np.all(np.diff(arrivals) >= 0.0019), arrivals
+    ages = [values for group, t, values in log.rows if group == "commands" and t == 0.05][0]
+    assert ages["age_ms_ECU_Engine"] == pytest.approx((0.05 - arrivals[-1]) * 1000.0)
+    assert np.isnan(ages["age_ms_ECU_Driveline"])  # no frame of it yet
+
+
+def test_a_can_fd_message_of_the_dbc_goes_as_an_fd_frame(tmp_path):
+    dbc = default_dbc("parallel").replace("\r\n", "\n") + (
+        'BA_DEF_ BO_ "VFrameFormat" ENUM "StandardCAN","ExtendedCAN","reserved","J1939PG","reserved","reserved",'
+        '"reserved","reserved","reserved","reserved","reserved","reserved","reserved","reserved","StandardCAN_FD",'
+        '"ExtendedCAN_FD";\nBA_DEF_DEF_ "VFrameFormat" "StandardCAN";\nBA_ "VFrameFormat" BO_ 256 14;\n')
+    (tmp_path / "v.dbc").write_text(dbc)
+    (tmp_path / "v.toml").write_text(default_toml("parallel", "v.dbc"))
+    iface = load_interface(tmp_path / "v.toml")
+    with can.Bus(interface="virtual", channel="hdhils-fd", receive_own_messages=False, protocol=can.CanProtocol.CAN_FD) \
+            as hils, can.Bus(interface="virtual", channel="hdhils-fd", protocol=can.CanProtocol.CAN_FD) as ecu:
+        send(hils, iface.encode({b.port: 0.0 for b in iface.to_ecu}))
+        got = {iface.message_name(m.arbitration_id, m.is_extended_id): m
+               for m in (ecu.recv(timeout=1.0) for _ in iface.messages("to_ecu"))}
+    assert got["HILS_Driver"].is_fd and got["HILS_Driver"].bitrate_switch and not got["HILS_Motor"].is_fd

@@ -137,3 +137,41 @@ def test_a_run_is_valid_only_within_every_criterion():
     late = result([3.0] * 100, late=True)
     assert not late.valid and {e.cause for e in late.state.events} == {LATE}
     assert late.reasons[0].startswith("fail-release events (timeouts, limits, undecodable frames, late answers): ")
+
+
+def test_the_j1939_default_gives_the_11_bit_run():
+    """The same messages on J1939's 29-bit identifiers (proprietary B parameter groups, the HILS at
+    source address 0x80, the ECU at 0x81): the run is the 11-bit one, sample for sample."""
+    t, v = T[:61], V[:61]
+    j1939 = run_lockstep(PS, t, v, interface=default_interface("parallel", j1939=True), channel="test-j1939")
+    plain = run_lockstep(PS, t, v, channel="test-11-bit")
+    assert j1939.valid and j1939.state.events == [] and j1939.run.channels["Distance"][-1] > 0.3
+    for name, values in plain.run.channels.items():
+        assert np.array_equal(values, j1939.run.channels[name], equal_nan=True), name
+
+
+def test_a_converted_invalid_run_keeps_its_events_and_frames(tmp_path):
+    """convert writes what a table cannot hold beside it: the events of a run whose ECU stopped at
+    10 s (before, the CSV of an invalid run showed none of them) and the CAN frames both ways."""
+    import csv
+
+    from hdhils.cli import main
+    from hdhils.hil.log import PieceLog
+    from hdhils.sim.signals import channel_units
+
+    out = tmp_path / "stopped.mf4"
+    log = PieceLog(out, channel_units("parallel"), "a test run")
+    ecu = FaultyEcu(reference_ecu(PS, 0.01), "stop", 10.0, default_interface("parallel"))
+    result = run_lockstep(PS, T[:16], V[:16], ecu=ecu, channel="test-convert", log=log)
+    log.close(result.run.time_s, result.run.channels)
+    assert not result.valid
+    assert main(["convert", str(out), "-o", str(tmp_path / "stopped.csv")]) == 0
+    with open(tmp_path / "stopped.events.csv") as f:
+        events = list(csv.DictReader(f))
+    assert len(events) == len(result.state.events) > 0
+    assert {e["event"] for e in events} >= {"ACCkaido (ThrottleCmd): timeout"}
+    with open(tmp_path / "stopped.frames.csv") as f:
+        frames = list(csv.DictReader(f))
+    sent = [r for r in frames if r["direction"] == "tx"]
+    assert len(sent) == 5 * 1500 and sent[0]["id"] == "0x100" and len(sent[0]["data"]) == 16
+    assert all(float(r["time_s"]) < 10.05 for r in frames if r["direction"] == "rx")  # none after the ECU stopped

@@ -65,6 +65,21 @@ def test_lockstep_against_the_emulator_process_gives_the_sils_run(tmp_path):
                                           "an actual ECU over CAN", "run in lock-step, not in real time"]
 
 
+def test_the_j1939_default_across_processes(tmp_path):
+    """The emulator process on J1939's 29-bit identifiers (python-can-remote carries the format):
+    valid, the same run as on 11-bit ones, every frame of the log marked 29-bit."""
+    runs = {}
+    for name, extra in (("j1939", ["--interface", "default-j1939"]), ("plain", [])):
+        out = runs[name] = tmp_path / f"{name}.mf4"
+        r = hdhils("hil", "--cycle", "je05", "--duration", "30", "--lockstep", "--with-emulator", *extra, "-o", out)
+        assert r.returncode == 0 and "run valid" in r.stdout, r.stdout + r.stderr
+    with MDF(runs["j1939"]) as a, MDF(runs["plain"]) as b:
+        assert np.array_equal(a.get("Eng_Tq").samples, b.get("Eng_Tq").samples)
+        assert np.all(a.get("CAN_DataFrame.IDE").samples == 1) and np.all(b.get("CAN_DataFrame.IDE").samples == 0)
+        assert set(a.get("CAN_DataFrame.ID").samples >> 8 & 0xFFFF) == {0xFF00, 0xFF01, 0xFF02, 0xFF03, 0xFF04,
+                                                                        0xFF10, 0xFF11}
+
+
 def test_the_series_model_against_its_emulator_process(tmp_path):
     out = tmp_path / "run.mf4"
     r = hdhils("hil", "series", "--cycle", "je05", "--duration", "30", "--lockstep", "--with-emulator", "-o", out)

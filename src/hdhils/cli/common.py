@@ -109,13 +109,22 @@ def add_bus_options(p, required: bool) -> None:
     p.add_argument("--bitrate", type=COUNT, metavar="B", help="the bus's bit rate [bit/s]")
     p.add_argument("--can-option", action="append", metavar="KEY=VALUE",
                    help="a further keyword of the python-can interface (repeatable), e.g. app_name=CANalyzer")
+    p.add_argument("--can-config", metavar="FILE|env",
+                   help="with --can-interface: the bus's further settings from a python-can configuration file (its "
+                        "[default] section), or 'env' for python-can's own search (CAN_CONFIG, ~/.canrc, can.ini); "
+                        "by default the bus is configured by the command line alone")
+
+
+# --interface of hil, ecu-emulator and the procedures' HIL runs (hdhils.hil.interface.interface_for)
+INTERFACE_HELP = ("the interface conversion model: a TOML file, or hdhils's own, 'default' (11-bit identifiers; the "
+                  "default) or 'default-j1939' (J1939's 29-bit ones); hdhils hil --print-default-interface parallel "
+                  "[--j1939] prints them")
 
 
 def add_hil_run_options(p) -> None:
     """A procedure's options for its runs on the HILS loop (``--ecu emulator|can``, :mod:`hdhils.hil.runs`)."""
     add_bus_options(p, required=False)
-    p.add_argument("--interface", metavar="IFACE.toml", help="with --ecu emulator|can: the interface conversion model "
-                                                             "(default: hdhils's)")
+    p.add_argument("--interface", metavar="IFACE.toml", help="with --ecu emulator|can: " + INTERFACE_HELP)
     p.add_argument("--lockstep", action="store_true", help="with --ecu emulator|can: frame by frame as fast as the "
                                                            "ECU answers (no wall clock)")
     p.add_argument("--wait-for-ecu", type=NON_NEGATIVE, metavar="S",

@@ -9,8 +9,8 @@ import sys
 from contextlib import ExitStack
 from pathlib import Path
 
-from hdhils.cli.common import (CONSTANTS_OPTION, NON_NEGATIVE, PERCENT, POSITIVE, add_bus_options, fitted_constants,
-                               frame_seconds, input_files, number)
+from hdhils.cli.common import (CONSTANTS_OPTION, INTERFACE_HELP, NON_NEGATIVE, PERCENT, POSITIVE, add_bus_options,
+                               fitted_constants, frame_seconds, input_files, number)
 from hdhils.errors import HdhilsError
 from hdhils.fileio import check_outputs, write_files_atomically
 from hdhils.hil.bus import can_options, need_hil_extra
@@ -22,14 +22,14 @@ def cmd_hil(args) -> int:
 
     need_hil_extra()
     if args.print_default_interface:
-        print(default_toml(args.print_default_interface), end="")
+        print(default_toml(args.print_default_interface, j1939=args.j1939), end="")
         return 0
     if args.write_default_dbc:
         model, out = args.write_default_dbc
         if model not in ("parallel", "series"):
             raise HdhilsError(f"--write-default-dbc: expected the model parallel or series, found {model!r}")
         check_outputs([out])
-        write_files_atomically({Path(out): default_dbc(model)})
+        write_files_atomically({Path(out): default_dbc(model, args.j1939)})
         return 0
     return _run(args)
 
@@ -81,6 +81,8 @@ def _run(args) -> int:
         raise HdhilsError("--ecu-binding: goes with --ecu-fmu")
     if args.ecu_fmu is not None and args.interface is not None:
         raise HdhilsError("--interface: the CAN interface; an ECU FMU is bound by --ecu-binding")
+    if args.can_config is not None and args.can_interface is None:
+        raise HdhilsError("--can-config: goes with --can-interface (the bus of an ECU on CAN)")
     if args.can_interface is not None and args.channel is None:
         raise HdhilsError("--can-interface: give the bus's --channel too (python-can's channel of that interface)")
     out = Path(args.output)
@@ -111,7 +113,7 @@ def _run(args) -> int:
             wait = args.wait_for_ecu if args.wait_for_ecu is not None else WAIT_FOR_EMULATOR_S
         else:
             bus = stack.enter_context(open_bus(args.can_interface, args.channel, args.bitrate,
-                                               can_options(args.can_option)))
+                                               can_options(args.can_option), args.can_config))
             ecu, child, child_errors = f"the ECU on {args.can_interface} {args.channel}", None, None
             wait = args.wait_for_ecu if args.wait_for_ecu is not None else WAIT_FOR_ECU_S
         prov = provenance.record(
@@ -185,7 +187,7 @@ def cmd_ecu_emulator(args) -> int:
     ecu = reference_ecu(ps, args.frame_ms / 1000.0, constants)
     if args.fault:
         ecu = FaultyEcu(ecu, args.fault, args.fault_after, interface, args.late_ms / 1000.0)
-    with open_bus(args.can_interface, args.channel, args.bitrate, can_options(args.can_option)) as bus:
+    with open_bus(args.can_interface, args.channel, args.bitrate, can_options(args.can_option), args.can_config) as bus:
         node = EmulatorNode(interface, ecu, bus)
         print(f"hdhils ecu-emulator: the {ps.model} reference ECU on {bus.channel_info}", file=sys.stderr, flush=True)
         try:
@@ -208,8 +210,7 @@ def add_commands(sub) -> None:
                                               "accelerator_pct, brake_pct, optionally grade_pct and (parallel) "
                                               "shift_p, clutch_pct: the gear imposed on the model and sent to the "
                                               "ECU as the shift pattern, the clutch in place of the ECU's")
-    p.add_argument("--interface", metavar="IFACE.toml", help="the interface conversion model (default: hdhils's, "
-                                                             "hdhils hil --print-default-interface parallel)")
+    p.add_argument("--interface", metavar="IFACE.toml", help=INTERFACE_HELP)
     add_bus_options(p, required=False)
     p.add_argument("--with-emulator", action="store_true", help="the reference ECU model as the ECU, a process of its "
                                                                "own on a loopback bus (127.0.0.1): no hardware needed")
@@ -238,6 +239,8 @@ def add_commands(sub) -> None:
                    help="print the default interface TOML of a model and stop")
     p.add_argument("--write-default-dbc", nargs=2, metavar=("MODEL", "OUT.dbc"),
                    help="write the default DBC of a model and stop")
+    p.add_argument("--j1939", action="store_true", help="with --print-default-interface, --write-default-dbc: the "
+                                                        "J1939 variant (29-bit identifiers, docs/hil.md)")
     p.add_argument("-o", "--output", help="the log, ASAM MDF4 (.mf4): signals, commands, CAN frames, timing, events")
     p.add_argument("--json", metavar="OUT.json", help="the run's summary: timing, fail-release events, valid")
     p.set_defaults(func=cmd_hil)
@@ -245,7 +248,7 @@ def add_commands(sub) -> None:
     p = sub.add_parser("ecu-emulator", help="the reference ECU model as an ECU on a CAN bus (Ch.1 §7): the HILS's "
                                             "'actual ECU' for demos, tests and commissioning")
     p.add_argument("vehicle", help="'parallel', 'series' (embedded) or a parameter file")
-    p.add_argument("--interface", metavar="IFACE.toml", help="the interface conversion model (default: hdhils's)")
+    p.add_argument("--interface", metavar="IFACE.toml", help=INTERFACE_HELP)
     add_bus_options(p, required=True)
     p.add_argument("--frame-ms", type=POSITIVE, default=10.0, help="the HILS's frame [ms]: the ECU's timers' step")
     p.add_argument("--idle-exit", type=POSITIVE, default=5.0, metavar="S",

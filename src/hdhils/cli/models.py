@@ -238,13 +238,17 @@ def cmd_signals(args) -> int:
 
 def cmd_convert(args) -> int:
     """A logged or measured record from one format to another (CSV, Parquet, MDF4): the time and
-    every numeric column on it; an MDF file's channels on other rasters are named and left out."""
+    every numeric column on it; an MDF file's channels on other rasters are named and left out; a
+    HIL log's fail-release events and CAN frames go beside the output as CSV (OUT.events.csv,
+    OUT.frames.csv)."""
     from hdhils.csvio import check_columns_output, columns_file
     from hdhils.records import read_record
 
     out = Path(args.output)
     check_columns_output(out)
-    check_outputs([out])  # the input is never the output (hdhils.fileio.note_given)
+    beside = {kind: out.with_name(f"{out.stem}.{kind}.csv") for kind in ("events", "frames")}
+    hil_log = Path(args.input).suffix.lower() in (".mf4", ".mdf")
+    check_outputs([out, *(beside.values() if hil_log else ())])  # the input is never an output (fileio.note_given)
     from hdhils import provenance
 
     record = read_record(args.input, time_names=(args.time_column,))
@@ -255,9 +259,21 @@ def cmd_convert(args) -> int:
         prov = {**prov, "converted_by": args.command_line,
                 "converted_from": {"file": str(args.input), "sha256": provenance.file_sha256(args.input)}}
         files = provenance.columns_files(out, record.time_s, record.columns, prov)
+    tables = None
+    if hil_log:
+        from hdhils.hil.log import log_beside_tables
+
+        tables = log_beside_tables(args.input)
+    for kind, (text, _) in (tables or {}).items():
+        files[beside[kind]] = text
     write_files_atomically(files)
-    left = f"; left out, on other time rasters: {', '.join(record.elsewhere)}" if record.elsewhere else ""
+    written = {"CAN_DataFrame." + f for f in ("BusChannel", "ID", "IDE", "DLC", "DataLength", "Dir")} if tables else set()
+    elsewhere = [n for n in record.elsewhere if n not in written]
+    left = f"; left out, on other time rasters: {', '.join(elsewhere)}" if elsewhere else ""
     print(f"wrote {out}: {record.time_s.size} rows, {len(record.columns)} columns{left}")
+    for kind, (_, rows) in (tables or {}).items():
+        print(f"wrote {beside[kind]}: the log's {'fail-release events' if kind == 'events' else 'CAN frames'} "
+              f"({rows})")
     if prov is None:
         print(f"note: the output carries no provenance: {why}", file=sys.stderr)
     return 0

@@ -171,8 +171,9 @@ def procedure_hil_runs(args, ps, stack):
             raise HdhilsError(f"{option}: --ecu {args.ecu} runs hdhils's model against that ECU (HIL runs)")
     if args.ecu == "can" and (args.can_interface is None or args.channel is None):
         raise HdhilsError("--ecu can: give the ECU's bus, --can-interface NAME --channel CH")
-    if args.ecu != "can" and args.can_interface is not None:
-        raise HdhilsError("--can-interface: goes with --ecu can")
+    for option, value in (("--can-interface", args.can_interface), ("--can-config", args.can_config)):
+        if args.ecu != "can" and value is not None:
+            raise HdhilsError(f"{option}: goes with --ecu can")
     if args.resume and not args.report:
         raise HdhilsError("--resume: give the --report DIR whose runs/ hold the interrupted procedure's runs")
     frame_ms = 10.0 if args.frame_ms is None else args.frame_ms
@@ -209,7 +210,8 @@ def hil_rig(args, ps, interface, frame_ms: float, stack):
         rig = EmulatorRig(args.vehicle, args.interface, frame_ms, getattr(args, "fitted_constants", None), interface,
                           wait_for_ecu_s=wait, **settings)
         return rig, "the reference ECU emulator, a process of its own per run on a loopback bus (127.0.0.1)"
-    bus = stack.enter_context(open_bus(args.can_interface, args.channel, args.bitrate, can_options(args.can_option)))
+    bus = stack.enter_context(open_bus(args.can_interface, args.channel, args.bitrate, can_options(args.can_option),
+                                       args.can_config))
     return BusRig(bus, interface, wait_for_ecu_s=WAIT_FOR_ECU_S if args.wait_for_ecu is None else args.wait_for_ecu,
                   **settings), f"the ECU on {args.can_interface} {args.channel}"
 

@@ -9,6 +9,13 @@ driver model's demand travels as ``accelerator_pct`` and ``brake_pct`` (the peda
 ports; ``twist_rate_rad_s`` is the drive shaft's twist rate that the reference ECU's active damping
 reads; ``shift_p_in`` is Table 2's shift pattern input (an MT's or AT's gear positions, a record's),
 with ``shift_pattern`` 1 when the run has one (:func:`hdhils.sim.parallel_sils.pattern_ports`).
+
+Two variants of the same messages and signals: 11-bit identifiers (``dbc = "default"``), and
+J1939's 29-bit ones (``dbc = "default-j1939"``, :data:`J1939`), as a heavy-duty ECU speaks: each
+message a proprietary-B parameter group (PGN 0xFF00 + n, priority 6), the HILS at source address
+0x80 and the ECU at 0x81 (self-configurable addresses, 128-247 in J1939-81: a lab sets its ECU's
+own in its DBC). A received J1939 frame is matched by its parameter group, whatever its priority
+and source address (:meth:`hdhils.hil.interface.Interface.message_name`).
 """
 from __future__ import annotations
 
@@ -97,14 +104,25 @@ SERIES = [
                                  Sig("MotorMode", "Reduction_ON", "", 1, 0, 3, default=0.0)]),
 ]
 MESSAGES = {"parallel": PARALLEL, "series": SERIES}
+# the J1939 identifiers: priority 6, PGN 0xFF00 + n (proprietary B), the sender's source address
+J1939 = {"priority": 6, "HILS": (0x00, 0x80), "ECU": (0x10, 0x81)}  # sender: (first group extension, address)
 
 
-def default_database(model: str):
-    """The default DBC of ``model`` as a cantools database."""
+def j1939_id(sender: str, k: int) -> int:
+    """The 29-bit identifier of the sender's ``k``-th message (J1939: priority, PGN, source address)."""
+    extension, address = J1939[sender]
+    return J1939["priority"] << 26 | 0xFF << 16 | (extension + k) << 8 | address
+
+
+def default_database(model: str, j1939: bool = False):
+    """The default DBC of ``model`` as a cantools database: 11-bit identifiers, or (``j1939``)
+    J1939's 29-bit ones."""
     from cantools.database import Database, Message, Node, Signal
+    from cantools.database.can.formats.dbc import DbcSpecifics
+    from cantools.database.can.formats.dbc.dbc_loader import ATTRIBUTE_DEFINITION_VFRAMEFORMAT
     from cantools.database.conversion import LinearConversion
 
-    messages = []
+    messages, count = [], {"HILS": 0, "ECU": 0}
     for name, frame_id, sender, signals in MESSAGES[model]:
         starts = [sum(x.length for x in signals[:k]) for k in range(len(signals))]
         built = [Signal(s.name, start, s.length, "little_endian", s.signed,
@@ -112,19 +130,27 @@ def default_database(model: str):
                         minimum=s.minimum, maximum=s.maximum, unit=s.unit or None,
                         receivers=["ECU" if sender == "HILS" else "HILS"])
                  for start, s in zip(starts, signals)]
-        messages.append(Message(frame_id, name, 8, built, senders=[sender], cycle_time=PERIOD_MS))
-    return Database(messages, [Node("HILS"), Node("ECU")])
+        if j1939:
+            frame_id = j1939_id(sender, count[sender])
+            count[sender] += 1
+        messages.append(Message(frame_id, name, 8, built, senders=[sender], cycle_time=PERIOD_MS,
+                                is_extended_frame=j1939, protocol="j1939" if j1939 else None))
+    # the DBC names a J1939 message's format (VFrameFormat J1939PG), so that cantools reads it back as one
+    specifics = DbcSpecifics(attribute_definitions={"VFrameFormat": ATTRIBUTE_DEFINITION_VFRAMEFORMAT}) \
+        if j1939 else None
+    return Database(messages, [Node("HILS"), Node("ECU")], dbc_specifics=specifics)
 
 
-def default_dbc(model: str) -> str:
-    return default_database(model).as_dbc_string()
+def default_dbc(model: str, j1939: bool = False) -> str:
+    return default_database(model, j1939).as_dbc_string()
 
 
-def default_toml(model: str, dbc: str | None = None) -> str:
-    """The interface TOML of ``model`` (``dbc``: the DBC file it names; "default": the built-in one)."""
+def default_toml(model: str, dbc: str | None = None, j1939: bool = False) -> str:
+    """The interface TOML of ``model`` (``dbc``: the DBC file it names; else the built-in one, of
+    J1939's identifiers with ``j1939``)."""
     lines = [f"# hdhils interface conversion model (Kokujikan No. 281, Ch.1 §9) for the {model} HEV model:",
              "# each DBC signal bound to a Table 2 / 3 port; model value = scale x bus value + offset.",
-             f'model = "{model}"', f'dbc = "{dbc or "default"}"', ""]
+             f'model = "{model}"', f'dbc = "{dbc or ("default-j1939" if j1939 else "default")}"', ""]
     for name, _, sender, signals in MESSAGES[model]:
         lines += [f"[messages.{name}]", f"period_ms = {PERIOD_MS}", ""]
     for name, _, sender, signals in MESSAGES[model]:

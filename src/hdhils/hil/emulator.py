@@ -161,10 +161,11 @@ class EmulatorNode:
         """One frame from the bus; True when the set is complete and the ECU has answered."""
         from hdhils.hil.bus import send
 
-        known = self.interface.decode_plan.get(msg.arbitration_id)
+        name = self.interface.message_name(msg.arbitration_id, msg.is_extended_id)
+        known = self.interface.decode_plan.get(name)
         if known is None:  # not one of the model's messages
             return False
-        name, decode, bound = known
+        decode, bound = known
         try:
             decoded = decode(bytes(msg.data))
         except Exception:  # cantools' decode errors: a frame it cannot read waits for the next one

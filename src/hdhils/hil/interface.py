@@ -33,6 +33,7 @@ import functools
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import NamedTuple
 
 from hdhils.errors import HdhilsError
 
@@ -43,6 +44,22 @@ DRIVER_PORTS = ("accelerator_pct", "brake_pct", "v_ref_kmh", "twist_rate_rad_s")
 # shift_pattern 1 when a run has one), which the HILS tells the ECU (hdhils.sim.parallel_sils.pattern_ports)
 PATTERN_PORTS = ("shift_p_in", "shift_pattern")
 HOLD = "hold"
+
+
+class Frame(NamedTuple):
+    """A CAN frame as the DBC's message makes it: its identifier, 29-bit (``extended``) or 11-bit,
+    and CAN FD where the DBC says so."""
+    frame_id: int
+    data: bytes
+    extended: bool = False
+    fd: bool = False
+
+
+def j1939_pgn(frame_id: int) -> int:
+    """The parameter group number of a 29-bit J1939 identifier (priority and source address
+    dropped; a PDU1 format's destination address too)."""
+    pdu_format, pdu_specific = (frame_id >> 16) & 0xFF, (frame_id >> 8) & 0xFF
+    return ((frame_id >> 16) & 0x300) << 8 | pdu_format << 8 | (pdu_specific if pdu_format >= 240 else 0)
 
 
 @dataclass(frozen=True)
@@ -86,20 +103,36 @@ class Interface:
         bindings = self.to_ecu if direction == "to_ecu" else self.from_ecu
         return list(dict.fromkeys(b.message for b in bindings))
 
-    def encode(self, values: dict, direction: str = "to_ecu") -> list[tuple[int, bytes]]:
-        """The frames (frame id, data) of ``direction`` for ``values`` by port. The model's own
-        (to_ecu) are sent at their DBC signal's range's end when beyond it; an ECU's (from_ecu, the
-        emulator's) go as given, so that the fail release sees a value beyond the limits."""
+    def encode(self, values: dict, direction: str = "to_ecu") -> list[Frame]:
+        """The frames of ``direction`` for ``values`` by port. The model's own (to_ecu) are sent at
+        their DBC signal's range's end when beyond it; an ECU's (from_ecu, the emulator's) go as
+        given, so that the fail release sees a value beyond the limits; either within what the
+        signal's bits can carry (:func:`carried_range`)."""
         frames = []
-        for frame_id, encode, unbound, bound in self._encode_plan[direction]:
+        for frame_id, extended, fd, encode, unbound, bound in self._encode_plan[direction]:
             bus = dict(unbound)
             for port, signal, scale, offset, low, high in bound:
                 value = values.get(port)
                 if value is None:
                     raise HdhilsError(f"{self.source}: port {port!r} (signal {signal}): no value given")
                 bus[signal] = min(max((float(value) - offset) / scale, low), high)
-            frames.append((frame_id, encode(bus, strict=False)))
+            frames.append(Frame(frame_id, encode(bus, strict=False), extended, fd))
         return frames
+
+    def message_name(self, frame_id: int, extended: bool = False) -> str | None:
+        """The name of the DBC message a received frame is (None: not one of the DBC's): by its
+        identifier and format, or, for a 29-bit frame of a J1939 DBC, by its parameter group (an
+        ECU at another source address or priority)."""
+        by_id, by_pgn = self._message_lookup
+        name = by_id.get((frame_id, bool(extended)))
+        return name if name is not None or not extended else by_pgn.get(j1939_pgn(frame_id))
+
+    @functools.cached_property
+    def _message_lookup(self) -> tuple[dict, dict]:
+        by_id = {(m.frame_id, bool(m.is_extended_frame)): m.name for m in self.database.messages}
+        by_pgn = {j1939_pgn(m.frame_id): m.name for m in self.database.messages
+                  if m.is_extended_frame and getattr(m, "protocol", None) == "j1939"}
+        return by_id, by_pgn
 
     @functools.cached_property
     def _encode_plan(self) -> dict:
@@ -114,23 +147,44 @@ class Interface:
                 bound = []
                 for b in (b for b in bindings if b.message == name):
                     signal = message.get_signal_by_name(b.signal)
-                    low = -math.inf if direction != "to_ecu" or signal.minimum is None else signal.minimum
-                    high = math.inf if direction != "to_ecu" or signal.maximum is None else signal.maximum
+                    low, high = carried_range(signal)
+                    if direction == "to_ecu":
+                        low, high = signal_limits(signal, low, high)
                     bound.append((b.port, b.signal, b.scale, b.offset, low, high))
-                plan[direction].append((message.frame_id, message.encode,
-                                        {s.name: 0 for s in message.signals}, tuple(bound)))
+                plan[direction].append((message.frame_id, bool(message.is_extended_frame), bool(message.is_fd),
+                                        message.encode, {s.name: 0 for s in message.signals}, tuple(bound)))
         return plan
 
     @functools.cached_property
     def decode_plan(self) -> dict:
-        """Per frame id of the model's messages (to_ecu): the message's cantools decode and each
-        bound port's (port, signal, scale, offset), for an ECU reading them (the emulator)."""
+        """Per name of the model's messages (to_ecu): the message's cantools decode and each bound
+        port's (port, signal, scale, offset), for an ECU reading them (the emulator)."""
         plan = {}
         for name in self.messages("to_ecu"):
             message = self.database.get_message_by_name(name)
-            plan[message.frame_id] = (name, message.decode, tuple((b.port, b.signal, b.scale, b.offset)
-                                                                  for b in self.to_ecu if b.message == name))
+            plan[name] = (message.decode, tuple((b.port, b.signal, b.scale, b.offset)
+                                                for b in self.to_ecu if b.message == name))
         return plan
+
+
+def carried_range(signal) -> tuple[float, float]:
+    """The physical values a DBC signal's bits can carry (its raw range through scale and offset;
+    a float signal: unbounded)."""
+    if signal.is_float:
+        return -math.inf, math.inf
+    raw = (-(1 << (signal.length - 1)), (1 << (signal.length - 1)) - 1) if signal.is_signed else \
+        (0, (1 << signal.length) - 1)
+    ends = sorted(signal.scale * r + signal.offset for r in raw)
+    return ends[0], ends[1]
+
+
+def signal_limits(signal, low: float, high: float) -> tuple[float, float]:
+    """The DBC signal's own [minimum|maximum] within ``low`` .. ``high`` (what it can carry); a
+    DBC's ``[0|0]`` says "no limits", as DBC editors write it."""
+    minimum, maximum = signal.minimum, signal.maximum
+    if minimum is None or maximum is None or minimum == maximum == 0:
+        return low, high
+    return max(low, minimum), min(high, maximum)
 
 
 def _number(where: str, key: str, value, default=None):
@@ -159,20 +213,27 @@ def load_interface(path) -> Interface:
     return parse_interface(doc, str(path), _database(model, dbc, path))
 
 
-def default_interface(model: str) -> Interface:
-    """hdhils's default interface of ``model`` (:mod:`hdhils.hil.defaults`)."""
+def default_interface(model: str, j1939: bool = False) -> Interface:
+    """hdhils's default interface of ``model`` (:mod:`hdhils.hil.defaults`), of 11-bit
+    identifiers or (``j1939``) J1939's 29-bit ones."""
     import tomllib
 
     from hdhils.hil.defaults import default_database, default_toml
 
-    return parse_interface(tomllib.loads(default_toml(model)), f"the default {model} interface",
-                           default_database(model))
+    return parse_interface(tomllib.loads(default_toml(model, j1939=j1939)),
+                           f"the default {model} {'J1939 ' if j1939 else ''}interface", default_database(model, j1939))
+
+
+DEFAULT_NAMES = {"default": False, "default-j1939": True}  # --interface NAME, dbc = "NAME": the built-in ones
 
 
 def interface_for(model: str, path=None) -> Interface:
-    """The interface of the file ``path`` (hdhils's default for ``model`` without one), refused if
-    it is another model's."""
-    interface = load_interface(path) if path else default_interface(model)
+    """The interface of the file ``path`` (hdhils's default for ``model`` without one, or of the
+    name ``default`` / ``default-j1939``), refused if it is another model's."""
+    if path is None or str(path) in DEFAULT_NAMES:
+        interface = default_interface(model, DEFAULT_NAMES.get(str(path), False))
+    else:
+        interface = load_interface(path)
     if interface.model != model:
         raise HdhilsError(f"{path}: an interface of the {interface.model} model; the vehicle is {model}")
     return interface
@@ -181,10 +242,10 @@ def interface_for(model: str, path=None) -> Interface:
 def _database(model: str, dbc: str, path: Path):
     import cantools
 
-    if dbc == "default":
+    if dbc in DEFAULT_NAMES:
         from hdhils.hil.defaults import default_database
 
-        return default_database(model)
+        return default_database(model, DEFAULT_NAMES[dbc])
     file = path.parent / dbc
     try:
         return cantools.database.load_file(str(file), database_format="dbc")
@@ -247,6 +308,8 @@ def parse_interface(doc: dict, source: str, database, *, signals: dict | None = 
                               _number(where, "timeout_ms", entry.get("timeout_ms"), math.inf) / 1000.0)
             if binding.minimum > binding.maximum:
                 raise HdhilsError(f"{where}: min {binding.minimum:g} is above max {binding.maximum:g}")
+            if database is not None:
+                _check_signal(where, binding, database.get_message_by_name(binding.message), direction)
             if default != HOLD and not binding.minimum <= default <= binding.maximum:
                 raise HdhilsError(f"{where}: default {default:g} is outside min-max")
             bindings.append(binding)
@@ -260,6 +323,25 @@ def parse_interface(doc: dict, source: str, database, *, signals: dict | None = 
         raise HdhilsError(f"{source}: message {sorted(both)[0]} carries signals both ways; expected one direction")
     return Interface(model, source, database, out["to_ecu"], out["from_ecu"],
                      {m: periods.get(m, 0.01) for m in [b.message for b in out["to_ecu"] + out["from_ecu"]]})
+
+
+def _check_signal(where: str, b: Binding, message, direction: str) -> None:
+    """What of a DBC signal would fail at run time, refused at load: a multiplexed message (not
+    supported), a scale of 0 (no value can be read or sent), a command whose limits the signal
+    cannot carry (every frame would be released)."""
+    signal = message.get_signal_by_name(b.signal)
+    if message.is_multiplexed():
+        raise HdhilsError(f"{where}: signal {b.signal!r}: its message {message.name} is multiplexed; hdhils's "
+                          "interface takes messages of plain signals only")
+    if signal.scale == 0:
+        raise HdhilsError(f"{where}: signal {b.signal!r}: the DBC's scale is 0 (its factor in '(factor,offset)'): "
+                          "no value can be carried")
+    if direction == "from_ecu":
+        low, high = sorted(b.model_value(v) for v in carried_range(signal))
+        if high < b.minimum or low > b.maximum:
+            raise HdhilsError(f"{where}: signal {b.signal!r} carries {low:g} .. {high:g} (its bits, scale and "
+                              f"offset, and the binding's), outside min-max {b.minimum:g} .. {b.maximum:g}: every "
+                              "command would be released")
 
 
 def frame_ports(model: str) -> tuple[tuple[str, ...], tuple[str, ...]]:
@@ -302,14 +384,12 @@ class CommandState:
         """No command has been released to its default (a run is invalid after the first)."""
         return not self.events
 
-    def receive(self, frame_id: int, data: bytes, time_s: float) -> None:
-        """A frame from the bus; frames of other ids are ignored."""
-        try:
-            message = self.interface.database.get_message_by_frame_id(frame_id)
-        except KeyError:
+    def receive(self, frame_id: int, data: bytes, time_s: float, extended: bool = False) -> None:
+        """A frame from the bus; frames of other messages are ignored."""
+        name = self.interface.message_name(frame_id, extended)
+        if name is None or name not in self.interface.messages("from_ecu"):
             return
-        if message.name not in self.interface.messages("from_ecu"):
-            return
+        message = self.interface.database.get_message_by_name(name)
         try:
             decoded = message.decode(bytes(data), decode_choices=False)
         except Exception:  # cantools' decode errors (wrong length, bad multiplexer): a frame that cannot be read

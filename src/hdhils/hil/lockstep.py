@@ -12,7 +12,7 @@ from hdhils.hil.loop import HilResult, run_hil
 def _bus(channel: str):
     import can
 
-    return can.Bus(interface="virtual", channel=channel, receive_own_messages=False)
+    return can.Bus(interface="virtual", channel=channel, receive_own_messages=False, ignore_config=True)
 
 
 def run_lockstep(ps, time_s, speed_kmh, *, interface: Interface | None = None, frame_s: float = 0.01,

@@ -34,10 +34,12 @@ SEND_S = 1.0  # the buffer goes to the writer this often (model time)
 GROUPS = ("signals", "commands", "timing")
 
 
-def frames_array(direction, frame_id, data) -> np.ndarray:
-    """Frames (direction 0 rx / 1 tx, id, data bytes) as the bus-logging structure."""
+def frames_array(direction, frame_id, data, extended=0) -> np.ndarray:
+    """Frames (direction 0 rx / 1 tx, id, data bytes, 29-bit identifier) as the bus-logging
+    structure."""
     out = np.zeros(len(data), dtype=FRAME_DTYPE)
     out["CAN_DataFrame.ID"] = frame_id
+    out["CAN_DataFrame.IDE"] = extended
     out["CAN_DataFrame.Dir"] = direction
     out["CAN_DataFrame.DLC"] = out["CAN_DataFrame.DataLength"] = [min(len(d), 8) for d in data]
     padded = b"".join(bytes(d)[:8].ljust(8, b"\0") for d in data)
@@ -61,9 +63,9 @@ class Accumulated:
                 for name, v in columns.items():
                     self.groups[g]["columns"].setdefault(name, []).append(np.asarray(v))
         if "frames" in piece:
-            t, direction, frame_id, data = piece["frames"]
+            t, direction, frame_id, data, extended = piece["frames"]
             self.frames_t.append(np.asarray(t, dtype=float))
-            self.frames.append(frames_array(direction, frame_id, data))
+            self.frames.append(frames_array(direction, frame_id, data, extended))
         self.events += piece.get("events", [])
 
     def replace_signals(self, time_s, columns) -> None:
@@ -141,6 +143,43 @@ def _writer(stream, path: str) -> None:
             return
 
 
+def log_beside_tables(path) -> dict[str, tuple[str, int]] | None:
+    """What of a HIL log (an MDF4 file of this module's layout) is no column of a table: its
+    fail-release events and its CAN frames, each as CSV text (``kind -> (text, rows)``: ``events``,
+    ``frames``); None for a file that is no HIL log."""
+    import csv
+    import io
+
+    from hdhils.records import open_mdf
+
+    mdf = open_mdf(path)
+    try:
+        if "event" not in mdf.channels_db:
+            return None
+        events = mdf.get("event")
+        event_rows = [(f"{t:.6f}", bytes(e).rstrip(b"\0").decode("utf-8", "replace"))
+                      for t, e in zip(events.timestamps, events.samples)]
+        frame_rows = []
+        if "CAN_DataFrame" in mdf.channels_db:
+            frames = mdf.get("CAN_DataFrame")
+            s = frames.samples
+            for t, d, i, x, n, b in zip(frames.timestamps, s["CAN_DataFrame.Dir"], s["CAN_DataFrame.ID"],
+                                        s["CAN_DataFrame.IDE"], s["CAN_DataFrame.DataLength"],
+                                        s["CAN_DataFrame.DataBytes"]):
+                frame_rows.append((f"{t:.6f}", "tx" if d else "rx", f"0x{int(i):X}", int(x), int(n),
+                                   bytes(b[:n]).hex().upper()))
+    finally:
+        mdf.close()
+
+    def table(header, rows) -> tuple[str, int]:
+        text = io.StringIO()
+        csv.writer(text, lineterminator="\n").writerows([header, *rows])
+        return text.getvalue(), len(rows)
+
+    return {"events": table(("time_s", "event"), event_rows),
+            "frames": table(("time_s", "direction", "id", "extended", "dlc", "data"), frame_rows)}
+
+
 class PieceLog:
     """``add_*`` buffer the run's data; every second of model time the buffer goes to the writer
     process (a small message: no frame waits for it), every ``piece_s`` the writer saves the whole
@@ -168,7 +207,7 @@ class PieceLog:
 
     def _clear(self):
         self.buf = {g: ([], {}) for g in GROUPS}
-        self.frames = ([], [], [], [])  # time, direction, id, data
+        self.frames = ([], [], [], [], [])  # time, direction, id, data, 29-bit
         self.events: list[tuple[float, str]] = []
 
     def add(self, group: str, time_s: float, values: dict) -> None:
@@ -178,12 +217,14 @@ class PieceLog:
             columns.setdefault(name, []).append(v)
 
     def add_frames(self, time_s: float, direction: int, frames) -> None:
-        t, dirs, ids, data = self.frames
-        for frame_id, payload in frames:
+        """Frames (:class:`hdhils.hil.interface.Frame`) sent (1) or received (0) at ``time_s``."""
+        t, dirs, ids, data, extended = self.frames
+        for frame in frames:
             t.append(time_s)
             dirs.append(direction)
-            ids.append(frame_id)
-            data.append(payload)
+            ids.append(frame[0])
+            data.append(frame[1])
+            extended.append(frame[2] if len(frame) > 2 else False)
 
     def add_event(self, time_s: float, text: str) -> None:
         self.events.append((time_s, text))

@@ -13,9 +13,14 @@ frame, which steps at its 0.5 ms inside one call into the compiled loop.
   ``frame_model_us``) and overruns (the work ending after the next frame's start) are measured;
   more overruns than the limit make the run invalid. Between frames the loop sleeps, waking
   0.3 ms early and spinning to the start (the sleep of a shared machine overshoots by ~0.15 ms).
+  A received frame is logged, and its commands aged (their timeouts), from its arrival: the bus's
+  timestamp on the run's clock (python-can's are seconds since the epoch; an interface whose clock
+  is another, by more than a second, is taken at the frame's start instead), so that the log shows
+  the ECU's latency frame by frame.
   The ECU's answers are counted against the frames sent: the answer to frame j is the j-th complete
   set of the ECU's messages after the run's start (an ECU that answers every frame, as the
-  emulator does), its latency the wall time from frame j's send to the set's arrival. An ECU
+  emulator does), its latency the wall time from frame j's send to the set's arrival (the bus's
+  timestamp of its last frame). An ECU
   behind by more frames than ``max_latency_s`` allows (one frame by default: every answer in
   before the next frame's start) is released like a missing one (a "late answer" event) until
   it catches up.
@@ -34,7 +39,7 @@ import numpy as np
 
 from hdhils.errors import HdhilsError
 from hdhils.hil.bus import send
-from hdhils.hil.interface import LATE, CommandState, Interface
+from hdhils.hil.interface import LATE, CommandState, Frame, Interface
 
 SPIN_S = 0.0003  # wake this early and spin to the frame's start
 NO_ANSWER = "no answer from the ECU"  # the start of the error for an ECU silent from the run's start
@@ -90,10 +95,11 @@ class HilsSide:
         self.answered, self.answer_seen = 0, set()
         self.frames = 0
         self.expected = set(interface.messages("from_ecu"))
-        self.ids = {interface.database.get_message_by_name(m).frame_id: m for m in self.expected}
         self.answering = True
         self.logged_events = 0
         self.wall0 = self.start = self.returned = 0.0
+        self.epoch_minus_perf = time.time() - time.perf_counter()  # the bus's timestamps onto perf_counter
+        self.target = 0.0  # when (perf_counter) the frame being served is due, in real time
 
     def __call__(self, t: float, values: dict) -> dict:
         entered = time.perf_counter()
@@ -109,7 +115,7 @@ class HilsSide:
         if self.log is not None:
             self.log.tick(t)  # in the frame's slack, before its start
         if self.realtime:
-            target = self.wall0 + k * self.frame_s
+            target = self.target = self.wall0 + k * self.frame_s
             _sleep_until(target)
             self.start = time.perf_counter()
             jitter_us = max(0.0, self.start - target) * 1e6
@@ -152,23 +158,38 @@ class HilsSide:
                 record.update(frame_jitter_us=timing.jitter_us[-1], frame_overrun=float(overrun))
             self.log.add("timing", t - self.frame_s, record)
 
-    def _receive(self, msg, t: float) -> str | None:
-        self.state.receive(msg.arbitration_id, msg.data, t)
-        if self.log is not None:
-            self.log.add_frames(t, 0, [(msg.arbitration_id, bytes(msg.data))])
-        name = self.ids.get(msg.arbitration_id)
-        if name is not None:
-            self._count_answer(name)
-        return name
+    def arrived_wall(self, msg) -> float:
+        """When (perf_counter) a received frame arrived: its bus timestamp (see the module), or now."""
+        now = time.perf_counter()
+        stamped = msg.timestamp - self.epoch_minus_perf if msg.timestamp else now
+        return stamped if abs(stamped - now) < 1.0 else now
 
-    def _count_answer(self, name: str) -> None:
-        """A complete set of the ECU's messages answers the oldest frame not yet answered."""
+    def arrival(self, msg, t: float) -> float:
+        """A received frame's time on the run's clock: in real time its arrival's offset from the
+        time the current frame (at ``t``) was due, in lock-step ``t``."""
+        return t + self.arrived_wall(msg) - self.target if self.realtime else t
+
+    def _receive(self, msg, t: float) -> str | None:
+        arrived = self.arrival(msg, t)
+        self.state.receive(msg.arbitration_id, msg.data, arrived, msg.is_extended_id)
+        if self.log is not None:
+            self.log.add_frames(arrived, 0, [Frame(msg.arbitration_id, bytes(msg.data), msg.is_extended_id,
+                                                   msg.is_fd)])
+        name = self.interface.message_name(msg.arbitration_id, msg.is_extended_id)
+        if name in self.expected:
+            self._count_answer(name, self.arrived_wall(msg))
+            return name
+        return None
+
+    def _count_answer(self, name: str, arrived: float) -> None:
+        """A complete set of the ECU's messages (its last arriving at ``arrived``, perf_counter)
+        answers the oldest frame not yet answered."""
         self.answer_seen.add(name)
         if self.answer_seen != self.expected:
             return
         self.answer_seen = set()
         if self.answered < len(self.sent_wall):  # more sets than frames: an ECU sending on its own
-            self.timing.latency_us.append((time.perf_counter() - self.sent_wall[self.answered]) * 1e6)
+            self.timing.latency_us.append((arrived - self.sent_wall[self.answered]) * 1e6)
             self.answered += 1
 
     def _drain(self, t: float) -> None:
@@ -198,9 +219,9 @@ class HilsSide:
             send(self.bus, self.interface.encode(values))
             until = time.perf_counter() + self.frame_s
             while (msg := self.bus.recv(timeout=max(0.0, until - time.perf_counter()))) is not None:
-                if (name := self.ids.get(msg.arbitration_id)) is not None:
+                if (name := self.interface.message_name(msg.arbitration_id, msg.is_extended_id)) in self.expected:
                     seen.add(name)
-                    self.state.receive(msg.arbitration_id, msg.data, t)
+                    self.state.receive(msg.arbitration_id, msg.data, t, msg.is_extended_id)
 
     def _log(self, t: float, commands: dict) -> None:
         self.logged_events = log_commands(self.log, self.state, self.interface, t, commands, self.logged_events,
@@ -218,7 +239,9 @@ def log_commands(log, state: CommandState, interface: Interface, t: float, comma
         for b in interface.from_ecu:
             got = state.received.get(b.message)
             rx[f"rx_{b.port}"] = b.model_value(got[1][b.signal]) if got is not None else float("nan")
-        log.add("commands", t, {**rx, **{f"applied_{port}": v for port, v in commands.items()}})
+        ages = {f"age_ms_{m}": (t - state.received[m][0]) * 1000.0 if m in state.received else float("nan")
+                for m in interface.messages("from_ecu")}  # each message's newest frame, as the commands use it
+        log.add("commands", t, {**rx, **ages, **{f"applied_{port}": v for port, v in commands.items()}})
     return len(state.events)
 
 
