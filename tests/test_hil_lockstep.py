@@ -139,13 +139,14 @@ def test_a_run_is_valid_only_within_every_criterion():
     assert late.reasons[0].startswith("fail-release events (timeouts, limits, undecodable frames, late answers): ")
 
 
-def test_the_j1939_default_gives_the_11_bit_run():
+@pytest.mark.parametrize("model", ["parallel", "series"])
+def test_the_j1939_default_gives_the_11_bit_run(model):
     """The same messages on J1939's 29-bit identifiers (proprietary B parameter groups, the HILS at
     source address 0x80, the ECU at 0x81): the run is the 11-bit one, sample for sample."""
-    t, v = T[:61], V[:61]
-    j1939 = run_lockstep(PS, t, v, interface=default_interface("parallel", j1939=True), channel="test-j1939")
-    plain = run_lockstep(PS, t, v, channel="test-11-bit")
-    assert j1939.valid and j1939.state.events == [] and j1939.run.channels["Distance"][-1] > 0.3
+    ps, t, v = reference(model), T[:61], V[:61]
+    j1939 = run_lockstep(ps, t, v, interface=default_interface(model, j1939=True), channel=f"test-j1939-{model}")
+    plain = run_lockstep(ps, t, v, channel=f"test-11-bit-{model}")
+    assert j1939.valid and j1939.state.events == [] and j1939.run.channels["Distance"][-1] > 0.2
     for name, values in plain.run.channels.items():
         assert np.array_equal(values, j1939.run.channels[name], equal_nan=True), name
 
@@ -175,3 +176,35 @@ def test_a_converted_invalid_run_keeps_its_events_and_frames(tmp_path):
     sent = [r for r in frames if r["direction"] == "tx"]
     assert len(sent) == 5 * 1500 and sent[0]["id"] == "0x100" and len(sent[0]["data"]) == 16
     assert all(float(r["time_s"]) < 10.05 for r in frames if r["direction"] == "rx")  # none after the ECU stopped
+
+
+def test_a_can_fd_message_of_64_bytes_runs_and_is_logged_whole(tmp_path):
+    """The driver's message as a 64-byte CAN FD frame: the run is the classic one's, the log keeps
+    its 64 bytes (DLC 15) and the 8 of the others."""
+    from asammdf import MDF
+
+    from hdhils.hil.defaults import default_dbc, default_toml
+    from hdhils.hil.interface import load_interface
+    from hdhils.hil.log import PieceLog
+    from hdhils.sim.signals import channel_units
+
+    fd = ('BA_DEF_ BO_ "VFrameFormat" ENUM "StandardCAN","ExtendedCAN","reserved","J1939PG","reserved","reserved",'
+          '"reserved","reserved","reserved","reserved","reserved","reserved","reserved","reserved","StandardCAN_FD",'
+          '"ExtendedCAN_FD";\nBA_DEF_DEF_ "VFrameFormat" "StandardCAN";\nBA_ "VFrameFormat" BO_ 256 14;\n')
+    dbc = default_dbc("parallel").replace("BO_ 256 HILS_Driver: 8 HILS", "BO_ 256 HILS_Driver: 64 HILS")
+    (tmp_path / "fd.dbc").write_text(dbc.replace("\r\n", "\n") + fd)
+    (tmp_path / "fd.toml").write_text(default_toml("parallel", "fd.dbc"))
+    interface = load_interface(tmp_path / "fd.toml")
+    assert interface.data_bytes == 64
+    log = PieceLog(tmp_path / "fd.mf4", channel_units("parallel"), "a test run", data_bytes=interface.data_bytes)
+    t, v = T[:31], V[:31]
+    run = run_lockstep(PS, t, v, interface=interface, channel="test-fd", log=log)
+    log.close(run.run.time_s, run.run.channels)
+    plain = run_lockstep(PS, t, v, channel="test-fd-plain")
+    assert run.valid and np.array_equal(run.run.channels["Speed_Out"], plain.run.channels["Speed_Out"])
+    with MDF(tmp_path / "fd.mf4") as f:
+        frames = f.get("CAN_DataFrame").samples
+    driver = frames[frames["CAN_DataFrame.ID"] == 0x100]
+    assert frames["CAN_DataFrame.DataBytes"].shape[1] == 64 and len(driver) == 3000
+    assert set(driver["CAN_DataFrame.DLC"]) == {15} and set(driver["CAN_DataFrame.DataLength"]) == {64}
+    assert set(frames[frames["CAN_DataFrame.ID"] == 0x101]["CAN_DataFrame.DataLength"]) == {8}

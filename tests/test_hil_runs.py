@@ -244,3 +244,17 @@ def test_the_invalid_runs_are_named_with_their_first_event_and_log():
     assert lines[1] == ("run city-1 INVALID: fail-release events: 3 (limit 0) (first: ACCkaido, out of limits at "
                         "50.00 s); its log r/runs/city-1.mf4")
     assert len(lines) == 2
+
+
+def test_lock_step_runs_in_this_process_take_the_procedures_interface(tmp_path):
+    """--ecu emulator --lockstep --interface default-j1939: the runs are made on it (before, the
+    in-process runs took the default whatever --interface said, while the record named it)."""
+    from asammdf import MDF
+
+    from hdhils.hil.interface import default_interface
+
+    ps = reference("parallel")
+    runs = HilRuns(0.01, tmp_path / "runs", "test", interface=default_interface("parallel", j1939=True))
+    runs(ps, JE05.time_s[:11], JE05.speed_kmh[:11], run_name="city-1")
+    with MDF(tmp_path / "runs" / "city-1.mf4") as f:
+        assert set(f.get("CAN_DataFrame.IDE").samples) == {1}

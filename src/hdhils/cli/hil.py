@@ -125,7 +125,8 @@ def _run(args) -> int:
                                       args.fitted_constants, args.ecu_fmu, args.ecu_binding),
             valid=False, reasons=["the run had not ended when this log was saved"], mode=mode,
             frame_ms=args.frame_ms, trace=source)
-        log = PieceLog(out, {**channel_units(ps.model)}, provenance.compact(prov), args.log_piece_s)
+        log = PieceLog(out, {**channel_units(ps.model)}, provenance.compact(prov), args.log_piece_s,
+                       interface.data_bytes)
         try:
             stage = f"{name}: {mode} against {ecu}, {args.frame_ms:g} ms frames"
             with progress.stage(stage):

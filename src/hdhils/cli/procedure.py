@@ -184,7 +184,7 @@ def procedure_hil_runs(args, ps, stack):
                             interface_sha256=interface.sha256(), frame_ms=frame_ms,
                             mode="lock-step" if args.lockstep else "real time")
     runs = HilRuns(frame_s, Path(args.report) / "runs" if args.report else None, args.command_line, record, rig=rig,
-                   settle_s=args.ecu_settle_s, resume=args.resume)
+                   settle_s=args.ecu_settle_s, resume=args.resume, interface=interface)
 
     def wrap(simulate):
         return bound_like(runs, simulate)

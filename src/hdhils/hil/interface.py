@@ -99,6 +99,12 @@ class Interface:
         text = repr((self.model, self.to_ecu, self.from_ecu, sorted(self.periods_s.items())))
         return hashlib.sha256((text + self.database.as_dbc_string()).encode()).hexdigest()
 
+    @property
+    def data_bytes(self) -> int:
+        """The longest of its messages' data (8; up to 64 with CAN FD): the log's frame width."""
+        names = set(self.messages("to_ecu") + self.messages("from_ecu"))
+        return max([8] + [m.length for m in self.database.messages if m.name in names]) if self.database else 8
+
     def messages(self, direction: str) -> list[str]:
         bindings = self.to_ecu if direction == "to_ecu" else self.from_ecu
         return list(dict.fromkeys(b.message for b in bindings))

@@ -25,32 +25,41 @@ import numpy as np
 
 from hdhils.errors import HdhilsError
 
-FRAME_DTYPE = np.dtype([("CAN_DataFrame.BusChannel", "<u1"), ("CAN_DataFrame.ID", "<u4"),
-                        ("CAN_DataFrame.IDE", "<u1"), ("CAN_DataFrame.DLC", "<u1"),
-                        ("CAN_DataFrame.DataLength", "<u1"), ("CAN_DataFrame.DataBytes", "(8,)u1"),
-                        ("CAN_DataFrame.Dir", "<u1")])
+def frame_dtype(data_bytes: int = 8) -> np.dtype:
+    """ASAM's bus-logging structure of a CAN frame, its data ``data_bytes`` wide (8; 64 for an
+    interface with CAN FD messages of more)."""
+    return np.dtype([("CAN_DataFrame.BusChannel", "<u1"), ("CAN_DataFrame.ID", "<u4"), ("CAN_DataFrame.IDE", "<u1"),
+                     ("CAN_DataFrame.DLC", "<u1"), ("CAN_DataFrame.DataLength", "<u1"),
+                     ("CAN_DataFrame.DataBytes", f"({data_bytes},)u1"), ("CAN_DataFrame.Dir", "<u1")])
+
+
+# CAN FD's data length codes 9-15 (12 ... 64 bytes); 0-8 are the length itself
+FD_LENGTHS = (12, 16, 20, 24, 32, 48, 64)
 EVENT_BYTES = 120
 SEND_S = 1.0  # the buffer goes to the writer this often (model time)
 GROUPS = ("signals", "commands", "timing")
 
 
-def frames_array(direction, frame_id, data, extended=0) -> np.ndarray:
+def frames_array(direction, frame_id, data, extended=0, data_bytes: int = 8) -> np.ndarray:
     """Frames (direction 0 rx / 1 tx, id, data bytes, 29-bit identifier) as the bus-logging
-    structure."""
-    out = np.zeros(len(data), dtype=FRAME_DTYPE)
+    structure, each frame's data up to ``data_bytes``."""
+    out = np.zeros(len(data), dtype=frame_dtype(data_bytes))
     out["CAN_DataFrame.ID"] = frame_id
     out["CAN_DataFrame.IDE"] = extended
     out["CAN_DataFrame.Dir"] = direction
-    out["CAN_DataFrame.DLC"] = out["CAN_DataFrame.DataLength"] = [min(len(d), 8) for d in data]
-    padded = b"".join(bytes(d)[:8].ljust(8, b"\0") for d in data)
-    out["CAN_DataFrame.DataBytes"] = np.frombuffer(padded, dtype=np.uint8).reshape(-1, 8)
+    lengths = [min(len(d), data_bytes) for d in data]
+    out["CAN_DataFrame.DataLength"] = lengths
+    out["CAN_DataFrame.DLC"] = [n if n <= 8 else 9 + FD_LENGTHS.index(n) if n in FD_LENGTHS else 15 for n in lengths]
+    padded = b"".join(bytes(d)[:data_bytes].ljust(data_bytes, b"\0") for d in data)
+    out["CAN_DataFrame.DataBytes"] = np.frombuffer(padded, dtype=np.uint8).reshape(-1, data_bytes)
     return out
 
 
 class Accumulated:
     """The log so far: per group a time list and channel lists; the frames and events."""
 
-    def __init__(self):
+    def __init__(self, data_bytes: int = 8):
+        self.data_bytes = data_bytes
         self.groups = {g: {"time_s": [], "columns": {}} for g in GROUPS}
         self.frames_t, self.frames = [], []
         self.events: list[tuple[float, str]] = []
@@ -65,7 +74,7 @@ class Accumulated:
         if "frames" in piece:
             t, direction, frame_id, data, extended = piece["frames"]
             self.frames_t.append(np.asarray(t, dtype=float))
-            self.frames.append(frames_array(direction, frame_id, data, extended))
+            self.frames.append(frames_array(direction, frame_id, data, extended, self.data_bytes))
         self.events += piece.get("events", [])
 
     def replace_signals(self, time_s, columns) -> None:
@@ -87,7 +96,7 @@ class Accumulated:
             mdf.append([Signal(np.concatenate(v), t, name=name, unit=units.get(name, ""))
                         for name, v in group["columns"].items()], acq_name=g, comment=g)
         t = np.concatenate(self.frames_t) if self.frames_t else np.zeros(0)
-        frames = np.concatenate(self.frames) if self.frames else np.zeros(0, dtype=FRAME_DTYPE)
+        frames = np.concatenate(self.frames) if self.frames else np.zeros(0, dtype=frame_dtype(self.data_bytes))
         bus = SourceInformation(source_type=SOURCE_BUS, bus_type=BUS_TYPE_CAN)
         mdf.append(Signal(frames, t, name="CAN_DataFrame", source=bus), comment="CAN frames")
         text = np.array([e[1].encode()[:EVENT_BYTES] for e in self.events], dtype=f"S{EVENT_BYTES}")
@@ -113,8 +122,8 @@ def _writer(stream, path: str) -> None:
     saved)."""
     import pickle
 
-    units, comment = pickle.load(stream)
-    acc, dirty = Accumulated(), False
+    units, comment, data_bytes = pickle.load(stream)
+    acc, dirty = Accumulated(data_bytes), False
     while True:
         try:
             kind, payload = pickle.load(stream)
@@ -188,14 +197,14 @@ class PieceLog:
     saved) in the header, and waits for it. ``comment``, the pieces' header, says the run is not
     over."""
 
-    def __init__(self, path, units: dict, comment: str, piece_s: float = 30.0):
+    def __init__(self, path, units: dict, comment: str, piece_s: float = 30.0, data_bytes: int = 8):
         import subprocess
         import sys
 
         self.path, self.piece_s = Path(path), float(piece_s)
         # a process, not a thread: a save holds the interpreter for longer than a frame
         self.process = subprocess.Popen([sys.executable, "-m", "hdhils.hil.log", str(self.path)], stdin=subprocess.PIPE)
-        self._send((units, comment))
+        self._send((units, comment, data_bytes))
         self._clear()
         self.next_send_s = self.next_piece_s = None
 

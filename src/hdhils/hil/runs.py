@@ -109,16 +109,17 @@ class HilRuns:
     names_runs = True  # the procedures give each run its name (hdhils.procedures.fuel_economy.run_mode)
 
     def __init__(self, frame_s: float = 0.01, runs_dir: Path | None = None, command: str = "", ecu_record=None,
-                 make_ecu=None, rig=None, settle_s: float = 0.0, resume: bool = False):
+                 make_ecu=None, rig=None, settle_s: float = 0.0, resume: bool = False, interface=None):
         """``rig`` (:class:`BusRig`): the ECU on a bus; None: the reference ECU emulator in this
         process, lock-step, ``make_ecu(ps, frame_s, ecu_constants)`` giving its ECU (a
         :class:`hdhils.hil.emulator.FaultyEcu` to commission the fail release). ``settle_s``: the
         time the ECU is given between runs to restart. ``resume``: a run whose log in ``runs_dir``
         is a finished run of the same inputs is taken from its log, not made again (the procedure
-        then goes as it went, to the first unfinished run)."""
+        then goes as it went, to the first unfinished run). ``interface``: the lock-step runs' (the
+        model's default if None; a rig has its own)."""
         self.frame_s, self.runs_dir, self.command = frame_s, None if runs_dir is None else Path(runs_dir), command
         self.ecu_record, self.make_ecu, self.rig, self.settle_s = ecu_record, make_ecu, rig, settle_s
-        self.resume = resume
+        self.resume, self.interface = resume, interface
         self.records: list[dict] = []
         self.provenance: list[dict] = []  # each run's, its log's path under "log" when kept
         self.mode = "lock-step" if rig is None or not rig.realtime else "real time"
@@ -144,7 +145,9 @@ class HilRuns:
                 self.records.append({**record, "resumed": True})
                 self.provenance.append({**made, "log": str(path)})
                 return run
-            log = PieceLog(path, channel_units(ps.model), provenance.compact(prov))
+            interface = self.rig.interface if self.rig is not None else self.interface
+            log = PieceLog(path, channel_units(ps.model), provenance.compact(prov),
+                           data_bytes=8 if interface is None else interface.data_bytes)
         try:
             result = self._run_with_retry(name, ps, time_s, speed_kmh, log, dict(options, progress=progress))
         except BaseException:  # an interrupted run leaves no log: --resume makes it again
@@ -180,7 +183,7 @@ class HilRuns:
                     return self.rig.run(ps, time_s, speed_kmh, frame_s=self.frame_s, log=log, **options)
                 ecu = None if self.make_ecu is None else self.make_ecu(ps, self.frame_s, options.get("ecu_constants"))
                 return run_lockstep(ps, time_s, speed_kmh, frame_s=self.frame_s, log=log, ecu=ecu,
-                                    channel=f"hdhils-runs-{id(self)}", **options)
+                                    interface=self.interface, channel=f"hdhils-runs-{id(self)}", **options)
             except HdhilsError as e:
                 if not str(e).startswith(NO_ANSWER) or attempt == 2:
                     raise HdhilsError(f"run {name}: {e}" + (" (after one repeat)" if attempt == 2 else "")) from None
