@@ -17,8 +17,10 @@ HEARTBEAT_S = 60.0  # off a terminal, the status again after this long (a run on
 
 
 class Progress:
-    def __init__(self, stream=None):
+    def __init__(self, stream=None, heartbeat_s: float | None = None):
+        """``heartbeat_s``: off a terminal, the status at most this often (:data:`HEARTBEAT_S`)."""
         self.stream = stream or sys.stderr
+        self.heartbeat_s = heartbeat_s
         self.terminal = self.stream.isatty()
         self.status: dict[str, str] = {}  # work that runs side by side: one entry each
         self.started: dict[str, float] = {}  # work by key: when it was first seen (its time left)
@@ -37,7 +39,7 @@ class Progress:
             if stage not in self.stages:
                 self.stages.add(stage)
                 print(f"hdhils: {stage}", file=self.stream, flush=True)
-            elif text and now - self.last_line >= HEARTBEAT_S:  # the keyed work's status (the stage was said)
+            elif text and now - self.last_line >= (HEARTBEAT_S if self.heartbeat_s is None else self.heartbeat_s):
                 shown = [v for k, v in self.status.items() if k] or list(self.status.values())
                 print(f"hdhils: {', '.join(shown)}", file=self.stream, flush=True)
             else:

@@ -36,7 +36,7 @@ from hdhils.errors import HdhilsError
 
 SCHEMA = "hdhils-provenance/1"
 ARTEFACTS = ("run", "hil-run", "operation-check", "emission-cycle", "emission-validation", "verification",
-             "fuel-economy")
+             "fuel-economy", "batch")
 ECU_KINDS = {"reference": "hdhils's reference ECU model for SILS, inside the simulation",
              "replay": "no ECU: the plant driven by recorded torques (and gears)",
              "driver-file": "no ECU: the plant driven by a driver file's commands",

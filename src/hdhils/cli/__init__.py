@@ -21,12 +21,12 @@ from hdhils.fileio import note_given
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from hdhils.cli import components, emission, fmu, fuel, hil, models, params, verify
+    from hdhils.cli import batch, components, emission, fmu, fuel, hil, models, params, verify
 
     parser = Parser(prog="hdhils", description="Heavy-duty HEV HILS procedure (Kokujikan No. 281, 2007)")
     parser.add_argument("--version", action="version", version=f"hdhils {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
-    for family in (params, components, models, fuel, emission, fmu, verify, hil):  # the order of --help
+    for family in (params, components, models, fuel, emission, verify, batch, fmu, hil):  # the order of --help
         family.add_commands(sub)
     return parser
 
@@ -92,7 +92,17 @@ def _run(args) -> int:
 
 def _kept_runs(args) -> str:
     """What an interrupted command leaves: the finished HIL runs of a procedure (their logs in
-    ``--report DIR/runs``, which ``--resume`` goes on from), else nothing."""
+    ``--report DIR/runs``, which ``--resume`` goes on from), a batch's finished variants, else
+    nothing."""
+    if getattr(args, "command", None) == "batch":
+        from hdhils.batch.table import records_folder
+
+        folder = records_folder(args.output)
+        done = sorted(folder.glob("*.json")) if folder.is_dir() else []
+        if done:
+            return (f"{len(done)} finished variant(s) kept in {folder} and {args.output} (give the same command with "
+                    "--resume to go on from them)")
+        return "nothing written"
     report = getattr(args, "report", None)
     runs = sorted((Path(report) / "runs").glob("*.mf4")) if report and getattr(args, "ecu", None) in (
         "emulator", "can") else []

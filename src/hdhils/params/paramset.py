@@ -38,6 +38,8 @@ class Group:
         object.__setattr__(self, "_values", values)
 
     def __getattr__(self, key: str) -> Value:
+        if key in ("_name", "_values"):  # not set yet (a copy being made): no recursion through them
+            raise AttributeError(key)
         try:
             return self._values[key]
         except KeyError:
@@ -67,6 +69,9 @@ class ParameterSet:
         self._groups = {g: Group(g, MappingProxyType({n: v for n, v in values.items()
                                                       if self.specs[n].group == g}))
                         for g in GROUPS}
+
+    def __reduce__(self):  # a set sent to another process (a batch's worker) is built anew there
+        return ParameterSet, (self.model, dict(self._values), self.source)
 
     def __getitem__(self, name: str) -> Value:
         return self._values[name]

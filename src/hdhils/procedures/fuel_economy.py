@@ -134,6 +134,17 @@ def apply_category(ps, spec: CategorySpec, transmission: str):
     transmission 0.98 in the direct gear, 0.95 in the others, final 0.95 (§10-4); torsion of
     §10-8; engine delay 0.01 s / 0.01 s (§10-9); gear change 1 s for an MT (§10-10).
     """
+    values = category_values(ps, spec, transmission)
+    where = f"category {spec.category} (Ch.3 Attached Sheet 1; Ch.1 §10-4 to §10-10)"
+    notes = [f"{name}: {_short(ps[name])} -> {_short(value)}" for name, value in values.items()
+             if not np.array_equal(np.asarray(ps[name], dtype=float), np.asarray(value, dtype=float))]
+    updated, merge_notes = merge(ps, {k: RawValue(v, where) for k, v in values.items()}, f"{ps.source}; {where}")
+    return updated, notes + merge_notes
+
+
+def category_values(ps, spec: CategorySpec, transmission: str) -> dict:
+    """The parameters the procedure sets from the category (:func:`apply_category`), by name: what
+    a vehicle of the family cannot set for the fuel-economy test (hdhils batch refuses them)."""
     allowed = (NO_TRANSMISSION,) if ps.model == "series" else TRANSMISSIONS
     if transmission not in allowed:
         raise HdhilsError(f"transmission must be one of {', '.join(allowed)} for a {ps.model} vehicle, found "
@@ -154,11 +165,7 @@ def apply_category(ps, spec: CategorySpec, transmission: str):
               "eg_j_SIM": np.full(np.shape(ps["eg_j_SIM"]), ENGINE_DELAY_S)}
     if transmission == "MT":
         values["ch_time_tm_MT"] = MT_GEAR_CHANGE_S
-    where = f"category {spec.category} (Ch.3 Attached Sheet 1; Ch.1 §10-4 to §10-10)"
-    notes = [f"{name}: {_short(ps[name])} -> {_short(value)}" for name, value in values.items()
-             if not np.array_equal(np.asarray(ps[name], dtype=float), np.asarray(value, dtype=float))]
-    updated, merge_notes = merge(ps, {k: RawValue(v, where) for k, v in values.items()}, f"{ps.source}; {where}")
-    return updated, notes + merge_notes
+    return values
 
 
 def _short(value) -> str:
