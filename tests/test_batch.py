@@ -11,7 +11,6 @@ from hdhils.batch import read_variants, run_records
 from hdhils.batch.table import records_folder
 from hdhils.cycles import load_cycle
 from hdhils.errors import ValidationError
-from hdhils.params import load
 from hdhils.sim import simulator
 from test_first_hour import assert_user_error, run
 
@@ -155,3 +154,21 @@ def test_a_running_cluster_is_used_when_its_workers_run_this_version(family, mon
                               family / "r2.csv"), f"--scheduler {address}: worker tcp://127.0.0.1:", "runs hdhils ",
                           "this is 0.0.1 (1 of 1 workers differ)")
     assert not (family / "r2.csv").exists()
+
+
+def test_whole_arrays_from_a_file_and_the_python_api_table(family):
+    """A cell @FILE gives a whole array (here the motor's three supply voltages); hdhils.batch.run
+    gives the table as pyarrow, in this process."""
+    from hdhils.batch import run as run_batch
+
+    (family / "volts.csv").write_text("220,300,360\n")
+    (family / "arrays.csv").write_text("variant,motor_vol\nvolts,@volts.csv\n")
+    (variant,) = read_variants(family / "arrays.csv", "parallel", "simulate")
+    assert np.array_equal(variant.ps["motor_vol"], [220.0, 300.0, 360.0])
+    (family / "bad.csv").write_text("variant,motor_vol\nvolts,@nowhere.csv\n")
+    with pytest.raises(ValidationError, match="nowhere.csv: cannot read"):
+        read_variants(family / "bad.csv", "parallel", "simulate")
+    table = run_batch(family / "arrays.csv", base="parallel", procedure="simulate", scheduler="none",
+                      options={"cycle": str(family / "short.csv")})
+    assert table.num_rows == 1 and table.column("variant").to_pylist() == ["volts"]
+    assert table.column("fuel_l").to_pylist()[0] > 0

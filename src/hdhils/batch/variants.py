@@ -20,8 +20,9 @@ Columns (keys): ``variant`` its name (default: ``variant-N``, N its place in the
 category (Ch.3 Attached Sheet 1); ``vehicle`` a whole parameter file in place of the base;
 ``fragment`` TOML fragments (``hdhils components``' output) merged over it, ``;`` between several;
 any other a parameter by its Attached-Sheet name (``nf``, or with its component, ``driveline.nf``),
-``name[k]`` its k-th element, counted from 1 as the official .m files index. An empty cell leaves
-the base's value. Each variant is built and validated as a set (ranges, shapes, the tables' axes):
+``name[k]`` its k-th element, counted from 1 as the official .m files index; a cell ``@FILE``
+the numbers of a CSV file beside (a row or a column: an array; rows: a table). An empty cell
+leaves the base's value. Each variant is built and validated as a set (ranges, shapes, the tables' axes):
 every problem of every row named by file, row and column before the batch starts.
 
 The procedure's own: the fuel-economy procedure sets the test mass, road load and driveline of
@@ -137,7 +138,8 @@ def _variant(path: Path, where: str, name: str, row: dict, base_ps, procedure: s
             continue
         try:
             parameter, element = _parameter(column, ps)
-            updates[parameter] = RawValue(_value(ps, parameter, element, value, updates), f"{where}: column {column}")
+            updates[parameter] = RawValue(_value(ps, parameter, element, value, updates, path.parent),
+                                          f"{where}: column {column}")
         except HdhilsError as e:
             problems.append(f"{where}: column {column}: {e}")
     category = row.get("category")
@@ -181,9 +183,12 @@ def _parameter(column: str, ps) -> tuple[str, int | None]:
     return short, element
 
 
-def _value(ps, name: str, element: int | None, value, updates: dict):
-    """A cell's value: a number (or an array, from TOML); with ``element``, the base's (or this
+def _value(ps, name: str, element: int | None, value, updates: dict, folder: Path):
+    """A cell's value: a number, an array (TOML), or ``@FILE`` the numbers of a CSV file (a row or
+    a column: an array; rows of numbers: a table); with ``element``, the base's (or this
     variant's) array with that element replaced."""
+    if isinstance(value, str) and value.startswith("@") and element is None:
+        return _numbers_file(folder / value[1:])
     if isinstance(value, str):
         try:
             value = float(value)
@@ -198,6 +203,20 @@ def _value(ps, name: str, element: int | None, value, updates: dict):
         raise HdhilsError(f"element {element + 1} of {name}, which has {current.size}")
     current[element] = float(value)
     return current
+
+
+def _numbers_file(path: Path) -> np.ndarray:
+    """The numbers of a CSV file of numbers only (no header): one row or one column an array."""
+    from hdhils.fileio import read_text
+
+    rows = [line.split(",") for line in read_text(path, "a CSV file of numbers").splitlines() if line.strip()]
+    try:
+        values = np.array([[float(v) for v in row] for row in rows])
+    except ValueError as e:
+        raise HdhilsError(f"{path}: expected numbers only (no header), {e}") from None
+    if values.size == 0 or len({len(r) for r in rows}) > 1:
+        raise HdhilsError(f"{path}: expected rows of numbers of one length")
+    return values.ravel() if 1 in values.shape else values
 
 
 def _fixed_by_procedure(ps, updates: dict, transmission: str | None) -> list[str]:
