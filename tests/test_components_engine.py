@@ -179,3 +179,52 @@ def test_transmission_readings_are_converted_to_the_engine(tmp_path):
     direct = _run(t).require().parameters["eg_tq_map"]
     geared = _run(out, gear_ratio=ratio, gear_efficiency=eff).require().parameters["eg_tq_map"]
     np.testing.assert_allclose(geared, direct, atol=1e-9)
+
+
+def test_below_the_lowest_measured_torque_the_fuel_follows_its_line_worked_by_hand():
+    """One speed measured at 50, 100 and 200 Nm (3, 5, 9 L/h: 0.04 L/h per Nm): at 0 Nm the line of
+    the two lowest gives 3 - 0.04 x 50 = 1 L/h (the clamp held 3), at -100 Nm it would be -3: 0;
+    the idle (one point) keeps its flow."""
+    from hdhils.components.engine import _willans_below
+
+    grid = np.array([-100.0, 0.0, 50.0, 100.0, 200.0])
+    held = np.array([[3.0, 3.0, 3.0, 5.0, 9.0], [0.5, 0.5, 0.5, 0.5, 0.5]])
+    target = np.array([1000.0, 1000.0, 1000.0, 600.0])
+    torque, flow = np.array([50.0, 100.0, 200.0, 0.0]), np.array([3.0, 5.0, 9.0, 0.5])
+    got = _willans_below(held, np.array([1000.0, 600.0]), grid, target, torque, flow)
+    np.testing.assert_allclose(got, [[0.0, 1.0, 3.0, 5.0, 9.0], [0.5] * 5])
+
+
+def test_the_fuel_map_cuts_the_fuel_of_the_motored_engine(tmp_path):
+    """As Attached Sheet 1's map (a column of zeros at -160 Nm): a column at the friction curve's
+    lowest torque rounded down to 10 Nm (-153.9 -> -160), fuel 0; --motored-fuel hold leaves it out."""
+    t, f, u = _files(tmp_path, **EXACT)
+    cut = _run(t, f, u).parameters
+    assert cut["eg_fuel_tq"][0] == -160.0 and cut["eg_fuel_tq"][1] == 0.0
+    assert np.all(cut["fuel_consumption"][:, 0] == 0.0)
+    held = _run(t, f, u, motored_fuel="hold").parameters
+    assert held["eg_fuel_tq"][0] == 0.0 and np.array_equal(held["fuel_consumption"], cut["fuel_consumption"][:, 1:])
+
+
+def test_the_examples_round_trip_gives_the_embedded_vehicles_figures(tmp_path):
+    """The engine maps rebuilt from examples/components as its README runs them, then fuel-economy
+    --category T5: city and urban km/L within 3 % of the embedded set's (the issue's limit; measured
+    6.706 and 5.460 against 6.712 and 5.440; before the motored column and the low-load line, 6.019
+    and 4.600: the fuel map read 5 %-load flows while motored and down to 0 Nm)."""
+    import json
+
+    from conftest import ROOT
+    from test_cli import hdhils
+
+    ex = ROOT / "examples" / "components"
+    vehicle = tmp_path / "vehicle.toml"
+    assert hdhils("components", "engine", "--torque", ex / "engine_torque.csv", "--friction", ex / "engine_friction.csv",
+                  "--fuel", ex / "engine_fuel.csv", "--idle-rpm", "600", "--density-15", "0.835", "--zero-speed-row",
+                  "--merge", "parallel", "-o", vehicle).returncode == 0
+    figures = {}
+    for name, source in (("rebuilt", vehicle), ("embedded", "parallel")):
+        hdhils("fuel-economy", source, "--category", "T5", "--json", tmp_path / f"{name}.json")
+        figures[name] = json.loads((tmp_path / f"{name}.json").read_text())["modes"]
+    for mode in ("city", "urban"):
+        rebuilt, embedded = figures["rebuilt"][mode]["km_per_l"], figures["embedded"][mode]["km_per_l"]
+        assert abs(rebuilt / embedded - 1.0) <= 0.03, (mode, rebuilt, embedded)

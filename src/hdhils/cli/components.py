@@ -52,7 +52,8 @@ def cmd_components_engine(args) -> int:
                             command_grid=_grid(args.command_grid, "--command-grid"),
                             fuel_torque_grid=_grid(args.fuel_torque_grid, "--fuel-torque-grid"),
                             zero_speed_row=args.zero_speed_row, density_15_kg_l=args.density_15,
-                            volume_coefficient=args.volume_coefficient, model=_component_model(args))
+                            volume_coefficient=args.volume_coefficient, model=_component_model(args),
+                            motored_fuel=args.motored_fuel)
     return _finish_component(result, args)
 
 
@@ -123,6 +124,9 @@ def add_commands(sub) -> None:
     p.add_argument("--zero-speed-row", action="store_true", help="add a 0 r/min row of zeros (Ch.1 §10-1)")
     p.add_argument("--density-15", type=POSITIVE, help="fuel density at 15 degC [kg/L] (volume correction or mass)")
     p.add_argument("--volume-coefficient", type=POSITIVE, help="V15/Vt to use instead of the Table 54B formula")
+    p.add_argument("--motored-fuel", choices=["cut", "hold"], default="cut",
+                   help="the fuel map below 0 Nm: cut (a column of zeros below the friction curve, as Attached "
+                        "Sheet 1's map; the default) or hold (the 0 Nm flow)")
     _add_component_outputs(p)
     p.set_defaults(func=cmd_components_engine)
     for kind in ("motor", "generator"):

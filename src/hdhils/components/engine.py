@@ -16,6 +16,15 @@ Outputs on the parameter set's axes: ``eg_tq_map`` and ``eg_tq_exbr_map`` (eg_re
 ``eg_max_trq``, ``eg_loss``, ``accessory_loss`` (eg_rev), ``fuel_consumption`` in L/h at 15 degC
 (eg_fuel_rev x eg_fuel_tq). Tables are made by the Hermite program (Ch.1 §2, §3-5-2 (4)); grid
 values beyond a line's data hold the line's end value (clamp).
+
+The motored column of the fuel map (``motored_fuel``). §3-7 measures fuel from about 5 % load to
+full load and says nothing of the engine driven by the vehicle; Attached Sheet 1's map holds a
+column of zeros at -160 Nm, below its friction curve: the fuel cut while the engine is motored,
+the map read between it and 0 Nm on the way there. ``"cut"`` (the default) builds that column: at
+the friction curve's lowest torque rounded down to 10 Nm, fuel 0 at every speed (without a
+friction file: the full-close torque line's). ``"hold"``: no such column, a negative torque
+reads the 0 Nm flow (an engine that is not cut; before this, the only way, which cost the
+embedded vehicle's city mode 10 % of its km/L in a round trip through examples/components).
 """
 from __future__ import annotations
 
@@ -85,8 +94,11 @@ def process_engine(torque_csv, friction_csv=None, fuel_csv=None, *, idle_rpm: fl
                    unloaded_max_rpm: float | None = None, loaded_max_rpm: float | None = None,
                    gear_ratio: float = 1.0, gear_efficiency: float = 1.0, command_grid=None,
                    fuel_torque_grid=None, zero_speed_row: bool = False, density_15_kg_l: float | None = None,
-                   volume_coefficient: float | None = None, model: str = "parallel") -> ComponentResult:
+                   volume_coefficient: float | None = None, model: str = "parallel",
+                   motored_fuel: str = "cut") -> ComponentResult:
     """Engine maps in the parameter-set layout from the three engine tests of Ch.2 §3."""
+    if motored_fuel not in MOTORED_FUEL:
+        raise HdhilsError(f"motored fuel: expected one of {', '.join(MOTORED_FUEL)}, found {motored_fuel!r}")
     if not (gear_ratio > 0 and 0 < gear_efficiency <= 1):
         raise HdhilsError("gear ratio must be > 0 and gear efficiency in (0, 1]")
     checks: list[Check] = []
@@ -187,12 +199,41 @@ def process_engine(torque_csv, friction_csv=None, fuel_csv=None, *, idle_rpm: fl
             np.linspace(0.0, 10.0 * math.ceil(f_torque.max() / 10.0), 11)
         fmap = hermite_table(f_torque, f_target, f_lph, tq_grid, rows, outside="clamp", single_point_lines=True,
                              labels=("torque", "speed")).values.T
-        notes.append("fuel_consumption beyond a speed's measured torques holds the nearest measured flow (clamp); "
-                     "set the motored (negative torque) column by hand if fuel is cut there")
+        fmap = _willans_below(fmap, rows, tq_grid, f_target, f_torque, f_lph)
+        notes.append("fuel_consumption below a speed's lowest measured torque follows the line of its two lowest "
+                     "(a Willans line, fuel flow linear in torque), not below 0; above its highest it holds that "
+                     "flow (clamp)")
+        if motored_fuel == "cut" and tq_grid[0] > np.min(loss):
+            motored = 10.0 * math.floor(float(np.min(loss)) / 10.0)
+            tq_grid, fmap = np.concatenate([[motored], tq_grid]), np.hstack([np.zeros((rows.size, 1)), fmap])
+            notes.append(f"fuel_consumption has a column of zeros at {motored:g} Nm, below the friction curve: the "
+                         "fuel cut while the engine is motored, as Attached Sheet 1's map holds (--motored-fuel hold "
+                         "leaves it out)")
         result.parameters.update({"eg_fuel_rev": rows, "eg_fuel_tq": tq_grid, "fuel_consumption": fmap})
         result.plots.append(("the fuel map over engine speed and torque, with the measured points (Ch.2 §3)",
                              lambda fig: _plot_fuel(fig, (f_target, f_torque, f_lph), rows, tq_grid, fmap)))
     return result
+
+
+MOTORED_FUEL = ("cut", "hold")  # the fuel map's motored column (see the module)
+
+
+def _willans_below(fmap, rows, tq_grid, f_target, f_torque, f_lph):
+    """The fuel map below each speed's lowest measured torque (§3-7 measures from about 5 % load):
+    the straight line through its two lowest points, floored at 0, in place of the clamp's held
+    flow (which made the low-load region, where city and urban running spend their time, burn the
+    5 %-load flow down to 0 Nm). A speed of one point (the idle) keeps its flow."""
+    fmap = fmap.copy()
+    for i, speed in enumerate(rows):
+        at = f_target == speed
+        order = np.argsort(f_torque[at])
+        torque, flow = f_torque[at][order], f_lph[at][order]
+        if torque.size < 2 or torque[1] <= torque[0]:
+            continue
+        slope = (flow[1] - flow[0]) / (torque[1] - torque[0])
+        below = tq_grid < torque[0]
+        fmap[i, below] = np.maximum(flow[0] + slope * (tq_grid[below] - torque[0]), 0.0)
+    return fmap
 
 
 def _curve(speed, value, at):
