@@ -5,9 +5,11 @@ Attached Sheet 3 records the engine and motor torques and the gear position ever
 replay ramps them linearly over each 0.1 s (200 steps of 0.5 ms). The sheet does not record the
 clutch stroke or the brake force; they are reconstructed by these rules:
 
-* clutch: engaged (100 %) where the sheet's engine speed is within 30 r/min of the transmission
-  input speed (motor speed / 2.88), open (0 %) elsewhere — during the engine start (6.1-7.6 s),
-  during the shifts and after the vehicle stops (43.3 s on, the engine idling);
+* clutch: engaged (100 %) from the first row at which the sheet's engine speed is within 30 r/min
+  of the transmission input speed (motor speed / 2.88), 7.6 s, to the last, 42.2 s, the shifts
+  between included (:func:`reconstructed_clutch`: the sheet's engine carries torque through them);
+  open (0 %) before — the engine start (6.1-7.6 s) — and after, as the vehicle stops and the engine
+  idles;
 * brake: where the sheet decelerates while the motor does not drive, the brake force is what
   the plant's own equation of motion needs besides the recorded torques and the running
   resistance to follow the recorded deceleration (never negative); at rest it holds the vehicle.
@@ -60,8 +62,7 @@ def parallel_replay_inputs(p: P.DrivelineParams, ref) -> np.ndarray:
     u[:, P.IN_ENGINE_TQ] = ref["Eng Tq"]
     u[:, P.IN_MOTOR_TQ] = ref["Motor Tq"]
     u[:, P.IN_SHIFT] = ref["shift_p"]
-    ni = ref["Motor Rev"] / (p.motor_ratio)
-    engaged = (ref["Ne_rpm Out"] > 0) & (np.abs(ref["Ne_rpm Out"] - ni) <= CLUTCH_SLIP_RPM)
+    engaged = reconstructed_clutch(ref["Ne_rpm Out"], ref["Motor Rev"] / p.motor_ratio)
     u[:, P.IN_CLUTCH_PCT] = np.where(engaged, 100.0, 0.0)
     u[:, P.IN_MOTOR_CLUTCH_PCT] = 100.0  # Sheet 1 has no motor clutch (Table 4's Clutch_position 0)
     drive = np.where(engaged, ref["Eng Tq"], 0.0) + np.array([P.motor_at_input(t, p.motor_ratio, p.reduce_eff)
@@ -70,6 +71,22 @@ def parallel_replay_inputs(p: P.DrivelineParams, ref) -> np.ndarray:
     u[:, P.IN_BRAKE_N] = reconstructed_brake_n(p, ref.time_s, ref["Speed Out"], ref["Motor Tq"] > 0.0, gears, drive,
                                                p.j_input + np.where(engaged, p.j_engine, 0.0))
     return u
+
+
+def reconstructed_clutch(engine_rpm, input_rpm) -> np.ndarray:
+    """The clutch of the parallel replay at each row (engaged or open): closed from the first row
+    at which the engine and the transmission input turn together (within ``CLUTCH_SLIP_RPM``) to
+    the last before the stop. The rows between at which they part are the shifts, through which the
+    sheet's engine carries torque: its implied clutch torque, Eng Tq - j_engine dNe/dt, is 390-630
+    Nm at the upshifts (9.6-12.5 s) and -100 ... -310 Nm at the downshifts (30.2-41.0 s), so the
+    clutch did not open there (opening it at each, the rule before, made the engine race and the
+    clutch chatter 0/100/0/100 % at 9.6-9.9 s)."""
+    turning = (engine_rpm > 0) & (np.abs(engine_rpm - input_rpm) <= CLUTCH_SLIP_RPM)
+    engaged = np.zeros(turning.size, dtype=bool)
+    rows = np.flatnonzero(turning)
+    if rows.size:
+        engaged[rows[0]:rows[-1] + 1] = True
+    return engaged
 
 
 def run_parallel_replay(ps=None):
