@@ -108,3 +108,22 @@ def test_cli_sils_in_both_reference_ecu_configurations(tmp_path):
     assert counts == {"sheet": 1, "matched": 0}  # the vehicle speed passes only with the sheet's clutch
     evidence = prerequisites.operation_check("parallel").evidence
     assert "'--shifts sheet', the default): 1 of 8" in evidence and "--shifts matched'): 0 of 8" in evidence
+
+
+def test_explain_names_each_items_largest_residual_its_phase_and_what_remains(tmp_path):
+    """check --explain (issue 26): the parallel replay's motor speed is worst at rest after 43.3 s,
+    where the input side rings while the sheet reads 0 (cause 3); the vehicle speed's worst is at a
+    gear change; the fed-in torques are not explained; the JSON carries the same."""
+    import json
+
+    from test_cli import hdhils
+
+    r = hdhils("check", "parallel", "--mode", "replay", "--explain", "--json", tmp_path / "c.json")
+    assert r.returncode == 3, r.stderr
+    entries = {e["item"]: e for e in json.loads((tmp_path / "c.json").read_text())["explain"]}
+    assert set(entries) == {"vehicle speed", "motor speed", "RESS voltage", "RESS current", "RESS SOC", "engine speed"}
+    motor = entries["motor speed"]
+    assert motor["phase"] == "at rest" and motor["at_s"] > 43.3 and abs(motor["residual"]) > 1000.0
+    assert "issue 26 cause 3" in motor["remains"] and entries["vehicle speed"]["phase"] == "gear change"
+    assert ("  motor speed      slope 0.99393, r2 0.96828: fails slope, intercept, r2; largest residual +2153 at 43.5 s "
+            "(at rest)") in r.stdout

@@ -193,6 +193,11 @@ def cmd_check(args) -> int:
                               "the check is not made on a run with fail release")
     check = oc.check_results(args.model, time_s, channels, include_initial_row=args.include_initial_row,
                              inputs=inputs, source=args.results or "the run")
+    explained = None
+    if args.explain:
+        from hdhils.procedures import check_explain
+
+        explained = check_explain.explain(check, "results" if args.results is not None else args.mode)
     files = {}
     if args.csv:
         files[Path(args.csv)] = oc.results_csv(check)
@@ -202,9 +207,12 @@ def cmd_check(args) -> int:
                                  inputs=input_files(args.results, args.fitted_constants, args.ecu_fmu,
                                                     args.ecu_binding), valid=check.passed,
                                  reasons=[] if check.passed else ["a Table 1 item not met"], **made)
-        files[Path(args.json)] = json.dumps(provenance.with_json(check.to_json(), prov), indent=1) + "\n"
+        doc = check.to_json() | ({"explain": check_explain.explain_json(explained)} if explained else {})
+        files[Path(args.json)] = json.dumps(provenance.with_json(doc, prov), indent=1) + "\n"
     write_files_atomically(files)
     print(oc.table_text(check), end="")
+    if explained:
+        print(check_explain.explain_text(explained), end="")
     return 0 if check.passed else 3
 
 
@@ -291,6 +299,9 @@ def add_commands(sub) -> None:
                                           "column names, e.g. from the official Simulink model")
     p.add_argument("--csv", help="write the checked channels at the sheet's 0.1 s times")
     p.add_argument("--json", help="write slope, intercept, r2 and verdicts per item")
+    p.add_argument("--explain", action="store_true",
+                   help="per item: its figures, the largest residual's time and the run's phase there, and what is "
+                        "known to remain of hdhils's model (also in --json)")
     p.add_argument("--include-initial-row", action="store_true",
                    help="keep the sheet's all-zero t = 0 row in the comparison")
     p.add_argument("--shifts", choices=["sheet", "matched"],
