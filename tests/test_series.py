@@ -142,9 +142,16 @@ def test_replay_of_sheet_4_engine_generator_follows_the_recorded_speed():
     # Two-sided at this version's figures (they were bounds: r2 >= 0.999, |slope - 1| <= 0.03,
     # 1.30 <= slope <= 1.42): the replay is bit-identical from run to run; 5e-5 admits another
     # machine's libm, and a change of the model that moves one updates it here with the old figure.
-    for item, slope, r2 in (("engine speed", 1.024574, 0.999579), ("vehicle speed", 1.390872, 0.976667)):
+    # The storage (session 15, issue 26 cause 7: the motor off where the sheet commands it no torque, at rest:
+    # current slope 1.29332 -> 1.29320, r2 0.88513 -> 0.88457; voltage 1.25391 -> 1.25349, r2 0.25078 ->
+    # 0.25077; SOC 1.30173 -> 1.30115, r2 0.26137 -> 0.26134): at rest the accessories' 3.00 A, as the sheet.
+    for item, slope, r2 in (("engine speed", 1.024574, 0.999579), ("vehicle speed", 1.390872, 0.976667),
+                            ("RESS current", 1.293197, 0.884566), ("RESS voltage", 1.253492, 0.250766),
+                            ("RESS SOC", 1.301145, 0.261341)):
         assert check[item].regression.slope == pytest.approx(slope, abs=5e-5), item
         assert check[item].regression.r2 == pytest.approx(r2, abs=5e-5), item
+    at_rest = (time_s > 0.5) & (time_s < 2.95)
+    assert channels["RESS Current"][at_rest] == pytest.approx(3.0, abs=0.005)  # the map's 1 kW made it 6.23 A
 
 
 def test_sils_follows_sheet_4_speed_and_keeps_the_coulomb_count():

@@ -155,8 +155,11 @@ def advance(sp, x, u0, u1, n_steps, log_every, log, log_pos):
     for s in range(n_steps):
         w = (s + 1) / n_steps
         write = (s + 1) % log_every == 0
+        t_m = ramp(u0, u1, IN_MOTOR_TQ, w)
+        # the motor off where the sheet commands it no torque: Attached Sheet 4's only such rows are at rest
+        # (0-3 s, 55.8-56 s), where its current is the accessories' 3.00 A without the map's 1 kW at 0 r/min
         status = series_step(p, b, mm, g, motor_num, x, ramp(u0, u1, IN_ENGINE_TQ, w), ramp(u0, u1, IN_GEN_TQ, w),
-                             ramp(u0, u1, IN_MOTOR_TQ, w), True, ramp(u0, u1, IN_BRAKE_N, w), ramp(u0, u1, IN_SLOPE_PCT, w),
+                             t_m, t_m != 0.0, ramp(u0, u1, IN_BRAKE_N, w), ramp(u0, u1, IN_SLOPE_PCT, w),
                              log[log_pos], write)  # a row is read only if written
         if status:
             return log_pos, status, s + 1

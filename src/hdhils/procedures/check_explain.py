@@ -24,6 +24,8 @@ ACCEL_M_S2 = 0.1
 REPLAY_PARALLEL_VOLTAGE = ("the motor's command: the official ECU commands a percentage (65 % assist, about -78 % "
                            "regeneration), which the torque map's inverse does not recover on its plateaus (6.9-7.3 s, "
                            "37.8-40.4 s: issue 26 cause 1)")
+SERIES_STORAGE = ("the replayed vehicle runs ahead of the sheet's (causes 6 and 8 of issue 26), the motor's power "
+                  "with it; at rest the motor is off as the sheet's (session 15, cause 7)")
 REMAINS = {
     ("parallel", "replay"): {
         "vehicle speed": "a gear change's time inside a 0.1 s sample moves the slope by about 1 % "
@@ -41,10 +43,7 @@ REMAINS = {
         "engine speed": "the engine runs under Sheet 2's revolution controller from 19.3 to 34.9 s, replayed open "
                         "loop (issue 26 cause 5)",
         "generator speed": "as the engine speed: its revolution controller, replayed open loop (issue 26 cause 5)",
-        "RESS voltage": "the motor at rest (0-3 s) draws the map's 1 kW at 0 r/min where the official one is off "
-                        "(issue 26 cause 7)",
-        "RESS current": "the motor at rest draws the map's 1 kW at 0 r/min (issue 26 cause 7)",
-        "RESS SOC": "the motor at rest draws the map's 1 kW at 0 r/min (issue 26 cause 7)",
+        "RESS voltage": SERIES_STORAGE, "RESS current": SERIES_STORAGE, "RESS SOC": SERIES_STORAGE,
         "motor speed": "as the vehicle speed (the motor turns with the wheels)",
     },
 }
