@@ -24,8 +24,8 @@ ACCEL_M_S2 = 0.1
 REPLAY_PARALLEL_VOLTAGE = ("the motor's command: the official ECU commands a percentage (65 % assist, about -78 % "
                            "regeneration), which the torque map's inverse does not recover on its plateaus (6.9-7.3 s, "
                            "37.8-40.4 s: issue 26 cause 1)")
-SERIES_STORAGE = ("the replayed vehicle runs ahead of the sheet's (causes 6 and 8 of issue 26), the motor's power "
-                  "with it; at rest the motor is off as the sheet's (session 15, cause 7)")
+SERIES_STORAGE = ("the replayed vehicle runs ahead of the sheet's (its body's inertia, issue 26 cause 8), the motor's "
+                  "power with it; at rest the motor is off as the sheet's (session 15, cause 7)")
 REMAINS = {
     ("parallel", "replay"): {
         "vehicle speed": "a gear change's time inside a 0.1 s sample moves the slope by about 1 % "
@@ -38,8 +38,9 @@ REMAINS = {
                         "a sample",
     },
     ("series", "replay"): {
-        "vehicle speed": "the brake reconstruction rectifies the drive shaft's oscillation (issue 26 cause 6); the "
-                         "body's inertia (cause 8, j1: --fitted-constants)",
+        "vehicle speed": "the body's inertia: Sheet 2's 4144 kg against the 6030-6470 kg the sheet's accelerations "
+                         "imply (issue 26 cause 8; j1 = 1325.4 by --fitted-constants); the brake's rectified pulses "
+                         "(cause 6) move it by < 0.0002",
         "engine speed": "the engine runs under Sheet 2's revolution controller from 19.3 to 34.9 s, replayed open "
                         "loop (issue 26 cause 5)",
         "generator speed": "as the engine speed: its revolution controller, replayed open loop (issue 26 cause 5)",
