@@ -287,11 +287,15 @@ def test_received_frames_are_logged_at_their_arrival_and_commands_with_their_age
     assert np.isnan(ages["age_ms_ECU_Driveline"])  # no frame of it yet
 
 
+def can_fd(frame_id: int) -> str:
+    """DBC text making message ``frame_id`` a CAN FD one (VFrameFormat StandardCAN_FD, as cantools reads it)."""
+    return ('BA_DEF_ BO_ "VFrameFormat" ENUM "StandardCAN","ExtendedCAN","reserved","J1939PG","reserved","reserved",'
+            '"reserved","reserved","reserved","reserved","reserved","reserved","reserved","reserved","StandardCAN_FD",'
+            f'"ExtendedCAN_FD";\nBA_DEF_DEF_ "VFrameFormat" "StandardCAN";\nBA_ "VFrameFormat" BO_ {frame_id} 14;\n')
+
+
 def test_a_can_fd_message_of_the_dbc_goes_as_an_fd_frame(tmp_path):
-    dbc = default_dbc("parallel").replace("\r\n", "\n") + (
-        'BA_DEF_ BO_ "VFrameFormat" ENUM "StandardCAN","ExtendedCAN","reserved","J1939PG","reserved","reserved",'
-        '"reserved","reserved","reserved","reserved","reserved","reserved","reserved","reserved","StandardCAN_FD",'
-        '"ExtendedCAN_FD";\nBA_DEF_DEF_ "VFrameFormat" "StandardCAN";\nBA_ "VFrameFormat" BO_ 256 14;\n')
+    dbc = default_dbc("parallel").replace("\r\n", "\n") + can_fd(256)
     (tmp_path / "v.dbc").write_text(dbc)
     (tmp_path / "v.toml").write_text(default_toml("parallel", "v.dbc"))
     iface = load_interface(tmp_path / "v.toml")

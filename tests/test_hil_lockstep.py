@@ -187,12 +187,10 @@ def test_a_can_fd_message_of_64_bytes_runs_and_is_logged_whole(tmp_path):
     from hdhils.hil.interface import load_interface
     from hdhils.hil.log import PieceLog
     from hdhils.sim.signals import channel_units
+    from test_hil_interface import can_fd
 
-    fd = ('BA_DEF_ BO_ "VFrameFormat" ENUM "StandardCAN","ExtendedCAN","reserved","J1939PG","reserved","reserved",'
-          '"reserved","reserved","reserved","reserved","reserved","reserved","reserved","reserved","StandardCAN_FD",'
-          '"ExtendedCAN_FD";\nBA_DEF_DEF_ "VFrameFormat" "StandardCAN";\nBA_ "VFrameFormat" BO_ 256 14;\n')
     dbc = default_dbc("parallel").replace("BO_ 256 HILS_Driver: 8 HILS", "BO_ 256 HILS_Driver: 64 HILS")
-    (tmp_path / "fd.dbc").write_text(dbc.replace("\r\n", "\n") + fd)
+    (tmp_path / "fd.dbc").write_text(dbc.replace("\r\n", "\n") + can_fd(256))
     (tmp_path / "fd.toml").write_text(default_toml("parallel", "fd.dbc"))
     interface = load_interface(tmp_path / "fd.toml")
     assert interface.data_bytes == 64

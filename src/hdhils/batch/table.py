@@ -30,20 +30,19 @@ def row(record: dict) -> dict:
 
 def table_bytes(out, rows: list[dict]) -> bytes:
     """The results table of ``rows`` in the format of ``out``'s suffix (.parquet, .csv)."""
+    import io
+
     names = list(dict.fromkeys(k for r in rows for k in r))
     columns = ["variant"] + [k for k in names if k.startswith("set_")] + [k for k in names if k != "variant"
                                                                           and not k.startswith("set_")]
     if Path(out).suffix.lower() == ".csv":
         import csv
-        import io
 
         text = io.StringIO()
         writer = csv.DictWriter(text, columns, lineterminator="\n")
         writer.writeheader()
         writer.writerows({k: "" if r.get(k) is None else r[k] for k in columns} for r in rows)
         return text.getvalue().encode()
-    import io
-
     try:
         import pyarrow as pa
         import pyarrow.parquet as pq

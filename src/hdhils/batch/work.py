@@ -72,9 +72,9 @@ def _run(variant, procedure: str, options: dict):
                               operation_check_file=options.get("operation_check"),
                               verification_file=options.get("verification"), jobs=1)
         criteria_met = result.criteria_met
-    reasons = ([] if criteria_met else ["the procedure's own criteria not met"]) + \
-        [f"{p.short} {p.status}: {p.evidence}" for p in result.prerequisites if not p.passed]
-    return result, bool(result.passed), list(result.warnings), reasons
+    from hdhils.procedures.prerequisites import not_met_reasons
+
+    return result, bool(result.passed), list(result.warnings), not_met_reasons(criteria_met, result.prerequisites)
 
 
 def flat_figures(doc: dict, prefix: str = "") -> dict:

@@ -108,8 +108,8 @@ def cmd_emission_validate(args) -> int:
     prov = provenance.record("emission-validation", command=args.command_line,
                              model=(cycle_prov or {}).get("model"), ecu=(cycle_prov or {}).get("ecu"),
                              inputs=inputs, valid=v.passed, criteria_met=v.criteria_met,
-                             reasons=([] if v.criteria_met else ["a criterion of Ch.4 §9-3 not met"])
-                             + [f"{p.short} {p.status}: {p.evidence}" for p in v.prerequisites if not p.passed],
+                             reasons=prerequisites.not_met_reasons(v.criteria_met, v.prerequisites,
+                                                                   "a criterion of Ch.4 §9-3 not met"),
                              upstream={"cycle": cycle_prov})
     return finish_procedure(args, v, validation_text(v, args.cycle, args.measured), {},
                             lambda: validation_report(v, inputs), warnings=warnings, prov=prov)

@@ -269,13 +269,13 @@ def cmd_convert(args) -> int:
         files = provenance.columns_files(out, record.time_s, record.columns, prov)
     tables = None
     if hil_log:
-        from hdhils.hil.log import log_beside_tables
+        from hdhils.hil.log import frame_dtype, log_beside_tables
 
         tables = log_beside_tables(args.input)
     for kind, (text, _) in (tables or {}).items():
         files[beside[kind]] = text
     write_files_atomically(files)
-    written = {"CAN_DataFrame." + f for f in ("BusChannel", "ID", "IDE", "DLC", "DataLength", "Dir")} if tables else set()
+    written = set(frame_dtype().names) if tables else set()  # the frames' fields: in OUT.frames.csv
     elsewhere = [n for n in record.elsewhere if n not in written]
     left = f"; left out, on other time rasters: {', '.join(elsewhere)}" if elsewhere else ""
     print(f"wrote {out}: {record.time_s.size} rows, {len(record.columns)} columns{left}")

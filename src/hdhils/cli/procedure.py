@@ -224,9 +224,9 @@ def procedure_provenance(args, artefact: str, result, ps, inputs, criteria_met: 
     FMU's) or of ``ecu_kind``; the model ``model_record`` (a model FMU's) or hdhils's own; the HIL
     runs' records (``hil_runs``, :class:`hdhils.hil.runs.HilRuns`) if the runs were made so."""
     from hdhils import provenance
+    from hdhils.procedures.prerequisites import not_met_reasons
 
-    reasons = ([] if criteria_met else ["the procedure's own criteria not met"]) + \
-        [f"{p.short} {p.status}: {p.evidence}" for p in result.prerequisites if not p.passed]
+    reasons = not_met_reasons(criteria_met, result.prerequisites)
     return provenance.record(artefact, command=args.command_line,
                              model=model_record or provenance.model_identity(ps.model),
                              ecu=ecu_record or provenance.ecu(ecu_kind), ps=ps, inputs=inputs, valid=result.passed,

@@ -273,6 +273,13 @@ def cycle_prerequisite(path: Path | str) -> Prerequisite:
     return Prerequisite(*name, PASS, f"{where}: valid for approval")
 
 
+def not_met_reasons(criteria_met: bool, prerequisites, criteria: str = "the procedure's own criteria not met") -> list[str]:
+    """A result's provenance reasons: ``criteria`` if its own criteria were not met, and each
+    prerequisite that did not hold with its evidence."""
+    return ([] if criteria_met else [criteria]) + [f"{p.short} {p.status}: {p.evidence}" for p in prerequisites
+                                                   if not p.passed]
+
+
 def verdict(criteria_met: bool, prerequisites, met: str) -> str:
     """PASS only with the procedure's criteria (``met``: their clauses) and every prerequisite; else
     FAIL, or what holds and what does not."""
