@@ -172,3 +172,11 @@ def test_whole_arrays_from_a_file_and_the_python_api_table(family):
                       options={"cycle": str(family / "short.csv")})
     assert table.num_rows == 1 and table.column("variant").to_pylist() == ["volts"]
     assert table.column("fuel_l").to_pylist()[0] > 0
+
+
+def test_the_shipped_family_reads_as_four_variants():
+    from conftest import ROOT
+
+    variants = read_variants(ROOT / "examples" / "batch" / "family.csv", "parallel", "fuel-economy")
+    assert [(v.name, v.category, v.ps["nf"]) for v in variants] == [
+        ("t5-nf4.5", "T5", 4.5), ("t5-base", "T5", 4.9), ("t6-nf4.5", "T6", 4.5), ("t6-base", "T6", 4.9)]
