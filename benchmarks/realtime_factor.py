@@ -9,6 +9,12 @@ timings on a shared machine, whose single runs here vary by up to 40 %), compile
 first short run (compiling, or loading the compiled cache), excluded from the factor. The target
 of the model issues is >= 3000x on one core of this machine.
 
+Measured here 2026-12-24 (session 16, issue 26), --repeat 10 alternated with the version before it
+on the same minutes (the machine's speed moved between 2000x and 3300x within minutes): parallel
+best 2878-2957x against 3103-3270x, about 7 % slower: the reference ECU's motor levels (the maps'
+torques at 65 % and 78 %, three tables read every step) and the driveline held at rest; with the
+levels held constant the loop ran 3580-3660x.
+
 Measured here (2 cores, 2026-12-15, --repeat 10, three runs): parallel best 3075-3144x, median
 3025-3128x, series best 4500x, median 4469x since the motor's maps are read without their flat
 voltage axis, the gear's index is kept and the ECU's fixed-throttle reads are precomputed

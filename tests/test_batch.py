@@ -112,7 +112,7 @@ def test_a_resumed_batch_runs_only_what_is_not_finished(family, monkeypatch):
 
 def test_a_fuel_economy_family_gives_the_commands_figures(family):
     """fuel-economy on two categories in this process: the combined km/L of the T5 base equals
-    hdhils fuel-economy's (6.789 km/L, README), the category's own test mass used."""
+    hdhils fuel-economy's (6.745 km/L, README), the category's own test mass used."""
     (family / "fe.csv").write_text("variant,category\nt5,T5\n")
     code, text, _ = run("batch", family / "fe.csv", "--scheduler", "none", "-o", family / "fe.csv.out.csv",
                         "--json", family / "fe.json")

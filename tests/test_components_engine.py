@@ -209,7 +209,8 @@ def test_the_fuel_map_cuts_the_fuel_of_the_motored_engine(tmp_path):
 def test_the_examples_round_trip_gives_the_embedded_vehicles_figures(tmp_path):
     """The engine maps rebuilt from examples/components as its README runs them, then fuel-economy
     --category T5: city and urban km/L within 3 % of the embedded set's (the issue's limit; measured
-    6.706 and 5.460 against 6.712 and 5.440; before the motored column and the low-load line, 6.019
+    6.653 and 5.355 against 6.665 and 5.389, session 16; 6.706 and 5.460 against 6.712 and 5.440
+    before; before the motored column and the low-load line, 6.019
     and 4.600: the fuel map read 5 %-load flows while motored and down to 0 Nm)."""
     import json
 

@@ -271,7 +271,7 @@ def short_run(tmp_path_factory):
 def test_simulate_as_the_procedure_runs_a_mode_gives_its_figure(tmp_path):
     """One way to the procedure's figure from simulate: --category (the category's test mass, road
     load and driveline, as fuel-economy runs the vehicle) and --soc the mode's SOC0 (40 % for the
-    city mode of the embedded vehicle), then fuel-calc: the city mode's km/L, 6.712 (its pinned
+    city mode of the embedded vehicle), then fuel-calc: the city mode's km/L, 6.665 (its pinned
     figure, tests/test_fuel_economy.py; rel 1e-3 as there)."""
     code, out, err = run("simulate", "parallel", "--cycle", "je05", "--category", "T5", "--soc", "40", "-o",
                          tmp_path / "city.csv")
@@ -279,7 +279,7 @@ def test_simulate_as_the_procedure_runs_a_mode_gives_its_figure(tmp_path):
     assert "the vehicle as Ch.3 §3-2 runs it: category T5, test mass 5735.5 kg" in out
     code, out, err = run("fuel-calc", tmp_path / "city.csv", "parallel", "--json", "-")
     assert code == 0, err
-    assert json.loads(out)["km_per_l"] == pytest.approx(6.712, rel=1e-3)
+    assert json.loads(out)["km_per_l"] == pytest.approx(6.665, rel=1e-3)
 
 
 def test_simulate_labels_its_fuel_figure(short_run):

@@ -31,7 +31,8 @@ def _plant(lockup_max=1000.0, spring=True):
 def test_stall_the_engine_holds_its_speed_where_the_pump_takes_its_torque():
     """Vehicle braked, turbine at rest (e = 0): at 1000 r/min the pump takes 4e-5 x 1000^2 = 40 Nm;
     in the first step the engine giving 40 Nm keeps its speed exactly, and the turbine's 80 Nm
-    (t = 2) start turning the input side (the drive shaft winds against the braked wheel)."""
+    (t = 2) go through the gear into the braked wheel: the driveline at rest with it (issue 26
+    cause 3), the shafts carrying 80 Nm x 19.6 (2nd gear) x 0.95 (tm) x 0.95 (diff)."""
     plant = _plant()
     x = P.initial_state(plant, 60.0, 2.0)
     x[P.W_ENGINE] = 1000.0 / RPM
@@ -41,7 +42,8 @@ def test_stall_the_engine_holds_its_speed_where_the_pump_takes_its_torque():
     log = np.zeros((1, P.N_OUTPUT))
     P.advance(plant, x, u, u, 1, 1, log, 0)
     assert x[P.W_ENGINE] * RPM == pytest.approx(1000.0, rel=1e-14)
-    assert x[P.W_WHEEL] == 0.0 and x[P.W_INPUT] > 0.0
+    assert x[P.W_WHEEL] == 0.0 and x[P.W_INPUT] == 0.0
+    assert x[P.TWIST_DRIVE_SHAFT] * plant.drive.k_drive_shaft == pytest.approx(80.0 * 19.6 * 0.95 * 0.95, rel=1e-12)
     assert log[0, P.OUTPUTS.index("Eg_Fuka_Nm")] == pytest.approx(40.0, rel=1e-12)  # the load on the engine
 
 

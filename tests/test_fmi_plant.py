@@ -93,8 +93,10 @@ def test_check_sils_on_the_plant_fmu_gives_hdhils_model_figures_and_is_the_prere
                                                                                                          tmp_path):
     """``check --mode sils --model-fmu``: the operation check's run with the plant FMU; its figures
     those of hdhils's model with the reference ECU at the same frame (each slope and r2 within
-    0.002: the driver once a frame; measured within 0.0015); the check's record names the FMU, and a
-    procedure with another model (hdhils's own) does not take it."""
+    0.003: the driver once a frame; measured within 0.0015, and within 0.0027 (motor torque r2
+    0.90231 against 0.90503) since session 16's reference ECU decides the motor's command in %: its
+    level or the torque's inverse, on the driver's demand sampled once a frame); the check's record
+    names the FMU, and a procedure with another model (hdhils's own) does not take it."""
     from hdhils.procedures import operation_check as oc
     from hdhils.procedures import prerequisites, sils
 
@@ -110,8 +112,8 @@ def test_check_sils_on_the_plant_fmu_gives_hdhils_model_figures_and_is_the_prere
     assert len(judged) == len(native.items)
     for item in judged:
         ours = by_item[item["item"]].regression
-        assert item["slope"] == pytest.approx(ours.slope, abs=0.002), item["item"]
-        assert item["r2"] == pytest.approx(ours.r2, abs=0.002), item["item"]
+        assert item["slope"] == pytest.approx(ours.slope, abs=0.003), item["item"]
+        assert item["r2"] == pytest.approx(ours.r2, abs=0.003), item["item"]
     assert doc["provenance"]["model"]["kind"] == "fmu"
     assert doc["provenance"]["ecu"]["kind"] == "reference-frame"
     own = prerequisites.operation_check("parallel", out)

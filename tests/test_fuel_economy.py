@@ -93,18 +93,19 @@ def test_fuel_economy_of_the_embedded_parallel_vehicle(tmp_path):
     # Sheet 1's regeneration map gives more than it takes (tests/test_plausibility.py): said beside the figures
     assert len(doc["warnings"]) == 1 and doc["warnings"][0].startswith("motor_tq_reduction / motor_elepower_reduction")
     assert "hdhils: warning: motor_tq_reduction" in r.stderr and "warning: the set has 1 map(s)" in r.stdout
-    assert "1 of 8 Table 1 items pass" in doc["prerequisites"][0]["evidence"]  # as 'check --mode sils' runs it
+    assert "'--shifts sheet', the default): 0 of 8 Table 1 items pass" in doc["prerequisites"][0]["evidence"]
     for name, m in doc["modes"].items():
         assert m["valid"] and abs(m["dE_over_C"]) < 0.003, name
         assert m["speed_cumulative_s"] <= 2.0 and m["speed_longest_s"] <= 1.0
         assert 20.0 <= m["initial_soc_pct"] <= 90.0
     assert doc["modes"]["city"]["distance_km"] == pytest.approx(13.89, abs=0.02)
     assert doc["modes"]["intercity"]["distance_km"] == pytest.approx(20.0, abs=0.01)
-    # km/L of this version, two-sided (was a floor, 6.61 / 7.42): 6.712 city and 7.574 intercity since
-    # the driver's tuning of session 6; rel 1e-3 is far above the run's reproducibility (bit-identical
+    # km/L of this version, two-sided (was a floor, 6.61 / 7.42): 6.665 city and 7.566 intercity since
+    # the reference ECU's motor levels in % and the driveline at rest of session 16 (6.712 and 7.574 since the
+    # driver's tuning of session 6); rel 1e-3 is far above the run's reproducibility (bit-identical
     # here) and leaves room for another machine's libm, far below any change of the model
-    assert doc["modes"]["city"]["km_per_l"] == pytest.approx(6.712, rel=1e-3)
-    assert doc["modes"]["intercity"]["km_per_l"] == pytest.approx(7.574, rel=1e-3)
+    assert doc["modes"]["city"]["km_per_l"] == pytest.approx(6.665, rel=1e-3)
+    assert doc["modes"]["intercity"]["km_per_l"] == pytest.approx(7.566, rel=1e-3)
     e_u, e_h = doc["modes"]["city"]["km_per_l"], doc["modes"]["intercity"]["km_per_l"]
     assert doc["combined_km_per_l"] == pytest.approx(1 / (0.9 / e_u + 0.1 / e_h))
     assert "provisional" in r.stdout and "overall: PASS" not in r.stdout
@@ -238,7 +239,7 @@ def test_an_operation_check_counts_only_on_its_provenance(tmp_path):
     sils = tmp_path / "sils.json"
     assert hdhils("check", "parallel", "--mode", "sils", "--json", sils).returncode == 3
     failed = prerequisites.operation_check("parallel", sils)
-    assert failed.status == "FAIL" and "1 of 8 Table 1 items pass" in failed.evidence, failed.evidence
+    assert failed.status == "FAIL" and "0 of 8 Table 1 items pass" in failed.evidence, failed.evidence
     doc = json.loads(sils.read_text())
     forged = tmp_path / "forged.json"
     forged.write_text(json.dumps({**doc, "pass": True}))

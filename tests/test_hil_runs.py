@@ -140,7 +140,7 @@ def test_an_interrupted_procedure_resumes_at_its_first_unfinished_run(tmp_path):
     from hdhils.hil.emulator import reference_ecu
 
     ps = reference("parallel")
-    mode = _mode(100)
+    mode = _mode(80)  # JE05's first 80 s: a search of 4 runs (of its first 100 s, 3 before session 16's ECU, now 1)
     made = []
 
     def ecu(interrupt_at=None):

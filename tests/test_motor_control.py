@@ -88,3 +88,18 @@ def test_a_closed_loop_run_with_the_motor_off():
     # the battery gives the excitation current only (Sheet 1 has no accessory current)
     excitation = Table.from_parameters(PS, "reiji")(ch["Motor_Rev"][1:])
     np.testing.assert_allclose(ch["RESS_Current"][1:], excitation, rtol=2e-3)
+
+
+def test_a_command_in_percent_reads_both_maps_at_it_by_hand():
+    """Tq_Ref in % (Table 2 "also %", issue 26 cause 1): Sheet 1's maps at 4000 r/min and 65 %
+    (between the 60 and 70 % columns, 79 and 91 Nm, 37 and 43 kW): 85 Nm, 40 kW; regeneration at
+    -78 % (between the 70 and 80 % columns, -91 and -105 Nm, -43 and -50 kW): -102.2 Nm, -48.6 kW;
+    the side follows the command's sign (0 % drives: 1 Nm, 3 kW)."""
+    from hdhils.plant.motor import at_command
+
+    mm = compile_motor_maps(PS, 1.0)
+    assert at_command(mm, 4000.0, 290.0, 65.0) == pytest.approx((85.0, 40000.0), rel=1e-12)
+    assert at_command(mm, 4000.0, 290.0, -78.0) == pytest.approx((-91.0 - 0.8 * 14.0, -43000.0 - 0.8 * 7000.0),
+                                                                 rel=1e-12)
+    assert at_command(mm, 4000.0, 290.0, 0.0) == pytest.approx((1.0, 3000.0), rel=1e-12)
+    assert at_command(mm, -50.0, 290.0, 65.0) == at_command(mm, 0.0, 290.0, 65.0)  # a negative speed reads 0 r/min

@@ -89,10 +89,12 @@ def test_cli_replay_mode(tmp_path):
     assert doc["pass"] is False
     # the torques are the sheet's own, fed in: shown as inputs, never as a pass
     fed = {i["item"]: i for i in doc["items"] if i["input"]}
-    assert set(fed) == {"motor torque", "engine torque"} and all(i["pass"] is None for i in fed.values())
-    assert [line for line in r.stdout.splitlines() if line.startswith(("motor torque", "engine torque"))] and all(
+    assert set(fed) == {"engine torque"} and all(i["pass"] is None for i in fed.values())
+    assert [line for line in r.stdout.splitlines() if line.startswith("engine torque")] and all(
         line.endswith("input (fed from the sheet: not a verdict)")
-        for line in r.stdout.splitlines() if line.startswith(("motor torque", "engine torque")))
+        for line in r.stdout.splitlines() if line.startswith("engine torque"))
+    # the motor torque is the model's, from its command in % (issue 26 cause 1): judged
+    assert [i["pass"] for i in doc["items"] if i["item"] == "motor torque"] == [False]
 
 
 def test_cli_sils_in_both_reference_ecu_configurations(tmp_path):
@@ -105,15 +107,17 @@ def test_cli_sils_in_both_reference_ecu_configurations(tmp_path):
         out = tmp_path / f"{shifts}.json"
         assert hdhils("check", "parallel", "--mode", "sils", "--shifts", shifts, "--json", out).returncode == 3
         counts[shifts] = sum(i["pass"] for i in json.loads(out.read_text())["items"])
-    assert counts == {"sheet": 1, "matched": 0}  # the vehicle speed passes only with the sheet's clutch
+    # the vehicle speed passed with the sheet's clutch until session 16 (slope 1.00011 -> 1.00075 with the
+    # clutch closed through the shifts, as the sheet's: docs/parallel_model_notes.md)
+    assert counts == {"sheet": 0, "matched": 0}
     evidence = prerequisites.operation_check("parallel").evidence
-    assert "'--shifts sheet', the default): 1 of 8" in evidence and "--shifts matched'): 0 of 8" in evidence
+    assert "'--shifts sheet', the default): 0 of 8" in evidence and "--shifts matched'): 0 of 8" in evidence
 
 
 def test_explain_names_each_items_largest_residual_its_phase_and_what_remains(tmp_path):
-    """check --explain (issue 26): the parallel replay's motor speed is worst at rest after 43.3 s,
-    where the input side rings while the sheet reads 0 (cause 3); the vehicle speed's worst is at a
-    gear change; the fed-in torques are not explained; the JSON carries the same."""
+    """check --explain (issue 26): the parallel replay's motor speed and current are worst at a gear
+    change, the shifts named as what remains; the motor torque is the model's (its command in %),
+    explained; the fed-in engine torque is not; the JSON carries the same."""
     import json
 
     from test_cli import hdhils
@@ -121,9 +125,11 @@ def test_explain_names_each_items_largest_residual_its_phase_and_what_remains(tm
     r = hdhils("check", "parallel", "--mode", "replay", "--explain", "--json", tmp_path / "c.json")
     assert r.returncode == 3, r.stderr
     entries = {e["item"]: e for e in json.loads((tmp_path / "c.json").read_text())["explain"]}
-    assert set(entries) == {"vehicle speed", "motor speed", "RESS voltage", "RESS current", "RESS SOC", "engine speed"}
+    assert set(entries) == {"vehicle speed", "motor speed", "motor torque", "RESS voltage", "RESS current", "RESS SOC",
+                            "engine speed"}
     motor = entries["motor speed"]
-    assert motor["phase"] == "at rest" and motor["at_s"] > 43.3 and abs(motor["residual"]) > 1000.0
-    assert "issue 26 cause 3" in motor["remains"] and entries["vehicle speed"]["phase"] == "gear change"
-    assert ("  motor speed      slope 0.99393, r2 0.96828: fails slope, intercept, r2; largest residual +2153 at 43.5 s "
-            "(at rest)") in r.stdout
+    assert motor["phase"] == "gear change" and 9.6 <= motor["at_s"] <= 10.0 and abs(motor["residual"]) > 400.0
+    assert "shifts" in motor["remains"] and entries["vehicle speed"]["phase"] == "gear change"
+    assert "issue 26 cause 1" in entries["RESS current"]["remains"]
+    assert ("  motor speed      slope 1.00870, r2 0.99838: fails slope, intercept; largest residual -493.3 at 9.8 s "
+            "(gear change)") in r.stdout

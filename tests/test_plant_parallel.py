@@ -8,7 +8,7 @@ from hdhils.maps import Table
 from hdhils.params import reference
 from hdhils.plant import parallel as P
 from hdhils.procedures.operation_check import check_results
-from hdhils.procedures.replay import run_parallel_replay
+from hdhils.procedures.replay import INPUT_ITEMS, run_parallel_replay
 
 PS = reference("parallel")
 
@@ -140,19 +140,30 @@ def test_replay_figures_do_not_regress():
     0.99614 (slope 1.01553 -> 1.01801), motor speed r2 0.96438 -> 0.96828 (slope 0.99108 ->
     0.99393), current r2 0.99177 -> 0.99234 (slope 1.03223 -> 1.03616), voltage slope 1.02490 ->
     1.02687, SOC slope 1.02550 -> 1.02725, vehicle speed slope 1.01023 -> 1.01013 and its intercept
-    0.0252 -> 0.0335 km/h, now beyond the limit 0.0321 (the guard that it passed is gone)."""
+    0.0252 -> 0.0335 km/h, now beyond the limit 0.0321 (the guard that it passed is gone). Session 16
+    (issue 26): the motor commanded by % (cause 1: the command reconstructed, held on the maps'
+    plateaus and at rest; the motor torque the model's, now judged), the driveline at rest with the
+    wheel (cause 3), the gear changes and the clutch's within the interval (cause 4), the brake with
+    the input side's own acceleration: vehicle speed 1.01013 / 0.99996 -> 1.00509 / 0.99998, motor
+    speed 0.99393 / 0.96828 -> 1.00870 / 0.99838, voltage 1.02687 / 0.99978 -> 1.00554 / 0.99994,
+    current 1.03616 / 0.99234 -> 1.00993 / 0.99946, SOC 1.02725 / 0.99991 -> 1.00537 / 0.99998,
+    engine speed 1.01801 / 0.99614 -> 1.00417 / 0.99839; motor torque 0.99844 / 0.99992 (was fed in)."""
     t, ch = run_parallel_replay()
     items = {i.item: i for i in check_results("parallel", t, ch).items}
-    # The torques are the sheet's own, fed in (replay.INPUT_ITEMS): their agreement is no check, so
+    # The engine torque is the sheet's own, fed in (replay.INPUT_ITEMS): its agreement is no check, so
     # none is asserted. Two-sided around this version's figures (they were margins "a change may
     # only shrink", loosened as figures moved): deterministic, bit-identical from run to run; 5e-5
     # admits another machine's libm, and a change of the model that moves one updates it here.
-    measured = {"vehicle speed": (1.010129, 0.999958), "motor speed": (0.99393, 0.968277),
-                "RESS voltage": (1.026867, 0.999776), "RESS current": (1.036162, 0.992343),
-                "RESS SOC": (1.027253, 0.999911), "engine speed": (1.018009, 0.996143)}
+    measured = {"vehicle speed": (1.005094, 0.999975), "motor speed": (1.008702, 0.998377),
+                "motor torque": (0.998442, 0.999921), "RESS voltage": (1.005538, 0.999941),
+                "RESS current": (1.009933, 0.999459), "RESS SOC": (1.005372, 0.999977),
+                "engine speed": (1.004171, 0.998388)}
+    assert set(measured) == {i for i in items if i not in INPUT_ITEMS["parallel"]}
     for item, (slope, r2) in measured.items():
         assert items[item].regression.slope == pytest.approx(slope, abs=5e-5), item
         assert items[item].regression.r2 == pytest.approx(r2, abs=5e-5), item
+        # issue 26's aim for the replay, with Sheet 1's constants and nothing tuned on Sheet 3
+        assert r2 >= 0.995 and abs(slope - 1.0) <= 0.01, item
 
 
 def test_nan_stops_the_run_with_time_and_component():
@@ -258,3 +269,59 @@ def test_the_plant_remembers_the_gear_index_and_refuses_a_gear_off_the_axis():
     assert x[P.W_INPUT] == pytest.approx(x[P.W_GEAR_OUT] * PS["nf"] / PS["gear_rate"][k], rel=1e-12)
     with pytest.raises(ValueError, match="not on the shift_p axis"):
         _run(p, x, _inputs(shift=7.5), 0.01, log_every=1)
+
+
+def test_the_replays_motor_command_is_held_where_the_torque_does_not_tell_it():
+    """replay.reconstructed_motor_command_pct (issue 26 cause 1) on Sheet 1's maps: at 4000 r/min
+    85 Nm is 65 % (the 60-70 % columns, 79 and 91 Nm); at 7000 r/min every command from 60 % gives
+    69 Nm, so 69.4 Nm (within 1 Nm of the 65 % held) keeps 65 % where the inverse gives 100 %; at 0
+    r/min no regeneration gives torque, so 0 Nm keeps the -62 % of regeneration before; a torque the
+    maps tell (30 Nm at 2000 r/min: 20 % + 4/13 of 10 %) is its own command."""
+    from hdhils.procedures.replay import reconstructed_motor_command_pct
+
+    mm = P.compile_parallel(PS).motor
+    speed = np.array([4000.0, 7000.0, 7000.0, 3000.0, 0.0, 2000.0])
+    # 3000 r/min, -81.4 Nm: 62 % of regeneration (the 60-70 % columns, -79 and -91 Nm)
+    torque = np.array([85.0, 69.4, 69.0, -81.4, 0.0, 30.0])
+    command = reconstructed_motor_command_pct(mm, speed, np.full(6, 290.0), torque)
+    assert command == pytest.approx([65.0, 65.0, 65.0, -62.0, -62.0, 20.0 + 10.0 * 4.0 / 13.0], abs=1e-9)
+
+
+def test_the_replays_gear_and_clutch_change_within_their_interval():
+    """replay.gear_change_fractions, clutch_change_fractions (issue 26 cause 4): Sheet 3's upshift
+    2 -> 3 shows at 7.4 s, the speed 19.92 -> 20.57 km/h crossing 20 km/h at 0.08 / 0.65 of the
+    interval 7.3-7.4 s; the clutch closes where Ne - Ni turns from -395.5 to +28.2 r/min (7.5-7.6 s,
+    at 395.5 / 423.7) and opens at the start of the interval after its last engaged row (42.2 s)."""
+    from hdhils.control.ecu_parallel import ecu_params
+    from hdhils.procedures.reference_results import reference_results
+    from hdhils.procedures.replay import clutch_change_fractions, gear_change_fractions, reconstructed_clutch
+
+    ref = reference_results("parallel")
+    q = ecu_params(PS)
+    t = ref.time_s
+    gears = gear_change_fractions(ref, q.shift_speeds_kmh, q.gears)
+    k = int(np.argmin(np.abs(t - 7.3)))
+    assert gears[k] == pytest.approx(0.08 / 0.65, abs=1e-9) and np.sum(gears < 1.0) == 8  # every shift
+    ni = ref["Motor Rev"] / P.compile_parallel(PS).drive.motor_ratio
+    engaged = reconstructed_clutch(ref["Ne_rpm Out"], ni)
+    clutch = clutch_change_fractions(ref["Ne_rpm Out"], ni, engaged)
+    k = int(np.argmin(np.abs(t - 7.5)))
+    slip = ref["Ne_rpm Out"][k:k + 2] - ni[k:k + 2]
+    assert clutch[k] == pytest.approx(-slip[0] / (slip[1] - slip[0]), abs=1e-12) and 0.93 < clutch[k] < 0.94
+    assert clutch[int(np.argmin(np.abs(t - 42.2)))] == 0.0 and np.sum(clutch < 1.0) == 2
+
+
+def test_at_rest_the_driveline_is_held_with_the_braked_wheel():
+    """issue 26 cause 3: braked at rest (5000 N at rd 0.4 m: 2000 Nm), a motor torque of 10 Nm stays
+    in the shafts, the input side at rest: the drive shaft carries 10 x 2.88 x 0.9 (speed-up gear) x
+    19.6 (2nd gear) x 0.95 (tm) x 0.95 (diff) = 458.3 Nm; 80 Nm (3667 Nm at the wheel, beyond the
+    brake and the static friction SEISHI_masatu_tq = la g rd 1.1 = 155.3 Nm) wind the shafts up and turn it."""
+    plant = P.compile_parallel(PS)
+    x = P.initial_state(plant, 60.0, 2.0)
+    _run(plant, x, _inputs(motor_nm=10.0, brake_n=5000.0), 0.1)
+    assert x[P.W_WHEEL] == x[P.W_INPUT] == x[P.W_MOTOR] == 0.0
+    assert x[P.TWIST_DRIVE_SHAFT] * 5000.0 == pytest.approx(10.0 * 2.88 * 0.9 * 19.6 * 0.95 * 0.95, rel=1e-12)
+    _run(plant, x, _inputs(motor_nm=80.0, brake_n=5000.0), 0.1)
+    assert x[P.W_INPUT] > 0.0 and x[P.W_WHEEL] == 0.0  # winding the drive shaft up to the hold
+    _run(plant, x, _inputs(motor_nm=80.0, brake_n=5000.0), 0.5)
+    assert x[P.W_WHEEL] > 0.0

@@ -145,11 +145,18 @@ def test_replay_of_sheet_4_engine_generator_follows_the_recorded_speed():
     # The storage (session 15, issue 26 cause 7: the motor off where the sheet commands it no torque, at rest:
     # current slope 1.29332 -> 1.29320, r2 0.88513 -> 0.88457; voltage 1.25391 -> 1.25349, r2 0.25078 ->
     # 0.25077; SOC 1.30173 -> 1.30115, r2 0.26137 -> 0.26134): at rest the accessories' 3.00 A, as the sheet.
-    for item, slope, r2 in (("engine speed", 1.024574, 0.999579), ("vehicle speed", 1.390872, 0.976667),
-                            ("RESS current", 1.293197, 0.884566), ("RESS voltage", 1.253492, 0.250766),
-                            ("RESS SOC", 1.301145, 0.261341)):
+    # Session 16 (issue 26): the engine under its revolution control over 19.3-34.9 s (cause 5), its start
+    # and firing at the reference ECU's events within their intervals (cause 4), the driveline at rest with
+    # the wheel (cause 3): engine speed 1.02457 / 0.99958 -> 1.00072 / 0.99998 (generator speed alike),
+    # vehicle speed 1.39087 / 0.97667 -> 1.39083 / 0.97670, current 1.29320 / 0.88457 -> 1.28803 / 0.88243,
+    # voltage 1.25349 / 0.25077 -> 1.24331 / 0.24229, SOC 1.30115 / 0.26134 -> 1.29188 / 0.25305.
+    for item, slope, r2 in (("engine speed", 1.000721, 0.999977), ("generator speed", 1.000719, 0.999977),
+                            ("vehicle speed", 1.390832, 0.9767), ("RESS current", 1.288034, 0.882432),
+                            ("RESS voltage", 1.243311, 0.242291), ("RESS SOC", 1.291875, 0.253048)):
         assert check[item].regression.slope == pytest.approx(slope, abs=5e-5), item
         assert check[item].regression.r2 == pytest.approx(r2, abs=5e-5), item
+    for item in ("engine speed", "generator speed"):  # issue 26's aim for them
+        assert check[item].regression.r2 >= 0.9995 and abs(check[item].regression.slope - 1.0) <= 0.001, item
     at_rest = (time_s > 0.5) & (time_s < 2.95)
     assert channels["RESS Current"][at_rest] == pytest.approx(3.0, abs=0.005)  # the map's 1 kW made it 6.23 A
 
@@ -233,3 +240,30 @@ def test_engine_outputs_of_a_run_by_hand():
     assert np.allclose(c["EgDriveTq_woLoss"][5:] - c["EgDriveTq"][5:], 1.0, atol=1e-6)
     assert np.all((c["Eg_Tq_map_sirei"] >= 0.0) & (c["Eg_Tq_map_sirei"] <= 100.0))
     assert c["Eg_Tq_map_sirei"][at] > 0.0 and c["Eg_Tq_map_sirei"][-1] == 0.0  # generating; fuel cut at the end
+
+
+def test_the_series_replays_start_and_firing_fall_within_their_intervals():
+    """replay.series_event_fractions (issue 26 cause 4): the generator starts cranking where the SOC
+    falls through 52 % (52.06 -> 51.99 % at 17.3-17.4 s: at 0.06 / 0.07), the engine fires where its
+    speed rises through 500 r/min (480.7 -> 519.0 r/min at 18.1-18.2 s: at 19.3 / 38.3)."""
+    from hdhils.procedures.replay import series_event_fractions
+
+    ref = reference_results("series")
+    f = series_event_fractions(ref)
+    at = lambda s: int(np.argmin(np.abs(ref.time_s - s)))  # noqa: E731
+    assert f[at(17.3)] == pytest.approx((52.06 - 52.0) / (52.06 - 51.99), abs=1e-9)
+    assert f[at(18.1)] == pytest.approx((500.0 - 480.7) / (519.0 - 480.7), abs=1e-3)  # the printed speeds
+    assert np.sum(f < 1.0) == 2
+
+
+def test_the_governed_engine_takes_over_bumpless():
+    """replay.governed_engine_state: at 1345 r/min under the revolution control to 1500 r/min the
+    engine's first step gives the torque it takes over at (its delay block full of it, the PID's
+    integral where P e + I integral is the throttle of that torque on Sheet 2's map)."""
+    from hdhils.plant import engine as E
+    from hdhils.procedures.replay import governed_engine_state
+
+    e = E.compile_engine(PS)
+    es = governed_engine_state(e, 1345.1, 281.42, 1500.0)
+    t = E.engine_step(e, es, 1345.1, E.speed_interval(e, 1345.1), 0.0, True, False, True, 1500.0, 0.0005)
+    assert t == pytest.approx(281.42, abs=0.02)  # one step's integral: 0.1 x 155 r/min x 0.5 ms of throttle

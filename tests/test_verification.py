@@ -55,7 +55,7 @@ def example(tmp_path_factory):
 
 
 def test_the_example_meets_the_criteria_but_hdhils_model_is_not_a_hils(example):
-    """The example vehicle (the embedded set with 8 Nm more accessory load, a 0.2 s sensor lag and
+    """The example vehicle (the embedded set with 5 Nm more accessory load, a 0.2 s sensor lag and
     noise) against hdhils's own runs: every criterion of §6-1 and §6-2 holds, the lag is found;
     the HILS side is hdhils's SILS model, so the verdict is not PASS."""
     r, doc, report = example

@@ -6,8 +6,12 @@ parallel model so that a new user can run a verification without a test vehicle:
 
 What makes it a vehicle and not the model itself (each a difference a real test has):
 
-* a different accessory load: the "vehicle" is the embedded parallel set with 8 Nm more accessory
-  torque (``accessory_loss`` - 8 Nm: a cooling fan and power steering, Ch.5 §5-1 names them);
+* a different accessory load: the "vehicle" is the embedded parallel set with 5 Nm more accessory
+  torque (``accessory_loss`` - 5 Nm: a cooling fan and power steering, Ch.5 §5-1 names them; 8 Nm
+  before session 16, whose reference ECU decides the motor's command in %: with 8 Nm and 6 Nm the
+  entire JE05's electricity balances then differ by 0.0033 and, with the plant FMU as the HILS
+  side, 0.0030 of the fuel energy, at or beyond §6-2-3's 0.003, and the example, made to meet every
+  criterion with either HILS side, would not);
 * a sensor lag of 0.2 s on every measured channel (the manipulation quantities are recorded
   without it: they are the commands);
 * noise: vehicle speed 0.1 km/h, engine and motor speed 3 r/min, torques 2 Nm, voltage 0.3 V,
@@ -36,7 +40,7 @@ from hdhils.params.paramset import RawValue
 from hdhils.sim import pedal_scales_n, simulator
 
 HERE = Path(__file__).resolve().parent
-EXTRA_ACCESSORY_NM, LAG_S = 8.0, 0.2
+EXTRA_ACCESSORY_NM, LAG_S = 5.0, 0.2
 ONE_HEAP_HZ, FULL_HZ = 50.0, 5.0
 NOISE = {"speed_kmh": 0.1, "engine_speed_rpm": 3.0, "motor_speed_rpm": 3.0, "engine_torque_nm": 2.0,
          "motor_torque_nm": 2.0, "ress_voltage_v": 0.3, "ress_current_a": 1.0}

@@ -60,8 +60,9 @@ def log_rate(text: str) -> float:
 
 # the reference ECU's constants not from the set (hdhils.control.ecu_constants, docs/reference_ecu.md)
 CONSTANTS_OPTION = (["--fitted-constants"], dict(metavar="FILE.toml", help="the reference ECU's constants (fitted to "
-                                                 "Attached Sheets 3-4 by default) and generator_inertia, as name = "
-                                                 "value (docs/reference_ecu.md)"))
+                                                 "Attached Sheets 3-4 by default) and the series plant's "
+                                                 "generator_inertia, body_inertia_kgm2, as name = value "
+                                                 "(docs/reference_ecu.md)"))
 
 
 # the operation check a procedure's prerequisite takes (Ch.3 §3-1, Ch.4 §8-1-1; docs/provenance.md)

@@ -151,11 +151,19 @@ def cmd_check(args) -> int:
         time_s, channels = oc.read_results(args.results, args.model)
         made = _results_provenance(args.results)
     elif args.mode == "replay":
+        from hdhils.control.ecu_constants import PLANT_OPTIONS
         from hdhils.procedures import replay
 
+        constants = fitted_constants(args, reference(args.model)) or {}
+        ecu_only = [name for name in constants if name not in PLANT_OPTIONS[args.model]]
+        if ecu_only:
+            options = ", ".join(PLANT_OPTIONS[args.model]) or "none for this model"
+            raise HdhilsError(f"{args.fitted_constants}: {ecu_only[0]}: a reference ECU constant, and the replay runs "
+                              f"no ECU; only the plant's options apply there ({options})")
         with Progress().stage(f"running the {args.model} model on Attached Sheet "
                               f"{3 if args.model == 'parallel' else 4}'s recorded torques (replay)"):
-            time_s, channels = (replay.run_parallel_replay if args.model == "parallel" else replay.run_series_replay)()
+            time_s, channels = (replay.run_parallel_replay() if args.model == "parallel" else
+                                replay.run_series_replay(constants=constants))
         inputs = replay.INPUT_ITEMS[args.model]
         made["ecu"] = provenance.ecu("replay")
     else:

@@ -7,11 +7,14 @@ constants file says otherwise: a TOML table of ``name = value`` (``--fitted-cons
 ``simulate``, ``fuel-economy``, ``emission-cycle`` and ``check --mode sils``), e.g.::
 
     shift_speeds_kmh = [18.0, 28.0, 38.0, 48.0]
-    assist_max_nm = 100.0
+    assist_pct = 70.0
     generator_inertia = true      # series: add the set's generator_j to the engine side
+    body_inertia_kgm2 = 1325.4    # series: the vehicle body's inertia in place of the set's j1
 
-``generator_inertia`` is the series model's plant option (:func:`hdhils.plant.series.compile_series`):
-Attached Sheet 4 is reproduced without the generator's inertia, so it is left out by default.
+``generator_inertia`` and ``body_inertia_kgm2`` are the series model's plant options
+(:func:`hdhils.plant.series.compile_series`): Attached Sheet 4 is reproduced without the generator's
+inertia, so it is left out by default; it accelerates as a body of 1325.4 kgm2 would
+(``SHEET_4_BODY_INERTIA_KGM2``), not as the set's j1 = 800, an option since it is read off the sheet.
 """
 from __future__ import annotations
 
@@ -25,8 +28,13 @@ from hdhils.kernel import record
 # the ECU records' fields taken from the vehicle's set (or its engine), or set by an option of their own
 FROM_THE_SET = {"shift_open_s", "idle_rpm", "matched_shifts", "engine_at_zero_nm", "engine_at_set_nm",
                 "engine_at_full_nm", "fire_rpm", "starter_nm", "upper_rev_rpm"}
-PLANT_OPTIONS = {"series": ("generator_inertia",), "parallel": ()}
-PERCENT = {"throttle_pct", "soc_min_pct", "soc_max_pct", "charge_below_pct", "soc_start_pct", "soc_stop_pct"}
+PLANT_OPTIONS = {"series": ("generator_inertia", "body_inertia_kgm2"), "parallel": ()}
+# Attached Sheet 4 accelerates as Sheet 1's 6000 kg on Sheet 2's tyre would, (ms + 150) rd^2 = 6000 x
+# 0.47^2 = 1325.4 kgm2 (issue 26 cause 8), where Sheet 2's j1 = 800 kgm2 with tire_j gives 4144 kg: the
+# value docs/series_model_notes.md names for ``body_inertia_kgm2``, a constant read off the sheets
+SHEET_4_BODY_INERTIA_KGM2 = 1325.4
+PERCENT = {"throttle_pct", "assist_pct", "regen_pct", "soc_min_pct", "soc_max_pct", "charge_below_pct",
+           "soc_start_pct", "soc_stop_pct"}
 
 
 def defaults(ps):
@@ -68,10 +76,16 @@ def checked(table: dict, ps, where: str = "constants") -> dict:
         if name not in allowed:
             raise HdhilsError(f"{where}: {name!r} is not a constant of the {ps.model} reference ECU; expected one of "
                               f"{', '.join(allowed)}")
-        if name in PLANT_OPTIONS[ps.model]:
+        if name == "generator_inertia":
             if not isinstance(value, bool):
                 raise HdhilsError(f"{where}: {name}: expected true or false, found {value!r}")
             out[name] = value
+            continue
+        if name == "body_inertia_kgm2":
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
+                    math.isfinite(value) and value > 0):
+                raise HdhilsError(f"{where}: {name}: expected an inertia > 0 kgm2, found {value!r}")
+            out[name] = float(value)
             continue
         kind = "a list of numbers" if isinstance(base[name], np.ndarray) else "a number"
         values = value if isinstance(value, list) else [value]
@@ -111,6 +125,7 @@ def used(ps, constants: dict | None = None) -> dict:
     if ps.model == "series":
         inertia = bool((constants or {}).get("generator_inertia", False))
         out["generator_inertia"] = inertia
+        out["body_inertia_kgm2"] = float((constants or {}).get("body_inertia_kgm2", ps["j1"]))
         if not inertia and float(ps["generator_j"]) > 0.0:
             out["generator_j_unused_kgm2"] = float(ps["generator_j"])  # Attached Sheet 4 is reproduced without it
     return out

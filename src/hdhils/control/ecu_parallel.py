@@ -8,9 +8,12 @@ Sheet 3 and checked against it numerically (docs/parallel_model_notes.md):
 * launch on the motor alone; the engine is started (starter on, clutch open) once the vehicle
   reaches 15 km/h under traction, runs at a throttle of 50 % while driving, and the clutch closes
   when the engine speed has reached the transmission input speed;
-* traction: the motor adds what the driver demands beyond the engine, up to 85 Nm (the cap the
-  sheet shows) and the motor's limits; when engine (at 50 %) and motor together fall short, the
-  throttle rises towards 100 % (not seen in the sheet, needed on real cycles);
+* traction: the motor adds what the driver demands beyond the engine, up to its assist level
+  (``ASSIST_PCT``, 65 % of the maps' command, the level the sheet shows) and its limits; when engine
+  (at 50 %) and motor together fall short, the throttle rises towards 100 % (not seen in the sheet,
+  needed on real cycles). Its levels are commands in % of the maps' command axis, as Attached Sheet
+  3's are, sent as the torque they give (:func:`motor_torque_command_nm`; Table 4's
+  ``MotorTqRef_Nm``, as an ECU on the bus sends it);
 * load following (not seen in the sheet, whose demand never falls below the engine's torque at
   50 % with the clutch closed; needed on real cycles): while the clutch is closed and the demand
   at the transmission input lies between the engine's friction torque and its torque at 50 %,
@@ -28,8 +31,8 @@ Sheet 3 and checked against it numerically (docs/parallel_model_notes.md):
   speed's ripple at a threshold does not hunt between two gears (the sheet's shifts are 2.2 s
   or more apart);
 * braking: the engine stays engaged with fuel cut (its friction brakes) while the input speed
-  is above the idle speed, and idles once declutched, the motor regenerates up to its limit, the mechanical brake takes the
-  rest;
+  is above the idle speed, and idles once declutched, the motor regenerates up to its regeneration
+  level (``REGEN_PCT``, 78 %, as the sheet's), the mechanical brake takes the rest;
 * state of charge: assist only above 20 % and regeneration only below 90 % (not from the
   sheet; ``SOC_WINDOW_PCT``); below 20 % the engine starts at once and launches the vehicle
   through the slipping clutch; below ``CHARGE_BELOW_PCT`` (40 %, under the 45-60 % of the
@@ -71,7 +74,8 @@ class EcuParams(NamedTuple):
     gears: np.ndarray
     engine_start_kmh: float
     throttle_pct: float
-    assist_max_nm: float
+    assist_pct: float
+    regen_pct: float
     shift_open_s: float
     sync_rpm: float
     crank_done_rpm: float
@@ -94,6 +98,10 @@ class EcuParams(NamedTuple):
 
 
 THROTTLE_PCT = 50.0  # Attached Sheet 3: the engine runs at 50 % while driving
+# read off Attached Sheet 3 (its motor torque inverted on Sheet 1's torque and power maps at its speed):
+# the motor assists at a 65.0 % command (5.3-23.7 s; the "85 Nm cap" of earlier versions is this line
+# at 3000-5000 r/min) and regenerates at 77.3-78.0 % (30.6-39.8 s); issue 26 cause 1
+ASSIST_PCT, REGEN_PCT = 65.0, 78.0
 
 
 def ecu_params(ps, *, matched_shifts: bool = True, engine: EngineParams | None = None) -> EcuParams:
@@ -101,7 +109,8 @@ def ecu_params(ps, *, matched_shifts: bool = True, engine: EngineParams | None =
     switches, :func:`hdhils.plant.engine.compile_engine`): its idle speed and torque map."""
     e = compile_engine(ps) if engine is None else engine
     return record(EcuParams,
-                  np.array([20.0, 30.0, 40.0, 50.0]), np.array([2.0, 3.0, 4.0, 5.0, 6.0]), 15.0, THROTTLE_PCT, 85.0,
+                  np.array([20.0, 30.0, 40.0, 50.0]), np.array([2.0, 3.0, 4.0, 5.0, 6.0]), 15.0, THROTTLE_PCT,
+                  ASSIST_PCT, REGEN_PCT,
                   float(ps["ch_time_tm_MT"]), 30.0, 500.0, 0.5, 3000.0,
                   e.idle_rpm,
                   SOC_WINDOW_PCT[0], SOC_WINDOW_PCT[1], GEAR_DWELL_S,
@@ -121,9 +130,14 @@ def ecu_state(first_gear: float = 2.0) -> np.ndarray:
 
 @inlined
 def ecu_step(q, e, c, force_n, v_kmh, v_ref_kmh, ne_rpm, ne_b, ni_rpm, twist_rate_rad_s, engine_nm, motor_max_drive_nm,
-             motor_max_regen_nm, rd, ratio_of_gear, eff_of_gear, motor_ratio, reduce_eff, soc_pct, dt):
+             motor_max_regen_nm, assist_nm, regen_nm, rd, ratio_of_gear, eff_of_gear, motor_ratio, reduce_eff, soc_pct,
+             dt):
     """Commands for one step: (throttle %, firing, starter, revolution control, its speed r/min,
-    motor torque Nm, clutch %, brake N).
+    motor torque Nm, clutch %, brake N, motor level): the level is 1 where the motor's traction is
+    at the assist level (``assist_nm``, the maps' torque at ``assist_pct`` at the motor's speed and
+    voltage, :func:`hdhils.plant.motor.compile_motor_levels`), -1 where its regeneration is at the
+    regeneration level (``regen_nm``, at ``regen_pct``), both before the active damping, 0
+    otherwise (:func:`motor_torque_command_nm`).
 
     ``e`` is the engine's record (:func:`hdhils.plant.engine.compile_engine`): the ECU knows the
     engine's torque map; ``ne_b`` is the engine speed's interval on it (``speed_interval``).
@@ -152,9 +166,13 @@ def ecu_step(q, e, c, force_n, v_kmh, v_ref_kmh, ne_rpm, ne_b, ni_rpm, twist_rat
     if force_n <= 0.0:
         hard_braking = need_input <= along(q.engine_at_zero_nm, ne_b)  # the friction
     # clutch
-    if c[C_SHIFT_TIMER] > 0.0:
+    shifting = c[C_SHIFT_TIMER] > 0.0
+    if shifting:
         c[C_SHIFT_TIMER] -= dt
-        c[C_ENGAGED] = 0.0
+        if q.matched_shifts:
+            c[C_ENGAGED] = 0.0
+        else:  # Attached Sheet 3's reading: closed through the shift, the engine at its setting
+            shifting = c[C_ENGAGED] > 0.5
     elif at_rest or not engine_on or c[C_CRANKING] > 0.5 or (ni_rpm < q.idle_rpm and (
             force_n <= 0.0 or motor_can_drive)):
         c[C_ENGAGED] = 0.0  # below the idle speed the engine is declutched unless it must launch the vehicle
@@ -170,7 +188,7 @@ def ecu_step(q, e, c, force_n, v_kmh, v_ref_kmh, ne_rpm, ne_b, ni_rpm, twist_rat
     clutch_pct = 100.0 if engaged else 0.0
     engine_at_input = engine_nm if engaged else 0.0
     throttle, firing, brake = 0.0, engine_on, 0.0
-    motor_nm = 0.0
+    motor_nm, level = 0.0, 0
     # declutched and rolling, the engine model's revolution control (§6-1) brings the engine to the
     # input speed for the clutch to close after a downshift (not below idle); at rest the engine
     # model's idle-speed control holds the idle
@@ -179,13 +197,13 @@ def ecu_step(q, e, c, force_n, v_kmh, v_ref_kmh, ne_rpm, ne_b, ni_rpm, twist_rat
     if at_rest:
         brake = q.hold_brake_n if v_ref_kmh <= q.stop_kmh else 0.0
     elif force_n > 0.0:
-        assist_max = min(q.assist_max_nm, motor_max_drive_nm) if motor_can_drive else 0.0
+        assist_max = min(assist_nm, motor_max_drive_nm) if motor_can_drive else 0.0
         charge_nm = 0.0
         if engine_on and c[C_CRANKING] < 0.5 and (engaged or ne_rpm < ni_rpm):
             # 50 % as in Attached Sheet 3; more, up to 100 %, when engine and motor fall short of the demand
             throttle = q.throttle_pct
             rev_control = False
-            if engaged:
+            if engaged and not shifting:  # through a shift the engine holds its setting (Attached Sheet 3)
                 charge_nm = min(q.charge_nm_per_pct * max(q.charge_below_pct - soc_pct, 0.0), q.charge_max_nm,
                                 motor_max_regen_nm)
                 need_engine = need_input + charge_nm * motor_ratio / reduce_eff
@@ -198,6 +216,7 @@ def ecu_step(q, e, c, force_n, v_kmh, v_ref_kmh, ne_rpm, ne_b, ni_rpm, twist_rat
                     if full > engine_at_input:
                         throttle += (100.0 - q.throttle_pct) * min(shortfall / (full - engine_at_input), 1.0)
         motor_nm = (need_input - engine_at_input) / (motor_ratio * reduce_eff)
+        level = 1 if motor_can_drive and motor_nm >= assist_max else 0
         motor_nm = min(max(motor_nm, -charge_nm), assist_max)
     else:
         if engaged and not hard_braking:
@@ -206,16 +225,37 @@ def ecu_step(q, e, c, force_n, v_kmh, v_ref_kmh, ne_rpm, ne_b, ni_rpm, twist_rat
         elif engaged:
             firing = False  # fuel cut while the wheels drive the engine; declutched it keeps idling
         motor_nm = (need_input - engine_at_input) * reduce_eff / motor_ratio
-        motor_nm = max(min(motor_nm, 0.0), -motor_max_regen_nm)
+        regen_max = min(regen_nm, motor_max_regen_nm)
+        level = -1 if motor_nm <= -regen_max else 0
+        motor_nm = max(min(motor_nm, 0.0), -regen_max)
         if soc_pct >= q.soc_max_pct:
-            motor_nm = 0.0
+            motor_nm, level = 0.0, 0
         by_powertrain = ratio * (engine_at_input + motor_nm * motor_ratio / reduce_eff) / eff if ratio > 0.0 else 0.0
         brake = max(by_powertrain - wheel_nm, 0.0) / rd
     if ratio > 0.0 and not at_rest:  # active damping of the drive shaft
         motor_nm -= q.anti_jerk_nms * twist_rate_rad_s / (ratio * motor_ratio)
         motor_nm = min(max(motor_nm, -motor_max_regen_nm), motor_max_drive_nm)
     starter = c[C_CRANKING] > 0.5
-    return throttle, firing, starter, rev_control, rev_ref_rpm, motor_nm, clutch_pct, brake
+    return throttle, firing, starter, rev_control, rev_ref_rpm, motor_nm, clutch_pct, brake, level
+
+
+@inlined
+def motor_torque_command_nm(motor_nm, level, assist_nm, regen_nm, least_nm):
+    """The torque command [Nm] the ECU sends for the torque ``motor_nm`` that :func:`ecu_step`
+    commands with its ``level`` (Table 4's ``MotorTqRef_Nm``), the level torques at the motor's speed
+    and voltage (:func:`hdhils.plant.motor.levels_at`): at a level, the torque of that level's
+    command (Attached Sheet 3's 65 % of assist and 78 % of regeneration; issue 26 cause 1;
+    the active damping is not added there), else the torque. A torque above minus the drive maps'
+    least (their torque at 0 %, 1 Nm in Sheet 1) is at least that least: the command of 0 % drive.
+    The maps give that torque at 0 % drive and none at 0 % regeneration, and a command switching
+    sides around 0 Nm made the driver's correction dither between the two (Sheet 1's 0 % columns
+    draw +5 kW and give -5 kW at 6000 r/min: a cruise at 80 km/h charged the battery at 16 A and
+    left the SOC window)."""
+    if level > 0:
+        return assist_nm
+    if level < 0:
+        return -regen_nm
+    return max(motor_nm, least_nm) if motor_nm > -least_nm else motor_nm
 
 
 @inlined

@@ -16,12 +16,15 @@ import time
 import numpy as np
 
 from hdhils.control.ecu_constants import applied
-from hdhils.control.ecu_parallel import choose_gear, ecu_params, ecu_state, ecu_step, rolling_start, scheduled_gear
+from hdhils.control.ecu_parallel import (choose_gear, ecu_params, ecu_state, ecu_step, motor_torque_command_nm,
+                                        rolling_start, scheduled_gear)
 from hdhils.control.ecu_series import series_ecu_params, series_ecu_state, series_ecu_step
 from hdhils.control.pedals import pedal_force_n
 from hdhils.errors import HdhilsError
 from hdhils.plant import parallel as P
 from hdhils.plant.engine import compile_engine, speed_interval
+from hdhils.maps import CLAMP, bracket
+from hdhils.plant.motor import compile_motor_levels, compile_motor_limits, levels_at
 from hdhils.plant.motor_control import motor_control
 from hdhils.sim.parallel_sils import _pedal_scales_n
 
@@ -38,12 +41,15 @@ class ParallelEcu:
     names (``IG_In``, ``Fuel_cut`` besides ``firing``)."""
 
     # the model's ports it reads (besides the driver's; the twist rate for its active damping)
-    READS = ("Speed_Out", "Ne_out", "Ni_rpm", "Eng_Tq", "MotorDriveTqMax", "MotorRegenTqMax", "RESS_SOC")
+    READS = ("Speed_Out", "Ne_out", "Ni_rpm", "Eng_Tq", "MotorDriveTqMax", "MotorRegenTqMax", "RESS_SOC", "Motor_Rev",
+             "RESS_Voltage")
 
     def __init__(self, ps, frame_s: float = 0.01, ecu_constants: dict | None = None, matched_shifts: bool = True):
         self.p = P.compile_parallel(ps).drive
         self.e = compile_engine(ps)
         self.q = applied(ecu_params(ps, engine=self.e, matched_shifts=matched_shifts), ecu_constants)
+        self.limits = compile_motor_limits(ps)  # the ECU knows the motor's maps, for its levels
+        self.levels = compile_motor_levels(ps, self.limits, self.q.assist_pct, self.q.regen_pct)
         self.c = ecu_state(2.0)
         self.started = False
         self.frame_s = float(frame_s)
@@ -70,10 +76,16 @@ class ParallelEcu:
         gear = float(choose_gear(q, self.c, v_kmh, self.frame_s) if gear is None else scheduled_gear(q, self.c, gear))
         k = int(np.flatnonzero(p.shift_axis == gear)[0])
         ne = values["Ne_out"]
-        throttle, firing, starter, rev_control, rev_ref, motor_nm, clutch_pct, brake = ecu_step(
+        m = self.limits
+        assist_nm, regen_nm, least_nm = levels_at(self.levels, bracket(m.speed_axis, values["Motor_Rev"], CLAMP),
+                                                  bracket(m.voltage_axis, values["RESS_Voltage"], CLAMP))
+        throttle, firing, starter, rev_control, rev_ref, motor_nm, clutch_pct, brake, level = ecu_step(
             q, self.e, self.c, force, v_kmh, values["v_ref_kmh"], ne, speed_interval(self.e, ne), values["Ni_rpm"],
-            values["twist_rate_rad_s"], values["Eng_Tq"], values["MotorDriveTqMax"], values["MotorRegenTqMax"], p.rd,
-            p.ratio[k], p.tm_eff[k] * p.diff_eff, p.motor_ratio, p.reduce_eff, values["RESS_SOC"], self.frame_s)
+            values["twist_rate_rad_s"], values["Eng_Tq"], values["MotorDriveTqMax"], values["MotorRegenTqMax"],
+            assist_nm, regen_nm, p.rd, p.ratio[k], p.tm_eff[k] * p.diff_eff, p.motor_ratio, p.reduce_eff,
+            values["RESS_SOC"], self.frame_s)
+        # on the bus in Nm (Table 4's MotorTqRef_Nm), as the reference ECU inside the loop sends it
+        motor_nm = motor_torque_command_nm(motor_nm, level, assist_nm, regen_nm, least_nm)
         return {"ACCkaido": throttle, "firing": float(firing), "IG_In": 1.0, "Fuel_cut": 0.0 if firing else 1.0,
                 "ST_In": float(starter), "Rev_control_demand": float(rev_control), "Rev_demand": rev_ref,
                 "Tq_Ref": motor_nm, "CL_q_1": clutch_pct, "BR_TQ_N": brake, "shift_p": gear,

@@ -385,7 +385,8 @@ def mechanics_step(p, x, t_e, t_m, k, clutch_pct, brake_n, slope_pct, motor_clut
     # the wheel: the shaft drives it against the running resistance and the brake; at rest it is held
     # while the shaft torque is within the static friction plus the brake
     acc_w = (t_shaft - t_resist - t_brake) / j_w
-    if w_w <= 0.0 and t_shaft <= p.static_friction_nm + t_brake:
+    held = w_w <= 0.0 and t_shaft <= p.static_friction_nm + t_brake
+    if held:
         acc_w = 0.0
 
     w_a_new = max(w_a + acc_a * dt, 0.0)
@@ -425,6 +426,24 @@ def mechanics_step(p, x, t_e, t_m, k, clutch_pct, brake_n, slope_pct, motor_clut
     if spring:  # locked, the spring winds by the slip; slipping, it carries the friction torque
         x[TWIST_CLUTCH] = x[TWIST_CLUTCH] + (w_a_new - w_b_new) * dt if clutch_was_locked else \
             t_cl / p.k_clutch_spring
+    # at rest the driveline stops with the wheel (issue 26 cause 3): Attached Sheet 3's motor speed
+    # falls from 820 r/min to 0 within about 25 ms of the stop at 43.3 s (its -5.92 Nm there is the
+    # regenerative torque at 15 r/min behind tcm1 from the -65.5 Nm of 43.2 s), where a drive shaft of
+    # k1 = 5000 Nm/rad twisted 0.7 rad by the regeneration would fling the input side round several
+    # turns on release. Held, the shafts carry what the drive puts through the gear at rest, while
+    # that is within the wheel's hold; not with the engine joined (the clutch locked)
+    if held and not clutch_locked:
+        t_at_gear = through_gear(drive if gear_locked else t_g, ratio, eff)
+        t_at_wheel = t_at_gear * (p.diff_eff if t_at_gear >= 0.0 else 1.0 / p.diff_eff) if propeller else t_at_gear
+        if t_at_wheel <= p.static_friction_nm + t_brake:
+            if propeller:
+                x[TWIST_PROPELLER] = t_at_gear / (p.k_propeller * nf2)
+            x[TWIST_DRIVE_SHAFT] = t_at_wheel / p.k_drive_shaft
+            w_g_new = w_d_new = 0.0
+            if gear_locked:
+                w_b_new = 0.0
+                if motor_locked:
+                    w_m_new = 0.0
     for j, w_new in ((W_ENGINE, w_a_new), (W_INPUT, w_b_new), (W_GEAR_OUT, w_g_new), (W_DIFF, w_d_new),
                      (W_WHEEL, w_w_new), (W_MOTOR, w_m_new)):
         if not math.isfinite(w_new):

@@ -163,13 +163,82 @@ def motor_power_w(mm, speed_rpm, voltage_v, torque_nm, motor_on):
 
 
 @inlined
+def at_command(mm, speed_rpm, voltage_v, command_pct):
+    """(torque [Nm], electric power [W]) at a motor command [%] (Ch.1 §6-2: both maps are over
+    "the electric motor torque command value" and the speed): a positive command reads the drive
+    maps, a negative one the regeneration maps at its magnitude; clamped to the maps' axes (a
+    negative speed reads as 0 r/min)."""
+    return read_pair(mm, intervals(mm, speed_rpm, voltage_v), command_pct)
+
+
+@inlined
+def read_pair(mm, iv, command_pct):
+    """(torque [Nm], electric power [W]) at a command [%, regeneration < 0] and the :func:`intervals`
+    ``iv``, the command's interval found once."""
+    i0, i1, t, k0, k1, w = iv
+    j0, j1, u, _ = bracket(mm.command_axis, abs(command_pct), CLAMP)
+    tq_map, p_map = (mm.tq_drive, mm.p_drive_w) if command_pct >= 0.0 else (mm.tq_regen, mm.p_regen_w)
+    tq, pw = _bilinear(tq_map, i0, i1, t, j0, k0, k1, w), _bilinear(p_map, i0, i1, t, j0, k0, k1, w)
+    return (tq + u * (_bilinear(tq_map, i0, i1, t, j1, k0, k1, w) - tq),
+            pw + u * (_bilinear(p_map, i0, i1, t, j1, k0, k1, w) - pw))
+
+
+@inlined
+def intervals(mm, speed_rpm, voltage_v):
+    """The speed's and the voltage's intervals on the maps' axes (clamped), for the reads of one step
+    at one operating point (:func:`read_at`, :func:`read_pair`)."""
+    i0, i1, t, _ = bracket(mm.speed_axis, speed_rpm, CLAMP)
+    k0, k1, w, _ = bracket(mm.voltage_axis, voltage_v, CLAMP)
+    return i0, i1, t, k0, k1, w
+
+
+@inlined
+def read_at(mm, table, iv, command_pct):
+    """One of the maps (``table``) at the :func:`intervals` ``iv`` and a command [%, >= 0], clamped."""
+    i0, i1, t, k0, k1, w = iv
+    j0, j1, u, _ = bracket(mm.command_axis, command_pct, CLAMP)
+    a = _bilinear(table, i0, i1, t, j0, k0, k1, w)
+    return a + u * (_bilinear(table, i0, i1, t, j1, k0, k1, w) - a)
+
+
+@inlined
 def motor_limits_nm(m, motor_rpm, voltage_v):
     """(maximum drive torque, maximum regenerative torque magnitude) at speed and voltage: each the
     lesser of its limit map and the torque map at 100 % (``m``, :class:`MotorLimits`)."""
-    sb = bracket(m.speed_axis, motor_rpm, CLAMP)
-    vb = bracket(m.voltage_axis, voltage_v, CLAMP)
+    return limits_at(m, bracket(m.speed_axis, motor_rpm, CLAMP), bracket(m.voltage_axis, voltage_v, CLAMP))
+
+
+@inlined
+def limits_at(m, sb, vb):
+    """:func:`motor_limits_nm` at the speed's and voltage's intervals ``sb``, ``vb`` on ``m``'s axes."""
     return (min(along2(m.drive_nm, sb, vb), abs(along2(m.full_drive_nm, sb, vb))),
             min(along2(m.regen_nm, sb, vb), abs(along2(m.full_regen_nm, sb, vb))))
+
+
+def compile_motor_levels(ps, m: MotorLimits, assist_pct: float, regen_pct: float) -> np.ndarray:
+    """The torques of a reference ECU's motor levels (:mod:`hdhils.control.ecu_parallel`) at every
+    point of ``m``'s speed and voltage axes, one array [3, speed, voltage]: the drive torque at
+    ``assist_pct``, the regenerative torque's magnitude at ``regen_pct``, the drive torque at 0 %.
+    (One array, not a record of three: every array passed into the step's functions costs it.)"""
+    mm = compile_motor_maps(ps, 1.0)
+    grid = lambda pct: np.array([[at_command(mm, s, v, pct)[0] for v in m.voltage_axis]  # noqa: E731
+                                 for s in m.speed_axis])
+    return np.ascontiguousarray(np.stack([grid(assist_pct), np.abs(grid(-regen_pct)), grid(0.0)]))
+
+
+@inlined
+def levels_at(lv, sb, vb):
+    """(assist torque, regenerative torque magnitude, least drive torque) of
+    :func:`compile_motor_levels`' array at the intervals ``sb``, ``vb`` of :class:`MotorLimits`' axes."""
+    i0, i1, t, _ = sb
+    j0, j1, u, _ = vb
+    a0 = lv[0, i0, j0] + u * (lv[0, i0, j1] - lv[0, i0, j0])
+    a1 = lv[0, i1, j0] + u * (lv[0, i1, j1] - lv[0, i1, j0])
+    r0 = lv[1, i0, j0] + u * (lv[1, i0, j1] - lv[1, i0, j0])
+    r1 = lv[1, i1, j0] + u * (lv[1, i1, j1] - lv[1, i1, j0])
+    z0 = lv[2, i0, j0] + u * (lv[2, i0, j1] - lv[2, i0, j0])
+    z1 = lv[2, i1, j0] + u * (lv[2, i1, j1] - lv[2, i1, j0])
+    return a0 + t * (a1 - a0), r0 + t * (r1 - r0), z0 + t * (z1 - z0)
 
 
 @inlined

@@ -48,7 +48,7 @@ from hdhils.plant.driveline import (ACC_WHEEL, AH_OUT, CLUTCH_LOCKED, CLUTCH_NM,
                                    overall_ratios, propeller_shaft_fields, roll, state_status, status_error,
                                    storage_step, through_gear)
 from hdhils.plant.driveline import initial_state as at_rest
-from hdhils.plant.motor import MotorMaps, compile_motor_maps, motor_power_w
+from hdhils.plant.motor import MotorMaps, compile_motor_maps, intervals, motor_power_w, read_pair
 
 
 
@@ -117,7 +117,10 @@ def compile_driveline(ps, fluid_coupling: bool = False, clutch_spring: bool = Tr
 
 
 # ---- inputs: held or ramped over a chunk
-IN_ENGINE_TQ, IN_MOTOR_TQ, IN_SHIFT, IN_CLUTCH_PCT, IN_BRAKE_N, IN_SLOPE_PCT, IN_MOTOR_CLUTCH_PCT, N_INPUT = range(8)
+# (IN_MOTOR_PCT, the motor's command [%, regeneration < 0], is read in place of IN_MOTOR_TQ where
+# IN_MOTOR_BY_COMMAND is 1 in a chunk's first inputs: Table 2's Tq_Ref "also %", Ch.1 §6-2)
+IN_ENGINE_TQ, IN_MOTOR_TQ, IN_SHIFT, IN_CLUTCH_PCT, IN_BRAKE_N, IN_SLOPE_PCT, IN_MOTOR_CLUTCH_PCT, IN_MOTOR_PCT, \
+    IN_MOTOR_BY_COMMAND, N_INPUT = range(10)
 # ---- logged outputs (Table 2 names where the table has them)
 OUTPUTS = ("Speed_Out", "Ne_rpm_Out", "Ni_rpm", "No_rpm", "Motor_Rev", "Motor_Tq", "Eng_Tq", "RESS_Current",
            "RESS_Voltage", "RESS_SOC", "RESS_Power", "Motor_Power", "Distance", "KASOKUDO", "RL_N_Out", "shift_p",
@@ -169,11 +172,14 @@ def initial_outputs(row: np.ndarray, plant: ParallelPlant, x: np.ndarray, shift_
 
 
 @inlined
-def powertrain_step(p, b, mm, x, t_e, t_m, motor_on, shift, clutch_pct, brake_n, slope_pct, motor_clutch_pct, out_row,
-                    write):
+def powertrain_step(p, b, mm, x, t_e, t_m, motor_on, by_command, command_power_w, shift, clutch_pct, brake_n,
+                    slope_pct, motor_clutch_pct, out_row, write):
     """One fixed step of the power train (``p``), the battery (``b``) and the motor's maps (``mm``)
     for given engine and motor output torques (``motor_on`` False: the motor's mode 0) and the
-    motor clutch's stroke ``motor_clutch_pct`` (read only with a motor clutch);
+    motor clutch's stroke ``motor_clutch_pct`` (read only with a motor clutch); ``by_command``: the
+    motor's torque ``t_m`` is its maps' at its command and ``command_power_w`` the electric power
+    [W] the maps give there, both read at the step's start (:func:`motor_by_command`), else the command
+    is found from ``t_m`` and its power read at the step's end;
     ``out_row`` gets the outputs if ``write``. Returns 0, or 1 + the index of the first state that
     became NaN or Inf (the step is then void)."""
     k = gear_of(p.shift_axis, x, shift)
@@ -190,7 +196,10 @@ def powertrain_step(p, b, mm, x, t_e, t_m, motor_on, shift, clutch_pct, brake_n,
     # motor and battery
     motor_rpm = x[W_MOTOR] * p.motor_ratio * RPM
     volt = x[V_TERMINAL]
-    p_motor = motor_power_w(mm, motor_rpm, volt, t_m, motor_on)
+    if by_command:  # read with the torque, at the step's start (:func:`hdhils.plant.motor.read_pair`)
+        p_motor = command_power_w
+    else:
+        p_motor = motor_power_w(mm, motor_rpm, volt, t_m, motor_on)
     current = storage_step(b, x, p_motor)
     volt = x[V_TERMINAL]
 
@@ -221,6 +230,13 @@ def powertrain_step(p, b, mm, x, t_e, t_m, motor_on, shift, clutch_pct, brake_n,
     return 0
 
 
+@inlined
+def motor_by_command(mm, p, x, command_pct):
+    """(torque, electric power) of the motor at the step's start for its command [%]
+    (:func:`hdhils.plant.motor.read_pair` at its speed and the terminal voltage)."""
+    return read_pair(mm, intervals(mm, x[W_MOTOR] * p.motor_ratio * RPM, x[V_TERMINAL]), command_pct)
+
+
 @kernel
 def advance(plant, x, u0, u1, n_steps, log_every, log, log_pos):
     """Advance ``n_steps`` fixed steps with the inputs ramped linearly from ``u0`` to ``u1``;
@@ -231,11 +247,14 @@ def advance(plant, x, u0, u1, n_steps, log_every, log, log_pos):
     """
     p, b, mm = plant.drive, plant.storage, plant.motor
     check_log_room(log, log_pos, n_steps, log_every)
+    by_command = u0[IN_MOTOR_BY_COMMAND] > 0.5
     for s in range(n_steps):
         w = (s + 1) / n_steps
         shift = u0[IN_SHIFT] if s + 1 < n_steps else u1[IN_SHIFT]  # a gear position does not ramp
         write = (s + 1) % log_every == 0
-        status = powertrain_step(p, b, mm, x, ramp(u0, u1, IN_ENGINE_TQ, w), ramp(u0, u1, IN_MOTOR_TQ, w), True, shift,
+        t_m, p_command = motor_by_command(mm, p, x, ramp(u0, u1, IN_MOTOR_PCT, w)) if by_command else \
+            (ramp(u0, u1, IN_MOTOR_TQ, w), 0.0)
+        status = powertrain_step(p, b, mm, x, ramp(u0, u1, IN_ENGINE_TQ, w), t_m, True, by_command, p_command, shift,
                                  ramp(u0, u1, IN_CLUTCH_PCT, w), ramp(u0, u1, IN_BRAKE_N, w),
                                  ramp(u0, u1, IN_SLOPE_PCT, w), ramp(u0, u1, IN_MOTOR_CLUTCH_PCT, w), log[log_pos],
                                  write)  # a row is read only if written

@@ -40,6 +40,7 @@ from hdhils.plant.driveline import (ACC_WHEEL, AH_OUT, DISTANCE_M, N_STATE, RESI
                                     state_status, status_error, storage_step, through_gear)
 from hdhils.plant.generator import KW, GeneratorParams, compile_generator, generator_power_w
 from hdhils.kernel import check_log_room, inlined, kernel, ramp, record
+from hdhils.plant.engine import engine_step, speed_interval
 from hdhils.plant.motor import MotorMaps, compile_motor_maps, motor_power_w
 
 SERIES_STATE_COMPONENTS = tuple(c.replace("transmission input speed", "motor speed")
@@ -55,10 +56,13 @@ class SeriesPlant(NamedTuple):
 
 
 def compile_series(ps, *, generator_inertia: bool = False, ress: str = "battery",
-                   capacitor_soc: str = "voltage", propeller_shaft: bool = PROPELLER_SHAFT) -> SeriesPlant:
+                   capacitor_soc: str = "voltage", propeller_shaft: bool = PROPELLER_SHAFT,
+                   body_inertia_kgm2: float | None = None) -> SeriesPlant:
     """The kernel-ready records of a series parameter set (Attached Sheet 2 layout), with the
     battery or the capacitor (``RESS_change``, :func:`hdhils.plant.driveline.compile_storage`) and
-    the propeller shaft ``k2``, ``c2`` between the reduction gear and the differential (Ch.1 §10-8)."""
+    the propeller shaft ``k2``, ``c2`` between the reduction gear and the differential (Ch.1 §10-8);
+    ``body_inertia_kgm2`` in place of the set's ``j1`` (a fitted constant,
+    :data:`hdhils.control.ecu_constants.SHEET_4_BODY_INERTIA_KGM2`)."""
     if ps.model != "series":
         raise ValueError("compile_series needs a series parameter set")
     j_engine = ps["j5"] + (ps["generator_j"] * ps["gen_gear_ratio"] ** 2 if generator_inertia else 0.0)
@@ -66,7 +70,8 @@ def compile_series(ps, *, generator_inertia: bool = False, ress: str = "battery"
     drive = record(DrivelineParams,
         dt=ps["stepsize"], g=ps["g"], mass_kg=ps["ms"], rd=ps["rd"], la=ps["la"], lb=ps["lb"], lc=ps["lc"],
         static_friction_nm=ps["SEISHI_masatu_tq"], cf1=ps["cf1"], j_engine=j_engine, cf5=ps["cf5"],
-        j_input=ps["motor_j"] + ps["j4"], j_wheel=ps["j1"] + ps["tire_j"], j_diff=ps["j2"],
+        j_input=ps["motor_j"] + ps["j4"], j_wheel=(ps["j1"] if body_inertia_kgm2 is None else body_inertia_kgm2)
+        + ps["tire_j"], j_diff=ps["j2"],
         k_drive_shaft=ps["k1"], c_drive_shaft=ps["c1"], nf=ps["nf"], diff_eff=ps["diff_efficiency"],
         shift_axis=one, gear_rate=one / ps["reduction_gear_ratio"],
         ratio=overall_ratios(ps["nf"], one / ps["reduction_gear_ratio"]), gear_j=one * ps["j3"],
@@ -150,21 +155,44 @@ def advance(sp, x, u0, u1, n_steps, log_every, log, log_pos):
     """Advance ``n_steps`` with the replay inputs ramped linearly from ``u0`` to ``u1``; every
     ``log_every`` steps one row of outputs goes to ``log[log_pos]``. Returns (next log row,
     status, steps done)."""
-    p, b, mm, g, motor_num = sp.drive, sp.storage, sp.motor, sp.gen, sp.motor_num
     check_log_room(log, log_pos, n_steps, log_every)
     for s in range(n_steps):
         w = (s + 1) / n_steps
         write = (s + 1) % log_every == 0
-        t_m = ramp(u0, u1, IN_MOTOR_TQ, w)
-        # the motor off where the sheet commands it no torque: Attached Sheet 4's only such rows are at rest
-        # (0-3 s, 55.8-56 s), where its current is the accessories' 3.00 A without the map's 1 kW at 0 r/min
-        status = series_step(p, b, mm, g, motor_num, x, ramp(u0, u1, IN_ENGINE_TQ, w), ramp(u0, u1, IN_GEN_TQ, w),
-                             t_m, t_m != 0.0, ramp(u0, u1, IN_BRAKE_N, w), ramp(u0, u1, IN_SLOPE_PCT, w),
-                             log[log_pos], write)  # a row is read only if written
+        status = _replay_step(sp, x, ramp(u0, u1, IN_ENGINE_TQ, w), u0, u1, w, log[log_pos], write)
         if status:
             return log_pos, status, s + 1
         log_pos += write
     return log_pos, 0, n_steps
+
+
+@kernel
+def advance_governed(sp, e, es, x, u0, u1, rev_ref_rpm, n_steps, log_every, log, log_pos):
+    """:func:`advance` with the engine under its revolution control to ``rev_ref_rpm`` (the engine
+    model's, :func:`hdhils.plant.engine.engine_step`, its state ``es``) in place of the inputs'
+    engine torque: the replay's engine over the rows where Attached Sheet 4's throttle is that
+    controller's output (issue 26 cause 5)."""
+    check_log_room(log, log_pos, n_steps, log_every)
+    for s in range(n_steps):
+        ne = x[W_ENGINE] * RPM
+        t_engine = engine_step(e, es, ne, speed_interval(e, ne), 0.0, True, False, True, rev_ref_rpm, sp.drive.dt)
+        write = (s + 1) % log_every == 0
+        status = _replay_step(sp, x, t_engine, u0, u1, (s + 1) / n_steps, log[log_pos], write)
+        if status:
+            return log_pos, status, s + 1
+        log_pos += write
+    return log_pos, 0, n_steps
+
+
+@inlined
+def _replay_step(sp, x, t_engine, u0, u1, w, row, write):
+    """One step of the replay with the engine torque ``t_engine`` and the other inputs ramped to
+    ``w`` of the way from ``u0`` to ``u1``; ``row`` gets the outputs if ``write``. The
+    motor is off where the sheet commands it no torque: Attached Sheet 4's only such rows are at rest
+    (0-3 s, 55.8-56 s), where its current is the accessories' 3.00 A without the map's 1 kW at 0 r/min."""
+    t_m = ramp(u0, u1, IN_MOTOR_TQ, w)
+    return series_step(sp.drive, sp.storage, sp.motor, sp.gen, sp.motor_num, x, t_engine, ramp(u0, u1, IN_GEN_TQ, w),
+                       t_m, t_m != 0.0, ramp(u0, u1, IN_BRAKE_N, w), ramp(u0, u1, IN_SLOPE_PCT, w), row, write)
 
 
 def check_status(status: int, time_s: float) -> None:

@@ -21,29 +21,37 @@ SHIFT_WINDOW_S = 1.0
 ACCEL_M_S2 = 0.1
 
 # what is known to remain of hdhils's own model, by (model, mode) and item (issue 26's causes)
-REPLAY_PARALLEL_VOLTAGE = ("the motor's command: the official ECU commands a percentage (65 % assist, about -78 % "
-                           "regeneration), which the torque map's inverse does not recover on its plateaus (6.9-7.3 s, "
-                           "37.8-40.4 s: issue 26 cause 1)")
+REPLAY_PARALLEL_SHIFTS = ("the shifts: the replayed vehicle gains 0.05-0.15 km/h over each gear change and holds it "
+                          "between (6th gear, 17-30 s: +0.30 to +0.32 km/h steady), the synchroniser's and the "
+                          "clutch spring's work within a shift that the 0.1 s rows do not resolve (issue 26 cause 4: "
+                          "the changes are taken at their thresholds' crossings)")
+REPLAY_PARALLEL_STORAGE = ("the motor's power at the replay's own motor speed, which follows the vehicle's (+0.6 % "
+                           "in 6th gear) and the shifts' transients; at the sheet's own speed and voltage the maps "
+                           "give the current slope 1.0026, r2 0.9998 at the reconstructed command (issue 26 cause 1: "
+                           "the sheet's %, held on the maps' plateaus)")
 SERIES_STORAGE = ("the replayed vehicle runs ahead of the sheet's (its body's inertia, issue 26 cause 8), the motor's "
                   "power with it; at rest the motor is off as the sheet's (session 15, cause 7)")
 REMAINS = {
     ("parallel", "replay"): {
-        "vehicle speed": "a gear change's time inside a 0.1 s sample moves the slope by about 1 % "
-                         "(docs/parallel_model_notes.md, session 4; issue 26 cause 4)",
-        "motor speed": "after 43.3 s the input side rings on the drive shaft while the sheet reads 0 (issue 26 "
-                       "cause 3)",
-        "RESS voltage": REPLAY_PARALLEL_VOLTAGE, "RESS current": REPLAY_PARALLEL_VOLTAGE,
-        "RESS SOC": REPLAY_PARALLEL_VOLTAGE,
-        "engine speed": "the clutch closed through the shifts (session 15); the slope: the shifts' timing within "
-                        "a sample",
+        "vehicle speed": REPLAY_PARALLEL_SHIFTS,
+        "motor speed": "as the vehicle speed (+23 r/min in 6th gear), and the shifts' transients: the largest "
+                       "residuals fall within 0.3 s of a gear change; at rest it stops with the wheel (cause 3)",
+        "motor torque": "the maps' torque at the reconstructed command and the replay's own motor speed: where that "
+                        "speed leaves the sheet's (the input side's swing after the clutch opens at 42.2 s, the "
+                        "shifts)",
+        "RESS voltage": REPLAY_PARALLEL_STORAGE, "RESS current": REPLAY_PARALLEL_STORAGE,
+        "RESS SOC": REPLAY_PARALLEL_STORAGE,
+        "engine speed": "the shifts' transients (the clutch closed through them, its spring swinging the engine); "
+                        "the clutch closes and opens within its interval (cause 4)",
     },
     ("series", "replay"): {
         "vehicle speed": "the body's inertia: Sheet 2's 4144 kg against the 6030-6470 kg the sheet's accelerations "
-                         "imply (issue 26 cause 8; j1 = 1325.4 by --fitted-constants); the brake's rectified pulses "
-                         "(cause 6) move it by < 0.0002",
-        "engine speed": "the engine runs under Sheet 2's revolution controller from 19.3 to 34.9 s, replayed open "
-                        "loop (issue 26 cause 5)",
-        "generator speed": "as the engine speed: its revolution controller, replayed open loop (issue 26 cause 5)",
+                         "imply (issue 26 cause 8: --fitted-constants with body_inertia_kgm2 = 1325.4 gives slope "
+                         "1.0051); the brake's rectified pulses (cause 6) move it by < 0.0002",
+        "engine speed": "the start and the firing within their 0.1 s intervals (taken at the reference ECU's SOC and "
+                        "firing speed, cause 4); from 19.3 to 34.9 s the engine runs under its revolution control "
+                        "(cause 5)",
+        "generator speed": "as the engine speed (the generator turns with it)",
         "RESS voltage": SERIES_STORAGE, "RESS current": SERIES_STORAGE, "RESS SOC": SERIES_STORAGE,
         "motor speed": "as the vehicle speed (the motor turns with the wheels)",
     },

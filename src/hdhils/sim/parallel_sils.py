@@ -11,8 +11,8 @@ import numpy as np
 
 from hdhils.control.ecu_constants import applied
 from hdhils.control.driver import driver_params, held_uniform, interp_uniform
-from hdhils.control.ecu_parallel import (C_GEAR, choose_gear, ecu_params, ecu_state, ecu_step, rolling_start,
-                                        scheduled_gear)
+from hdhils.control.ecu_parallel import (C_GEAR, choose_gear, ecu_params, ecu_state, ecu_step,
+                                        motor_torque_command_nm, rolling_start, scheduled_gear)
 from hdhils.control.pedals import demand_n, full_drive_force_n, pedal_inputs
 from hdhils.errors import HdhilsError
 from hdhils.kernel import check_log_room, kernel
@@ -20,7 +20,8 @@ from hdhils.plant.driveline import check_initial_soc, initial_soc_pct
 from hdhils.plant import parallel as P
 from hdhils.plant.engine import (E_FUEL_L, E_LAG, E_THROTTLE, ENGINE_OUTPUTS, compile_engine, engine_outputs,
                                  engine_state, engine_step, speed_interval)
-from hdhils.plant.motor import compile_motor_limits, motor_limits_nm
+from hdhils.maps import CLAMP, bracket
+from hdhils.plant.motor import compile_motor_levels, compile_motor_limits, levels_at, limits_at
 from hdhils.plant.motor_control import MODE_OFF, motor_control, motor_control_state, motor_torque_nm
 from hdhils.sim.trace import (CHUNK_S, Run, checked_trace, external_commands, external_log_every,  # noqa: F401
                                external_state, kept_log, run_chunks)  # (Run: the result type)
@@ -40,12 +41,13 @@ NO_IO = np.zeros(0)
 
 
 @kernel
-def run_closed_loop(plant, e, e_brake, m, mc, q, d, pd, x, es, cs, ms, integral, ref_t0, ref_step, ref_v, ref_grade,
-                    ref_gear, io, t0, n_steps, log_every, log, pos):
+def run_closed_loop(plant, e, e_brake, m, lv, mc, q, d, pd, x, es, cs, ms, integral, ref_t0, ref_step, ref_v,
+                    ref_grade, ref_gear, io, t0, n_steps, log_every, log, pos):
     """Advance the closed loop ``n_steps`` from time ``t0``; returns (next log row, status, steps).
 
     ``integral`` (1 element) is the driver's integral, ``ms`` the state of the motor's input block
-    and torque lag (``mc``, :mod:`hdhils.plant.motor_control`);
+    and torque lag (``mc``, :mod:`hdhils.plant.motor_control`), ``lv`` the reference ECU's motor
+    levels on the axes of the motor limits ``m`` (:func:`hdhils.plant.motor.compile_motor_levels`);
     ``ref_gear`` the gear positions on the trace's time base, or nothing (the ECU shifts); ``pd`` the
     dot-sequential pedals and clutch (:class:`hdhils.control.pedals.PedalInputs`) in place of the driver
     model and the ECU's clutch, or empty; ``io`` (:data:`IO_COMMANDS`) the commands of an ECU outside the
@@ -72,7 +74,8 @@ def run_closed_loop(plant, e, e_brake, m, mc, q, d, pd, x, es, cs, ms, integral,
         ni = x[P.W_INPUT] * P.RPM
         motor_rpm = x[P.W_MOTOR] * P.RPM * p.motor_ratio
         volt = x[P.V_TERMINAL]
-        max_drive, max_regen = motor_limits_nm(m, motor_rpm, volt)
+        sb, vb = bracket(m.speed_axis, motor_rpm, CLAMP), bracket(m.voltage_axis, volt, CLAMP)
+        max_drive, max_regen = limits_at(m, sb, vb)
         ne_b = speed_interval(e, ne)
         engine_now = es[E_LAG]
         mode, ee = mc.mode, e
@@ -82,10 +85,15 @@ def run_closed_loop(plant, e, e_brake, m, mc, q, d, pd, x, es, cs, ms, integral,
                 ee = e_brake
             throttle, firing, starter, rev_control, rev_ref = io[0], io[1] > 0.5, io[2] > 0.5, io[3] > 0.5, io[4]
             motor_cmd, clutch_pct, brake = io[5], io[6], io[7]
+            motor_nm = motor_cmd
         else:
-            throttle, firing, starter, rev_control, rev_ref, motor_cmd, clutch_pct, brake = ecu_step(
+            assist_nm, regen_nm, least_nm = levels_at(lv, sb, vb)
+            throttle, firing, starter, rev_control, rev_ref, motor_nm, clutch_pct, brake, level = ecu_step(
                 q, e, cs, force, v_kmh, v_ref, ne, ne_b, ni, x[P.W_DIFF] - x[P.W_WHEEL], engine_now, max_drive,
-                max_regen, p.rd, ratio, eff, p.motor_ratio, p.reduce_eff, x[P.SOC], p.dt)
+                max_regen, assist_nm, regen_nm, p.rd, ratio, eff, p.motor_ratio, p.reduce_eff, x[P.SOC], p.dt)
+            # in Nm (Table 4's MotorTqRef_Nm), as an ECU outside the loop sends it (the HIL emulator, an
+            # FMU's ECU), so that the two run alike
+            motor_cmd = motor_torque_command_nm(motor_nm, level, assist_nm, regen_nm, least_nm)
         if pd.clutch_pct.shape[0]:
             clutch_pct = interp_uniform(ref_t0, ref_step, pd.clutch_pct, t)
         # the reference ECU is made for a motor that is always connected: its motor clutch engaged
@@ -97,8 +105,8 @@ def run_closed_loop(plant, e, e_brake, m, mc, q, d, pd, x, es, cs, ms, integral,
         write = (s + 1) % log_every == 0
         row = log[pos]  # read only if written
         grade = interp_uniform(ref_t0, ref_step, ref_grade, t)
-        status = P.powertrain_step(p, b, mm, x, t_e, motor_tq, mode != MODE_OFF, gear, clutch_pct, brake, grade,
-                                   motor_clutch_pct, row, write)
+        status = P.powertrain_step(p, b, mm, x, t_e, motor_tq, mode != MODE_OFF, False, 0.0, gear,
+                                   clutch_pct, brake, grade, motor_clutch_pct, row, write)
         if status:
             return pos, status, s + 1
         if write:
@@ -107,7 +115,7 @@ def run_closed_loop(plant, e, e_brake, m, mc, q, d, pd, x, es, cs, ms, integral,
             row[n + 1] = force
             row[n + 2] = es[E_THROTTLE]
             row[n + 3] = v_ref
-            row[n + 4] = motor_cmd
+            row[n + 4] = motor_nm
             row[n + 5] = t_e
             row[n + 6] = row[MOTOR_POWER] / x[P.V_TERMINAL]
             row[n + 7] = max_drive
@@ -177,6 +185,7 @@ class ClosedLoop:
         self.e, self.m = compile_engine(ps, **(engine_switches or {})), compile_motor_limits(ps)
         self.d = driver_params(ps, **(driver_options or {}))
         self.q = applied(ecu_params(ps, matched_shifts=matched_shifts, engine=self.e), ecu_constants)
+        self.lv = compile_motor_levels(ps, self.m, self.q.assist_pct, self.q.regen_pct)
         self.mc, self.ms = motor_control(ps, **(motor_switches or {})), motor_control_state()
         soc = initial_soc_pct(ps, ress) if soc_pct is None else soc_pct
         check_initial_soc(soc)
@@ -215,8 +224,8 @@ class ClosedLoop:
     def advance(self, t0: float, n: int, log, pos: int):
         """``n`` steps from ``t0``, logging into ``log`` from row ``pos``: (next row, status, steps)."""
         trace = self.trace
-        return run_closed_loop(self.plant, self.e, self.e_brake, self.m, self.mc, self.q, self.d, self.pd, self.x,
-                               self.es, self.cs, self.ms, self.integral, trace.time_s[0], trace.step_s,
+        return run_closed_loop(self.plant, self.e, self.e_brake, self.m, self.lv, self.mc, self.q, self.d, self.pd,
+                               self.x, self.es, self.cs, self.ms, self.integral, trace.time_s[0], trace.step_s,
                                trace.speed_kmh, trace.grade_pct, self.gears, self.io, t0, n, trace.steps_per_log,
                                log, pos)
 

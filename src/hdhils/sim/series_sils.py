@@ -188,6 +188,12 @@ class ClosedLoop:
                                trace.speed_kmh, trace.grade_pct, self.io, t0, n, trace.steps_per_log, log, pos)
 
 
+def plant_options(constants: dict | None) -> dict:
+    """The keywords of :func:`hdhils.plant.series.compile_series` among a run's constants."""
+    c = constants or {}
+    return dict(generator_inertia=bool(c.get("generator_inertia", False)), body_inertia_kgm2=c.get("body_inertia_kgm2"))
+
+
 def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | None = None,
              log_rate_hz: float = 10.0, chunk_s: float = CHUNK_S, ress: str = "battery",
              capacitor_soc: str = "voltage", motor_switches: dict | None = None, engine_switches: dict | None = None,
@@ -199,13 +205,13 @@ def simulate(ps, ref_time_s, ref_speed_kmh, *, grade_pct=None, soc_pct: float | 
     rolling at that speed. ``motor_switches``, ``engine_switches``: as for the parallel model
     (:func:`hdhils.plant.motor_control.motor_control`, :func:`hdhils.plant.engine.compile_engine`);
     ``driver_commands``: the pedals in place of the driver model (as for the parallel model, no gear
-    or clutch). ``ecu_constants``: the reference ECU's constants in place of its defaults, and
-    ``generator_inertia`` (:mod:`hdhils.control.ecu_constants`). ``external_ecu``, ``frame_s``,
+    or clutch). ``ecu_constants``: the reference ECU's constants in place of its defaults, and the
+    plant's options ``generator_inertia``, ``body_inertia_kgm2`` (:mod:`hdhils.control.ecu_constants`).
+    ``external_ecu``, ``frame_s``,
     ``frame_row``: an ECU outside the compiled loop, as for the parallel model (its state by
     :func:`frame_values`, its commands by :data:`COMMAND_PORTS`). ``progress(fraction)`` is called
     after every chunk."""
-    sp = S.compile_series(ps, ress=ress, capacitor_soc=capacitor_soc,
-                          generator_inertia=bool((ecu_constants or {}).get("generator_inertia", False)))
+    sp = S.compile_series(ps, ress=ress, capacitor_soc=capacitor_soc, **plant_options(ecu_constants))
     every = 1
     if external_ecu is not None:
         every, log_rate_hz = external_log_every(frame_s, log_rate_hz), 1.0 / frame_s
