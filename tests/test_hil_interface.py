@@ -46,17 +46,21 @@ def test_the_frame_commands_are_the_models_own_and_all_bound(tmp_path):
             load_interface(tmp_path / f"i{k}.toml")
 
 
+def sent_to_ecu(iface, values: dict, channel: str) -> list:
+    """The frames the HILS sends for ``values``, as an ECU on python-can's virtual bus receives them."""
+    with can.Bus(interface="virtual", channel=channel, receive_own_messages=False) as hils, \
+            can.Bus(interface="virtual", channel=channel) as ecu:
+        send(hils, iface.encode(values))
+        return [ecu.recv(timeout=1.0) for _ in iface.messages("to_ecu")]
+
+
 def test_a_frame_round_trip_over_the_virtual_bus():
     iface = default_interface("parallel")
     values = {b.port: 0.0 for b in iface.to_ecu} | {"Speed_Out": 42.37, "Ne_out": 1234.5, "Eng_Tq": -56.7,
                                                    "RESS_Current": 123.4, "shift_p": 4}
-    with can.Bus(interface="virtual", channel="hdhils-test", receive_own_messages=False) as hils, \
-            can.Bus(interface="virtual", channel="hdhils-test") as ecu:
-        send(hils, iface.encode(values))
-        got = {}
-        for _ in iface.messages("to_ecu"):
-            msg = ecu.recv(timeout=1.0)
-            got.update(iface.database.decode_message(msg.arbitration_id, msg.data))
+    got = {}
+    for msg in sent_to_ecu(iface, values, "hdhils-test"):
+        got.update(iface.database.decode_message(msg.arbitration_id, msg.data))
     assert got["VehicleSpeed"] == pytest.approx(42.37, abs=0.005)  # 0.01 km/h per bit
     assert got["EngineSpeed"] == pytest.approx(1234.5, abs=0.125) and got["EngineTorque"] == pytest.approx(-56.7)
     assert got["RESSCurrent"] == pytest.approx(123.4) and got["GearPosition"] == 4
@@ -154,13 +158,8 @@ def test_a_29_bit_message_of_a_dbc_goes_as_an_extended_frame(tmp_path):
     (tmp_path / "v.toml").write_text(default_toml("parallel", "v.dbc"))
     iface = load_interface(tmp_path / "v.toml")
     values = {b.port: 0.0 for b in iface.to_ecu} | {"Speed_Out": 42.37}
-    with can.Bus(interface="virtual", channel="hdhils-29", receive_own_messages=False) as hils, \
-            can.Bus(interface="virtual", channel="hdhils-29") as ecu:
-        send(hils, iface.encode(values))
-        got = {}
-        for _ in iface.messages("to_ecu"):
-            msg = ecu.recv(timeout=1.0)
-            got[iface.message_name(msg.arbitration_id, msg.is_extended_id)] = msg
+    got = {iface.message_name(msg.arbitration_id, msg.is_extended_id): msg
+           for msg in sent_to_ecu(iface, values, "hdhils-29")}
     driver = got["HILS_Driver"]
     assert driver.is_extended_id and driver.arbitration_id == 0x18FF0100
     assert not got["HILS_Powertrain"].is_extended_id and got["HILS_Powertrain"].arbitration_id == 0x101

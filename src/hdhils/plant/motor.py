@@ -56,19 +56,26 @@ class MotorLimits(NamedTuple):
 
 
 def compile_motor_limits(ps) -> MotorLimits:
-    """Maximum drive and regenerative torque maps (§6-2)."""
+    """Maximum drive and regenerative torque maps (§6-2). The voltage axis is left out only where the
+    torque maps, too, do not vary along it, so that any command's torque reads on these axes
+    (:func:`compile_motor_levels`)."""
     a = lambda name: np.ascontiguousarray(ps[name], dtype=np.float64)  # noqa: E731
     speed = common_axis(a("motor_speed_max"), a("motor_speed"))
-    command = a("motor_ref")
-
-    def at_full(name):  # the torque map at a 100 % command, on the merged speed axis
-        return on_axis(np.apply_along_axis(lambda line: np.interp(100.0, command, line), 1, a(name)),
-                       a("motor_speed"), speed)
-
     voltage, maps = without_flat_axis(a("motor_vol"), on_axis(a("motor_max_mtr_tq_lim"), a("motor_speed_max"), speed),
                                       on_axis(a("motor_max_reg_tq"), a("motor_speed_max"), speed),
-                                      at_full("motor_tq_drive"), at_full("motor_tq_reduction"))
-    return record(MotorLimits, speed, voltage, *maps)
+                                      torque_at_command(ps, "motor_tq_drive", 100.0, speed),
+                                      torque_at_command(ps, "motor_tq_reduction", 100.0, speed),
+                                      a("motor_tq_drive"), a("motor_tq_reduction"))
+    return record(MotorLimits, speed, voltage, *maps[:4])
+
+
+def torque_at_command(ps, name: str, command_pct: float, speed_axis) -> np.ndarray:
+    """The torque map ``name`` at a command [%, >= 0] over ``speed_axis`` (a superset of the map's
+    ``motor_speed``, :func:`hdhils.maps.on_axis`) x ``motor_vol``."""
+    a = lambda key: np.ascontiguousarray(ps[key], dtype=np.float64)  # noqa: E731
+    command = a("motor_ref")
+    return on_axis(np.apply_along_axis(lambda line: np.interp(command_pct, command, line), 1, a(name)),
+                   a("motor_speed"), speed_axis)
 
 
 @inlined
@@ -186,19 +193,10 @@ def read_pair(mm, iv, command_pct):
 @inlined
 def intervals(mm, speed_rpm, voltage_v):
     """The speed's and the voltage's intervals on the maps' axes (clamped), for the reads of one step
-    at one operating point (:func:`read_at`, :func:`read_pair`)."""
+    at one operating point (:func:`read_pair`)."""
     i0, i1, t, _ = bracket(mm.speed_axis, speed_rpm, CLAMP)
     k0, k1, w, _ = bracket(mm.voltage_axis, voltage_v, CLAMP)
     return i0, i1, t, k0, k1, w
-
-
-@inlined
-def read_at(mm, table, iv, command_pct):
-    """One of the maps (``table``) at the :func:`intervals` ``iv`` and a command [%, >= 0], clamped."""
-    i0, i1, t, k0, k1, w = iv
-    j0, j1, u, _ = bracket(mm.command_axis, command_pct, CLAMP)
-    a = _bilinear(table, i0, i1, t, j0, k0, k1, w)
-    return a + u * (_bilinear(table, i0, i1, t, j1, k0, k1, w) - a)
 
 
 @inlined
@@ -220,10 +218,10 @@ def compile_motor_levels(ps, m: MotorLimits, assist_pct: float, regen_pct: float
     point of ``m``'s speed and voltage axes, one array [3, speed, voltage]: the drive torque at
     ``assist_pct``, the regenerative torque's magnitude at ``regen_pct``, the drive torque at 0 %.
     (One array, not a record of three: every array passed into the step's functions costs it.)"""
-    mm = compile_motor_maps(ps, 1.0)
-    grid = lambda pct: np.array([[at_command(mm, s, v, pct)[0] for v in m.voltage_axis]  # noqa: E731
-                                 for s in m.speed_axis])
-    return np.ascontiguousarray(np.stack([grid(assist_pct), np.abs(grid(-regen_pct)), grid(0.0)]))
+    # m's voltage axis is the set's, or its first point where no torque map varies along it
+    at = lambda name, pct: torque_at_command(ps, name, pct, m.speed_axis)[:, :m.voltage_axis.size]  # noqa: E731
+    return np.ascontiguousarray(np.stack([at("motor_tq_drive", assist_pct), np.abs(at("motor_tq_reduction", regen_pct)),
+                                          at("motor_tq_drive", 0.0)]))
 
 
 @inlined

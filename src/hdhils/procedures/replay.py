@@ -97,15 +97,15 @@ def parallel_replay_inputs(plant: P.ParallelPlant, ref) -> np.ndarray:
                                                            ref["Motor Tq"])
     u[:, P.IN_MOTOR_BY_COMMAND] = 1.0
     u[:, P.IN_SHIFT] = ref["shift_p"]
-    engaged = reconstructed_clutch(ref["Ne_rpm Out"], ref["Motor Rev"] / p.motor_ratio)
+    input_rpm = ref["Motor Rev"] / p.motor_ratio
+    engaged = reconstructed_clutch(ref["Ne_rpm Out"], input_rpm)
     u[:, P.IN_CLUTCH_PCT] = np.where(engaged, 100.0, 0.0)
     u[:, P.IN_MOTOR_CLUTCH_PCT] = 100.0  # Sheet 1 has no motor clutch (Table 4's Clutch_position 0)
     drive = np.where(engaged, ref["Eng Tq"], 0.0) + np.array([P.motor_at_input(t, p.motor_ratio, p.reduce_eff)
                                                               for t in ref["Motor Tq"]])
     gears = np.array([int(np.flatnonzero(p.shift_axis == s)[0]) for s in ref["shift_p"]])
     u[:, P.IN_BRAKE_N] = reconstructed_brake_n(p, ref.time_s, ref["Speed Out"], ref["Motor Tq"] > 0.0, gears, drive,
-                                               p.j_input + np.where(engaged, p.j_engine, 0.0),
-                                               ref["Motor Rev"] / p.motor_ratio)
+                                               p.j_input + np.where(engaged, p.j_engine, 0.0), input_rpm)
     return u
 
 
@@ -181,9 +181,9 @@ def run_parallel_replay(ps=None):
     log = np.zeros((ref.time_s.size, P.N_OUTPUT))
     P.initial_outputs(log[0], plant, x, ref["shift_p"][0])
     q = ecu_params(ps)
-    engaged = reconstructed_clutch(ref["Ne_rpm Out"], ref["Motor Rev"] / p.motor_ratio)
     change_at = np.minimum(gear_change_fractions(ref, q.shift_speeds_kmh, q.gears),
-                           clutch_change_fractions(ref["Ne_rpm Out"], ref["Motor Rev"] / p.motor_ratio, engaged))
+                           clutch_change_fractions(ref["Ne_rpm Out"], ref["Motor Rev"] / p.motor_ratio,
+                                                   u[:, P.IN_CLUTCH_PCT] > 0.0))  # the reconstructed clutch
     _replay(P, plant, p.dt, x, u, ref, log, change_at)
     return ref.time_s, {sheet: log[:, P.OUTPUTS.index(name)] for sheet, name in SHEET_COLUMNS.items()}
 
