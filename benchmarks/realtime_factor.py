@@ -9,6 +9,13 @@ timings on a shared machine, whose single runs here vary by up to 40 %), compile
 first short run (compiling, or loading the compiled cache), excluded from the factor. The target
 of the model issues is >= 3000x on one core of this machine.
 
+Measured here 2026-12-24 (session 17, issue 26), --repeat 15 alternated five times with the version
+before issue 26 (f0533f9): parallel best 4857-5085x against 4373-4686x (the machine was fast that
+hour), 6-11 % faster, since the motor's torque lag is 0 below the set's denormalNumber (1e-15, Ch.1's
+parameter files): held at rest (issue 26 cause 3), the lag decayed into subnormal numbers in JE05's
+stops, each operation on them a microcode assist (the 7 % below, and more); series best 4621-5286x
+against 4471-4571x. Figures of every check and of fuel-economy unchanged.
+
 Measured here 2026-12-24 (session 16, issue 26), --repeat 10 alternated with the version before it
 on the same minutes (the machine's speed moved between 2000x and 3300x within minutes): parallel
 best 2878-2957x against 3103-3270x, about 7 % slower: the reference ECU's motor levels (the maps'

@@ -4,7 +4,7 @@ import pytest
 from numba import njit
 
 from hdhils.control.driver import driver_force_n, driver_params
-from hdhils.control.ecu_parallel import C_GEAR, C_SHIFT_TIMER, choose_gear, ecu_params, ecu_state
+from hdhils.control.ecu_parallel import C_GEAR, C_SHIFT_TIMER, choose_gear, ecu_params, ecu_state, rolling_start
 from hdhils.params import reference
 from hdhils.plant.engine import E_FUEL_L, compile_engine, engine_state, engine_step, speed_interval
 from hdhils.plant.vehicle import sheet_load_n
@@ -64,6 +64,19 @@ def test_a_new_gear_is_held_for_the_dwell_unless_the_vehicle_stops():
     assert choose_gear(q, c, 0.0, 0.1) == 2.0  # a stop ends the hold
 
 
+def test_a_further_change_the_same_way_is_not_held():
+    """Attached Sheet 3's downshifts, each at its threshold: 5-4 at 37.6 s, 4-3 at 39.6 s (2.0 s
+    later), 3-2 at 41.0 s (1.4 s later, within the 2 s dwell)."""
+    q = ecu_params(PS)
+    c = ecu_state(2.0)
+    rolling_start(q, c, 45.0)
+    assert c[C_GEAR] == 5.0
+    assert choose_gear(q, c, 39.9, 0.1) == 4.0
+    assert choose_gear(q, c, 29.9, 2.0) == 3.0
+    assert choose_gear(q, c, 19.6, 1.4) == 2.0 and c[C_SHIFT_TIMER] == pytest.approx(PS["ch_time_tm_MT"])
+    assert choose_gear(q, c, 21.0, 0.5) == 2.0  # back up within the dwell: held
+
+
 def test_driver_feed_forward_at_constant_speed_is_the_running_resistance():
     d = driver_params(PS)
     integral = np.zeros(1)
@@ -84,7 +97,11 @@ def test_sils_check_figures_do_not_regress():
     0.86714, motor torque 0.92980 / 0.90788 -> 0.92655 / 0.91739, voltage 0.96122 / 0.99569 ->
     0.95407 / 0.99463, current 0.94307 / 0.85441 -> 0.93228 / 0.88716, SOC 0.96544 / 0.99837 ->
     0.96007 / 0.99698, engine speed 0.94286 / 0.90824 -> 0.93502 / 0.89207, engine torque 0.98579 /
-    0.88591 -> 0.97125 / 0.93871. Earlier: the driver's 0.5 s response and 0.2 s preview (session
+    0.88591 -> 0.97125 / 0.93871. Session 17: the gear dwell holds a change back, not a further one
+    the same way (Sheet 3's 4-3 and 3-2 downshifts 1.4 s apart): vehicle speed -> 0.99831 / 0.99877,
+    motor speed -> 0.95218 / 0.91815, motor torque -> 0.92494 / 0.91637, voltage -> 0.95908 / 0.99642,
+    current -> 0.94850 / 0.89525, SOC -> 0.96376 / 0.99835, engine speed -> 0.95935 / 0.93128, engine
+    torque -> 0.98696 / 0.95038. Earlier: the driver's 0.5 s response and 0.2 s preview (session
     6), engine torque r2 0.921 before the load following, revolution control and active damping
     that real cycles need; 0.8705 before the clutch torsion spring, which the replay's figures support."""
     t, ch = run_parallel_sils()
@@ -93,10 +110,10 @@ def test_sils_check_figures_do_not_regress():
     # engine torque r2 0.92 -> 0.87 -> 0.858 -> 0.855). The run is deterministic, bit-identical from
     # run to run; 5e-5 admits another machine's libm and nothing a change of the model does: a change
     # that moves a figure updates it here, with the old and new figure in its commit.
-    measured = {"vehicle speed": (1.000743, 0.998573), "motor speed": (0.928342, 0.867143),
-                "motor torque": (0.926551, 0.917389), "RESS voltage": (0.954073, 0.994625),
-                "RESS current": (0.932275, 0.887156), "RESS SOC": (0.960065, 0.996984),
-                "engine speed": (0.935024, 0.892073), "engine torque": (0.971253, 0.938711)}
+    measured = {"vehicle speed": (0.998312, 0.998771), "motor speed": (0.952184, 0.918147),
+                "motor torque": (0.924936, 0.916372), "RESS voltage": (0.959084, 0.996423),
+                "RESS current": (0.948504, 0.895255), "RESS SOC": (0.963757, 0.998348),
+                "engine speed": (0.959345, 0.931276), "engine torque": (0.986960, 0.950384)}
     for item, (slope, r2) in measured.items():
         assert items[item].regression.slope == pytest.approx(slope, abs=5e-5), item
         assert items[item].regression.r2 == pytest.approx(r2, abs=5e-5), item

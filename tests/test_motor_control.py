@@ -7,7 +7,7 @@ from hdhils.errors import HdhilsError
 from hdhils.maps import Table
 from hdhils.params import reference
 from hdhils.plant.motor import compile_motor_maps, motor_power_w
-from hdhils.plant.motor_control import motor_command_nm, motor_control, motor_control_state, motor_torque_nm
+from hdhils.plant.motor_control import M_TORQUE, motor_command_nm, motor_control, motor_control_state, motor_torque_nm
 
 PS = reference("parallel")
 DT = 0.0005
@@ -63,6 +63,17 @@ def test_the_generated_torque_follows_the_command_behind_tcm1():
     torques = [motor_torque_nm(c, c.mode, s, 50.0, 0.0, 1000.0, 400.0, 400.0, DT) for _ in range(20)]
     assert torques[0] == pytest.approx(2.5) and torques[-1] == pytest.approx(50.0 * (1.0 - 0.95 ** 20), rel=1e-12)
 
+
+
+def test_a_torque_decaying_to_no_command_ends_at_zero_below_denormal_number():
+    # from 1 Nm toward 0 Nm each step keeps 95 %: 0.95^k < 1e-15 (denormalNumber) from k = 674 on
+    # (ln 1e-15 / ln 0.95 = 673.4); without the threshold it would go on into subnormal numbers
+    c, s = motor_control(PS), motor_control_state()
+    assert c.denormal == 1e-15
+    s[M_TORQUE] = 1.0
+    torques = [motor_torque_nm(c, c.mode, s, 0.0, 0.0, 1000.0, 400.0, 400.0, DT) for _ in range(700)]
+    assert torques[672] == pytest.approx(0.95 ** 673, rel=1e-9) and torques[672] > 1e-15
+    assert torques[673] == 0.0 and torques[-1] == 0.0
 
 def test_the_motor_off_draws_its_excitation_current():
     mm = compile_motor_maps(PS, 1.0)

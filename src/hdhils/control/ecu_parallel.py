@@ -119,7 +119,8 @@ def ecu_params(ps, *, matched_shifts: bool = True, engine: EngineParams | None =
 
 
 # ECU state
-C_ENGINE_ON, C_CRANKING, C_GEAR, C_SHIFT_TIMER, C_ENGAGED, C_GEAR_HELD, N_ECU_STATE = range(7)
+# (C_SHIFT_DIR: the last gear change's direction, +1 up, -1 down, 0 none yet)
+C_ENGINE_ON, C_CRANKING, C_GEAR, C_SHIFT_TIMER, C_ENGAGED, C_GEAR_HELD, C_SHIFT_DIR, N_ECU_STATE = range(8)
 
 
 def ecu_state(first_gear: float = 2.0) -> np.ndarray:
@@ -261,17 +262,24 @@ def motor_torque_command_nm(motor_nm, level, assist_nm, regen_nm, least_nm):
 @inlined
 def choose_gear(q, c, v_kmh, dt):
     """The gear for the vehicle speed (thresholds up and down are the same); a change opens the
-    clutch for the shift time and holds the new gear ``gear_dwell_s`` (a stop ends the hold)."""
+    clutch for the shift time. For ``gear_dwell_s`` after a change (a stop ends the hold) a change
+    back the other way is held, so that a speed about a threshold does not hunt; a further change
+    the same way is not: Attached Sheet 3 shifts down 5-4-3-2 at 37.6, 39.6 and 41.0 s, each as its
+    speed crosses the threshold, 1.4 s apart at the least (a dwell on every change held the 3-2 shift
+    past the sheet's)."""
     n = 0
     for s in q.shift_speeds_kmh:
         if v_kmh >= s:
             n += 1
     target = q.gears[n]
     c[C_GEAR_HELD] = 0.0 if v_kmh <= q.stop_kmh else max(c[C_GEAR_HELD] - dt, 0.0)
-    if target != c[C_GEAR] and c[C_GEAR_HELD] <= 0.0:
-        c[C_GEAR] = target
-        c[C_SHIFT_TIMER] = q.shift_open_s
-        c[C_GEAR_HELD] = q.gear_dwell_s
+    if target != c[C_GEAR]:
+        direction = 1.0 if target > c[C_GEAR] else -1.0
+        if c[C_GEAR_HELD] <= 0.0 or direction == c[C_SHIFT_DIR]:
+            c[C_GEAR] = target
+            c[C_SHIFT_TIMER] = q.shift_open_s
+            c[C_GEAR_HELD] = q.gear_dwell_s
+            c[C_SHIFT_DIR] = direction
     return c[C_GEAR]
 
 

@@ -43,6 +43,7 @@ class MotorControl(NamedTuple):
     asr_d: float
     tq_max_nm: float
     tau_s: float  # tcm1, the time constant of the generated torque (§6-2)
+    denormal: float  # |torque| below it is 0 (the set's denormalNumber, as the generator's)
 
 
 def motor_control(ps, mode: int = MODE_REGEN, command_change: int = 0, reduction_switch: int = 1) -> MotorControl:
@@ -57,7 +58,8 @@ def motor_control(ps, mode: int = MODE_REGEN, command_change: int = 0, reduction
         raise HdhilsError("Motor_cont_mode 3 (revolution control) needs adj_MotorASR_PID_P, adj_MotorASR_PID_I and "
                           f"Motor_Tq_Max, which the {ps.model} set does not have")
     p, i, d, tq_max = (g or 0.0 for g in gains)
-    return record(MotorControl, mode, command_change == 1, reduction_switch == 1, p, i, d, tq_max, float(ps["tcm1"]))
+    return record(MotorControl, mode, command_change == 1, reduction_switch == 1, p, i, d, tq_max, float(ps["tcm1"]),
+                  float(ps["denormalNumber"]))
 
 
 def motor_control_state() -> np.ndarray:
@@ -88,7 +90,18 @@ def motor_command_nm(c, mode, s, tq_ref_nm, ref_rpm, speed_rpm, dt):
 def motor_torque_nm(c, mode, s, tq_ref_nm, ref_rpm, speed_rpm, max_regen_nm, max_drive_nm, dt):
     """The motor's generated torque for one step: the command of :func:`motor_command_nm`, within
     what the motor can drive and regenerate at its speed and voltage (its maximum torque maps,
-    §6-2: an ECU's command beyond them gives the map's torque), behind the time constant ``tcm1``."""
+    §6-2: an ECU's command beyond them gives the map's torque), behind the time constant ``tcm1``.
+
+    A torque decaying to a command of 0 Nm (at rest) reaches subnormal magnitudes within a long stop,
+    where every operation on it costs the processor a microcode assist: below the set's
+    ``denormalNumber`` it is 0 (Ch.1's parameter files: "since calculation of denormal numbers may
+    become slow, their threshold shall be provided", 1e-15). JE05's stops made the parallel loop
+    about 15 % slower without it; and a vanishing regenerative torque (-1e-40 Nm) kept reading the
+    regeneration maps through a whole stop after braking to rest: Sheet 1's give 0 Nm at 0 r/min at
+    every command and -1 kW from 10 % on, so the torque, beyond them, was read at 100 %: 3.5 A into
+    the battery at rest."""
     command = min(max(motor_command_nm(c, mode, s, tq_ref_nm, ref_rpm, speed_rpm, dt), -max_regen_nm), max_drive_nm)
     s[M_TORQUE] += (command - s[M_TORQUE]) * dt / max(c.tau_s, dt)
+    if abs(s[M_TORQUE]) < c.denormal:
+        s[M_TORQUE] = 0.0
     return s[M_TORQUE]
