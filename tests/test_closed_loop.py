@@ -101,7 +101,10 @@ def test_sils_check_figures_do_not_regress():
     the same way (Sheet 3's 4-3 and 3-2 downshifts 1.4 s apart): vehicle speed -> 0.99831 / 0.99877,
     motor speed -> 0.95218 / 0.91815, motor torque -> 0.92494 / 0.91637, voltage -> 0.95908 / 0.99642,
     current -> 0.94850 / 0.89525, SOC -> 0.96376 / 0.99835, engine speed -> 0.95935 / 0.93128, engine
-    torque -> 0.98696 / 0.95038. Earlier: the driver's 0.5 s response and 0.2 s preview (session
+    torque -> 0.98696 / 0.95038; and Sheet 3's reading adds no active damping (its command holds its
+    levels through every shift): -> 0.99695 / 0.99842, 0.97439 / 0.93527, 0.92697 / 0.96485, 0.93435 /
+    0.99735, 0.90969 / 0.94910, 0.93820 / 0.99839, 0.98210 / 0.94631, 1.00190 / 0.94444 in that order.
+    Earlier: the driver's 0.5 s response and 0.2 s preview (session
     6), engine torque r2 0.921 before the load following, revolution control and active damping
     that real cycles need; 0.8705 before the clutch torsion spring, which the replay's figures support."""
     t, ch = run_parallel_sils()
@@ -110,10 +113,10 @@ def test_sils_check_figures_do_not_regress():
     # engine torque r2 0.92 -> 0.87 -> 0.858 -> 0.855). The run is deterministic, bit-identical from
     # run to run; 5e-5 admits another machine's libm and nothing a change of the model does: a change
     # that moves a figure updates it here, with the old and new figure in its commit.
-    measured = {"vehicle speed": (0.998312, 0.998771), "motor speed": (0.952184, 0.918147),
-                "motor torque": (0.924936, 0.916372), "RESS voltage": (0.959084, 0.996423),
-                "RESS current": (0.948504, 0.895255), "RESS SOC": (0.963757, 0.998348),
-                "engine speed": (0.959345, 0.931276), "engine torque": (0.986960, 0.950384)}
+    measured = {"vehicle speed": (0.996951, 0.998417), "motor speed": (0.974393, 0.935269),
+                "motor torque": (0.926973, 0.964847), "RESS voltage": (0.934345, 0.997347),
+                "RESS current": (0.909691, 0.949100), "RESS SOC": (0.938196, 0.998386),
+                "engine speed": (0.982099, 0.946306), "engine torque": (1.001901, 0.944443)}
     for item, (slope, r2) in measured.items():
         assert items[item].regression.slope == pytest.approx(slope, abs=5e-5), item
         assert items[item].regression.r2 == pytest.approx(r2, abs=5e-5), item

@@ -313,9 +313,9 @@ def add_commands(sub) -> None:
     p.add_argument("--include-initial-row", action="store_true",
                    help="keep the sheet's all-zero t = 0 row in the comparison")
     p.add_argument("--shifts", choices=["sheet", "matched"],
-                   help="parallel --mode sils: the reference ECU's clutch after a shift as Attached Sheet 3 shows "
-                        "(sheet, the default) or as in the procedures' runs (matched: the configuration behind the "
-                        "fuel-economy figures)")
+                   help="parallel --mode sils: the reference ECU through the shifts as Attached Sheet 3 shows it "
+                        "(sheet, the default: the clutch closed, the engine at its setting, no active damping) or as "
+                        "in the procedures' runs (matched: the configuration behind the fuel-economy figures)")
     p.add_argument(*CONSTANTS_OPTION[0], **CONSTANTS_OPTION[1])
     add_ecu_fmu_options(p)
     p.set_defaults(func=cmd_check)

@@ -27,9 +27,10 @@ Sheet 3 and checked against it numerically (docs/parallel_model_notes.md):
   of the input shaft (the default). Declutched, the engine runs at 50 % while it is slower than
   the input shaft under traction, and is otherwise held by the revolution control at the input
   shaft's speed (not below idle);
-* a gear is held at least ``GEAR_DWELL_S`` after a change unless the vehicle stops, so that the
-  speed's ripple at a threshold does not hunt between two gears (the sheet's shifts are 2.2 s
-  or more apart);
+* a change back the other way is held at least ``GEAR_DWELL_S`` after a change unless the
+  vehicle stops, so that the speed's ripple at a threshold does not hunt between two gears; a
+  further change the same way is not held (the sheet's downshifts 4-3 and 3-2 come 1.4 s apart,
+  and it changes back only after 18.5 s);
 * braking: the engine stays engaged with fuel cut (its friction brakes) while the input speed
   is above the idle speed, and idles once declutched, the motor regenerates up to its regeneration
   level (``REGEN_PCT``, 78 %, as the sheet's), the mechanical brake takes the rest;
@@ -43,7 +44,11 @@ Sheet 3 and checked against it numerically (docs/parallel_model_notes.md):
   adds a torque against the drive shaft's twist rate (the differential's speed, from ``No_rpm``,
   minus the wheel's), ``ANTI_JERK_NMS`` at the wheel. The drive shaft of §10-8 (5000 Nm/rad,
   300 Nms/rad) against the vehicle is a mode of 0.6 Hz damped 11 % in 2nd gear; a driver
-  following a real cycle excites it into speed swings of several km/h (docs/parallel_model_notes.md);
+  following a real cycle excites it into speed swings of several km/h (docs/parallel_model_notes.md;
+  JE05's city mode without it: 187 deviations from the speed band). Not in Sheet 3's reading
+  (``matched_shifts`` False): the sheet's command, inverted on the maps row by row, holds its
+  levels, 65 %, 0 % and 78 %, within 1.2 % through every shift and the end of the assist at 23.7 s
+  (from 5.1 s to the stop's ramp at 40.6 s), where a damping term would move it;
 * at rest: clutch open, the engine idling (the engine model's idle-speed control, to the lowest
   non-zero speed of ``eg_rev``, 570 r/min in Attached Sheet 1, plus ``Idl_rpm_adjust``), the brake
   holding the vehicle.
@@ -114,7 +119,8 @@ def ecu_params(ps, *, matched_shifts: bool = True, engine: EngineParams | None =
                   float(ps["ch_time_tm_MT"]), 30.0, 500.0, 0.5, 3000.0,
                   e.idle_rpm,
                   SOC_WINDOW_PCT[0], SOC_WINDOW_PCT[1], GEAR_DWELL_S,
-                  ANTI_JERK_NMS, CHARGE_BELOW_PCT, CHARGE_NM_PER_PCT, CHARGE_MAX_NM, matched_shifts,
+                  ANTI_JERK_NMS if matched_shifts else 0.0,  # none in Sheet 3's reading (the module's docstring)
+                  CHARGE_BELOW_PCT, CHARGE_NM_PER_PCT, CHARGE_MAX_NM, matched_shifts,
                   torque_column(e, 0.0), torque_column(e, THROTTLE_PCT), torque_column(e, 100.0))
 
 

@@ -78,8 +78,8 @@ def operation_check(model: str, results_file: Path | str | None = None, clause: 
     used = checks["figures"]
     if "sheet" in checks:
         evidence = (f"hdhils's own parallel model with its reference ECU as behind these figures ('hdhils check "
-                    f"parallel --mode sils --shifts matched'): {_items(used)}; with the clutch closing as Attached "
-                    f"Sheet 3 shows ('--shifts sheet', the default): {_items(checks['sheet'])}")
+                    f"parallel --mode sils --shifts matched'): {_items(used)}; with the reference ECU through the "
+                    f"shifts as Attached Sheet 3 shows it ('--shifts sheet', the default): {_items(checks['sheet'])}")
     else:
         evidence = f"hdhils's own {model} model ('hdhils check {model} --mode sils'): {_items(used)}"
     if ecu_constants:

@@ -5,7 +5,8 @@ Sheet 3; series: Attached Sheet 4, the same way).
 The driver needs the reference speed of the run that produced Attached Sheet 3, which the
 document does not give; the sheet's own vehicle speed stands in for it (so the check shows how
 well ECU, driver and plant together reproduce the sheet). Initial SOC: the sheet's 60 %. The
-clutch closes after a shift as the sheet shows (``matched_shifts=False``).
+reference ECU runs through the shifts as the sheet shows (``matched_shifts=False``: the clutch
+closed, the engine at its setting, no active damping; :mod:`hdhils.control.ecu_parallel`).
 """
 from __future__ import annotations
 
@@ -19,7 +20,7 @@ SHEET_COLUMNS, SERIES_SHEET_COLUMNS = HDHILS_NAMES["parallel"], HDHILS_NAMES["se
 
 def run_parallel_sils(ps=None, matched_shifts: bool = False, ecu_constants: dict | None = None, **options):
     """Run the closed loop on the sheet's speed: (time, channels under the sheet's column names).
-    ``matched_shifts`` False (the default): the clutch closes after a shift as the sheet shows;
+    ``matched_shifts`` False (the default): the reference ECU through the shifts as the sheet shows;
     True: as in the procedures' runs (:mod:`hdhils.control.ecu_parallel`). ``ecu_constants``: the
     reference ECU's constants in place of its defaults (:mod:`hdhils.control.ecu_constants`).
     ``options`` as for the model's ``simulate`` (``external_ecu``, ``frame_s``: an ECU outside it;
