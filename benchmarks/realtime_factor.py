@@ -14,7 +14,8 @@ before issue 26 (f0533f9): parallel best 4857-5085x against 4373-4686x (the mach
 hour), 6-11 % faster, since the motor's torque lag is 0 below the set's denormalNumber (1e-15, Ch.1's
 parameter files): held at rest (issue 26 cause 3), the lag decayed into subnormal numbers in JE05's
 stops, each operation on them a microcode assist (the 7 % below, and more); series best 4621-5286x
-against 4471-4571x. Figures of every check and of fuel-economy unchanged.
+against 4471-4571x. The flush moves no check's or fuel-economy's figure (emission-cycle's W_eng_ref
++0.2 %: CHANGELOG).
 
 Measured here 2026-12-24 (session 16, issue 26), --repeat 10 alternated with the version before it
 on the same minutes (the machine's speed moved between 2000x and 3300x within minutes): parallel
