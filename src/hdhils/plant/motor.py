@@ -228,15 +228,7 @@ def compile_motor_levels(ps, m: MotorLimits, assist_pct: float, regen_pct: float
 def levels_at(lv, sb, vb):
     """(assist torque, regenerative torque magnitude, least drive torque) of
     :func:`compile_motor_levels`' array at the intervals ``sb``, ``vb`` of :class:`MotorLimits`' axes."""
-    i0, i1, t, _ = sb
-    j0, j1, u, _ = vb
-    a0 = lv[0, i0, j0] + u * (lv[0, i0, j1] - lv[0, i0, j0])
-    a1 = lv[0, i1, j0] + u * (lv[0, i1, j1] - lv[0, i1, j0])
-    r0 = lv[1, i0, j0] + u * (lv[1, i0, j1] - lv[1, i0, j0])
-    r1 = lv[1, i1, j0] + u * (lv[1, i1, j1] - lv[1, i1, j0])
-    z0 = lv[2, i0, j0] + u * (lv[2, i0, j1] - lv[2, i0, j0])
-    z1 = lv[2, i1, j0] + u * (lv[2, i1, j1] - lv[2, i1, j0])
-    return a0 + t * (a1 - a0), r0 + t * (r1 - r0), z0 + t * (z1 - z0)
+    return along2(lv[0], sb, vb), along2(lv[1], sb, vb), along2(lv[2], sb, vb)
 
 
 @inlined

@@ -48,7 +48,7 @@ from hdhils.plant.driveline import (ACC_WHEEL, AH_OUT, CLUTCH_LOCKED, CLUTCH_NM,
                                    overall_ratios, propeller_shaft_fields, roll, state_status, status_error,
                                    storage_step, through_gear)
 from hdhils.plant.driveline import initial_state as at_rest
-from hdhils.plant.motor import MotorMaps, compile_motor_maps, intervals, motor_power_w, read_pair
+from hdhils.plant.motor import MotorMaps, at_command, compile_motor_maps, motor_power_w
 
 
 
@@ -196,7 +196,7 @@ def powertrain_step(p, b, mm, x, t_e, t_m, motor_on, by_command, command_power_w
     # motor and battery
     motor_rpm = x[W_MOTOR] * p.motor_ratio * RPM
     volt = x[V_TERMINAL]
-    if by_command:  # read with the torque, at the step's start (:func:`hdhils.plant.motor.read_pair`)
+    if by_command:  # read with the torque, at the step's start (:func:`motor_by_command`)
         p_motor = command_power_w
     else:
         p_motor = motor_power_w(mm, motor_rpm, volt, t_m, motor_on)
@@ -233,8 +233,8 @@ def powertrain_step(p, b, mm, x, t_e, t_m, motor_on, by_command, command_power_w
 @inlined
 def motor_by_command(mm, p, x, command_pct):
     """(torque, electric power) of the motor at the step's start for its command [%]
-    (:func:`hdhils.plant.motor.read_pair` at its speed and the terminal voltage)."""
-    return read_pair(mm, intervals(mm, x[W_MOTOR] * p.motor_ratio * RPM, x[V_TERMINAL]), command_pct)
+    (:func:`hdhils.plant.motor.at_command` at its speed and the terminal voltage)."""
+    return at_command(mm, x[W_MOTOR] * p.motor_ratio * RPM, x[V_TERMINAL], command_pct)
 
 
 @kernel
