@@ -345,10 +345,9 @@ def run_series_replay(ps=None, revolution_control: bool = True, constants: dict 
     x[S.V_TERMINAL] = ref["RESS Voltage"][0]
     log = np.zeros((ref.time_s.size, S.N_OUTPUT))
     S.initial_outputs(log[0], sp, x)
-    if not revolution_control:
-        _replay(S, sp, sp.drive.dt, x, u, ref, log, series_event_fractions(ref), hold_to_change=True)
-    else:
-        governed = [int(np.argmin(np.abs(ref.time_s - t))) for t in SERIES_REVOLUTION_CONTROL_S]
-        _replay(S, sp, sp.drive.dt, x, u, ref, log, series_event_fractions(ref),
-                governed=(compile_engine(ps), *governed, GENERATION_RPM), hold_to_change=True)
+    governed = None
+    if revolution_control:
+        rows = [int(np.argmin(np.abs(ref.time_s - t))) for t in SERIES_REVOLUTION_CONTROL_S]
+        governed = (compile_engine(ps), *rows, GENERATION_RPM)
+    _replay(S, sp, sp.drive.dt, x, u, ref, log, series_event_fractions(ref), governed=governed, hold_to_change=True)
     return ref.time_s, {sheet: log[:, S.OUTPUTS.index(name)] for sheet, name in SERIES_SHEET_COLUMNS.items()}
