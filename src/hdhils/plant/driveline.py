@@ -434,7 +434,7 @@ def mechanics_step(p, x, t_e, t_m, k, clutch_pct, brake_n, slope_pct, motor_clut
     # that is within the wheel's hold; not with the engine joined (the clutch locked)
     if held and not clutch_locked:
         t_at_gear = through_gear(drive if gear_locked else t_g, ratio, eff)
-        t_at_wheel = t_at_gear * (p.diff_eff if t_at_gear >= 0.0 else 1.0 / p.diff_eff) if propeller else t_at_gear
+        t_at_wheel = through_gear(t_at_gear, 1.0, p.diff_eff) if propeller else t_at_gear  # through the differential
         if t_at_wheel <= p.static_friction_nm + t_brake:
             if propeller:
                 x[TWIST_PROPELLER] = t_at_gear / (p.k_propeller * nf2)
